@@ -1,0 +1,352 @@
+"""
+Start and stop the rotor_monitor nodes as OS processes, the way ``ros2 run`` does.
+
+Shared by ``scripts/demo`` (:mod:`rotor_monitor.demo`), the process-level tests and
+``benchmarks/soak.py``. Only :class:`DiagnosticsListener` touches ROS, and it imports
+rclpy lazily, so the rest works in a ROS-free interpreter.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import threading
+import time
+from typing import Any, Dict, IO, Iterator, List, Optional, Sequence
+
+PACKAGE = 'rotor_monitor'
+# DDS domains the process-level tests and the soak script reserve for themselves; the
+# in-process tests use 100..199 (test/conftest.py) and the demo DEMO_DOMAIN_ID. All of
+# them lie below Linux's ephemeral port range (domain ids up to 101 are safe there).
+TEST_DOMAIN_IDS = range(50, 100)
+DEMO_DOMAIN_ID = 42
+_LOCK_DIR = Path(os.environ.get('TMPDIR', '/tmp'))
+
+
+def resolve_executable(executable: str, package: str = PACKAGE) -> Path:
+    """
+    Find an executable of a package exactly as ``ros2 run`` does.
+
+    ``ros2run`` takes the package prefix from the ament index (``AMENT_PREFIX_PATH``),
+    then looks for an executable file of that name in ``<prefix>/lib/<package>``.
+
+    Parameters
+    ----------
+    executable : str
+        Name of the executable, e.g. ``'sim'``.
+    package : str
+        ROS package name.
+
+    Returns
+    -------
+    pathlib.Path
+        Absolute path of the executable.
+
+    Raises
+    ------
+    LookupError
+        If the package is not in the ament index or has no such executable.
+
+    """
+    from ament_index_python.packages import get_package_prefix, PackageNotFoundError
+
+    try:
+        prefix = get_package_prefix(package)
+    except PackageNotFoundError as exc:
+        raise LookupError(
+            f'package {package!r} is not in the ament index (AMENT_PREFIX_PATH='
+            f"{os.environ.get('AMENT_PREFIX_PATH', '')!r})") from exc
+    path = Path(prefix) / 'lib' / package / executable
+    if not (path.is_file() and os.access(path, os.X_OK)):
+        raise LookupError(f'no executable {executable!r} in {path.parent}')
+    return path
+
+
+def child_env(domain_id: int, prefix: Optional[str] = None,
+              base: Optional[Dict[str, str]] = None) -> Dict[str, str]:
+    """
+    Build the environment for a node process: loopback-only DDS in its own domain.
+
+    The whole parent environment is passed through: the ROS wheels' start-up hook has
+    already set ``LD_LIBRARY_PATH`` and its guard variable, and a child that got the
+    guard without the library path could not load the ROS libraries.
+
+    Parameters
+    ----------
+    domain_id : int
+        ``ROS_DOMAIN_ID`` for the child.
+    prefix : str, optional
+        Install prefix holding ``lib/rotor_monitor`` (default: this interpreter's
+        ``sys.prefix``, i.e. the venv). It goes first on ``AMENT_PREFIX_PATH``, and its
+        ``bin`` first on ``PATH`` so that the wrappers' ``#!/usr/bin/env python3`` finds
+        the interpreter the package is installed in, as in an activated venv.
+    base : dict, optional
+        Environment to start from (default ``os.environ``).
+
+    Returns
+    -------
+    dict
+        The environment.
+
+    """
+    env = dict(os.environ if base is None else base)
+    prefix = sys.prefix if prefix is None else prefix
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_DOMAIN_ID'] = str(int(domain_id))
+    env.pop('ROS_STATIC_PEERS', None)
+    env.pop('ROS_LOCALHOST_ONLY', None)
+    ament = [p for p in env.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p and p != prefix]
+    env['AMENT_PREFIX_PATH'] = os.pathsep.join([prefix] + ament)
+    path = [p for p in env.get('PATH', '').split(os.pathsep) if p]
+    env['PATH'] = os.pathsep.join([os.path.join(prefix, 'bin')] + path)
+    env['PYTHONUNBUFFERED'] = '1'
+    # Node logs go to the process's stderr, not to ~/.ros/log.
+    env.setdefault('ROS_LOG_DIR', os.path.join(_LOCK_DIR, 'rotor_monitor_ros_log'))
+    return env
+
+
+@contextlib.contextmanager
+def reserve_domain_id(candidates: Sequence[int] = TEST_DOMAIN_IDS) -> Iterator[int]:
+    """
+    Reserve a DDS domain id that no other process using this function holds.
+
+    Several engineers and CI run the suite on one machine at the same time; an exclusive
+    ``flock`` on a per-domain file keeps their process-level tests apart. The lock is
+    released when the context ends (or the process dies).
+
+    Parameters
+    ----------
+    candidates : sequence of int
+        Domain ids to try, in order.
+
+    Yields
+    ------
+    int
+        The reserved domain id.
+
+    Raises
+    ------
+    RuntimeError
+        If every candidate is held.
+
+    """
+    start = os.getpid() % len(candidates)
+    order = list(candidates[start:]) + list(candidates[:start])
+    for domain_id in order:
+        handle: IO[str] = open(_LOCK_DIR / f'rotor_monitor_domain_{domain_id}.lock', 'w')
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        try:
+            yield domain_id
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+            handle.close()
+        return
+    raise RuntimeError(f'all DDS domain ids in {candidates} are in use')
+
+
+class NodeProcess:
+    """
+    One node started as an OS process, with its output captured to a log file.
+
+    Parameters
+    ----------
+    executable : str or pathlib.Path
+        The program (normally from :func:`resolve_executable`).
+    args : sequence of str
+        Its arguments, e.g. ``['--ros-args', '-p', 'mu:=0.3']``.
+    env : dict
+        Its environment (see :func:`child_env`).
+    log_path : pathlib.Path
+        File that receives its stdout and stderr.
+
+    """
+
+    def __init__(self, executable: 'str | Path', args: Sequence[str], env: Dict[str, str],
+                 log_path: Path) -> None:
+        """Start the process."""
+        self.argv = [str(executable), *args]
+        self.log_path = Path(log_path)
+        self.log_path.parent.mkdir(parents=True, exist_ok=True)
+        self._log = open(self.log_path, 'wb')
+        # A session of its own: a Ctrl-C in the terminal reaches only the orchestrator,
+        # which then stops each node with its own SIGINT and checks its exit status.
+        self.popen = subprocess.Popen(
+            self.argv, env=env, stdin=subprocess.DEVNULL, stdout=self._log,
+            stderr=subprocess.STDOUT, start_new_session=True)
+
+    @property
+    def pid(self) -> int:
+        """Process id."""
+        return self.popen.pid
+
+    def running(self) -> bool:
+        """Return True while the process has not exited."""
+        return self.popen.poll() is None
+
+    def output(self) -> str:
+        """Return everything the process printed so far."""
+        self._log.flush()
+        return self.log_path.read_text(errors='replace')
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 15.0) -> int:
+        """
+        Send a signal and wait for the exit.
+
+        Parameters
+        ----------
+        sig : int
+            Signal to send (SIGINT as Ctrl-C in ``ros2 run``, or SIGTERM).
+        timeout : float
+            Seconds to wait before the process is killed.
+
+        Returns
+        -------
+        int
+            The exit status; ``-9`` if it had to be killed.
+
+        """
+        if self.popen.poll() is None:
+            self.popen.send_signal(sig)
+            try:
+                self.popen.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.kill()
+        self._log.close()
+        return self.popen.returncode
+
+    def kill(self) -> None:
+        """Kill the process (and anything it started) at once."""
+        if self.popen.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(self.popen.pid, signal.SIGKILL)
+            self.popen.wait(10)
+        self._log.close()
+
+
+def status_values(status: Any) -> Dict[str, str]:
+    """Return the key/values of a diagnostic_msgs/DiagnosticStatus as a dict."""
+    return {kv.key: kv.value for kv in status.values}
+
+
+class DiagnosticsListener:
+    """
+    Collect ``/diagnostics`` and the sim's ``sim/ground_truth`` in a background thread.
+
+    Uses its own rclpy context on the given domain, so it neither needs nor disturbs a
+    global ``rclpy.init()``.
+
+    Parameters
+    ----------
+    domain_id : int
+        DDS domain of the nodes to listen to.
+    node_name : str
+        Name of the listening node.
+
+    Attributes
+    ----------
+    records : list of dict
+        One entry per received status: ``wall`` (monotonic receive time, s), ``topic``,
+        ``name``, ``hardware_id``, ``level`` (int), ``message``, ``values`` (dict),
+        ``stamp`` (header stamp of the array in s, or None).
+
+    """
+
+    def __init__(self, domain_id: int, node_name: str = 'rotor_monitor_listener') -> None:
+        """Create the node and start spinning."""
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.signals import SignalHandlerOptions
+
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+        self.records: List[Dict[str, Any]] = []
+        self._lock = threading.Lock()
+        self._context = Context()
+        # No signal handlers: Ctrl-C belongs to the orchestrating program.
+        rclpy.init(context=self._context, domain_id=domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self._node = rclpy.create_node(node_name, context=self._context)
+        # Best effort matches both reliable and best-effort publishers.
+        qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self._node.create_subscription(DiagnosticArray, '/diagnostics', self._on_array, qos)
+        self._node.create_subscription(
+            DiagnosticStatus, 'sim/ground_truth', self._on_truth, qos)
+        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self._node)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop.is_set() and self._context.ok():
+            self._executor.spin_once(timeout_sec=0.05)
+
+    def _add(self, topic: str, status: Any, stamp: Optional[float]) -> None:
+        record = {
+            'wall': time.monotonic(), 'topic': topic, 'name': status.name,
+            'hardware_id': status.hardware_id, 'level': int.from_bytes(status.level, 'little')
+            if isinstance(status.level, bytes) else int(status.level),
+            'message': status.message, 'values': status_values(status), 'stamp': stamp}
+        with self._lock:
+            self.records.append(record)
+
+    def _on_array(self, msg: Any) -> None:
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        for status in msg.status:
+            self._add('/diagnostics', status, stamp)
+
+    def _on_truth(self, msg: Any) -> None:
+        self._add('sim/ground_truth', msg, None)
+
+    def snapshot(self) -> List[Dict[str, Any]]:
+        """Return a copy of the records received so far."""
+        with self._lock:
+            return list(self.records)
+
+    def wait_for(self, predicate: Any, timeout: float, since: int = 0) -> Optional[Dict]:
+        """
+        Wait until a record satisfies ``predicate``.
+
+        Parameters
+        ----------
+        predicate : callable
+            ``predicate(record) -> bool``.
+        timeout : float
+            Seconds to wait at most.
+        since : int
+            Only records with at least this index count.
+
+        Returns
+        -------
+        dict or None
+            The first matching record, or None on timeout.
+
+        """
+        deadline = time.monotonic() + timeout
+        while True:
+            with self._lock:
+                for record in self.records[since:]:
+                    if predicate(record):
+                        return record
+            if time.monotonic() >= deadline:
+                return None
+            time.sleep(0.05)
+
+    def close(self) -> None:
+        """Stop spinning and shut the context down."""
+        self._stop.set()
+        self._thread.join(5)
+        self._executor.shutdown()
+        self._node.destroy_node()
+        self._context.try_shutdown()
