@@ -1,0 +1,845 @@
+"""Compiled event-driven integrator of the Filippov rotor/stator system.
+
+One numba function, :func:`run`, holds the whole loop: DOP853 steps with scipy's error
+control, located events (contact, separation, reaching Σ, leaving Σs), the Filippov
+crossing-or-sliding decision, Utkin's equivalent flow on Σs, sampling from the 7th-order
+dense output and exact per-period statistics.  Nothing is allocated per step.
+
+State vector (``NY`` = 7 components), by mode:
+
+* FREE (R < R0): ``(X, Y, X', Y', θ, ∫R dτ, ∫V_rel dτ)``, Cartesian so that R = 0 is
+  regular;
+* SLIP_POS / SLIP_NEG / STICK: ``(R, R', φ, φ', θ, ∫R dτ, ∫V_rel dτ)``, the polar form of
+  MODEL.md (R ≥ R0 > 0 there).
+
+The two quadratures give exact period means of R and of V_rel (over the contact time).
+On Σs φ' is not integrated but set to −Ω Rd / R after every step, so H = Ω Rd + R φ' is
+zero to round-off and cannot drift.
+
+The DOP853 tableau, step-size control and dense output are those of
+``scipy.integrate.DOP853`` (same coefficients, same formulas), so that the plain-scipy
+reference in :mod:`rotor_monitor.core.reference` takes the same steps.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+from scipy.integrate._ivp import dop853_coefficients as _dop
+
+NY = 7
+# Parameter vector layout.
+P_BETA, P_ZETA, P_GAMMA, P_MU, P_R0, P_RD, P_OMEGA, P_FORCE = range(8)
+NP = 8
+
+MODE_FREE, MODE_SLIP_POS, MODE_SLIP_NEG, MODE_STICK = 0, 1, 2, 3
+EV_CONTACT, EV_SEPARATION, EV_CROSSING, EV_STICK, EV_SLIP = 0, 1, 2, 3, 4
+
+# Sample columns.
+S_TAU, S_X, S_Y, S_R, S_DR, S_PHI, S_DPHI, S_THETA, S_VREL, S_MODE = range(10)
+NS = 10
+# Event columns: time, kind, mode after, X, Y.
+NE = 5
+
+# Period-tracker state (persists across calls; see _tracker_* below).
+(T_HAS_REF, T_PSI_REF, T_T0, T_STICK, T_CONTACT, T_NCROSS, T_NSEP, T_NSTICK, T_NSLIP,
+ T_Q5, T_Q6, T_PHI0, T_RMIN, T_RMAX, T_PHI_CONT, T_PHI_RAW, T_LAST_T) = range(17)
+NT = 17
+# Period record columns.
+(PR_TEND, PR_T, PR_TAU_REL, PR_CONTACT, PR_NCROSS, PR_NSEP, PR_NSTICK, PR_NSLIP,
+ PR_RMEAN, PR_RMIN, PR_RMAX, PR_DPHI, PR_VREL) = range(13)
+NPR = 13
+
+# Counters / results.
+(C_STATUS, C_NSTEP, C_NREJ, C_NFEV, C_NEVENT, C_NPERIOD, C_NSAMPLE, C_NRECOVER,
+ C_H, C_T, C_MODE, C_ZENO) = range(12)
+NC = 12
+
+STATUS_OK, STATUS_EVENT_BUDGET, STATUS_ZENO, STATUS_STEP_TOO_SMALL, STATUS_DIVERGED, \
+    STATUS_PERIOD_BUFFER = range(6)
+
+SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
+ERROR_EXPONENT = -1.0 / 8.0
+
+A = np.ascontiguousarray(_dop.A, dtype=np.float64)
+B = np.ascontiguousarray(_dop.B, dtype=np.float64)
+C = np.ascontiguousarray(_dop.C, dtype=np.float64)
+E3 = np.ascontiguousarray(_dop.E3, dtype=np.float64)
+E5 = np.ascontiguousarray(_dop.E5, dtype=np.float64)
+D = np.ascontiguousarray(_dop.D, dtype=np.float64)
+N_STAGES = _dop.N_STAGES            # 12
+N_STAGES_EXT = _dop.N_STAGES_EXTENDED  # 16
+N_DENSE = _dop.INTERPOLATOR_POWER   # 7
+
+TWO_PI = 2.0 * math.pi
+_jit = nb.njit(cache=True, fastmath=False, nogil=True)
+
+
+@_jit
+def rhs(mode, y, p, out):
+    """Evaluate the vector field of ``mode`` at ``y`` into ``out``."""
+    beta, zeta, gamma, mu = p[P_BETA], p[P_ZETA], p[P_GAMMA], p[P_MU]
+    r0, rd, om, force = p[P_R0], p[P_RD], p[P_OMEGA], p[P_FORCE]
+    th = y[4]
+    if mode == MODE_FREE:
+        x, yy, u, v = y[0], y[1], y[2], y[3]
+        out[0] = u
+        out[1] = v
+        out[2] = force * math.cos(th) - 2.0 * zeta * u - beta * x - gamma * yy
+        out[3] = force * math.sin(th) - 2.0 * zeta * v - beta * yy + gamma * x
+        out[4] = om
+        out[5] = math.sqrt(x * x + yy * yy)
+        out[6] = 0.0
+        return
+    r, dr, phi = y[0], y[1], y[2]
+    if mode == MODE_STICK:
+        dphi = -om * rd / r
+    else:
+        dphi = y[3]
+    c = math.cos(th - phi)
+    s = math.sin(th - phi)
+    out[0] = dr
+    out[1] = force * c - 2.0 * zeta * dr - (beta + 1.0) * r + r * dphi * dphi + r0
+    out[2] = dphi
+    if mode == MODE_STICK:
+        # Utkin's equivalent flow Fs: keeps R φ' = −Ω Rd.
+        out[3] = -dr * dphi / r
+    else:
+        sgn = 1.0 if mode == MODE_SLIP_POS else -1.0
+        out[3] = (force * s / r - 2.0 * zeta * dphi - 2.0 * dr * dphi / r + gamma
+                  - sgn * mu * (1.0 - r0 / r))
+    out[4] = om
+    out[5] = r
+    out[6] = om * rd + r * dphi
+
+
+@_jit
+def lie(y, p):
+    """Return (L_F1 H, L_F2 H) at a polar contact state."""
+    r, dr, phi, dphi, th = y[0], y[1], y[2], y[3], y[4]
+    base = (p[P_FORCE] * math.sin(th - phi) - 2.0 * p[P_ZETA] * r * dphi - dr * dphi
+            + p[P_GAMMA] * r)
+    fric = p[P_MU] * (r - p[P_R0])
+    return base - fric, base + fric
+
+
+@_jit
+def n_events(mode):
+    """Number of terminal event functions of a mode."""
+    if mode == MODE_FREE:
+        return 1
+    if mode == MODE_STICK:
+        return 3
+    return 2
+
+
+@_jit
+def event_values(mode, y, p, g):
+    """Event functions of ``mode``: all are > 0 while the state agrees with the mode."""
+    r0 = p[P_R0]
+    if mode == MODE_FREE:
+        g[0] = r0 - math.sqrt(y[0] * y[0] + y[1] * y[1])
+        return
+    g[0] = y[0] - r0
+    if mode == MODE_STICK:
+        l1, l2 = lie(y, p)
+        g[1] = -l1
+        g[2] = l2
+        return
+    h = p[P_OMEGA] * p[P_RD] + y[0] * y[3]
+    g[1] = h if mode == MODE_SLIP_POS else -h
+
+
+@_jit
+def polar_of(y, out):
+    """Polar (R, R', φ, φ') of a Cartesian free-flight state; θ and quadratures copied."""
+    x, yy, u, v = y[0], y[1], y[2], y[3]
+    r = math.sqrt(x * x + yy * yy)
+    out[0] = r
+    if r > 0.0:
+        out[1] = (x * u + yy * v) / r
+        out[2] = math.atan2(yy, x)
+        out[3] = (x * v - yy * u) / (r * r)
+    else:
+        out[1] = math.sqrt(u * u + v * v)
+        out[2] = math.atan2(v, u)
+        out[3] = 0.0
+    out[4] = y[4]
+    out[5] = y[5]
+    out[6] = y[6]
+
+
+@_jit
+def cartesian_of(y, out):
+    """Cartesian (X, Y, X', Y') of a polar contact state; θ and quadratures copied."""
+    r, dr, phi, dphi = y[0], y[1], y[2], y[3]
+    c, s = math.cos(phi), math.sin(phi)
+    out[0] = r * c
+    out[1] = r * s
+    out[2] = dr * c - r * dphi * s
+    out[3] = dr * s + r * dphi * c
+    out[4] = y[4]
+    out[5] = y[5]
+    out[6] = y[6]
+
+
+@_jit
+def decide_on_sigma(y, p, came_from):
+    """Filippov decision at a state on Σ (H = 0): the mode to continue in and the event.
+
+    ``came_from`` is the slip mode the orbit arrived in, or STICK for a state placed on Σ
+    by an initial condition.  An orbit that arrived from S1 had H' = L_F1 H ≤ 0, so a
+    computed L_F1 H ≥ 0 there is round-off at a tangency and is taken as 0 (and alike for
+    S2); this keeps the decision from sending the orbit back where it came from, which
+    would repeat the same event forever.  Returns (mode, event kind or -1 for none).
+    """
+    l1, l2 = lie(y, p)
+    if came_from == MODE_SLIP_POS:
+        if l2 > 0.0:
+            return MODE_STICK, EV_STICK
+        return MODE_SLIP_NEG, EV_CROSSING
+    if came_from == MODE_SLIP_NEG:
+        if l1 < 0.0:
+            return MODE_STICK, EV_STICK
+        return MODE_SLIP_POS, EV_CROSSING
+    if l1 < 0.0 < l2:
+        return MODE_STICK, EV_STICK
+    if l2 <= 0.0 and l1 < 0.0:
+        return MODE_SLIP_NEG, -1
+    return MODE_SLIP_POS, -1
+
+
+@_jit
+def mode_for_contact_state(y, p):
+    """Slip/stick mode of a polar contact state from the sign of H (Σ: Filippov rule)."""
+    h = p[P_OMEGA] * p[P_RD] + y[0] * y[3]
+    if h > 0.0:
+        return MODE_SLIP_POS
+    if h < 0.0:
+        return MODE_SLIP_NEG
+    m, _ = decide_on_sigma(y, p, MODE_STICK)
+    return m
+
+
+@_jit
+def _rk_step(mode, y, f, h, p, K, ytmp, y_new, f_new):
+    """One DOP853 step (scipy's rk_step): fills K[0..12], y_new and f_new."""
+    n = y.shape[0]
+    for i in range(n):
+        K[0, i] = f[i]
+    for s in range(1, N_STAGES):
+        for i in range(n):
+            acc = 0.0
+            for j in range(s):
+                acc += K[j, i] * A[s, j]
+            ytmp[i] = y[i] + acc * h
+        rhs(mode, ytmp, p, K[s])
+    for i in range(n):
+        acc = 0.0
+        for j in range(N_STAGES):
+            acc += K[j, i] * B[j]
+        y_new[i] = y[i] + h * acc
+    rhs(mode, y_new, p, f_new)
+    for i in range(n):
+        K[N_STAGES, i] = f_new[i]
+
+
+@_jit
+def _error_norm(K, h, y, y_new, rtol, atol):
+    n = y.shape[0]
+    e5 = 0.0
+    e3 = 0.0
+    for i in range(n):
+        sc = atol + max(abs(y[i]), abs(y_new[i])) * rtol
+        a5 = 0.0
+        a3 = 0.0
+        for j in range(N_STAGES + 1):
+            a5 += K[j, i] * E5[j]
+            a3 += K[j, i] * E3[j]
+        a5 /= sc
+        a3 /= sc
+        e5 += a5 * a5
+        e3 += a3 * a3
+    if e5 == 0.0 and e3 == 0.0:
+        return 0.0
+    return abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * n)
+
+
+@_jit
+def _dense_prepare(mode, t_old, y_old, h, y_new, f_new, p, K, ytmp, F):
+    """Extra stages and interpolation coefficients of DOP853's dense output."""
+    n = y_old.shape[0]
+    for s in range(N_STAGES + 1, N_STAGES_EXT):
+        for i in range(n):
+            acc = 0.0
+            for j in range(s):
+                acc += K[j, i] * A[s, j]
+            ytmp[i] = y_old[i] + acc * h
+        rhs(mode, ytmp, p, K[s])
+    for i in range(n):
+        dy = y_new[i] - y_old[i]
+        F[0, i] = dy
+        F[1, i] = h * K[0, i] - dy
+        F[2, i] = 2.0 * dy - h * (f_new[i] + K[0, i])
+        for k in range(N_DENSE - 3):
+            acc = 0.0
+            for j in range(N_STAGES_EXT):
+                acc += D[k, j] * K[j, i]
+            F[3 + k, i] = h * acc
+
+
+@_jit
+def _dense_eval(t, t_old, h, y_old, F, out):
+    x = (t - t_old) / h
+    n = y_old.shape[0]
+    for i in range(n):
+        acc = 0.0
+        for k in range(N_DENSE):
+            acc += F[N_DENSE - 1 - k, i]
+            if k % 2 == 0:
+                acc *= x
+            else:
+                acc *= 1.0 - x
+        out[i] = acc + y_old[i]
+
+
+@_jit
+def _g_at(idx, mode, t, t_old, h, y_old, F, p, ytmp, g):
+    _dense_eval(t, t_old, h, y_old, F, ytmp)
+    if mode == MODE_STICK:
+        ytmp[3] = -p[P_OMEGA] * p[P_RD] / ytmp[0]
+    event_values(mode, ytmp, p, g)
+    return g[idx]
+
+
+@_jit
+def _find_root(idx, mode, lo, hi, flo, fhi, t_old, h, y_old, F, p, ytmp, g):
+    """Root of event function ``idx`` on the dense output in [lo, hi] (flo > 0 ≥ fhi).
+
+    Illinois (modified regula falsi): bracketed, superlinear.  Returns the bracket end
+    where the event function has already switched (g ≤ 0), so that the state handed to
+    the transition is on or a round-off past the switching surface.
+    """
+    side = 0
+    for _ in range(200):
+        if fhi == 0.0:
+            break
+        t = (lo * fhi - hi * flo) / (fhi - flo)
+        if not (lo < t < hi):
+            t = 0.5 * (lo + hi)
+        ft = _g_at(idx, mode, t, t_old, h, y_old, F, p, ytmp, g)
+        if ft <= 0.0:
+            hi, fhi = t, ft
+            if side == -1:
+                flo *= 0.5
+            side = -1
+        else:
+            lo, flo = t, ft
+            if side == 1:
+                fhi *= 0.5
+            side = 1
+        if hi - lo <= 4.0 * 2.220446049250313e-16 * abs(hi) + 1e-300:
+            break
+    return hi
+
+
+@_jit
+def _wrap_pi(a):
+    return a - TWO_PI * math.floor((a + math.pi) / TWO_PI)
+
+
+@_jit
+def _phi_raw(mode, y):
+    if mode == MODE_FREE:
+        return math.atan2(y[1], y[0])
+    return y[2]
+
+
+@_jit
+def _radius(mode, y):
+    if mode == MODE_FREE:
+        return math.sqrt(y[0] * y[0] + y[1] * y[1])
+    return y[0]
+
+
+@_jit
+def _dradius(mode, y):
+    if mode == MODE_FREE:
+        r = math.sqrt(y[0] * y[0] + y[1] * y[1])
+        if r == 0.0:
+            return 0.0
+        return (y[0] * y[2] + y[1] * y[3]) / r
+    return y[1]
+
+
+@_jit
+def _write_sample(mode, t, y, p, out):
+    out[S_TAU] = t
+    if mode == MODE_FREE:
+        x, yy, u, v = y[0], y[1], y[2], y[3]
+        r = math.sqrt(x * x + yy * yy)
+        out[S_X] = x
+        out[S_Y] = yy
+        out[S_R] = r
+        if r > 0.0:
+            out[S_DR] = (x * u + yy * v) / r
+            out[S_DPHI] = (x * v - yy * u) / (r * r)
+        else:
+            out[S_DR] = 0.0
+            out[S_DPHI] = 0.0
+        out[S_PHI] = math.atan2(yy, x)
+        out[S_VREL] = p[P_OMEGA] * p[P_RD] + r * out[S_DPHI]
+    else:
+        r, phi = y[0], y[2]
+        dphi = -p[P_OMEGA] * p[P_RD] / r if mode == MODE_STICK else y[3]
+        out[S_X] = r * math.cos(phi)
+        out[S_Y] = r * math.sin(phi)
+        out[S_R] = r
+        out[S_DR] = y[1]
+        out[S_PHI] = _wrap_pi(phi)
+        out[S_DPHI] = dphi
+        out[S_VREL] = 0.0 if mode == MODE_STICK else p[P_OMEGA] * p[P_RD] + r * dphi
+    th = y[4]
+    out[S_THETA] = th - TWO_PI * math.floor(th / TWO_PI)
+    out[S_MODE] = mode
+
+
+@_jit
+def _tracker_start(tr, t, mode, y):
+    """Start a new relative-angle period at time t (state y)."""
+    tr[T_HAS_REF] = 1.0
+    tr[T_PSI_REF] = y[4] - tr[T_PHI_CONT]
+    tr[T_T0] = t
+    tr[T_STICK] = 0.0
+    tr[T_CONTACT] = 0.0
+    tr[T_NCROSS] = 0.0
+    tr[T_NSEP] = 0.0
+    tr[T_NSTICK] = 0.0
+    tr[T_NSLIP] = 0.0
+    tr[T_Q5] = y[5]
+    tr[T_Q6] = y[6]
+    tr[T_PHI0] = tr[T_PHI_CONT]
+    r = _radius(mode, y)
+    tr[T_RMIN] = r
+    tr[T_RMAX] = r
+
+
+@_jit
+def _tracker_time(tr, mode, dt):
+    if mode == MODE_STICK:
+        tr[T_STICK] += dt
+    if mode != MODE_FREE:
+        tr[T_CONTACT] += dt
+
+
+@_jit
+def _tracker_radius(tr, r):
+    if r < tr[T_RMIN]:
+        tr[T_RMIN] = r
+    if r > tr[T_RMAX]:
+        tr[T_RMAX] = r
+
+
+@_jit
+def _psi_at(tr, mode, y):
+    """Relative angle ψ = θ − φ with φ continued from the tracker's last raw angle."""
+    return y[4] - (tr[T_PHI_CONT] + _wrap_pi(_phi_raw(mode, y) - tr[T_PHI_RAW]))
+
+
+@_jit
+def _close_period(tr, tp, mode, y, periods, counters):
+    npd = int(counters[C_NPERIOD])
+    if npd >= periods.shape[0]:
+        counters[C_STATUS] = STATUS_PERIOD_BUFFER
+        return
+    period = tp - tr[T_T0]
+    phi_now = tr[T_PHI_CONT] + _wrap_pi(_phi_raw(mode, y) - tr[T_PHI_RAW])
+    rec = periods[npd]
+    rec[PR_TEND] = tp
+    rec[PR_T] = period
+    rec[PR_TAU_REL] = tr[T_STICK] / period
+    rec[PR_CONTACT] = tr[T_CONTACT] / period
+    rec[PR_NCROSS] = tr[T_NCROSS]
+    rec[PR_NSEP] = tr[T_NSEP]
+    rec[PR_NSTICK] = tr[T_NSTICK]
+    rec[PR_NSLIP] = tr[T_NSLIP]
+    rec[PR_RMEAN] = (y[5] - tr[T_Q5]) / period
+    rec[PR_RMIN] = tr[T_RMIN]
+    rec[PR_RMAX] = tr[T_RMAX]
+    rec[PR_DPHI] = (phi_now - tr[T_PHI0]) / period
+    rec[PR_VREL] = ((y[6] - tr[T_Q6]) / tr[T_CONTACT]) if tr[T_CONTACT] > 0 else 0.0
+    counters[C_NPERIOD] = npd + 1
+
+
+@_jit
+def _extremum(mode, ta, tb, ya, yb, t_old, h, y_old, F, tr, ytmp):
+    """Track min/max of R over [ta, tb]: end values and an interior root of R'."""
+    _tracker_radius(tr, _radius(mode, yb))
+    dra = _dradius(mode, ya)
+    drb = _dradius(mode, yb)
+    if not ((dra > 0.0 and drb < 0.0) or (dra < 0.0 and drb > 0.0)):
+        return
+    lo, hi, flo = ta, tb, dra
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        _dense_eval(mid, t_old, h, y_old, F, ytmp)
+        fm = _dradius(mode, ytmp)
+        if (fm > 0.0) == (flo > 0.0):
+            lo, flo = mid, fm
+        else:
+            hi = mid
+        if hi - lo <= 4e-16 * abs(hi) + 1e-300:
+            break
+    _dense_eval(0.5 * (lo + hi), t_old, h, y_old, F, ytmp)
+    _tracker_radius(tr, _radius(mode, ytmp))
+
+
+@_jit
+def _needs_dense(mode, ya, yb, tr):
+    """Whether [ya, yb] holds an extremum of R or a period boundary (needs dense output)."""
+    dra = _dradius(mode, ya)
+    drb = _dradius(mode, yb)
+    if (dra > 0.0 and drb < 0.0) or (dra < 0.0 and drb > 0.0):
+        return True
+    return abs(_psi_at(tr, mode, yb) - tr[T_PSI_REF]) >= TWO_PI
+
+
+@_jit
+def _process_interval(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, ytmp2, periods,
+                      counters):
+    """Account for [ta, tb] of the current step: time in mode, R extrema, period ends.
+
+    ``ya``/``yb`` are the states at ta/tb; the dense output (t_old, h, y_old, F) is only
+    read when the interval holds an extremum of R or a relative-angle period boundary.
+    """
+    t_lo = ta
+    for i in range(NY):
+        ytmp2[i] = ya[i]
+    while True:
+        dpsi_b = _psi_at(tr, mode, yb) - tr[T_PSI_REF]
+        if abs(dpsi_b) < TWO_PI:
+            _extremum(mode, t_lo, tb, ytmp2, yb, t_old, h, y_old, F, tr, ytmp)
+            _tracker_time(tr, mode, tb - t_lo)
+            break
+        sign = 1.0 if dpsi_b > 0 else -1.0
+        target = tr[T_PSI_REF] + sign * TWO_PI
+        lo, hi = t_lo, tb
+        for _ in range(80):
+            mid = 0.5 * (lo + hi)
+            _dense_eval(mid, t_old, h, y_old, F, ytmp)
+            if sign * (_psi_at(tr, mode, ytmp) - target) < 0.0:
+                lo = mid
+            else:
+                hi = mid
+            if hi - lo <= 4e-16 * abs(hi) + 1e-300:
+                break
+        tp = hi
+        _dense_eval(tp, t_old, h, y_old, F, ytmp)
+        if mode == MODE_STICK:
+            ytmp[3] = -p[P_OMEGA] * p[P_RD] / ytmp[0]
+        _extremum(mode, t_lo, tp, ytmp2, ytmp, t_old, h, y_old, F, tr, ytmp2)
+        _tracker_time(tr, mode, tp - t_lo)
+        _close_period(tr, tp, mode, ytmp, periods, counters)
+        if counters[C_STATUS] != STATUS_OK:
+            return
+        # The new period starts at tp; ψ_ref moves by exactly 2π so nothing drifts.
+        tr[T_PHI_CONT] = tr[T_PHI_CONT] + _wrap_pi(_phi_raw(mode, ytmp) - tr[T_PHI_RAW])
+        tr[T_PHI_RAW] = _phi_raw(mode, ytmp)
+        _tracker_start(tr, tp, mode, ytmp)
+        tr[T_PSI_REF] = target
+        for i in range(NY):
+            ytmp2[i] = ytmp[i]
+        t_lo = tp
+    tr[T_PHI_CONT] = tr[T_PHI_CONT] + _wrap_pi(_phi_raw(mode, yb) - tr[T_PHI_RAW])
+    tr[T_PHI_RAW] = _phi_raw(mode, yb)
+
+
+@_jit
+def _record_event(events, counters, t, kind, mode_after, y_cart_x, y_cart_y, max_events):
+    k = int(counters[C_NEVENT])
+    if k >= max_events:
+        counters[C_STATUS] = STATUS_EVENT_BUDGET
+        return False
+    events[k, 0] = t
+    events[k, 1] = kind
+    events[k, 2] = mode_after
+    events[k, 3] = y_cart_x
+    events[k, 4] = y_cart_y
+    counters[C_NEVENT] = k + 1
+    return True
+
+
+@_jit
+def _transition(mode, idx, y, p, ynew):
+    """Apply the switching rule for event ``idx`` of ``mode`` at state ``y``.
+
+    Writes the state in the new mode's coordinates to ``ynew`` and returns
+    (new mode, event kind or -1).
+    """
+    r0 = p[P_R0]
+    om_rd = p[P_OMEGA] * p[P_RD]
+    for i in range(NY):
+        ynew[i] = y[i]
+    if mode == MODE_FREE:
+        # Contact: R reaches R0.  Polar coordinates, R set exactly to R0.
+        polar_of(y, ynew)
+        ynew[0] = r0
+        m = mode_for_contact_state(ynew, p)
+        if m == MODE_STICK:
+            ynew[3] = -om_rd / r0
+        return m, EV_CONTACT
+    if idx == 0:
+        # Separation: back to Cartesian on the circle R = R0.
+        yp = ynew
+        yp[0] = r0
+        if mode == MODE_STICK:
+            yp[3] = -om_rd / r0
+        tmp0, tmp1, tmp2, tmp3 = yp[0], yp[1], yp[2], yp[3]
+        c, s = math.cos(tmp2), math.sin(tmp2)
+        ynew[0] = tmp0 * c
+        ynew[1] = tmp0 * s
+        ynew[2] = tmp1 * c - tmp0 * tmp3 * s
+        ynew[3] = tmp1 * s + tmp0 * tmp3 * c
+        return MODE_FREE, EV_SEPARATION
+    if mode == MODE_STICK:
+        if idx == 1:
+            return MODE_SLIP_POS, EV_SLIP  # L_F1 H reached 0: leaves into S1
+        return MODE_SLIP_NEG, EV_SLIP      # L_F2 H reached 0: leaves into S2
+    # A slip mode reached Σ: project onto H = 0 and apply the Filippov rule.
+    ynew[3] = -om_rd / y[0]
+    m, ev = decide_on_sigma(ynew, p, mode)
+    return m, ev
+
+
+@_jit
+def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs, max_step,
+        max_events, samples, events, periods, tr, counters, work):
+    """Integrate from (t, y, mode) to t_end.
+
+    Parameters
+    ----------
+    mode : int
+        Mode at ``t``.
+    y : float64[NY]
+        State at ``t`` in the mode's coordinates; updated in place to the state at t_end.
+    t, t_end : float
+        Start and end time.
+    t_sample0, dt_sample, n_samples : float, float, int
+        Samples are written at t_sample0 + k dt_sample, k = 0 .. n_samples − 1, into
+        ``samples`` (n_samples × NS).
+    p : float64[NP]
+        Parameters.
+    rtol, atol, h_abs, max_step : float
+        Tolerances, initial step and maximum step.
+    max_events : int
+        Event budget of this call (size of ``events``).
+    samples, events, periods, tr, counters, work : arrays
+        Outputs and persistent tracker state; ``work`` is scratch of shape (32, NY).
+
+    Returns
+    -------
+    int
+        The mode at the end; counters hold status, step counts and the next step size.
+    """
+    K = work[0:N_STAGES_EXT]
+    F = work[N_STAGES_EXT:N_STAGES_EXT + N_DENSE]
+    base = N_STAGES_EXT + N_DENSE
+    f = work[base]
+    y_new = work[base + 1]
+    f_new = work[base + 2]
+    ytmp = work[base + 3]
+    ytmp2 = work[base + 4]
+    g_old = work[base + 5]
+    g_new = work[base + 6]
+    gtmp = work[base + 7]
+    ystop = work[base + 8]
+
+    counters[C_STATUS] = STATUS_OK
+    k_sample = 0
+    # A sample exactly at the start time is the current state.
+    while k_sample < n_samples and t_sample0 + k_sample * dt_sample <= t:
+        _write_sample(mode, t, y, p, samples[k_sample])
+        k_sample += 1
+    if tr[T_HAS_REF] == 0.0:
+        tr[T_PHI_RAW] = _phi_raw(mode, y)
+        tr[T_PHI_CONT] = tr[T_PHI_RAW]
+        _tracker_start(tr, t, mode, y)
+
+    rhs(mode, y, p, f)
+    counters[C_NFEV] += 1
+    seg_start = t
+    zeno = 0
+    while t < t_end:
+        # Keep angles and quadratures bounded for precision: θ and φ enter only through
+        # sin/cos, the quadratures only through differences (the tracker shifts alike).
+        if abs(y[4]) > 1e3:
+            shift = TWO_PI * math.floor(y[4] / TWO_PI)
+            y[4] -= shift
+            tr[T_PSI_REF] -= shift
+        if mode != MODE_FREE and abs(y[2]) > 1e3:
+            y[2] -= TWO_PI * math.floor(y[2] / TWO_PI)
+        if abs(y[5]) > 1e6:
+            tr[T_Q5] -= y[5]
+            y[5] = 0.0
+        if abs(y[6]) > 1e6:
+            tr[T_Q6] -= y[6]
+            y[6] = 0.0
+        ne = n_events(mode)
+        event_values(mode, y, p, g_old)
+        h_abs = min(h_abs, max_step)
+        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        if h_abs < min_step:
+            h_abs = min_step
+        accepted = False
+        rejected = False
+        h = 0.0
+        t_new = t
+        while not accepted:
+            if h_abs < min_step:
+                counters[C_STATUS] = STATUS_STEP_TOO_SMALL
+                counters[C_T] = t
+                counters[C_MODE] = mode
+                return mode
+            h = h_abs
+            t_new = t + h
+            if t_new > t_end:
+                t_new = t_end
+            h = t_new - t
+            h_abs = abs(h)
+            _rk_step(mode, y, f, h, p, K, ytmp, y_new, f_new)
+            counters[C_NFEV] += N_STAGES
+            err = _error_norm(K, h, y, y_new, rtol, atol)
+            if err < 1.0:
+                if err == 0.0:
+                    factor = MAX_FACTOR
+                else:
+                    factor = min(MAX_FACTOR, SAFETY * err ** ERROR_EXPONENT)
+                if rejected:
+                    factor = min(1.0, factor)
+                h_next = h_abs * factor
+                accepted = True
+            else:
+                h_abs *= max(MIN_FACTOR, SAFETY * err ** ERROR_EXPONENT)
+                rejected = True
+                counters[C_NREJ] += 1
+        counters[C_NSTEP] += 1
+        if mode == MODE_STICK:
+            y_new[3] = -p[P_OMEGA] * p[P_RD] / y_new[0]
+        if not (math.isfinite(y_new[0]) and math.isfinite(y_new[1])
+                and abs(y_new[0]) < 1e9 and abs(y_new[1]) < 1e9):
+            counters[C_STATUS] = STATUS_DIVERGED
+            counters[C_T] = t
+            counters[C_MODE] = mode
+            return mode
+        event_values(mode, y_new, p, g_new)
+        # Every step end must agree with the mode; the earliest violated event cuts it.
+        first = -1
+        t_ev = t_new
+        dense_ready = False
+        for i in range(ne):
+            if g_new[i] <= 0.0:
+                if not dense_ready:
+                    _dense_prepare(mode, t, y, h, y_new, f_new, p, K, ytmp, F)
+                    counters[C_NFEV] += N_STAGES_EXT - N_STAGES - 1
+                    dense_ready = True
+                if g_old[i] > 0.0:
+                    tr_i = _find_root(i, mode, t, t_new, g_old[i], g_new[i], t, h, y, F, p,
+                                      ytmp, gtmp)
+                else:
+                    # The segment started on (or a round-off past) this surface and the
+                    # step ends on the wrong side: a switching the step would have missed.
+                    # Switch at the start of the step.
+                    tr_i = t
+                    counters[C_NRECOVER] += 1
+                if first < 0 or tr_i < t_ev:
+                    t_ev = tr_i
+                    first = i
+        # State at the end of the accepted part of the step.
+        if first < 0:
+            t_stop = t_new
+            for i in range(NY):
+                ystop[i] = y_new[i]
+        else:
+            t_stop = t_ev
+            if t_ev == t:
+                for i in range(NY):
+                    ystop[i] = y[i]
+            else:
+                _dense_eval(t_ev, t, h, y, F, ystop)
+                if mode == MODE_STICK:
+                    ystop[3] = -p[P_OMEGA] * p[P_RD] / ystop[0]
+        if not dense_ready and (
+                (k_sample < n_samples and t_sample0 + k_sample * dt_sample <= t_stop)
+                or _needs_dense(mode, y, ystop, tr)):
+            _dense_prepare(mode, t, y, h, y_new, f_new, p, K, ytmp, F)
+            counters[C_NFEV] += N_STAGES_EXT - N_STAGES - 1
+            dense_ready = True
+        while k_sample < n_samples:
+            ts = t_sample0 + k_sample * dt_sample
+            if ts > t_stop:
+                break
+            if ts == t_stop:
+                _write_sample(mode, ts, ystop, p, samples[k_sample])
+            else:
+                _dense_eval(ts, t, h, y, F, ytmp2)
+                if mode == MODE_STICK:
+                    ytmp2[3] = -p[P_OMEGA] * p[P_RD] / ytmp2[0]
+                _write_sample(mode, ts, ytmp2, p, samples[k_sample])
+            k_sample += 1
+        if t_stop > t:
+            _process_interval(mode, t, t_stop, y, ystop, t, h, y, F, p, tr, ytmp, ytmp2,
+                              periods, counters)
+            if counters[C_STATUS] != STATUS_OK:
+                counters[C_T] = t
+                counters[C_MODE] = mode
+                return mode
+        if first < 0:
+            for i in range(NY):
+                y[i] = y_new[i]
+                f[i] = f_new[i]
+            t = t_new
+            h_abs = h_next
+            continue
+        # An event: switch at t_ev and restart the segment from the new mode's state.
+        new_mode, kind = _transition(mode, first, ystop, p, y)
+        if t_ev - seg_start <= 1e-12 * max(1.0, abs(t_ev)):
+            zeno += 1
+            if zeno > 16:
+                counters[C_STATUS] = STATUS_ZENO
+                counters[C_T] = t_ev
+                counters[C_MODE] = mode
+                return mode
+        else:
+            zeno = 0
+        if kind >= 0:
+            if new_mode == MODE_FREE:
+                ex, ey = y[0], y[1]
+            else:
+                ex, ey = y[0] * math.cos(y[2]), y[0] * math.sin(y[2])
+            if not _record_event(events, counters, t_ev, kind, new_mode, ex, ey,
+                                 max_events):
+                counters[C_T] = t_ev
+                counters[C_MODE] = new_mode
+                return new_mode
+            if kind == EV_CROSSING:
+                tr[T_NCROSS] += 1.0
+            elif kind == EV_SEPARATION:
+                tr[T_NSEP] += 1.0
+            elif kind == EV_STICK:
+                tr[T_NSTICK] += 1.0
+            elif kind == EV_SLIP:
+                tr[T_NSLIP] += 1.0
+        mode = new_mode
+        t = t_ev
+        seg_start = t
+        rhs(mode, y, p, f)
+        counters[C_NFEV] += 1
+        h_abs = max(min(h_next, h_abs), 1e-6)
+    counters[C_H] = h_abs
+    counters[C_T] = t
+    counters[C_MODE] = mode
+    counters[C_NSAMPLE] = k_sample
+    counters[C_ZENO] = zeno
+    return mode

@@ -1,0 +1,465 @@
+"""Exact (event-driven Filippov) simulation of the rotor/stator system.
+
+:class:`Simulator` is a stateful integrator that advances in blocks of samples and can
+change parameters between blocks (as the ``sim`` node does); :func:`simulate` is the
+one-shot form.  The numerics live in :mod:`rotor_monitor.core.engine`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+from typing import Optional, Union
+
+import numpy as np
+
+from rotor_monitor.core import engine as eng
+from rotor_monitor.core.analytic import rolling_radius
+from rotor_monitor.core.modes import Mode
+from rotor_monitor.core.params import RotorParams
+
+_STATUS_TEXT = {
+    eng.STATUS_EVENT_BUDGET: 'the event budget was exhausted (chattering or Zeno behaviour: '
+                             'more switchings than max_events allows)',
+    eng.STATUS_ZENO: 'more than 16 consecutive switchings at the same instant (Zeno point)',
+    eng.STATUS_STEP_TOO_SMALL: 'the step size fell below the round-off limit',
+    eng.STATUS_DIVERGED: 'the orbit diverged (non-finite or |R| > 1e9)',
+    eng.STATUS_PERIOD_BUFFER: 'too many relative-angle periods in one call',
+}
+
+
+class FilippovError(RuntimeError):
+    """The integration could not be continued (Zeno point, event budget, divergence)."""
+
+
+@dataclass
+class Events:
+    """Located switching events: time τ, kind (EventKind), mode after, and X, Y there."""
+
+    tau: np.ndarray
+    kind: np.ndarray
+    mode: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.tau)
+
+    @classmethod
+    def empty(cls) -> 'Events':
+        """Return an empty event list."""
+        z = np.zeros(0)
+        return cls(z, z.astype(np.int8), z.astype(np.int8), z, z)
+
+    @classmethod
+    def concatenate(cls, parts) -> 'Events':
+        """Join event lists in time order."""
+        parts = [p for p in parts if len(p)]
+        if not parts:
+            return cls.empty()
+        return cls(*(np.concatenate([getattr(p, f) for p in parts])
+                     for f in ('tau', 'kind', 'mode', 'x', 'y')))
+
+
+@dataclass
+class Periods:
+    """Exact statistics of each completed relative-angle period (ψ = θ − φ advances 2π).
+
+    Attributes
+    ----------
+    tau_end, period : numpy.ndarray
+        End time and length T of each period.
+    tau_rel : numpy.ndarray
+        Time on Σs (pure rolling) divided by T.
+    contact_fraction : numpy.ndarray
+        Time with R ≥ R0 divided by T.
+    crossings, separations, sticks, slips : numpy.ndarray
+        Event counts inside the period.
+    r_mean, r_min, r_max : numpy.ndarray
+        Mean (exact quadrature), minimum and maximum of R.
+    whirl_speed : numpy.ndarray
+        Mean φ' (negative: backward whirl).
+    vrel_mean : numpy.ndarray
+        Mean V_rel over the contact time (0 without contact).
+    """
+
+    tau_end: np.ndarray
+    period: np.ndarray
+    tau_rel: np.ndarray
+    contact_fraction: np.ndarray
+    crossings: np.ndarray
+    separations: np.ndarray
+    sticks: np.ndarray
+    slips: np.ndarray
+    r_mean: np.ndarray
+    r_min: np.ndarray
+    r_max: np.ndarray
+    whirl_speed: np.ndarray
+    vrel_mean: np.ndarray
+
+    _FIELDS = ('tau_end', 'period', 'tau_rel', 'contact_fraction', 'crossings',
+               'separations', 'sticks', 'slips', 'r_mean', 'r_min', 'r_max', 'whirl_speed',
+               'vrel_mean')
+
+    def __len__(self) -> int:
+        return len(self.tau_end)
+
+    @classmethod
+    def from_records(cls, rec: np.ndarray) -> 'Periods':
+        """Build from the engine's period records (n × 13)."""
+        return cls(*(rec[:, i].copy() for i in range(len(cls._FIELDS))))
+
+    @classmethod
+    def concatenate(cls, parts) -> 'Periods':
+        """Join period lists in time order."""
+        parts = list(parts)
+        if not parts:
+            return cls.from_records(np.zeros((0, eng.NPR)))
+        return cls(*(np.concatenate([getattr(p, f) for p in parts]) for f in cls._FIELDS))
+
+
+@dataclass
+class Trajectory:
+    """Samples of the state at a fixed rate plus the located events.
+
+    All sample arrays have one entry per sample: time ``tau``, Cartesian ``x``, ``y``
+    (X = R cos φ, Y = R sin φ, stator frame), ``r``, ``dr`` (R'), ``phi`` (wrapped to
+    (−π, π]), ``dphi`` (φ'), ``theta`` (rotor angle Ωτ, wrapped to [0, 2π)), ``vrel``
+    (V_rel = Ω Rd + φ' R, exactly 0 on Σs) and ``mode`` (Mode values, int8).
+    """
+
+    tau: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    r: np.ndarray
+    dr: np.ndarray
+    phi: np.ndarray
+    dphi: np.ndarray
+    theta: np.ndarray
+    vrel: np.ndarray
+    mode: np.ndarray
+    events: Events = field(default_factory=Events.empty)
+    periods: Optional[Periods] = None
+
+    def __len__(self) -> int:
+        return len(self.tau)
+
+    @classmethod
+    def from_samples(cls, s: np.ndarray, events: Events, periods: Periods) -> 'Trajectory':
+        """Build from the engine's sample matrix (n × 10)."""
+        return cls(tau=s[:, eng.S_TAU].copy(), x=s[:, eng.S_X].copy(), y=s[:, eng.S_Y].copy(),
+                   r=s[:, eng.S_R].copy(), dr=s[:, eng.S_DR].copy(),
+                   phi=s[:, eng.S_PHI].copy(), dphi=s[:, eng.S_DPHI].copy(),
+                   theta=s[:, eng.S_THETA].copy(), vrel=s[:, eng.S_VREL].copy(),
+                   mode=s[:, eng.S_MODE].astype(np.int8), events=events, periods=periods)
+
+    @classmethod
+    def concatenate(cls, parts) -> 'Trajectory':
+        """Join consecutive trajectories."""
+        parts = list(parts)
+        names = ('tau', 'x', 'y', 'r', 'dr', 'phi', 'dphi', 'theta', 'vrel', 'mode')
+        arrays = {n: np.concatenate([getattr(p, n) for p in parts]) for n in names}
+        return cls(**arrays, events=Events.concatenate(p.events for p in parts),
+                   periods=Periods.concatenate(p.periods for p in parts
+                                               if p.periods is not None))
+
+
+@dataclass(frozen=True)
+class State:
+    """A state of the piecewise-smooth system in its mode's coordinates.
+
+    ``y`` is (X, Y, X', Y', θ) in FREE mode and (R, R', φ, φ', θ) in the contact modes.
+    """
+
+    mode: Mode
+    y: tuple
+
+    def polar(self) -> tuple:
+        """(R, R', φ, φ', θ) whatever the mode."""
+        y = np.zeros(eng.NY)
+        y[:5] = self.y
+        if self.mode == Mode.FREE:
+            out = np.zeros(eng.NY)
+            eng.polar_of(y, out)
+            return tuple(out[:5])
+        return tuple(y[:5])
+
+    def cartesian(self) -> tuple:
+        """(X, Y, X', Y', θ) whatever the mode."""
+        y = np.zeros(eng.NY)
+        y[:5] = self.y
+        if self.mode == Mode.FREE:
+            return tuple(y[:5])
+        out = np.zeros(eng.NY)
+        eng.cartesian_of(y, out)
+        return tuple(out[:5])
+
+
+def param_vector(p: RotorParams) -> np.ndarray:
+    """The engine's parameter vector of a RotorParams."""
+    v = np.zeros(eng.NP)
+    v[eng.P_BETA], v[eng.P_ZETA], v[eng.P_GAMMA], v[eng.P_MU] = p.beta, p.zeta, p.gamma, p.mu
+    v[eng.P_R0], v[eng.P_RD], v[eng.P_OMEGA], v[eng.P_FORCE] = p.r0, p.rd, p.omega, p.forcing
+    return v
+
+
+def classify_state(polar: tuple, p: RotorParams) -> Mode:
+    """The mode a physical state (R, R', φ, φ', θ) belongs to under parameters p.
+
+    R < R0 is free flight; in contact the sign of H = Ω Rd + R φ' picks S1 or S2, and a
+    state on Σ is placed by Filippov's rule (sliding where L_F1 H < 0 < L_F2 H).
+    """
+    r = polar[0]
+    if r < p.r0:
+        return Mode.FREE
+    y = np.zeros(eng.NY)
+    y[:5] = polar
+    return Mode(eng.mode_for_contact_state(y, param_vector(p)))
+
+
+def state_from_polar(polar: tuple, p: RotorParams) -> State:
+    """Build the State of a physical polar state, in the coordinates of its mode."""
+    mode = classify_state(polar, p)
+    y = np.zeros(eng.NY)
+    y[:5] = polar
+    if mode == Mode.FREE:
+        out = np.zeros(eng.NY)
+        eng.cartesian_of(y, out)
+        return State(mode, tuple(out[:5]))
+    if mode == Mode.STICK:
+        y[3] = -p.omega * p.rd / y[0]
+    return State(mode, tuple(y[:5]))
+
+
+StartSpec = Union[str, State]
+
+
+def initial_state(p: RotorParams, start: StartSpec = 'backward') -> State:
+    """Initial state of a run.
+
+    Parameters
+    ----------
+    p : RotorParams
+        Parameters.
+    start : {'backward', 'forward'} or State
+        ``'backward'`` (default): on Σ at the analytic pure-rolling radius, R' = 0,
+        φ' = −Ω Rd / R, φ = θ = 0 — placed on Σs where friction can hold it, else in the
+        slip region Filippov's rule gives; if the rolling radius is inside the clearance
+        (very low Ω) the start is at 1.001 R0.  ``'forward'``: a small synchronous forward
+        orbit in free flight, R = 0.1 R0, φ' = Ω.  A State is used as given.
+
+    Returns
+    -------
+    State
+        The initial state.
+    """
+    if isinstance(start, State):
+        return start
+    if start == 'backward':
+        r = max(float(rolling_radius(p.omega, p.beta, p.r0, p.rd)), 1.001 * p.r0)
+        dphi = -p.omega * p.rd / r
+        return state_from_polar((r, 0.0, 0.0, dphi, 0.0), p)
+    if start == 'forward':
+        a = 0.1 * p.r0
+        return State(Mode.FREE, (a, 0.0, 0.0, a * p.omega, 0.0))
+    raise ValueError(f"start must be 'backward', 'forward' or a State, got {start!r}")
+
+
+class Simulator:
+    """Stateful exact integrator of the Filippov rotor/stator system.
+
+    Parameters
+    ----------
+    params : RotorParams
+        Model parameters.
+    start : {'backward', 'forward'} or State
+        Initial state, see :func:`initial_state`.
+    rtol, atol : float
+        Tolerances of the DOP853 steps.
+    max_step : float
+        Largest step in τ; it also bounds how far a grazing could hide inside one step.
+    max_event_rate : float
+        Event budget: at most this many switching events per unit of τ (plus 1000) in
+        one call before :class:`FilippovError` is raised (chattering guard).
+
+    Examples
+    --------
+    >>> sim = Simulator(RotorParams(omega=0.4, mu=0.2))
+    >>> block = sim.advance(1000, 0.05)    # samples at τ = 0, 0.05, ..., 49.95
+    >>> sim.tau
+    50.0
+    """
+
+    def __init__(self, params: RotorParams, start: StartSpec = 'backward',
+                 rtol: float = 1e-9, atol: float = 1e-12, max_step: float = 0.5,
+                 max_event_rate: float = 50.0) -> None:
+        for name, v, lo in (('rtol', rtol, 1e-14), ('atol', atol, 0.0),
+                            ('max_step', max_step, 0.0), ('max_event_rate', max_event_rate, 0.0)):
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > lo):
+                raise ValueError(f'{name} must be a finite number > {lo:g}, got {v!r}')
+        self._params = params
+        self._p = param_vector(params)
+        st = initial_state(params, start)
+        self._mode = int(st.mode)
+        self._y = np.zeros(eng.NY)
+        self._y[:5] = st.y
+        self._tau = 0.0
+        self.rtol, self.atol, self.max_step = float(rtol), float(atol), float(max_step)
+        self.max_event_rate = float(max_event_rate)
+        self._h = 0.01
+        self._tr = np.zeros(eng.NT)
+        self._work = np.zeros((40, eng.NY))
+        self._last_period: Optional[np.ndarray] = None
+        self.n_steps = 0
+        self.n_rejected = 0
+        self.n_fev = 0
+        self.n_recoveries = 0
+
+    @property
+    def params(self) -> RotorParams:
+        """Current parameters."""
+        return self._params
+
+    @property
+    def tau(self) -> float:
+        """Current nondimensional time."""
+        return self._tau
+
+    @property
+    def mode(self) -> Mode:
+        """Current mode."""
+        return Mode(self._mode)
+
+    @property
+    def state(self) -> State:
+        """Current state."""
+        return State(Mode(self._mode), tuple(self._y[:5]))
+
+    @property
+    def tau_rel_last_period(self) -> Optional[float]:
+        """τ_rel of the last completed relative-angle period, None before the first."""
+        if self._last_period is None:
+            return None
+        return float(self._last_period[eng.PR_TAU_REL])
+
+    @property
+    def last_period(self) -> Optional[Periods]:
+        """Statistics of the last completed relative-angle period, None before the first."""
+        if self._last_period is None:
+            return None
+        return Periods.from_records(self._last_period[None, :])
+
+    def set_params(self, params: RotorParams) -> None:
+        """Continue from the current physical state with new parameters.
+
+        The physical state (R, R', φ, φ', θ) is kept; only the mode is decided anew, since
+        a new speed moves Σ (V_rel = Ω Rd + φ' R) and a new R0 moves the contact circle.
+        """
+        polar = self.state.polar()
+        if self._mode == Mode.STICK:
+            polar = polar[:3] + (-self._params.omega * self._params.rd / polar[0],) + polar[4:]
+        self._params = params
+        self._p = param_vector(params)
+        st = state_from_polar(polar, params)
+        self._mode = int(st.mode)
+        self._y[:5] = st.y
+
+    def advance(self, n_samples: int, dt: float) -> Trajectory:
+        """Integrate over n_samples · dt and return the samples at τ + k dt, k < n_samples.
+
+        Parameters
+        ----------
+        n_samples : int
+            Number of samples (≥ 0); the first one is the current state.
+        dt : float
+            Sample interval in τ (> 0).
+
+        Returns
+        -------
+        Trajectory
+            The samples, the events and the periods completed during the call.
+
+        Raises
+        ------
+        FilippovError
+            On a Zeno point, an exhausted event budget or divergence.
+        """
+        if isinstance(n_samples, bool) or int(n_samples) != n_samples or n_samples < 0:
+            raise ValueError(f'n_samples must be an integer >= 0, got {n_samples!r}')
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f'dt must be a finite number > 0, got {dt!r}')
+        n = int(n_samples)
+        return self._run(self._tau + n * dt, self._tau, dt, n)
+
+    def run_until(self, tau_end: float, dt: Optional[float] = None) -> Trajectory:
+        """Integrate to tau_end, sampling every dt (no samples when dt is None)."""
+        if not (math.isfinite(tau_end) and tau_end >= self._tau):
+            raise ValueError(f'tau_end must be finite and >= the current time {self._tau}')
+        if dt is None:
+            return self._run(tau_end, self._tau, 1.0, 0)
+        n = int(math.floor((tau_end - self._tau) / dt + 1e-9))
+        return self._run(tau_end, self._tau, dt, n)
+
+    def _run(self, t_end: float, t0: float, dt: float, n: int) -> Trajectory:
+        span = t_end - self._tau
+        max_events = int(1000 + self.max_event_rate * span)
+        samples = np.zeros((n, eng.NS))
+        events = np.zeros((max_events, eng.NE))
+        periods = np.zeros((int(64 + 20.0 * span), eng.NPR))
+        counters = np.zeros(eng.NC)
+        mode = eng.run(self._mode, self._y, self._tau, t_end, t0, dt, n, self._p, self.rtol,
+                       self.atol, self._h, self.max_step, max_events, samples, events,
+                       periods, self._tr, counters, self._work)
+        status = int(counters[eng.C_STATUS])
+        self.n_steps += int(counters[eng.C_NSTEP])
+        self.n_rejected += int(counters[eng.C_NREJ])
+        self.n_fev += int(counters[eng.C_NFEV])
+        self.n_recoveries += int(counters[eng.C_NRECOVER])
+        if status != eng.STATUS_OK:
+            raise FilippovError(
+                f'integration stopped at τ = {counters[eng.C_T]:.9g} in mode '
+                f'{Mode(int(counters[eng.C_MODE])).name}: {_STATUS_TEXT[status]} '
+                f'(params {self._params.as_dict()})')
+        self._mode = int(mode)
+        self._tau = float(t_end)
+        self._h = float(counters[eng.C_H])
+        ne = int(counters[eng.C_NEVENT])
+        npd = int(counters[eng.C_NPERIOD])
+        if npd:
+            self._last_period = periods[npd - 1].copy()
+        ev = Events(events[:ne, 0].copy(), events[:ne, 1].astype(np.int8),
+                    events[:ne, 2].astype(np.int8), events[:ne, 3].copy(),
+                    events[:ne, 4].copy())
+        return Trajectory.from_samples(samples, ev, Periods.from_records(periods[:npd]))
+
+
+def simulate(params: RotorParams, t_end: float, dt: float, start: StartSpec = 'backward',
+             rtol: float = 1e-9, atol: float = 1e-12, max_step: float = 0.5,
+             t_start: float = 0.0) -> Trajectory:
+    """Simulate from τ = 0 to t_end and return samples at k·dt for τ ≥ t_start.
+
+    Parameters
+    ----------
+    params : RotorParams
+        Model parameters.
+    t_end, dt : float
+        End time and sample interval (τ units).
+    start : {'backward', 'forward'} or State
+        Initial state, see :func:`initial_state`.
+    rtol, atol, max_step : float
+        Integrator settings.
+    t_start : float
+        Samples (and events, periods) before this time are discarded (a transient).
+
+    Returns
+    -------
+    Trajectory
+        Samples, events and periods.
+    """
+    sim = Simulator(params, start, rtol=rtol, atol=atol, max_step=max_step)
+    parts = []
+    if t_start > 0:
+        k0 = int(math.ceil(t_start / dt - 1e-9))
+        sim.run_until(k0 * dt)
+    parts.append(sim.run_until(t_end, dt))
+    return Trajectory.concatenate(parts)
