@@ -350,3 +350,45 @@ class DiagnosticsListener:
         self._executor.shutdown()
         self._node.destroy_node()
         self._context.try_shutdown()
+
+
+def install_layout_problems(prefix: 'str | Path', package: str = PACKAGE,
+                            executables: Sequence[str] = ('sim', 'detector')) -> List[str]:
+    """
+    Check that an install prefix has what ``ros2 run`` and ``ros2 launch`` look for.
+
+    Parameters
+    ----------
+    prefix : str or pathlib.Path
+        The install prefix (a venv after ``pip install``, or ``install/<package>`` of an
+        isolated colcon build).
+    package : str
+        ROS package name.
+    executables : sequence of str
+        Executables expected in ``<prefix>/lib/<package>``.
+
+    Returns
+    -------
+    list of str
+        One line per problem; empty if the layout is complete.
+
+    """
+    prefix = Path(prefix)
+    problems = []
+    for exe in executables:
+        path = prefix / 'lib' / package / exe
+        if not path.is_file():
+            problems.append(f'missing executable {path}')
+        elif not os.access(path, os.X_OK):
+            problems.append(f'{path} is not executable')
+    marker = prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / package
+    if not marker.is_file():
+        problems.append(f'missing ament index marker {marker}')
+    share = prefix / 'share' / package
+    if not (share / 'package.xml').is_file():
+        problems.append(f'missing {share / "package.xml"}')
+    if not list((share / 'config').glob('*.yaml')):
+        problems.append(f'no parameter files in {share / "config"}')
+    if not list((share / 'launch').glob('*.launch.py')):
+        problems.append(f'no launch files in {share / "launch"}')
+    return problems

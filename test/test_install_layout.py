@@ -1,0 +1,173 @@
+# Copyright 2024 rotor_monitor maintainers
+# Licensed under the Apache License, Version 2.0
+"""
+The pip install into the venv has the layout that ``ros2 run`` resolves.
+
+scripts/setup-venv installs the work tree into the venv (non-editable, so that the
+data_files land in the prefix); these tests read that prefix. package.xml is checked
+against what the code imports.
+"""
+
+import ast
+import os
+from pathlib import Path
+import re
+import subprocess
+import sys
+from typing import Dict, Set
+
+from catkin_pkg.package import parse_package
+import pytest
+
+from rotor_monitor.processes import child_env, install_layout_problems, resolve_executable
+
+REPO = Path(__file__).resolve().parents[1]
+PREFIX = Path(sys.prefix)
+PACKAGE = 'rotor_monitor'
+EXECUTABLES = ('sim', 'detector')
+STALE = 'the installed copy is stale: run scripts/setup-venv (scripts/test does)'
+
+# rosdep key of every module the package may import; a new import needs a line here and
+# a dependency in package.xml. None: installed with pip (no rosdep key).
+ROSDEP_KEYS: Dict[str, 'str | None'] = {
+    'rclpy': 'rclpy', 'std_msgs': 'std_msgs', 'sensor_msgs': 'sensor_msgs',
+    'diagnostic_msgs': 'diagnostic_msgs', 'rosgraph_msgs': 'rosgraph_msgs',
+    'rcl_interfaces': 'rcl_interfaces', 'builtin_interfaces': 'builtin_interfaces',
+    'geometry_msgs': 'geometry_msgs', 'ament_index_python': 'ament_index_python',
+    'launch': 'launch', 'launch_ros': 'launch_ros',
+    'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'matplotlib': 'python3-matplotlib',
+    'numba': 'python3-numba', 'yaml': 'python3-yaml', 'catkin_pkg': 'python3-catkin-pkg',
+    'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis',
+    'ament_flake8': 'ament_flake8', 'ament_pep257': 'ament_pep257',
+    'rerun': None,
+}
+# Declared without an import: `ros2 launch` itself, for the installed launch file.
+DECLARED_WITHOUT_IMPORT = {'ros2launch'}
+
+
+def _imported_modules(paths) -> Set[str]:
+    """Top-level modules imported (also lazily, or via pytest.importorskip) by files."""
+    found = set()
+    for path in paths:
+        tree = ast.parse(Path(path).read_text(), str(path))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                found.update(alias.name.split('.')[0] for alias in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                found.add(node.module.split('.')[0])
+            elif (isinstance(node, ast.Call) and getattr(node.func, 'attr', '') in (
+                    'importorskip', 'import_module') and node.args
+                    and isinstance(node.args[0], ast.Constant)):
+                found.add(str(node.args[0].value).split('.')[0])
+    return {m for m in found if m not in sys.stdlib_module_names and m != PACKAGE}
+
+
+def _rosdep_keys(modules: Set[str]) -> Set[str]:
+    unknown = sorted(modules - set(ROSDEP_KEYS))
+    assert not unknown, (
+        f'no rosdep key known for imported modules {unknown}: add them to package.xml and '
+        'to ROSDEP_KEYS in this test')
+    return {ROSDEP_KEYS[m] for m in modules if ROSDEP_KEYS[m]}
+
+
+def _package():
+    return parse_package(str(REPO))
+
+
+def _code_files():
+    files = list((REPO / PACKAGE).rglob('*.py')) + list((REPO / 'launch').glob('*.py'))
+    return files + [REPO / 'scripts' / exe for exe in EXECUTABLES]
+
+
+def test_venv_prefix_layout_complete():
+    """lib/rotor_monitor/<exe>, the ament index marker, package.xml, config, launch."""
+    assert install_layout_problems(PREFIX) == []
+
+
+def test_installed_files_are_the_work_tree_files():
+    """Every config and launch file is installed, byte for byte; so are the wrappers."""
+    share = PREFIX / 'share' / PACKAGE
+    pairs = [(REPO / 'package.xml', share / 'package.xml')]
+    for sub, pattern in (('config', '*.yaml'), ('launch', '*.launch.py')):
+        sources = sorted(p.name for p in (REPO / sub).glob(pattern))
+        installed = sorted(p.name for p in (share / sub).glob(pattern))
+        assert installed == sources, f'{sub}: {STALE}'
+        pairs += [(REPO / sub / name, share / sub / name) for name in sources]
+    pairs += [(REPO / 'scripts' / e, PREFIX / 'lib' / PACKAGE / e) for e in EXECUTABLES]
+    for source, installed in pairs:
+        assert installed.read_bytes() == source.read_bytes(), f'{installed}: {STALE}'
+
+
+def test_generic_executable_names_stay_off_path():
+    """`sim` and `detector` only live in lib/rotor_monitor; the CLI is on PATH."""
+    for exe in EXECUTABLES:
+        assert not (PREFIX / 'bin' / exe).exists()
+    assert (PREFIX / 'bin' / 'rotor-monitor').is_file()
+
+
+def test_ament_index_finds_the_venv_prefix(monkeypatch: pytest.MonkeyPatch):
+    """With AMENT_PREFIX_PATH = the venv, the index resolves the package to it."""
+    from ament_index_python.packages import get_package_prefix, get_package_share_directory
+
+    monkeypatch.setenv('AMENT_PREFIX_PATH', sys.prefix)
+    assert Path(get_package_prefix(PACKAGE)) == PREFIX
+    assert Path(get_package_share_directory(PACKAGE)) == PREFIX / 'share' / PACKAGE
+    assert resolve_executable('sim') == PREFIX / 'lib' / PACKAGE / 'sim'
+    monkeypatch.setenv('AMENT_PREFIX_PATH', str(REPO / 'nonexistent'))
+    with pytest.raises(LookupError, match='not in the ament index'):
+        resolve_executable('sim')
+
+
+@pytest.mark.parametrize('exe', EXECUTABLES)
+def test_resolved_executable_runs_with_help(exe: str, monkeypatch: pytest.MonkeyPatch,
+                                            tmp_path: Path):
+    """Resolve as ros2run does, run `<exe> --help` from elsewhere: usage, status 0."""
+    monkeypatch.setenv('AMENT_PREFIX_PATH', sys.prefix)
+    path = resolve_executable(exe)
+    env = child_env(int(os.environ['ROS_DOMAIN_ID']))
+    # From another directory, so that the installed package is imported, not the tree.
+    proc = subprocess.run([str(path), '--help'], cwd=tmp_path, env=env, timeout=120,
+                          capture_output=True, text=True, stdin=subprocess.DEVNULL)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out
+    assert 'usage' in out.lower(), out
+    assert 'Traceback' not in out, out
+
+
+def test_package_xml_is_valid_format_3():
+    """catkin_pkg parses and validates it; it agrees with setup.py."""
+    pkg = _package()
+    pkg.validate()
+    assert pkg.package_format == 3
+    assert pkg.name == PACKAGE
+    assert [e.content for e in pkg.exports if e.tagname == 'build_type'] == ['ament_python']
+    setup_py = (REPO / 'setup.py').read_text()
+    assert re.search(r"version='([^']+)'", setup_py).group(1) == pkg.version
+    assert f"license='{pkg.licenses[0]}'" in setup_py
+    assert all(m.email and '@' in m.email for m in pkg.maintainers)
+
+
+def test_run_dependencies_are_what_the_code_imports():
+    """Each imported module has its exec_depend, and no exec_depend is unused."""
+    needed = _rosdep_keys(_imported_modules(_code_files()))
+    declared = {d.name for d in _package().exec_depends}
+    assert needed - declared == set(), 'imported but not in package.xml'
+    assert declared - needed - DECLARED_WITHOUT_IMPORT == set(), 'declared but not imported'
+
+
+def test_test_dependencies_are_declared():
+    """Modules the tests import are exec or test dependencies."""
+    tests = list((REPO / 'test').glob('*.py'))
+    needed = _rosdep_keys(_imported_modules(tests))
+    pkg = _package()
+    declared = {d.name for d in pkg.exec_depends} | {d.name for d in pkg.test_depends}
+    assert needed - declared == set()
+
+
+def test_pip_only_dependencies_are_in_setup_py():
+    """rerun-sdk has no rosdep key: setup.py and requirements-dev.txt carry it."""
+    setup_py = (REPO / 'setup.py').read_text()
+    requirements = (REPO / 'requirements-dev.txt').read_text().split()
+    assert "'rerun-sdk'" in setup_py
+    assert 'rerun-sdk' in requirements
+    assert 'rerun-sdk' in (REPO / 'package.xml').read_text()
