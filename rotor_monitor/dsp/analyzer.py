@@ -1,0 +1,253 @@
+"""
+The per-window pipeline, with every operator precomputed once.
+
+Probes → shaft orbit → full spectrum, 1X orbit, kinematics, regime and the analytic
+check.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+from typing import Optional
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from rotor_monitor.core.params import MachineScale, RotorParams
+from rotor_monitor.dsp.geometry import ProbePair
+from rotor_monitor.dsp.kinematics import Kinematics, KinematicsEstimator
+from rotor_monitor.dsp.orbit import _demodulate, Ellipse1X, orbit_stats, OrbitStats
+from rotor_monitor.dsp.regime import (analytic_check, AnalyticCheck, classify,
+                                      RegimeEstimate, RegimeThresholds)
+from rotor_monitor.dsp.spectrum import FullSpectrum, FullSpectrumAnalyzer
+from rotor_monitor.dsp.windows import WindowSpec
+
+#: Largest relative deviation of a sample interval from 1 / sample_rate accepted.
+DT_TOLERANCE = 0.01
+
+
+@dataclass(frozen=True)
+class AnalyzerConfig:
+    """
+    Configuration of :class:`WindowAnalyzer`.
+
+    Parameters
+    ----------
+    sample_rate_hz : float
+        Probe sample rate [Hz].
+    window : WindowSpec
+        Window length, overlap (used by the caller's windowing) and window function.
+    probes : ProbePair
+        Probe mounting angles.
+    scale : MachineScale
+        Natural frequency f_n and eccentricity e.
+    machine : RotorParams
+        β, ζ, γ, μ, R0, Rd of the machine (its ``omega`` is not used: the speed is
+        measured from the keyphasor).
+    sg_window, sg_order : int
+        Savitzky–Golay window (odd, samples) and order for the kinematics.
+    k_sigma, rel_floor : float
+        Sticking threshold v_stick = max(k_sigma σ_V, rel_floor Ω Rd).
+    thresholds : RegimeThresholds
+        Regime decision thresholds.
+    min_line_hz : float
+        Lines closer to 0 Hz than this are ignored when looking for the dominant
+        backward/forward line (the DC offset of the orbit and its window leakage).
+
+    """
+
+    sample_rate_hz: float = 10000.0
+    window: WindowSpec = field(default_factory=WindowSpec)
+    probes: ProbePair = field(default_factory=ProbePair)
+    scale: MachineScale = field(default_factory=MachineScale)
+    machine: RotorParams = field(default_factory=RotorParams)
+    sg_window: int = 15
+    sg_order: int = 3
+    k_sigma: float = 4.0
+    rel_floor: float = 0.002
+    thresholds: RegimeThresholds = field(default_factory=RegimeThresholds)
+    min_line_hz: float = 5.0
+
+
+@dataclass(frozen=True)
+class SpectrumLines:
+    """
+    The summary lines of one full spectrum (0-pk amplitudes in metres).
+
+    Attributes
+    ----------
+    speed_hz : float
+        Rotor speed from the keyphasor [Hz] (the 1X frequency).
+    forward_1x : float
+        Forward 1X amplitude (radius of the forward 1X circle) [m].
+    backward_1x : float
+        Backward 1X amplitude (−1X line) [m].
+    backward_hz, backward_amp : float
+        Frequency (negative) [Hz] and amplitude [m] of the dominant backward line.
+    forward_hz, forward_amp : float
+        Frequency [Hz] and amplitude [m] of the dominant forward line.
+    backward_to_1x : float
+        backward_amp / forward_1x (inf if the forward 1X vanishes).
+
+    """
+
+    speed_hz: float
+    forward_1x: float
+    backward_1x: float
+    backward_hz: float
+    backward_amp: float
+    forward_hz: float
+    forward_amp: float
+    backward_to_1x: float
+
+
+@dataclass(frozen=True)
+class WindowResult:
+    """
+    Everything estimated from one window.
+
+    Attributes
+    ----------
+    stamp_s : float
+        Time of the window's first sample [s].
+    duration_s : float
+        Window duration [s].
+    x_m, y_m : numpy.ndarray
+        Unfiltered shaft orbit [m] in the stator frame.
+    spectrum : FullSpectrum
+        Full spectrum of the orbit [m, 0-pk].
+    lines : SpectrumLines
+        Forward 1X, dominant backward line and their ratio.
+    ellipse : Ellipse1X
+        1X ellipse [m] from synchronous demodulation with the keyphasor.
+    orbit : OrbitStats
+        Radius of the unfiltered orbit against the clearance [m].
+    kinematics : Kinematics
+        R, φ', V_rel, contact/stick masks and fractions (nondimensional).
+    regime : RegimeEstimate
+        Estimated regime with confidence.
+    analytic : AnalyticCheck
+        Ω/Ω_c, μ_lim, rolling possible/observed, disagreement.
+
+    """
+
+    stamp_s: float
+    duration_s: float
+    x_m: np.ndarray
+    y_m: np.ndarray
+    spectrum: FullSpectrum
+    lines: SpectrumLines
+    ellipse: Ellipse1X
+    orbit: OrbitStats
+    kinematics: Kinematics
+    regime: RegimeEstimate
+    analytic: AnalyticCheck
+
+    @property
+    def omega(self) -> float:
+        """Measured nondimensional rotor speed Ω (window mean)."""
+        return self.kinematics.omega_mean
+
+
+class WindowAnalyzer:
+    """
+    Analyse fixed-length windows of probe samples; all operators are built once.
+
+    Parameters
+    ----------
+    config : AnalyzerConfig
+        Sample rate, window, probes, machine and estimator settings.
+
+    Examples
+    --------
+    >>> an = WindowAnalyzer(AnalyzerConfig())
+    >>> res = an.analyze(t, probe_x, probe_y, phase)   # doctest: +SKIP
+    >>> res.regime.regime, res.kinematics.stick_fraction, res.lines.backward_hz
+
+    """
+
+    def __init__(self, config: AnalyzerConfig = AnalyzerConfig()) -> None:
+        self.config = config
+        n = config.window.length
+        self.length = n
+        self.spectrum = FullSpectrumAnalyzer(n, config.sample_rate_hz, config.window.window)
+        self.kinematics = KinematicsEstimator(
+            config.sample_rate_hz, config.scale, config.machine.r0, config.machine.rd,
+            config.sg_window, config.sg_order, config.k_sigma, config.rel_floor)
+        self._inv = config.probes.inverse
+        self._dt = 1.0 / config.sample_rate_hz
+        self._weights = self.spectrum.window
+
+    def analyze(self, t: Optional[ArrayLike], probe_x: ArrayLike, probe_y: ArrayLike,
+                phase: ArrayLike) -> WindowResult:
+        """
+        Analyse one window.
+
+        Parameters
+        ----------
+        t : array_like or None
+            Sample times [s]; checked for uniform spacing at the configured rate (a gap
+            or a wrong rate raises).  None: the window starts at 0 s.
+        probe_x, probe_y : array_like
+            Probe readings [m], length ``config.window.length``.
+        phase : array_like
+            Keyphasor angle [rad].
+
+        Returns
+        -------
+        WindowResult
+
+        Raises
+        ------
+        ValueError
+            On a wrong length, non-finite samples, non-uniform or wrongly spaced times,
+            or values so large that intermediate results overflow.  The message names
+            the problem; a caller that must keep running reports it and goes on.
+
+        """
+        n = self.length
+        arrays = [np.asarray(a, dtype=float) for a in (probe_x, probe_y, phase)]
+        if any(a.shape != (n,) for a in arrays):
+            raise ValueError(f'window analysis needs probe_x, probe_y and phase of shape '
+                             f'({n},), got {[a.shape for a in arrays]}')
+        dx, dy, th = arrays
+        if not (np.isfinite(dx).all() and np.isfinite(dy).all() and np.isfinite(th).all()):
+            raise ValueError('window analysis: probe_x, probe_y or phase contains NaN or inf')
+        stamp = 0.0
+        if t is not None:
+            t = np.asarray(t, dtype=float)
+            if t.shape != (n,) or not np.isfinite(t).all():
+                raise ValueError(f'window analysis: t must be finite with shape ({n},), got '
+                                 f'{t.shape}')
+            steps = np.diff(t)
+            if np.max(np.abs(steps - self._dt)) > DT_TOLERANCE * self._dt:
+                raise ValueError(
+                    f'window analysis: sample times are not uniform at '
+                    f'{self.config.sample_rate_hz:g} Hz (intervals {steps.min():.6g} to '
+                    f'{steps.max():.6g} s): a gap, a wrong rate or unordered samples')
+            stamp = float(t[0])
+        m = self._inv
+        x = m[0, 0] * dx + m[0, 1] * dy
+        y = m[1, 0] * dx + m[1, 1] * dy
+        kin = self.kinematics.estimate(x, y, th)
+        spec = self.spectrum.compute(x, y)
+        u = np.exp(1j * th)
+        ell = _demodulate(x + 1j * y, u, self._weights)
+        r0_m = self.config.machine.r0 * self.config.scale.eccentricity_m
+        ost = orbit_stats(x, y, r0_m)
+        speed_hz = kin.omega_mean * self.config.scale.natural_frequency_hz
+        lines = self._lines(spec, speed_hz, ell)
+        reg = classify(kin, self.config.thresholds)
+        chk = analytic_check(self.config.machine, kin.omega_mean, reg.regime)
+        return WindowResult(stamp, n * self._dt, x, y, spec, lines, ell, ost, kin, reg, chk)
+
+    def _lines(self, spec: FullSpectrum, speed_hz: float, ell: Ellipse1X) -> SpectrumLines:
+        lo = self.config.min_line_hz
+        fs = self.config.sample_rate_hz
+        b_hz, b_amp = self.spectrum.peak(spec, -0.5 * fs, -lo)
+        f_hz, f_amp = self.spectrum.peak(spec, lo, 0.5 * fs)
+        f1 = ell.forward_radius
+        ratio = b_amp / f1 if f1 > 0 else math.inf
+        return SpectrumLines(float(speed_hz), f1, ell.backward_radius, b_hz, b_amp, f_hz,
+                             f_amp, ratio)

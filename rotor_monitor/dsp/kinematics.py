@@ -1,0 +1,384 @@
+"""
+Contact kinematics rebuilt from the probes: R(τ), φ'(τ), V_rel(τ), contact and sticking.
+
+From the shaft orbit (x, y) [m], the keyphasor angle θ and the configured machine
+(eccentricity e, natural frequency f_n, clearance R0 = r0/e, contact radius Rd = r_d/e):
+
+    X = x / e,  Y = y / e,  R = sqrt(X² + Y²),  τ = ω2 t  (ω2 = 2π f_n),
+    Ω  = dθ/dτ                          (rotor speed, per sample, from the keyphasor)
+    φ' = (X Y' − Y X') / R²             (whirl speed, ' = d/dτ)
+    V_rel = Ω Rd + φ' R = Ω Rd + (X Y' − Y X') / R
+
+X, Y and their derivatives come from Savitzky–Golay filters whose coefficients are
+computed once (:class:`SavitzkyGolay`), so each window costs a few correlations.
+
+Sticking threshold
+------------------
+A sample sticks (rolls without slip, on Σs) when it is in contact and
+|V_rel| < v_stick, with
+
+    v_stick = max(k_sigma · σ_V,  rel_floor · Ω Rd)
+
+σ_V is the noise of V_rel propagated from the probe noise σ, which is measured in every
+window from the fourth differences of X and Y (σ = 1.4826 · MAD(Δ⁴X) / sqrt(70), blind to
+the smooth orbit): σ_V = σ · sqrt(‖c'‖² + 2 mean(φ'²)) with ‖c'‖ the norm of the SG
+derivative operator in d/dτ.  Runs of sticking samples shorter than ``min_stick`` samples
+(a V_rel zero crossing passing through the band) are discarded, and slip gaps shorter
+than ``min_slip`` samples inside a stick run (noise spikes) are filled.
+
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Tuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy import ndimage
+from scipy.signal import savgol_coeffs
+
+from rotor_monitor.core.params import MachineScale
+
+#: Factor from the MAD of a 4th difference of white noise to its σ: 1.4826 / sqrt(70).
+_MAD4_TO_SIGMA = 1.482602218505602 / math.sqrt(70.0)
+
+
+class SavitzkyGolay:
+    """
+    Savitzky–Golay smoothing and first derivative with precomputed operators.
+
+    Equivalent to ``scipy.signal.savgol_filter(a, window_length, polyorder, deriv,
+    delta, mode='interp')`` but the coefficients, including the polynomial fits of the
+    first and last ``window_length // 2`` samples, are computed once.
+
+    Parameters
+    ----------
+    window_length : int
+        Odd number of samples M of each local fit (≥ polyorder + 2).
+    polyorder : int
+        Polynomial order (≥ 1).
+    delta : float
+        Sample spacing, in the unit the derivative is wanted per.
+
+    """
+
+    def __init__(self, window_length: int, polyorder: int, delta: float = 1.0) -> None:
+        if isinstance(window_length, bool) or not isinstance(window_length, (int, np.integer)) \
+                or window_length < 3 or window_length % 2 == 0:
+            raise ValueError(f'Savitzky-Golay window_length must be an odd integer >= 3, '
+                             f'got {window_length!r}')
+        if isinstance(polyorder, bool) or not isinstance(polyorder, (int, np.integer)) or \
+                not 1 <= polyorder < window_length - 1:
+            raise ValueError(f'Savitzky-Golay polyorder must be an integer in '
+                             f'[1, window_length - 2], got {polyorder!r}')
+        if not (math.isfinite(delta) and delta > 0):
+            raise ValueError(f'Savitzky-Golay delta must be finite and > 0, got {delta!r}')
+        self.window_length = int(window_length)
+        self.polyorder = int(polyorder)
+        self.delta = float(delta)
+        m = self.window_length // 2
+        self.half = m
+        self.coeffs = {}
+        self.left = {}
+        self.right = {}
+        for d in (0, 1):
+            self.coeffs[d] = savgol_coeffs(self.window_length, self.polyorder, deriv=d,
+                                           delta=self.delta, use='dot')
+            # Row i: value/derivative at sample i of the first (last) M samples' fit.
+            self.left[d] = np.array([
+                savgol_coeffs(self.window_length, self.polyorder, deriv=d, delta=self.delta,
+                              pos=i, use='dot') for i in range(m)])
+            self.right[d] = np.array([
+                savgol_coeffs(self.window_length, self.polyorder, deriv=d, delta=self.delta,
+                              pos=self.window_length - m + i, use='dot') for i in range(m)])
+
+    def apply(self, a: np.ndarray, deriv: int = 0) -> np.ndarray:
+        """
+        Filter along the last axis (needs at least ``window_length`` samples).
+
+        Parameters
+        ----------
+        a : numpy.ndarray
+            Samples, shape (..., n) with n ≥ window_length.
+        deriv : int
+            0 for smoothing, 1 for the first derivative (per ``delta``).
+
+        Returns
+        -------
+        numpy.ndarray
+            Same shape as ``a``.
+
+        """
+        if deriv not in (0, 1):
+            raise ValueError(f'deriv must be 0 or 1, got {deriv!r}')
+        a = np.asarray(a, dtype=float)
+        n = a.shape[-1]
+        if n < self.window_length:
+            raise ValueError(f'Savitzky-Golay needs at least {self.window_length} samples, '
+                             f'got {n}')
+        out = ndimage.correlate1d(a, self.coeffs[deriv], axis=-1, mode='constant')
+        m, big_m = self.half, self.window_length
+        out[..., :m] = a[..., :big_m] @ self.left[deriv].T
+        out[..., n - m:] = a[..., n - big_m:] @ self.right[deriv].T
+        return out
+
+    @property
+    def derivative_gain(self) -> float:
+        """‖c'‖: noise gain of the derivative operator (σ of the output per unit σ in)."""
+        return float(np.linalg.norm(self.coeffs[1]))
+
+    @property
+    def smoothing_gain(self) -> float:
+        """‖c‖: noise gain of the smoothing operator."""
+        return float(np.linalg.norm(self.coeffs[0]))
+
+
+def noise_sigma(a: np.ndarray) -> float:
+    """
+    Robust σ of white noise on a smooth, well-sampled signal (MAD of 4th differences).
+
+    A sinusoid with P samples per cycle and amplitude A contributes about A (2π/P)⁴ to a
+    4th difference, far below the noise for P ≳ 20; isolated kinks and spikes barely move
+    the median.  Returns 0 for fewer than 5 samples.
+    """
+    a = np.asarray(a, dtype=float)
+    if a.shape[-1] < 5:
+        return 0.0
+    d4 = a[4:] - 4.0 * a[3:-1] + 6.0 * a[2:-2] - 4.0 * a[1:-3] + a[:-4]
+    return float(_MAD4_TO_SIGMA * np.median(np.abs(d4)))
+
+
+def _runs(mask: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """Start and end (exclusive) indices of the runs of True in a 1-D bool array."""
+    d = np.diff(np.concatenate(([0], mask.view(np.int8), [0])))
+    return np.flatnonzero(d == 1), np.flatnonzero(d == -1)
+
+
+def clean_runs(mask: np.ndarray, min_true: int, min_false: int) -> np.ndarray:
+    """
+    Fill short False gaps between True runs, then drop short True runs.
+
+    Gaps shorter than ``min_false`` samples are filled, then True runs shorter than
+    ``min_true`` are dropped.  Gaps at the ends of the array are kept.
+    """
+    mask = np.asarray(mask, dtype=bool).copy()
+    if mask.size == 0:
+        return mask
+    if min_false > 1:
+        starts, ends = _runs(~mask)
+        for s, e in zip(starts, ends):
+            if s > 0 and e < mask.size and e - s < min_false:
+                mask[s:e] = True
+    if min_true > 1:
+        starts, ends = _runs(mask)
+        for s, e in zip(starts, ends):
+            if e - s < min_true:
+                mask[s:e] = False
+    return mask
+
+
+def count_crossings(vrel: np.ndarray, band: float, stick: np.ndarray,
+                    valid: np.ndarray) -> int:
+    """
+    Count zero crossings of V_rel that do not stick.
+
+    A crossing is a change between V_rel > band and V_rel < −band with only samples
+    inside the band (not sticking) between; passing through a stick run, or out of
+    contact (``valid`` False), does not count.
+    """
+    lab = np.where(stick | ~valid, 2, np.where(vrel > band, 1, np.where(vrel < -band, -1, 0)))
+    seq = lab[lab != 0]
+    if seq.size < 2:
+        return 0
+    a, b = seq[:-1], seq[1:]
+    return int(np.count_nonzero((a * b) == -1))
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """
+    Per-sample contact kinematics of one window and its statistics (nondimensional).
+
+    Attributes
+    ----------
+    tau : numpy.ndarray
+        τ = ω2 (t − t[0]), nondimensional time from the window start.
+    r, dphi, vrel, omega : numpy.ndarray
+        R, φ', V_rel and the rotor speed Ω per sample.
+    contact, stick : numpy.ndarray
+        Bool masks: R ≥ R0; in contact and rolling without slip.
+    contact_fraction, stick_fraction : float
+        Fractions of the window's samples in contact and sticking (the τ_rel estimate).
+    crossings : int
+        Zero crossings of V_rel without sticking.
+    mean_vrel : float
+        Mean V_rel over the contact samples (nan without contact).
+    omega_mean : float
+        Mean rotor speed Ω over the window.
+    whirl_speed : float
+        Mean whirl speed φ' over the window (net angle swept / duration), signed.
+    whirl_hz : float
+        The same in Hz, φ' ω2 / 2π: negative = backward whirl.
+    whirl_direction : str
+        'forward', 'backward' or 'none' (less than half a turn swept in the window).
+    noise_sigma : float
+        Estimated probe noise σ of X and Y, nondimensional (multiply by e for metres).
+    vrel_sigma : float
+        Propagated noise σ_V of V_rel.
+    stick_threshold : float
+        v_stick used for the stick mask.
+
+    """
+
+    tau: np.ndarray
+    r: np.ndarray
+    dphi: np.ndarray
+    vrel: np.ndarray
+    omega: np.ndarray
+    contact: np.ndarray
+    stick: np.ndarray
+    contact_fraction: float
+    stick_fraction: float
+    crossings: int
+    mean_vrel: float
+    omega_mean: float
+    whirl_speed: float
+    whirl_hz: float
+    whirl_direction: str
+    noise_sigma: float
+    vrel_sigma: float
+    stick_threshold: float
+
+
+class KinematicsEstimator:
+    """
+    Rebuild R, φ', V_rel, contact and sticking from probe-derived shaft orbits.
+
+    Parameters
+    ----------
+    sample_rate_hz : float
+        Sample rate [Hz].
+    scale : MachineScale
+        e and f_n of the machine.
+    r0, rd : float
+        Nondimensional clearance R0 = r0/e and contact radius Rd = r_d/e.
+    sg_window : int
+        Savitzky–Golay window (odd number of samples).
+    sg_order : int
+        Savitzky–Golay polynomial order.
+    k_sigma : float
+        v_stick ≥ k_sigma · σ_V (see the module docstring).
+    rel_floor : float
+        v_stick ≥ rel_floor · Ω Rd.
+    min_stick, min_slip : int
+        Shortest stick run kept and shortest slip gap kept [samples].
+
+    """
+
+    def __init__(self, sample_rate_hz: float, scale: MachineScale = MachineScale(),
+                 r0: float = 1.05, rd: float = 21.0, sg_window: int = 15, sg_order: int = 3,
+                 k_sigma: float = 4.0, rel_floor: float = 0.002, min_stick: int = 8,
+                 min_slip: int = 3) -> None:
+        for name, v in (('sample_rate_hz', sample_rate_hz), ('r0', r0), ('rd', rd),
+                        ('k_sigma', k_sigma)):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
+                    math.isfinite(v) and v > 0):
+                raise ValueError(f'{name} must be a finite number > 0, got {v!r}')
+        if not (math.isfinite(rel_floor) and rel_floor >= 0):
+            raise ValueError(f'rel_floor must be finite and >= 0, got {rel_floor!r}')
+        for name, v in (('min_stick', min_stick), ('min_slip', min_slip)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ValueError(f'{name} must be an integer >= 1, got {v!r}')
+        self.sample_rate_hz = float(sample_rate_hz)
+        self.scale = scale
+        self.r0 = float(r0)
+        self.rd = float(rd)
+        self.k_sigma = float(k_sigma)
+        self.rel_floor = float(rel_floor)
+        self.min_stick = int(min_stick)
+        self.min_slip = int(min_slip)
+        self.h = scale.omega2 / self.sample_rate_hz  # sample spacing in τ
+        self.sg = SavitzkyGolay(sg_window, sg_order, delta=self.h)
+
+    def estimate(self, x_m: ArrayLike, y_m: ArrayLike, phase: ArrayLike) -> Kinematics:
+        """
+        Estimate the kinematics of one window.
+
+        Parameters
+        ----------
+        x_m, y_m : array_like
+            Shaft orbit in the stator frame [m], 1-D, at least ``sg_window`` samples.
+        phase : array_like
+            Keyphasor (rotor) angle of every sample [rad], wrapped or not.
+
+        Returns
+        -------
+        Kinematics
+
+        Raises
+        ------
+        ValueError
+            On mismatched shapes, too few samples, or non-finite values (input or
+            overflowing intermediate results).
+
+        """
+        x = np.asarray(x_m, dtype=float)
+        y = np.asarray(y_m, dtype=float)
+        th = np.asarray(phase, dtype=float)
+        if not (x.ndim == 1 and x.shape == y.shape == th.shape):
+            raise ValueError(f'kinematics: x, y and phase must be 1-D of equal length, got '
+                             f'{x.shape}, {y.shape}, {th.shape}')
+        n = x.size
+        if n < self.sg.window_length:
+            raise ValueError(f'kinematics: need at least {self.sg.window_length} samples, '
+                             f'got {n}')
+        if not (np.isfinite(x).all() and np.isfinite(y).all() and np.isfinite(th).all()):
+            raise ValueError('kinematics: x, y or phase contains NaN or inf')
+        e = self.scale.eccentricity_m
+        with np.errstate(all='ignore'):
+            xy = np.empty((3, n))
+            xy[0] = x / e
+            xy[1] = y / e
+            xy[2] = np.unwrap(th)
+            sm = self.sg.apply(xy[:2], 0)
+            dv = self.sg.apply(xy, 1)
+            xs, ys = sm[0], sm[1]
+            xd, yd, omega = dv[0], dv[1], dv[2]
+            r = np.hypot(xs, ys)
+            cross = xs * yd - ys * xd
+            dphi = cross / (r * r)
+            vrel = omega * self.rd + cross / r
+            sigma = math.sqrt(0.5 * (noise_sigma(xy[0]) ** 2 + noise_sigma(xy[1]) ** 2))
+            whirl_angle = np.unwrap(np.arctan2(ys, xs))
+            if not (np.isfinite(r).all() and np.isfinite(omega).all()
+                    and np.isfinite(whirl_angle).all() and math.isfinite(sigma)):
+                raise ValueError('kinematics: values too large (non-finite intermediate '
+                                 'results); check the units (metres) of the probe signals')
+            contact = r >= self.r0
+            omega_mean = float(omega.mean())
+            dphi_ok = np.where(np.isfinite(dphi), dphi, 0.0)
+            vrel_sigma = sigma * math.sqrt(self.sg.derivative_gain ** 2
+                                           + 2.0 * float(np.mean(dphi_ok ** 2)))
+            thr = max(self.k_sigma * vrel_sigma, self.rel_floor * abs(omega_mean) * self.rd)
+            vrel_ok = np.where(np.isfinite(vrel), vrel, np.inf)
+            stick = clean_runs(contact & (np.abs(vrel_ok) < thr), self.min_stick,
+                               self.min_slip) & contact
+            crossings = count_crossings(vrel_ok, thr, stick, contact)
+            duration = (n - 1) * self.h
+            swept = float(whirl_angle[-1] - whirl_angle[0])
+        whirl_speed = swept / duration if duration > 0 else math.nan
+        if abs(swept) < math.pi:
+            direction = 'none'
+        else:
+            direction = 'forward' if swept > 0 else 'backward'
+        n_contact = int(np.count_nonzero(contact))
+        return Kinematics(
+            tau=np.arange(n) * self.h, r=r, dphi=dphi, vrel=vrel, omega=omega,
+            contact=contact, stick=stick, contact_fraction=n_contact / n,
+            stick_fraction=float(np.count_nonzero(stick)) / n, crossings=crossings,
+            mean_vrel=float(vrel[contact].mean()) if n_contact else math.nan,
+            omega_mean=omega_mean, whirl_speed=whirl_speed,
+            whirl_hz=whirl_speed * self.scale.natural_frequency_hz, whirl_direction=direction,
+            noise_sigma=sigma, vrel_sigma=vrel_sigma, stick_threshold=thr)

@@ -1,0 +1,216 @@
+"""
+Shaft orbits: the 1X-filtered orbit, its ellipse, and the radius against the clearance.
+
+The 1X orbit comes from synchronous demodulation with the keyphasor angle; the
+unfiltered orbit's radius is compared with the clearance circle.
+
+The 1X orbit is z1(t) = c + a_f exp(iθ(t)) + a_b exp(−iθ(t)), θ the keyphasor (rotor)
+angle of every sample: a forward circle of radius |a_f| and a backward circle of radius
+|a_b|, both turning once per revolution.  Using the per-sample θ (not a fixed frequency)
+keeps the filter locked to the rotor through speed changes inside a window.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Optional, Tuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+#: Forward and backward radii closer than this fraction of their sum count as a
+#: line (straight) orbit with no precession direction.
+LINE_ORBIT_TOL = 1e-3
+
+
+@dataclass(frozen=True)
+class Ellipse1X:
+    """
+    The 1X ellipse from its forward and backward circle phasors.
+
+    Attributes
+    ----------
+    forward : complex
+        a_f, forward 1X phasor (0-pk radius |a_f|, angle at θ = 0), unit of the orbit.
+    backward : complex
+        a_b, backward 1X phasor.
+    offset : complex
+        c, mean orbit position (the DC term of the fit).
+
+    """
+
+    forward: complex
+    backward: complex
+    offset: complex = 0j
+
+    @property
+    def forward_radius(self) -> float:
+        """Radius of the forward 1X circle, |a_f| (0-pk)."""
+        return abs(self.forward)
+
+    @property
+    def backward_radius(self) -> float:
+        """Radius of the backward 1X circle, |a_b| (0-pk)."""
+        return abs(self.backward)
+
+    @property
+    def semi_major(self) -> float:
+        """Semi-major axis |a_f| + |a_b| (0-pk); the pk-pk major axis is twice this."""
+        return abs(self.forward) + abs(self.backward)
+
+    @property
+    def semi_minor(self) -> float:
+        """Semi-minor axis ||a_f| − |a_b|| (0-pk)."""
+        return abs(abs(self.forward) - abs(self.backward))
+
+    @property
+    def inclination_rad(self) -> float:
+        """Angle of the major axis from the frame's +x axis, counterclockwise, in [0, π)."""
+        ang = 0.5 * (np.angle(self.forward) + np.angle(self.backward))
+        return float(ang % math.pi)
+
+    @property
+    def precession(self) -> str:
+        """'forward' (|a_f| > |a_b|), 'backward', or 'line' (a straight-line orbit)."""
+        rf, rb = abs(self.forward), abs(self.backward)
+        if not (math.isfinite(rf) and math.isfinite(rb)) or rf + rb == 0.0:
+            return 'line'
+        if abs(rf - rb) <= LINE_ORBIT_TOL * (rf + rb):
+            return 'line'
+        return 'forward' if rf > rb else 'backward'
+
+    @property
+    def backward_to_forward(self) -> float:
+        """|a_b| / |a_f| (inf if the forward circle vanishes)."""
+        rf = abs(self.forward)
+        return abs(self.backward) / rf if rf > 0.0 else math.inf
+
+    def orbit(self, phase: ArrayLike) -> Tuple[np.ndarray, np.ndarray]:
+        """Return the 1X-filtered shaft position x, y at the given rotor angles [rad]."""
+        u = np.exp(1j * np.asarray(phase, dtype=float))
+        z = self.offset + self.forward * u + self.backward * np.conj(u)
+        return z.real, z.imag
+
+    def outline(self, n: int = 73) -> Tuple[np.ndarray, np.ndarray]:
+        """Return n points (closed: first = last) of the ellipse over one turn, to draw."""
+        return self.orbit(np.linspace(0.0, 2.0 * math.pi, n))
+
+
+def demodulate_1x(x: ArrayLike, y: ArrayLike, phase: ArrayLike,
+                  weights: Optional[ArrayLike] = None) -> Ellipse1X:
+    """
+    Fit the 1X ellipse to an orbit by weighted least squares on the keyphasor angle.
+
+    Solves z ≈ c + a_f exp(iθ) + a_b exp(−iθ) for (a_f, a_b, c), z = x + i y, with the
+    sample weights w (e.g. a Hann window, which suppresses the leakage of other whirl
+    lines).  Exact for a noiseless 1X orbit whatever the number of revolutions.
+
+    Parameters
+    ----------
+    x, y : array_like
+        Shaft orbit samples (same length), any length unit.
+    phase : array_like
+        Rotor angle θ of every sample [rad] (wrapped or not).
+    weights : array_like, optional
+        Non-negative sample weights (default: all ones).
+
+    Returns
+    -------
+    Ellipse1X
+        The fit; NaN phasors if the samples span too little rotation (less than about
+        a quarter revolution) to separate the forward and backward circles.
+
+    Raises
+    ------
+    ValueError
+        On mismatched shapes, non-finite samples or negative weights.
+
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    th = np.asarray(phase, dtype=float)
+    if not (x.ndim == 1 and x.shape == y.shape == th.shape):
+        raise ValueError(f'demodulate_1x: x, y and phase must be 1-D of equal length, got '
+                         f'{x.shape}, {y.shape}, {th.shape}')
+    if x.size == 0:
+        raise ValueError('demodulate_1x: no samples')
+    if not (np.isfinite(x).all() and np.isfinite(y).all() and np.isfinite(th).all()):
+        raise ValueError('demodulate_1x: x, y or phase contains NaN or inf')
+    w = np.ones_like(x) if weights is None else np.asarray(weights, dtype=float)
+    if w.shape != x.shape or not np.isfinite(w).all() or (w < 0).any() or w.sum() <= 0:
+        raise ValueError('demodulate_1x: weights must be finite, >= 0, not all 0, and of '
+                         'the same length as x')
+    return _demodulate(x + 1j * y, np.exp(1j * th), w)
+
+
+def _demodulate(z: np.ndarray, u: np.ndarray, w: np.ndarray) -> Ellipse1X:
+    """Weighted LS fit of z ≈ a_f u + a_b conj(u) + c (u = exp(iθ)); inputs validated."""
+    wu = w * u
+    s0 = float(w.sum())
+    s1 = complex(wu.sum())               # Σ w u
+    s2 = complex(np.dot(wu, u))          # Σ w u²
+    wz = w * z
+    r_f = complex(np.dot(wz, np.conj(u)))  # Σ w z conj(u)
+    r_b = complex(np.dot(wz, u))           # Σ w z u
+    r_c = complex(wz.sum())
+    # Normal equations G p = r for p = (a_f, a_b, c), G_jk = Σ w conj(b_j) b_k.
+    g = np.array([[s0, np.conj(s2), np.conj(s1)],
+                  [s2, s0, s1],
+                  [s1, np.conj(s1), s0]], dtype=complex)
+    if np.linalg.cond(g) > 1e8:
+        return Ellipse1X(complex(math.nan, math.nan), complex(math.nan, math.nan),
+                         complex(math.nan, math.nan))
+    a_f, a_b, c = np.linalg.solve(g, np.array([r_f, r_b, r_c]))
+    return Ellipse1X(complex(a_f), complex(a_b), complex(c))
+
+
+@dataclass(frozen=True)
+class OrbitStats:
+    """
+    Radius of the unfiltered orbit against the clearance circle.
+
+    Attributes
+    ----------
+    radius_min, radius_mean, radius_max : float
+        Orbit radius |z| statistics, unit of the orbit (measured from the stator centre).
+    clearance : float
+        Radial clearance r0, same unit.
+    max_over_clearance : float
+        radius_max / clearance (≥ 1 means the shaft reached the stator).
+    fraction_outside : float
+        Fraction of the samples with radius ≥ clearance.
+
+    """
+
+    radius_min: float
+    radius_mean: float
+    radius_max: float
+    clearance: float
+    max_over_clearance: float
+    fraction_outside: float
+
+
+def orbit_stats(x: ArrayLike, y: ArrayLike, clearance: float) -> OrbitStats:
+    """
+    Radius statistics of the orbit (x, y) against a clearance circle of radius r0.
+
+    Raises
+    ------
+    ValueError
+        On mismatched or empty input, non-finite samples, or clearance ≤ 0.
+
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if x.shape != y.shape or x.size == 0:
+        raise ValueError(f'orbit_stats: x and y must be non-empty and equal in shape, got '
+                         f'{x.shape} and {y.shape}')
+    if not (math.isfinite(clearance) and clearance > 0):
+        raise ValueError(f'orbit_stats: clearance must be finite and > 0, got {clearance!r}')
+    r = np.hypot(x, y)
+    if not np.isfinite(r).all():
+        raise ValueError('orbit_stats: x or y contains NaN or inf')
+    rmax = float(r.max())
+    return OrbitStats(float(r.min()), float(r.mean()), rmax, float(clearance),
+                      rmax / clearance, float(np.mean(r >= clearance)))

@@ -1,0 +1,253 @@
+"""
+Regime of one analysis window, with a confidence, and the analytic check.
+
+The regime is named from the estimated kinematics; the check compares it with the
+model's closed-form prediction (Ω_c, μ_lim).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Optional
+
+from rotor_monitor.core.analytic import critical_speed, mu_lim, rolling_holds
+from rotor_monitor.core.params import RotorParams
+from rotor_monitor.core.regimes import Regime
+from rotor_monitor.dsp.kinematics import Kinematics
+
+
+@dataclass(frozen=True)
+class RegimeThresholds:
+    """
+    Decision thresholds on the window statistics.
+
+    Parameters
+    ----------
+    contact_min : float
+        Contact fraction below which the window counts as no contact.
+    contact_full : float
+        Contact fraction from which the window counts as full contact; in between is
+        intermittent rub.
+    rolling_min : float
+        Sticking fraction from which a full-contact window is pure rolling.
+    stick_min : float
+        Sticking fraction from which a full-contact window is stick–slip (below it the
+        sticking is treated as estimation noise: crossing or continuous slip).
+    omega_min : float
+        Below this nondimensional rotor speed Ω the contact regime is undetermined (no
+        slip speed scale Ω Rd to judge sticking against).
+
+    """
+
+    contact_min: float = 0.005
+    contact_full: float = 0.995
+    rolling_min: float = 0.97
+    stick_min: float = 0.03
+    omega_min: float = 1e-3
+
+    def __post_init__(self) -> None:
+        ok = (0.0 < self.contact_min < self.contact_full <= 1.0
+              and 0.0 < self.stick_min < self.rolling_min <= 1.0 and self.omega_min >= 0.0)
+        if not ok:
+            raise ValueError(f'inconsistent regime thresholds: {self!r} (need 0 < '
+                             f'contact_min < contact_full <= 1, 0 < stick_min < rolling_min '
+                             f'<= 1, omega_min >= 0)')
+
+
+@dataclass(frozen=True)
+class RegimeEstimate:
+    """
+    The regime of one window with how clearly the statistics decided it.
+
+    Attributes
+    ----------
+    regime : Regime
+        The estimated regime.
+    confidence : float
+        In [0, 1]: the smallest margin of the deciding statistics from their thresholds,
+        each normalised by the width of its decision interval (0: on a threshold,
+        1: at least a full interval away).  0 for UNDETERMINED.
+    margin : float
+        That smallest distance in the statistic's own unit (a fraction).
+    deciding : str
+        Name of the statistic with the smallest margin.
+    reason : str
+        One-line human-readable justification.
+
+    """
+
+    regime: Regime
+    confidence: float
+    margin: float
+    deciding: str
+    reason: str
+
+
+def _undetermined(reason: str) -> RegimeEstimate:
+    return RegimeEstimate(Regime.UNDETERMINED, 0.0, 0.0, '', reason)
+
+
+def classify(kin: Optional[Kinematics],
+             thresholds: RegimeThresholds = RegimeThresholds()) -> RegimeEstimate:
+    """
+    Name the regime of a window from its estimated kinematics.
+
+    The order of the tests follows :func:`rotor_monitor.core.regimes.regime_from_stats`:
+    contact fraction (no contact / intermittent rub / full contact), then in full contact
+    the sticking fraction (pure rolling / stick–slip), then the V_rel zero crossings
+    (continuous crossing) and the sign of the mean V_rel (forward rub / backward slip).
+
+    Parameters
+    ----------
+    kin : Kinematics or None
+        The window's kinematics (None: no valid data).
+    thresholds : RegimeThresholds
+        Decision thresholds.
+
+    Returns
+    -------
+    RegimeEstimate
+        UNDETERMINED (confidence 0) when the statistics are missing or not finite.
+
+    """
+    if kin is None:
+        return _undetermined('no valid data')
+    th = thresholds
+    cf, sf = kin.contact_fraction, kin.stick_fraction
+    if not (math.isfinite(cf) and math.isfinite(sf) and 0.0 <= cf <= 1.0
+            and 0.0 <= sf <= 1.0 and math.isfinite(kin.omega_mean)):
+        return _undetermined('statistics not finite or out of range')
+    if cf < th.contact_min:
+        m = th.contact_min - cf
+        return RegimeEstimate(Regime.NO_CONTACT, min(1.0, m / th.contact_min), m,
+                              'contact_fraction', f'contact fraction {cf:.3f} < '
+                              f'{th.contact_min:g}')
+    if kin.omega_mean < th.omega_min:
+        return _undetermined(f'contact with the rotor (almost) stopped: Ω = '
+                             f'{kin.omega_mean:.3g} < {th.omega_min:g}')
+    if cf < th.contact_full:
+        m = min(cf - th.contact_min, th.contact_full - cf)
+        width = 0.5 * (th.contact_full - th.contact_min)
+        return RegimeEstimate(Regime.INTERMITTENT_RUB, min(1.0, m / width), m,
+                              'contact_fraction', f'contact fraction {cf:.3f} between '
+                              f'{th.contact_min:g} and {th.contact_full:g}')
+    m_c = cf - th.contact_full
+    c_c = min(1.0, m_c / (1.0 - th.contact_full)) if th.contact_full < 1.0 else 1.0
+
+    def est(regime: Regime, m: float, scale: float, name: str, reason: str
+            ) -> RegimeEstimate:
+        conf = min(1.0, m / scale) if scale > 0 else 1.0
+        if c_c < conf:
+            return RegimeEstimate(regime, c_c, m_c, 'contact_fraction', reason)
+        return RegimeEstimate(regime, conf, m, name, reason)
+
+    if sf >= th.rolling_min:
+        return est(Regime.PURE_ROLLING, sf - th.rolling_min, 1.0 - th.rolling_min,
+                   'stick_fraction', f'full contact, sticking fraction {sf:.3f} >= '
+                   f'{th.rolling_min:g}')
+    if sf >= th.stick_min:
+        m = min(sf - th.stick_min, th.rolling_min - sf)
+        return est(Regime.STICK_SLIP, m, th.stick_min, 'stick_fraction',
+                   f'full contact, sticking fraction {sf:.3f} between {th.stick_min:g} '
+                   f'and {th.rolling_min:g}')
+    m_s = th.stick_min - sf
+    if kin.crossings > 0:
+        return est(Regime.CONTINUOUS_CROSSING, m_s, th.stick_min, 'stick_fraction',
+                   f'full contact, {kin.crossings} V_rel zero crossings, sticking '
+                   f'fraction {sf:.3f} < {th.stick_min:g}')
+    # Continuous slip one way: the margin is how far the mean V_rel is from the band.
+    mv = kin.mean_vrel
+    if not math.isfinite(mv):
+        return _undetermined('mean V_rel not finite')
+    regime = Regime.FORWARD_RUB if mv > 0 else Regime.BACKWARD_SLIP
+    m_v = abs(mv) / kin.stick_threshold - 1.0 if kin.stick_threshold > 0 else 1.0
+    res = est(regime, m_s, th.stick_min, 'stick_fraction',
+              f'full contact, no sticking, no V_rel crossing, mean V_rel {mv:+.3g}')
+    if m_v < res.confidence:
+        return RegimeEstimate(regime, max(0.0, min(1.0, m_v)), abs(mv), 'mean_vrel',
+                              res.reason)
+    return res
+
+
+@dataclass(frozen=True)
+class AnalyticCheck:
+    """
+    The measured state against the model's closed-form rolling prediction.
+
+    Attributes
+    ----------
+    omega : float
+        Measured nondimensional rotor speed Ω.
+    omega_c : float
+        Critical speed Ω_c(μ, γ, ...) of Eq. (19); nan when μ ≤ μ_lim.
+    omega_ratio : float
+        Ω / Ω_c (0 when Ω_c is nan: rolling impossible at any speed).
+    mu_lim : float
+        μ_lim = 2ζ sqrt(β + 1) + γ.
+    rolling_possible : bool
+        μ > μ_lim and friction can hold steady rolling at Ω (Ω ≥ Ω_c; unbalance
+        neglected, as in the paper).
+    rolling_observed : bool
+        The window's regime is pure rolling.
+    disagreement : bool
+        Observed rolling where the model rules it out, or rolling possible but the
+        rotor rubs in full contact without rolling (the unbalance the analysis neglects
+        can do that: the paper's stick–slip cases).  Not set without full contact: a
+        rotor that never touched the stator need not be rolling.
+    note : str
+        Human-readable summary.
+
+    """
+
+    omega: float
+    omega_c: float
+    omega_ratio: float
+    mu_lim: float
+    rolling_possible: bool
+    rolling_observed: bool
+    disagreement: bool
+    note: str
+
+
+_FULL_CONTACT = (Regime.PURE_ROLLING, Regime.STICK_SLIP, Regime.CONTINUOUS_CROSSING,
+                 Regime.FORWARD_RUB, Regime.BACKWARD_SLIP)
+
+
+def analytic_check(params: RotorParams, omega: float, regime: Regime) -> AnalyticCheck:
+    """
+    Compare a window's regime with the model's rolling prediction at speed Ω.
+
+    Parameters
+    ----------
+    params : RotorParams
+        Configured machine (β, ζ, γ, μ, R0, Rd; its ``omega`` is ignored).
+    omega : float
+        Measured Ω (rotor speed / ω2).
+    regime : Regime
+        The window's (estimated) regime.
+
+    Returns
+    -------
+    AnalyticCheck
+
+    """
+    ml = float(mu_lim(params.beta, params.zeta, params.gamma))
+    oc = float(critical_speed(params.mu, params.beta, params.zeta, params.gamma, params.r0,
+                              params.rd))
+    if not math.isfinite(omega) or omega < 0:
+        return AnalyticCheck(omega, oc, math.nan, ml, False, False, False,
+                             'rotor speed not available')
+    ratio = omega / oc if math.isfinite(oc) else 0.0
+    possible = bool(params.mu > ml and omega >= oc and rolling_holds(omega, params))
+    observed = regime == Regime.PURE_ROLLING
+    disagree = (observed and not possible) or (
+        possible and regime in _FULL_CONTACT and not observed)
+    if not math.isfinite(oc):
+        note = f'μ = {params.mu:g} <= μ_lim = {ml:.3f}: no rolling at any speed'
+    else:
+        note = (f'Ω/Ω_c = {ratio:.3f}: rolling ' + ('possible' if possible else 'impossible')
+                + ', ' + ('observed' if observed else 'not observed'))
+    if disagree:
+        note += ' (disagrees with the unbalance-free analysis)'
+    return AnalyticCheck(float(omega), oc, ratio, ml, possible, observed, disagree, note)

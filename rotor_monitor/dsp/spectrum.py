@@ -1,0 +1,293 @@
+"""
+Full (two-sided) spectrum of the shaft orbit, its summary lines, and a cascade.
+
+Scaling convention
+------------------
+The full spectrum is the DFT of the complex orbit z = x + i y, windowed by w and divided
+by Σw (the window's coherent gain), so that an orbit component ``z = A exp(i 2π f t)``
+(a circle of radius |A| whirling at f Hz) shows as a line of height |A| at f: f > 0 is
+forward whirl (in the rotor's sense of rotation, counterclockwise about +z), f < 0 is
+backward whirl.  This is the **0-pk amplitude of each whirl circle**
+(:attr:`FullSpectrum.amplitude`).  An elliptical 1X
+orbit of forward radius a_f and backward radius a_b shows lines a_f at +1X and a_b at
+−1X; its semi-major axis is a_f + a_b and its semi-minor axis |a_f − a_b|.
+
+Commercial full-spectrum plots (e.g. Bently Nevada ADRE / System 1) label the lines
+**pk-pk**: each line is the diameter 2|A| of its whirl circle, so that forward + backward
+equals the pk-pk major axis of the filtered orbit (:attr:`FullSpectrum.amplitude_pk_pk`).
+
+For noise, E|line|² = 2 σ² Σw² / (Σw)² when x and y carry independent white noise of
+variance σ² each; :meth:`FullSpectrum.psd` gives the density normalised so that its sum
+times the bin width equals var(x) + var(y).
+
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+import math
+from typing import Deque, Optional, Tuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from rotor_monitor.dsp.windows import make_window
+
+
+@dataclass(frozen=True)
+class FullSpectrum:
+    """
+    One full spectrum, frequencies ascending from −fs/2 to just below +fs/2.
+
+    Attributes
+    ----------
+    freqs_hz : numpy.ndarray
+        Bin frequencies [Hz]; negative = backward whirl, positive = forward whirl.
+    phasor : numpy.ndarray
+        Complex 0-pk phasor per bin (window-corrected DFT / Σw), in the unit of z.
+    sample_rate_hz : float
+        Sample rate [Hz].
+    enbw_bins : float
+        Equivalent noise bandwidth of the window in bins, N Σw² / (Σw)².
+
+    """
+
+    freqs_hz: np.ndarray
+    phasor: np.ndarray
+    sample_rate_hz: float
+    enbw_bins: float
+
+    @property
+    def amplitude(self) -> np.ndarray:
+        """Return the 0-pk line height per bin: the radius of each whirl circle."""
+        return np.abs(self.phasor)
+
+    @property
+    def amplitude_pk_pk(self) -> np.ndarray:
+        """pk-pk amplitude (whirl-circle diameter) per bin, the commercial convention."""
+        return 2.0 * np.abs(self.phasor)
+
+    @property
+    def bin_hz(self) -> float:
+        """Bin width fs / N [Hz]."""
+        return self.sample_rate_hz / self.freqs_hz.size
+
+    def psd(self) -> np.ndarray:
+        """
+        Two-sided power spectral density of z [unit²/Hz], summing to var(x) + var(y).
+
+        Sum over bins times :attr:`bin_hz` equals the mean of |z|² for white noise.
+        """
+        return np.abs(self.phasor) ** 2 / (self.enbw_bins * self.bin_hz)
+
+    def peak(self, f_lo_hz: float, f_hi_hz: float) -> Tuple[float, float]:
+        """
+        Largest line with f_lo ≤ f ≤ f_hi: interpolated frequency [Hz] and 0-pk amplitude.
+
+        The frequency is refined by a parabola through the log amplitudes of the three
+        bins around the maximum (exact for a Gaussian, within about 1 % of a bin for a
+        Hann window); the amplitude is the tallest bin (scalloping loss up to 15 % with
+        Hann; use :meth:`FullSpectrumAnalyzer.line` for the exact height).
+
+        Returns
+        -------
+        tuple of float
+            (frequency, amplitude); (nan, nan) if no bin lies in the band.
+
+        """
+        f = self.freqs_hz
+        sel = np.flatnonzero((f >= f_lo_hz) & (f <= f_hi_hz))
+        if sel.size == 0:
+            return math.nan, math.nan
+        amp = np.abs(self.phasor)
+        k = int(sel[np.argmax(amp[sel])])
+        a0 = amp[k]
+        if 0 < k < amp.size - 1 and a0 > 0.0 and amp[k - 1] > 0.0 and amp[k + 1] > 0.0:
+            lm, l0, lp = np.log(amp[k - 1]), np.log(a0), np.log(amp[k + 1])
+            den = lm - 2.0 * l0 + lp
+            delta = 0.5 * (lm - lp) / den if den < 0.0 else 0.0
+            delta = min(0.5, max(-0.5, delta))
+        else:
+            delta = 0.0
+        return float(f[k] + delta * self.bin_hz), float(a0)
+
+
+class FullSpectrumAnalyzer:
+    """
+    Full spectrum of fixed-length windows with a precomputed window function.
+
+    Parameters
+    ----------
+    length : int
+        Samples per window N.
+    sample_rate_hz : float
+        Sample rate [Hz].
+    window : str
+        Window function name (see :func:`rotor_monitor.dsp.windows.make_window`).
+
+    """
+
+    def __init__(self, length: int, sample_rate_hz: float, window: str = 'hann') -> None:
+        if not (math.isfinite(sample_rate_hz) and sample_rate_hz > 0):
+            raise ValueError(f'sample_rate_hz must be finite and > 0, got {sample_rate_hz!r}')
+        self.length = int(length)
+        self.sample_rate_hz = float(sample_rate_hz)
+        self.window = make_window(window, self.length)
+        self.coherent_sum = float(self.window.sum())
+        self.enbw_bins = float(self.length * np.sum(self.window ** 2) / self.coherent_sum ** 2)
+        self.freqs_hz = np.fft.fftshift(np.fft.fftfreq(self.length, 1.0 / self.sample_rate_hz))
+        self._scaled_window = self.window / self.coherent_sum
+        self._t = np.arange(self.length) / self.sample_rate_hz
+        # Window response (normalised to 1 at the bin centre) at fractional bin offsets.
+        self._scallop_delta = np.linspace(0.0, 0.5, 51)
+        k = np.arange(self.length)
+        self._scallop_gain = np.abs(np.exp(
+            -2j * math.pi * np.outer(self._scallop_delta, k) / self.length) @ self._scaled_window)
+
+    def compute(self, x: ArrayLike, y: ArrayLike) -> FullSpectrum:
+        """
+        Full spectrum of the orbit (x, y), both of length N, in their own unit.
+
+        Raises
+        ------
+        ValueError
+            If the lengths differ from N or the samples are not finite.
+
+        """
+        z = self._complex(x, y)
+        phasor = np.fft.fftshift(np.fft.fft(z * self._scaled_window))
+        return FullSpectrum(self.freqs_hz, phasor, self.sample_rate_hz, self.enbw_bins)
+
+    def peak(self, spectrum: FullSpectrum, f_lo_hz: float, f_hi_hz: float
+             ) -> Tuple[float, float]:
+        """
+        Largest line in [f_lo, f_hi]: interpolated frequency [Hz], corrected 0-pk amplitude.
+
+        Like :meth:`FullSpectrum.peak`, but the amplitude is divided by this window's
+        response at the interpolated offset from the bin centre (tabulated once), which
+        removes the scalloping loss of a line between bins.
+        """
+        f, a = spectrum.peak(f_lo_hz, f_hi_hz)
+        if not math.isfinite(f):
+            return f, a
+        k = np.searchsorted(self.freqs_hz, f)
+        k = min(max(k, 1), self.length - 1)
+        nearest = self.freqs_hz[k] if abs(self.freqs_hz[k] - f) < abs(
+            self.freqs_hz[k - 1] - f) else self.freqs_hz[k - 1]
+        delta = abs(f - nearest) / spectrum.bin_hz
+        return f, a / float(np.interp(delta, self._scallop_delta, self._scallop_gain))
+
+    def line(self, x: ArrayLike, y: ArrayLike, freq_hz: float) -> complex:
+        """
+        Exact windowed 0-pk phasor of the orbit at any frequency (no scalloping loss).
+
+        The phasor refers to the first sample of the window: for z = A exp(i 2π f t),
+        t = k / fs, it returns A (to within the window's leakage of other lines).
+        """
+        z = self._complex(x, y)
+        return complex(np.dot(z * self._scaled_window,
+                              np.exp(-2j * math.pi * freq_hz * self._t)))
+
+    def _complex(self, x: ArrayLike, y: ArrayLike) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        if x.shape != (self.length,) or y.shape != (self.length,):
+            raise ValueError(f'full spectrum needs x and y of shape ({self.length},), got '
+                             f'{x.shape} and {y.shape}')
+        if not (np.isfinite(x).all() and np.isfinite(y).all()):
+            raise ValueError('full spectrum: x or y contains NaN or inf')
+        return x + 1j * y
+
+
+def full_spectrum(x: ArrayLike, y: ArrayLike, sample_rate_hz: float,
+                  window: str = 'hann') -> FullSpectrum:
+    """One-shot full spectrum of the orbit (x, y); see the module docstring for scaling."""
+    x = np.asarray(x, dtype=float)
+    return FullSpectrumAnalyzer(x.size, sample_rate_hz, window).compute(x, y)
+
+
+class FullSpectrumCascade:
+    """
+    A rolling full-spectrum cascade (waterfall) over time and rotor speed.
+
+    Parameters
+    ----------
+    max_rows : int
+        Spectra kept; older rows are dropped first.
+    max_freq_hz : float or None
+        Keep only bins with |f| ≤ max_freq_hz (None: all bins).
+
+    Notes
+    -----
+    Rows store the 0-pk amplitude; multiply by 2 for the pk-pk convention.
+
+    """
+
+    def __init__(self, max_rows: int = 200, max_freq_hz: Optional[float] = None) -> None:
+        if isinstance(max_rows, bool) or not isinstance(max_rows, (int, np.integer)) or \
+                max_rows < 1:
+            raise ValueError(f'max_rows must be an integer >= 1, got {max_rows!r}')
+        if max_freq_hz is not None and not (math.isfinite(max_freq_hz) and max_freq_hz > 0):
+            raise ValueError(f'max_freq_hz must be finite and > 0 or None, got {max_freq_hz!r}')
+        self.max_rows = int(max_rows)
+        self.max_freq_hz = max_freq_hz
+        self._freqs: Optional[np.ndarray] = None
+        self._sel: Optional[np.ndarray] = None
+        self._rows: Deque[Tuple[float, float, np.ndarray]] = deque(maxlen=self.max_rows)
+
+    def __len__(self) -> int:
+        """Return the number of stored spectra."""
+        return len(self._rows)
+
+    def add(self, stamp_s: float, speed_hz: float, spectrum: FullSpectrum) -> None:
+        """
+        Append one spectrum taken at time ``stamp_s`` [s] and rotor speed [Hz].
+
+        Raises
+        ------
+        ValueError
+            If the spectrum's bins differ from those of the first one (a cascade needs
+            one frequency axis; call :meth:`clear` after changing the window).
+
+        """
+        if self._freqs is None:
+            f = spectrum.freqs_hz
+            sel = np.ones(f.size, dtype=bool) if self.max_freq_hz is None else (
+                np.abs(f) <= self.max_freq_hz)
+            self._sel = sel
+            self._freqs = f[sel].copy()
+        elif spectrum.freqs_hz.size != self._sel.size or not np.array_equal(
+                spectrum.freqs_hz[self._sel], self._freqs):
+            raise ValueError('cascade: spectrum bins differ from the stored ones; clear() '
+                             'the cascade after changing window length or sample rate')
+        self._rows.append((float(stamp_s), float(speed_hz),
+                           spectrum.amplitude[self._sel].astype(np.float32)))
+
+    def clear(self) -> None:
+        """Drop all rows and the frequency axis."""
+        self._rows.clear()
+        self._freqs = None
+        self._sel = None
+
+    @property
+    def freqs_hz(self) -> np.ndarray:
+        """Frequency axis [Hz] (empty before the first spectrum)."""
+        return np.zeros(0) if self._freqs is None else self._freqs
+
+    @property
+    def stamps_s(self) -> np.ndarray:
+        """Row times [s], oldest first."""
+        return np.array([r[0] for r in self._rows])
+
+    @property
+    def speeds_hz(self) -> np.ndarray:
+        """Rotor speed of each row [Hz]."""
+        return np.array([r[1] for r in self._rows])
+
+    @property
+    def amplitudes(self) -> np.ndarray:
+        """0-pk amplitudes, shape (rows, bins), oldest row first."""
+        if not self._rows:
+            return np.zeros((0, self.freqs_hz.size), dtype=np.float32)
+        return np.vstack([r[2] for r in self._rows])
