@@ -54,8 +54,8 @@ NPR = 13
 
 # Counters / results.
 (C_STATUS, C_NSTEP, C_NREJ, C_NFEV, C_NEVENT, C_NPERIOD, C_NSAMPLE, C_NRECOVER,
- C_H, C_T, C_MODE, C_ZENO) = range(12)
-NC = 12
+ C_H, C_T, C_MODE, C_ZENO, C_NGRAZE) = range(13)
+NC = 13
 
 STATUS_OK, STATUS_EVENT_BUDGET, STATUS_ZENO, STATUS_STEP_TOO_SMALL, STATUS_DIVERGED, \
     STATUS_PERIOD_BUFFER = range(6)
@@ -74,6 +74,11 @@ N_STAGES_EXT = _dop.N_STAGES_EXTENDED  # 16
 N_DENSE = _dop.INTERPOLATOR_POWER   # 7
 
 TWO_PI = 2.0 * math.pi
+#: Fractions of a step probed for a start-on-surface orbit that left and came back.
+SCAN = np.array([1e-6, 1e-4, 1e-2, 0.1, 0.3, 0.5, 0.7, 0.9])
+#: Relative inset of R from R0 after contact/separation, so that the new mode's event
+#: function starts strictly positive (a few ulps; physically nothing).
+R_INSET = 1e-15
 _jit = nb.njit(cache=True, fastmath=False, nogil=True)
 
 
@@ -150,6 +155,61 @@ def event_values(mode, y, p, g):
         return
     h = p[P_OMEGA] * p[P_RD] + y[0] * y[3]
     g[1] = h if mode == MODE_SLIP_POS else -h
+
+
+@_jit
+def event_rates(mode, y, f, p, gd):
+    """Time derivatives ġ = ∇g · f of the event functions at y, f = y'."""
+    if mode == MODE_FREE:
+        r = math.sqrt(y[0] * y[0] + y[1] * y[1])
+        gd[0] = -(y[0] * y[2] + y[1] * y[3]) / r if r > 0.0 else 0.0
+        return
+    gd[0] = f[0]
+    if mode == MODE_STICK:
+        x1, x2, x3, x4, th = y[0], y[1], y[2], -p[P_OMEGA] * p[P_RD] / y[0], y[4]
+        fc = p[P_FORCE] * math.cos(th - x3)
+        dl1 = ((-2.0 * p[P_ZETA] * x4 + p[P_GAMMA] - p[P_MU]) * f[0] - x4 * f[1] - fc * f[2]
+               + (-2.0 * p[P_ZETA] * x1 - x2) * f[3] + fc * f[4])
+        gd[1] = -dl1
+        gd[2] = dl1 + 2.0 * p[P_MU] * f[0]
+        return
+    hd = y[3] * f[0] + y[0] * f[3]
+    gd[1] = hd if mode == MODE_SLIP_POS else -hd
+
+
+@_jit
+def _hermite_min(g0, g1, d0, d1):
+    """Minimum over s ∈ [0, 1] of the cubic Hermite interpolant and where it is."""
+    a = 6.0 * g0 + 3.0 * d0 - 6.0 * g1 + 3.0 * d1
+    b = -6.0 * g0 - 4.0 * d0 + 6.0 * g1 - 2.0 * d1
+    c = d0
+    best_s = 0.0
+    best = g0
+    if g1 < best:
+        best, best_s = g1, 1.0
+    roots = np.empty(2)
+    nr = 0
+    if abs(a) < 1e-300:
+        if abs(b) > 1e-300:
+            roots[0] = -c / b
+            nr = 1
+    else:
+        disc = b * b - 4.0 * a * c
+        if disc >= 0.0:
+            sq = math.sqrt(disc)
+            roots[0] = (-b - sq) / (2.0 * a)
+            roots[1] = (-b + sq) / (2.0 * a)
+            nr = 2
+    for k in range(nr):
+        s = roots[k]
+        if 0.0 < s < 1.0:
+            s2 = s * s
+            s3 = s2 * s
+            v = ((2 * s3 - 3 * s2 + 1) * g0 + (s3 - 2 * s2 + s) * d0 + (-2 * s3 + 3 * s2) * g1
+                 + (s3 - s2) * d1)
+            if v < best:
+                best, best_s = v, s
+    return best, best_s
 
 
 @_jit
@@ -585,17 +645,17 @@ def _transition(mode, idx, y, p, ynew):
     if mode == MODE_FREE:
         # Contact: R reaches R0.  Polar coordinates, R set exactly to R0.
         polar_of(y, ynew)
-        ynew[0] = r0
+        ynew[0] = r0 * (1.0 + R_INSET)
         m = mode_for_contact_state(ynew, p)
         if m == MODE_STICK:
-            ynew[3] = -om_rd / r0
+            ynew[3] = -om_rd / ynew[0]
         return m, EV_CONTACT
     if idx == 0:
         # Separation: back to Cartesian on the circle R = R0.
         yp = ynew
-        yp[0] = r0
+        yp[0] = r0 * (1.0 - R_INSET)
         if mode == MODE_STICK:
-            yp[3] = -om_rd / r0
+            yp[3] = -om_rd / yp[0]
         tmp0, tmp1, tmp2, tmp3 = yp[0], yp[1], yp[2], yp[3]
         c, s = math.cos(tmp2), math.sin(tmp2)
         ynew[0] = tmp0 * c
@@ -655,6 +715,8 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
     g_new = work[base + 6]
     gtmp = work[base + 7]
     ystop = work[base + 8]
+    gd_old = work[base + 9]
+    gd_new = work[base + 10]
 
     counters[C_STATUS] = STATUS_OK
     k_sample = 0
@@ -748,11 +810,43 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
                     tr_i = _find_root(i, mode, t, t_new, g_old[i], g_new[i], t, h, y, F, p,
                                       ytmp, gtmp)
                 else:
-                    # The segment started on (or a round-off past) this surface and the
-                    # step ends on the wrong side: a switching the step would have missed.
-                    # Switch at the start of the step.
+                    # The step started on this surface (up to round-off) and ends on its
+                    # wrong side.  If the orbit went into the mode's region and came back
+                    # within the step, locate the return; otherwise the start was a
+                    # switching the previous decision missed: switch at the start.
                     tr_i = t
-                    counters[C_NRECOVER] += 1
+                    for frac in SCAN:
+                        ta = t + frac * h
+                        ga = _g_at(i, mode, ta, t, h, y, F, p, ytmp, gtmp)
+                        if ga > 0.0:
+                            tr_i = _find_root(i, mode, ta, t_new, ga, g_new[i], t, h, y, F,
+                                              p, ytmp, gtmp)
+                            break
+                    if tr_i == t:
+                        counters[C_NRECOVER] += 1
+                if first < 0 or tr_i < t_ev:
+                    t_ev = tr_i
+                    first = i
+        # A surface touched and left within the step (both ends on the right side): the
+        # cubic Hermite of g from its values and rates at the ends flags a dip, which the
+        # dense output then confirms and locates.
+        event_rates(mode, y, f, p, gd_old)
+        event_rates(mode, y_new, f_new, p, gd_new)
+        for i in range(ne):
+            if g_new[i] <= 0.0 or g_old[i] <= 0.0:
+                continue
+            gmin, smin = _hermite_min(g_old[i], g_new[i], gd_old[i] * h, gd_new[i] * h)
+            if gmin > 0.5 * min(g_old[i], g_new[i]):
+                continue
+            if not dense_ready:
+                _dense_prepare(mode, t, y, h, y_new, f_new, p, K, ytmp, F)
+                counters[C_NFEV] += N_STAGES_EXT - N_STAGES - 1
+                dense_ready = True
+            tm = t + smin * h
+            gm = _g_at(i, mode, tm, t, h, y, F, p, ytmp, gtmp)
+            if gm <= 0.0:
+                tr_i = _find_root(i, mode, t, tm, g_old[i], gm, t, h, y, F, p, ytmp, gtmp)
+                counters[C_NGRAZE] += 1
                 if first < 0 or tr_i < t_ev:
                     t_ev = tr_i
                     first = i

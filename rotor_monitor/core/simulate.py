@@ -400,16 +400,38 @@ class Simulator:
         n = int(math.floor((tau_end - self._tau) / dt + 1e-9))
         return self._run(tau_end, self._tau, dt, n)
 
+    #: Longest span of one engine call; longer runs are split so that the period and
+    #: event buffers stay small.
+    CHUNK = 2000.0
+
     def _run(self, t_end: float, t0: float, dt: float, n: int) -> Trajectory:
+        budget = int(1000 + self.max_event_rate * (t_end - self._tau))
+        parts = []
+        k_done = 0
+        while True:
+            t_hi = min(t_end, self._tau + self.CHUNK)
+            if t_hi >= t_end:
+                k_hi = n
+            else:
+                k_hi = min(n, int(math.floor((t_hi - t0) / dt)) + 1)
+            tr = self._call(t_hi, t0 + k_done * dt, dt, k_hi - k_done, budget)
+            budget -= len(tr.events)
+            parts.append(tr)
+            k_done = k_hi
+            if self._tau >= t_end:
+                break
+        return parts[0] if len(parts) == 1 else Trajectory.concatenate(parts)
+
+    def _call(self, t_end: float, t0: float, dt: float, n: int, max_events: int
+              ) -> Trajectory:
         span = t_end - self._tau
-        max_events = int(1000 + self.max_event_rate * span)
         samples = np.zeros((n, eng.NS))
-        events = np.zeros((max_events, eng.NE))
+        events = np.zeros((max(max_events, 0), eng.NE))
         periods = np.zeros((int(64 + 20.0 * span), eng.NPR))
         counters = np.zeros(eng.NC)
         mode = eng.run(self._mode, self._y, self._tau, t_end, t0, dt, n, self._p, self.rtol,
-                       self.atol, self._h, self.max_step, max_events, samples, events,
-                       periods, self._tr, counters, self._work)
+                       self.atol, self._h, self.max_step, max(max_events, 0), samples,
+                       events, periods, self._tr, counters, self._work)
         status = int(counters[eng.C_STATUS])
         self.n_steps += int(counters[eng.C_NSTEP])
         self.n_rejected += int(counters[eng.C_NREJ])
