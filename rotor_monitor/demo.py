@@ -1,0 +1,471 @@
+"""
+``scripts/demo``: the sim and the detector as two processes over DDS, and a summary.
+
+The default scenario runs the paper's base machine (β 0.04, ζ 0.05, γ 0.05, μ 0.2,
+R0 1.05, Rd 21 on f_n = 100 Hz, e = 0.2 mm) through its critical speed Ω_c (Eq. 19,
+0.129, i.e. 771 rpm). Dry-whip backward rolling only exists above Ω_c, and nothing in
+the model starts it from a forward orbit, so the speed ramp starts in backward whirl at
+2400 rpm (Ω = 0.4, the stick–slip case of the paper's Fig. 6) and runs through Ω_c down
+to 300 rpm: stick–slip, pure rolling, and the loss of rolling at Ω_c.
+
+The nodes are started through ``<prefix>/lib/rotor_monitor/<exe>`` as ``ros2 run`` does,
+the detector saves ``recordings/rotor_monitor.rrd``, both are stopped with SIGINT and
+must exit 0, and the recording is checked with ``rerun rrd verify``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+import math
+from pathlib import Path
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+
+from rotor_monitor.processes import (child_env, DEMO_DOMAIN_ID, DiagnosticsListener,
+                                     NodeProcess, resolve_executable)
+
+#: Sim parameters of the default scenario (names of config/sim.yaml).
+SCENARIO: Dict[str, Any] = {
+    'machine_name': 'demo_rotor',
+    'profile': 'ramp',
+    'initial_whirl': 'backward',
+    'ramp_start_rpm': 2400.0,
+    'ramp_end_rpm': 300.0,
+    'ramp_rate_rpm_per_s': 120.0,
+    'mu': 0.2,
+    'gamma': 0.05,
+}
+DURATION_S = 20.0
+RECORDING = Path('recordings') / 'rotor_monitor.rrd'
+STALE = 'stale'
+#: diagnostic_msgs/DiagnosticStatus.STALE as an int (the message constant is bytes).
+STALE_LEVEL = 3
+
+
+def ros_args(params: Mapping[str, Any]) -> List[str]:
+    """
+    Turn parameters into ``--ros-args -p name:=value`` command-line arguments.
+
+    Parameters
+    ----------
+    params : mapping
+        Parameter names and values (bool, int, float or str).
+
+    Returns
+    -------
+    list of str
+        The arguments, empty for no parameters.
+
+    """
+    out: List[str] = []
+    for name, value in params.items():
+        if isinstance(value, bool):
+            text = 'true' if value else 'false'
+        elif isinstance(value, float):
+            text = repr(value)
+        else:
+            text = str(value)
+        out += ['-p', f'{name}:={text}']
+    return ['--ros-args', *out] if out else []
+
+
+@dataclass
+class Segment:
+    """
+    A stretch of time over which a reporter named one regime.
+
+    Attributes
+    ----------
+    start, end : float
+        Time of the first and the last report [s since the start of the run].
+    regime : str
+        The regime (``Regime`` value, or ``'stale'``).
+    reports : int
+        Number of reports in the stretch.
+    speed_rpm : tuple of float
+        Rotor speed at the first and the last report (NaN where unknown).
+
+    """
+
+    start: float
+    end: float
+    regime: str
+    reports: int
+    speed_rpm: Tuple[float, float]
+
+
+def regime_segments(reports: Sequence[Tuple[float, str, float]]) -> List[Segment]:
+    """
+    Merge time-ordered regime reports into segments of one regime.
+
+    Parameters
+    ----------
+    reports : sequence of (time_s, regime, speed_rpm)
+        Reports in time order.
+
+    Returns
+    -------
+    list of Segment
+        One segment per run of equal consecutive regimes.
+
+    """
+    segments: List[Segment] = []
+    for t, regime, rpm in reports:
+        last = segments[-1] if segments else None
+        if last is not None and last.regime == regime:
+            last.end, last.reports = t, last.reports + 1
+            last.speed_rpm = (last.speed_rpm[0], rpm)
+        else:
+            segments.append(Segment(t, t, regime, 1, (rpm, rpm)))
+    return segments
+
+
+def agreement(detector: Sequence[Tuple[float, str, float]],
+              truth: Sequence[Tuple[float, str, float]]) -> Optional[float]:
+    """
+    Fraction of detector reports that name the regime the sim's ground truth had then.
+
+    Each detector report is compared with the latest ground-truth report at or before
+    it; stale reports and reports before the first ground truth do not count.
+
+    Parameters
+    ----------
+    detector, truth : sequence of (time_s, regime, speed_rpm)
+        Time-ordered reports.
+
+    Returns
+    -------
+    float or None
+        The fraction, or None if no report could be compared.
+
+    """
+    hits = total = 0
+    j = -1
+    for t, regime, _ in detector:
+        while j + 1 < len(truth) and truth[j + 1][0] <= t:
+            j += 1
+        if j < 0 or regime == STALE:
+            continue
+        total += 1
+        hits += regime == truth[j][1]
+    return hits / total if total else None
+
+
+def _speed_rpm(values: Mapping[str, str]) -> float:
+    """Return the rotor speed [rpm] a status carries, NaN if none."""
+    for key in ('speed_rpm', 'rotor_speed_rpm'):
+        if key in values:
+            return _float(values[key])
+    return math.nan
+
+
+def _float(text: str) -> float:
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def report_source(record: Mapping[str, Any]) -> str:
+    """
+    Tell who sent a listener record.
+
+    Parameters
+    ----------
+    record : mapping
+        One of :attr:`DiagnosticsListener.records`.
+
+    Returns
+    -------
+    str
+        ``'truth'`` for the sim's ground truth (on ``sim/ground_truth``, or its copy on
+        /diagnostics), ``'sim'`` for the sim's driver status, ``'detector'`` otherwise.
+
+    """
+    name = record['name'].lower()
+    if record['topic'] == 'sim/ground_truth' or name.endswith('ground truth'):
+        return 'truth'
+    if name.endswith(': driver'):
+        return 'sim'
+    return 'detector'
+
+
+def split_reports(records: Sequence[Dict[str, Any]], t0: float,
+                  machine: str) -> Tuple[List[Tuple[float, str, float]],
+                                         List[Tuple[float, str, float]]]:
+    """
+    Sort listener records into the detector's and the sim's regime reports.
+
+    Parameters
+    ----------
+    records : sequence of dict
+        :attr:`DiagnosticsListener.records`.
+    t0 : float
+        Monotonic time of the start of the run.
+    machine : str
+        hardware_id of the monitored machine.
+
+    Returns
+    -------
+    (detector, truth) : two lists of (time_s, regime, speed_rpm)
+        The detector's statuses on /diagnostics (``'stale'`` for a STALE level) and the
+        sim's ground truth from ``sim/ground_truth``; the speed is the latest the sim
+        reported where a status does not carry its own.
+
+    """
+    detector, truth = [], []
+    last_rpm = math.nan
+    for rec in records:
+        source = report_source(rec)
+        if rec['hardware_id'] != machine or source == 'sim':
+            continue
+        values = rec['values']
+        rpm = _speed_rpm(values)
+        t = rec['wall'] - t0
+        if source == 'truth':
+            if rec['topic'] == 'sim/ground_truth':
+                last_rpm = rpm if not math.isnan(rpm) else last_rpm
+                truth.append((t, values.get('regime', ''), last_rpm))
+            continue
+        regime = values.get('regime', '') or STALE
+        if rec['level'] == STALE_LEVEL:
+            regime = STALE
+        detector.append((t, regime, rpm if not math.isnan(rpm) else last_rpm))
+    return detector, truth
+
+
+def format_segments(title: str, segments: Sequence[Segment]) -> List[str]:
+    """Lay out segments as aligned lines under a title."""
+    lines = [title]
+    if not segments:
+        return lines + ['    (no reports)']
+    for s in segments:
+        speeds = ' '.join(f'{v:6.0f}' if math.isfinite(v) else '     ?' for v in s.speed_rpm)
+        lines.append(f'    {s.start:5.1f} s - {s.end:5.1f} s  {s.regime:<20} '
+                     f'{s.reports:4d} reports  rpm {speeds.replace(" ", " -> ", 1)}')
+    return lines
+
+
+def verify_recording(path: Path, rerun: Optional[str] = None) -> Tuple[bool, str]:
+    """
+    Check an .rrd file with ``rerun rrd verify``.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The recording.
+    rerun : str, optional
+        The rerun program (default: the one beside this interpreter, else on PATH).
+
+    Returns
+    -------
+    (ok, output) : (bool, str)
+        Whether it verified, and what rerun printed.
+
+    """
+    rerun = rerun or str(Path(sys.executable).with_name('rerun'))
+    if not Path(rerun).is_file():
+        rerun = shutil.which('rerun') or 'rerun'
+    proc = subprocess.run([rerun, 'rrd', 'verify', str(path)], capture_output=True,
+                          text=True, timeout=120, stdin=subprocess.DEVNULL)
+    return proc.returncode == 0, (proc.stdout + proc.stderr).strip()
+
+
+def recording_contents(path: Path) -> Dict[str, Dict[str, int]]:
+    """
+    Read an .rrd file back with rerun's own API: what each entity holds on each timeline.
+
+    Works with rerun-sdk 0.23 (``rerun.dataframe``) and with the releases that replaced
+    it by ``rerun.chunk`` (0.41).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The recording.
+
+    Returns
+    -------
+    dict
+        Entity path -> {timeline name: rows on it}; static data counts under 'static'.
+        With ``rerun.dataframe`` the rows are the distinct index values.
+
+    """
+    out: Dict[str, Dict[str, int]] = {}
+    try:
+        from rerun.chunk import RrdReader
+    except ImportError:
+        RrdReader = None  # noqa: N806 - the class, when this rerun has it
+    if RrdReader is not None:
+        for chunk in RrdReader(str(path)).stream().to_chunks():
+            counts = out.setdefault(chunk.entity_path, {})
+            for timeline in (['static'] if chunk.is_static else chunk.timeline_names):
+                counts[timeline] = counts.get(timeline, 0) + chunk.num_rows
+        return out
+    import rerun.dataframe as rdf
+
+    recording = rdf.load_recording(str(path))
+    schema = recording.schema()
+    timelines = [c.name for c in schema.index_columns()]
+    for column in schema.component_columns():
+        counts = out.setdefault(column.entity_path, {})
+        if column.is_static:
+            counts['static'] = max(counts.get('static', 0), 1)
+            continue
+        for timeline in timelines:
+            table = recording.view(index=timeline, contents=column.entity_path
+                                   ).select().read_all()
+            counts[timeline] = max(counts.get(timeline, 0), table.num_rows)
+    return out
+
+
+def critical_speed_rpm(params: Mapping[str, Any]) -> Tuple[float, float]:
+    """
+    Ω_c (Eq. 19) of the scenario's machine, nondimensional and in rpm.
+
+    Parameters
+    ----------
+    params : mapping
+        Sim parameters; missing ones take the sim's defaults (config/sim.yaml).
+
+    Returns
+    -------
+    (omega_c, rpm) : (float, float)
+        NaN where μ ≤ μ_lim (no pure rolling at any speed).
+
+    """
+    from rotor_monitor.core.analytic import critical_speed
+    from rotor_monitor.core.params import MachineScale
+    from rotor_monitor.sim_config import PARAM_BY_NAME
+
+    def get(name: str) -> Any:
+        return params.get(name, PARAM_BY_NAME[name].default)
+
+    e = get('eccentricity_m')
+    omega_c = float(critical_speed(get('mu'), get('beta'), get('zeta'), get('gamma'),
+                                   get('clearance_m') / e, get('disk_radius_m') / e))
+    scale = MachineScale(get('natural_frequency_hz'), e)
+    return omega_c, scale.speed_rpm(omega_c)
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """
+    Run the demo; see the module docstring.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Command-line arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 if both nodes ran, exited 0 on SIGINT and the recording verified.
+
+    """
+    parser = argparse.ArgumentParser(
+        prog='scripts/demo', description='Run sim and detector as two processes over DDS '
+        'on localhost through a speed ramp across the critical speed, then summarize.')
+    parser.add_argument('--duration', type=float, default=DURATION_S,
+                        help='seconds of sim time to run (default %(default)s)')
+    parser.add_argument('--domain-id', type=int, default=DEMO_DOMAIN_ID,
+                        help='ROS_DOMAIN_ID of the demo (default %(default)s)')
+    parser.add_argument('--recording', type=Path, default=RECORDING,
+                        help='where the detector saves the Rerun recording')
+    parser.add_argument('--log-dir', type=Path, default=Path('recordings') / 'logs',
+                        help='where the node outputs are written')
+    args = parser.parse_args(argv)
+
+    recording = args.recording.resolve()
+    recording.parent.mkdir(parents=True, exist_ok=True)
+    if recording.exists():
+        recording.unlink()
+    env = child_env(args.domain_id)
+    sim_exe, det_exe = resolve_executable('sim'), resolve_executable('detector')
+    machine = SCENARIO['machine_name']
+    omega_c, rpm_c = critical_speed_rpm(SCENARIO)
+    print(f'demo: sim {sim_exe}\n      detector {det_exe}\n'
+          f'      ROS_DOMAIN_ID={args.domain_id}, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST')
+    print(f"demo: ramp {SCENARIO['ramp_start_rpm']:.0f} -> {SCENARIO['ramp_end_rpm']:.0f} rpm "
+          f"at {SCENARIO['ramp_rate_rpm_per_s']:.0f} rpm/s, mu = {SCENARIO['mu']}, "
+          f"gamma = {SCENARIO['gamma']}; Omega_c = {omega_c:.4f} ({rpm_c:.0f} rpm)")
+
+    listener = DiagnosticsListener(args.domain_id, 'rotor_monitor_demo')
+    det_params = {'machine_name': machine, 'mu': SCENARIO['mu'], 'gamma': SCENARIO['gamma'],
+                  'rerun_mode': 'save', 'rerun_path': str(recording)}
+    sim_params = dict(SCENARIO, duration_s=0.0)
+    procs: Dict[str, NodeProcess] = {}
+    codes: Dict[str, int] = {}
+    try:
+        procs['detector'] = NodeProcess(det_exe, ros_args(det_params), env,
+                                        args.log_dir / 'detector.log')
+        # The detector subscribes before the ramp starts, so it sees the whole ramp.
+        first = listener.wait_for(lambda r: r['hardware_id'] == machine, 30.0)
+        if first is None and not procs['detector'].running():
+            raise RuntimeError('detector exited at start-up:\n' + procs['detector'].output())
+        procs['sim'] = NodeProcess(sim_exe, ros_args(sim_params), env,
+                                   args.log_dir / 'sim.log')
+        t0 = time.monotonic()
+        shown = ''
+        while time.monotonic() - t0 < args.duration:
+            for name, proc in procs.items():
+                if not proc.running():
+                    raise RuntimeError(f'{name} exited early:\n{proc.output()}')
+            detector, truth = split_reports(listener.snapshot(), t0, machine)
+            if detector and detector[-1][1] != shown:
+                t, shown, rpm = detector[-1]
+                print(f'demo: {t:5.1f} s  {rpm:5.0f} rpm  detector: {shown}'
+                      f"  (sim: {truth[-1][1] if truth else '?'})", flush=True)
+            time.sleep(0.2)
+    except KeyboardInterrupt:
+        print('demo: interrupted', file=sys.stderr)
+    except (RuntimeError, LookupError) as exc:
+        print(f'demo: {exc}', file=sys.stderr)
+        codes['error'] = 1
+    finally:
+        # Sim first, so that the detector's last windows and STALE report are recorded.
+        for name in ('sim', 'detector'):
+            if name in procs:
+                codes[name] = procs[name].stop(signal.SIGINT, timeout=20.0)
+        records = listener.snapshot()
+        listener.close()
+
+    t0_wall = records[0]['wall'] if records else 0.0
+    start = min((r['wall'] for r in records if r['topic'] == 'sim/ground_truth'),
+                default=t0_wall)
+    detector, truth = split_reports(records, start, machine)
+    ok, verify_out = verify_recording(recording) if recording.exists() else (False, 'missing')
+    size_mb = recording.stat().st_size / 1e6 if recording.exists() else 0.0
+    share = agreement(detector, truth)
+    lines = ['', f'rotor_monitor demo: {args.duration:.0f} s, '
+             f"{SCENARIO['ramp_start_rpm']:.0f} -> {SCENARIO['ramp_end_rpm']:.0f} rpm, "
+             f"mu = {SCENARIO['mu']}, gamma = {SCENARIO['gamma']}",
+             f'Omega_c (Eq. 19) = {omega_c:.4f}  = {rpm_c:.0f} rpm: pure rolling (dry whip) '
+             'is possible above it']
+    lines += format_segments('Regimes reported by the detector (/diagnostics):',
+                             regime_segments(detector))
+    lines += format_segments('Ground truth of the sim (sim/ground_truth):',
+                             regime_segments(truth))
+    if share is not None:
+        lines.append(f'Detector agrees with the ground truth in {100 * share:.0f}% of its '
+                     f'{len(detector)} reports')
+    lines.append('Exit status after SIGINT: ' + ', '.join(
+        f'{n} {codes[n]}' for n in ('sim', 'detector') if n in codes))
+    verdict = 'ok' if ok else 'FAILED'
+    lines.append(f'Recording: {recording} ({size_mb:.1f} MB, rerun rrd verify: {verdict})')
+    lines.append(f'Open it:   .venv/bin/rerun {args.recording}')
+    lines.append(f'Node logs: {args.log_dir}/sim.log, {args.log_dir}/detector.log')
+    print('\n'.join(lines))
+    if not ok:
+        print(verify_out, file=sys.stderr)
+    good = (not codes.get('error') and codes.get('sim') == 0 and codes.get('detector') == 0
+            and ok and bool(detector))
+    return 0 if good else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,269 @@
+# Copyright 2024 rotor_monitor maintainers
+# Licensed under the Apache License, Version 2.0
+"""
+Process-level tests: sim and detector as separate OS processes over DDS on localhost.
+
+Both are started through the installed executables (``<prefix>/lib/rotor_monitor/<exe>``,
+resolved from the ament index as ``ros2 run`` does) in a DDS domain reserved for the
+test; the test listens on /diagnostics in-process. The regime the detector must report
+is the one the core integrator predicts for the same machine, run here independently.
+"""
+
+import math
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+from typing import Any, Dict, List
+
+import pytest
+
+from rotor_monitor.core.params import RotorParams
+from rotor_monitor.core.regimes import Regime, regime_from_stats
+from rotor_monitor.core.simulate import Simulator
+from rotor_monitor.demo import (agreement, recording_contents, regime_segments, ros_args,
+                                Segment, split_reports, verify_recording)
+from rotor_monitor.processes import (child_env, DiagnosticsListener, NodeProcess,
+                                     reserve_domain_id, resolve_executable)
+
+MACHINE = 'e2e_rotor'
+# The paper's base set (MODEL.md) on f_n = 100 Hz: Ω = 1 is 6000 rpm.
+BASE = {'beta': 0.04, 'zeta': 0.05, 'gamma': 0.05, 'r0': 1.05, 'rd': 21.0}
+RPM_PER_OMEGA = 6000.0
+STALE_LEVEL = 3  # diagnostic_msgs/DiagnosticStatus.STALE
+# Entities of the detector's recording (rotor_monitor/rerun_log.py) that must hold data.
+ENTITIES = ('/traces/probe_x', '/traces/probe_y', '/orbit/unfiltered', '/spectrum/full',
+            '/regime/state', '/speed/rotor')
+
+
+def core_regime(omega: float, mu: float) -> Regime:
+    """Regime of the steady period the core reaches from backward whirl (no ROS)."""
+    sim = Simulator(RotorParams(mu=mu, omega=omega, **BASE))
+    sim.advance(2000, 0.2)  # τ = 400: long past the transient (ζ = 0.05)
+    p = sim.last_period
+    return regime_from_stats(p.contact_fraction[-1], p.tau_rel[-1], int(p.crossings[-1]),
+                             p.vrel_mean[-1])
+
+
+# -- ROS-free helpers of the demo ------------------------------------------------------
+
+def test_ros_args_are_parsed_back_by_rclpy():
+    """The demo's --ros-args round-trip through rcl's own parser with their types."""
+    from rclpy.context import Context
+    import rclpy
+
+    args = ros_args({'mu': 0.3, 'reliable': True, 'profile': 'ramp', 'block_size': 1024})
+    assert args[0] == '--ros-args'
+    context = Context()
+    rclpy.init(args=['prog', *args], context=context,
+               domain_id=int(os.environ['ROS_DOMAIN_ID']))
+    try:
+        node = rclpy.create_node('args_probe', context=context,
+                                 automatically_declare_parameters_from_overrides=True)
+        got = {n: node.get_parameter(n).value for n in ('mu', 'reliable', 'profile',
+                                                        'block_size')}
+        node.destroy_node()
+    finally:
+        context.try_shutdown()
+    assert got == {'mu': 0.3, 'reliable': True, 'profile': 'ramp', 'block_size': 1024}
+    assert ros_args({}) == []
+
+
+def test_regime_segments_merge_runs_and_keep_speeds():
+    """Consecutive equal regimes form one segment with first/last time and speed."""
+    reports = [(0.0, 'a', 100.0), (1.0, 'a', 110.0), (2.0, 'b', 120.0), (3.0, 'a', 130.0),
+               (4.0, 'a', math.nan)]
+    segs = regime_segments(reports)
+    assert [(s.start, s.end, s.regime, s.reports) for s in segs] == [
+        (0.0, 1.0, 'a', 2), (2.0, 2.0, 'b', 1), (3.0, 4.0, 'a', 2)]
+    assert segs[0].speed_rpm == (100.0, 110.0)
+    assert isinstance(segs[1], Segment) and regime_segments([]) == []
+
+
+def test_agreement_compares_with_latest_truth_and_skips_stale():
+    """Each report is scored against the truth in force at its time."""
+    truth = [(0.0, 'x', 0.0), (2.0, 'y', 0.0)]
+    detector = [(-1.0, 'x', 0.0), (0.5, 'x', 0.0), (1.5, 'y', 0.0), (2.5, 'y', 0.0),
+                (3.0, 'stale', 0.0)]
+    assert agreement(detector, truth) == pytest.approx(2 / 3)
+    assert agreement([(1.0, 'stale', 0.0)], truth) is None
+
+
+def test_split_reports_sorts_detector_truth_and_other_machines():
+    """Detector vs ground truth by topic/name; STALE level means 'stale'; others dropped."""
+    def rec(topic, name, hw, level, values, wall):
+        return {'topic': topic, 'name': name, 'hardware_id': hw, 'level': level,
+                'values': values, 'wall': wall, 'message': '', 'stamp': None}
+
+    records = [
+        rec('sim/ground_truth', 'sim: ground truth', MACHINE, 0,
+            {'regime': 'pure_rolling', 'speed_rpm': '4800.0'}, 10.0),
+        rec('/diagnostics', 'sim: ground truth', MACHINE, 0, {'regime': 'pure_rolling'}, 10.1),
+        rec('/diagnostics', 'sim: driver', MACHINE, 0, {'speed_rpm': '4800.0'}, 10.1),
+        rec('/diagnostics', 'detector: e2e_rotor', MACHINE, 2, {'regime': 'pure_rolling'},
+            10.5),
+        rec('/diagnostics', 'detector: e2e_rotor', MACHINE, STALE_LEVEL, {}, 11.0),
+        rec('/diagnostics', 'detector: other', 'other_machine', 0, {'regime': 'x'}, 11.0),
+    ]
+    detector, truth = split_reports(records, 10.0, MACHINE)
+    assert truth == [(0.0, 'pure_rolling', 4800.0)]
+    assert detector == [(0.5, 'pure_rolling', 4800.0), (1.0, 'stale', 4800.0)]
+
+
+def test_domain_reservation_excludes_other_processes():
+    """A reserved domain id is refused to another process until it is released."""
+    probe = ('import sys; sys.path.insert(0, sys.argv[1]); '
+             'from rotor_monitor.processes import reserve_domain_id as r\n'
+             'with r([int(sys.argv[2])]) as d: print(d)')
+    repo = str(Path(__file__).resolve().parents[1])
+    with reserve_domain_id() as first, reserve_domain_id() as second:
+        assert first != second
+        other = subprocess.run([sys.executable, '-c', probe, repo, str(first)],
+                               capture_output=True, text=True, timeout=60)
+        assert other.returncode != 0 and 'in use' in other.stderr
+    again = subprocess.run([sys.executable, '-c', probe, repo, str(first)],
+                           capture_output=True, text=True, timeout=60)
+    assert again.returncode == 0 and again.stdout.strip() == str(first)
+
+
+# -- sim and detector as processes ------------------------------------------------------
+
+class Rig:
+    """Sim and detector processes plus a /diagnostics listener in one DDS domain."""
+
+    def __init__(self, domain_id: int, tmp_path: Path) -> None:
+        """Resolve the executables and start listening."""
+        self.domain_id = domain_id
+        self.tmp = tmp_path
+        self.env = child_env(domain_id)
+        self.exe = {n: resolve_executable(n) for n in ('sim', 'detector')}
+        self.listener = DiagnosticsListener(domain_id, 'e2e_listener')
+        self.procs: List[NodeProcess] = []
+        self.recording = tmp_path / 'recording.rrd'
+
+    def start(self, name: str, params: Dict[str, Any]) -> NodeProcess:
+        """Start a node with `--ros-args -p` parameters; output goes to tmp_path."""
+        log = self.tmp / f'{name}{len(self.procs)}.log'
+        proc = NodeProcess(self.exe[name], ros_args(params), self.env, log)
+        self.procs.append(proc)
+        return proc
+
+    def start_detector(self, mu: float) -> NodeProcess:
+        """Start the detector for the test machine, saving its recording."""
+        return self.start('detector', {
+            'machine_name': MACHINE, 'mu': mu, 'gamma': BASE['gamma'],
+            'rerun_mode': 'save', 'rerun_path': str(self.recording)})
+
+    def start_sim(self, omega: float, mu: float) -> NodeProcess:
+        """Start the sim at constant speed from backward whirl."""
+        return self.start('sim', {
+            'machine_name': MACHINE, 'profile': 'constant', 'initial_whirl': 'backward',
+            'speed_rpm': omega * RPM_PER_OMEGA, 'mu': mu, 'gamma': BASE['gamma']})
+
+    def detector_reports(self, since: int = 0):
+        """(time, regime, rpm) of the detector's statuses received since record `since`."""
+        records = self.listener.snapshot()[since:]
+        return split_reports(records, 0.0, MACHINE)[0]
+
+    def wait_regime(self, regime: str, timeout: float, since: int = 0,
+                    consecutive: int = 3) -> bool:
+        """Wait until the detector names `regime` in `consecutive` reports in a row."""
+        import time
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            names = [r[1] for r in self.detector_reports(since)]
+            run = 0
+            for name in names:
+                run = run + 1 if name == regime else 0
+                if run >= consecutive:
+                    return True
+            if any(not p.running() for p in self.procs[-2:]):
+                return False
+            time.sleep(0.2)
+        return False
+
+    def close(self) -> None:
+        """Kill whatever still runs and stop listening."""
+        for proc in self.procs:
+            proc.kill()
+        self.listener.close()
+
+
+@pytest.fixture
+def rig(tmp_path: Path):
+    """Yield a Rig in a DDS domain reserved for this test."""
+    with reserve_domain_id() as domain_id:
+        rig = Rig(domain_id, tmp_path)
+        try:
+            yield rig
+        finally:
+            rig.close()
+
+
+def _outputs(rig: Rig) -> str:
+    return '\n'.join(f'--- {p.argv[0]} ---\n{p.output()}' for p in rig.procs)
+
+
+def _assert_clean_exit(proc: NodeProcess, sig: int = signal.SIGINT) -> None:
+    code = proc.stop(sig, timeout=20.0)
+    out = proc.output()
+    assert code == 0, f'{proc.argv[0]} exited {code} after {sig!r}:\n{out}'
+    assert 'Traceback' not in out, out
+
+
+def _assert_recording_complete(path: Path) -> None:
+    ok, out = verify_recording(path)
+    assert ok, out
+    contents = recording_contents(path)
+    for entity in ENTITIES:
+        assert contents.get(entity, {}).get('stamp', 0) > 0, (
+            f'{entity} has no data on the stamp timeline: {sorted(contents)}')
+
+
+@pytest.mark.slow
+@pytest.mark.e2e
+@pytest.mark.parametrize('omega, mu, paper', [
+    (0.8, 0.3, Regime.PURE_ROLLING),   # the paper's Fig. 3
+    (0.4, 0.2, Regime.STICK_SLIP),     # the paper's Fig. 6
+])
+def test_detector_reports_the_regime_the_core_predicts(rig: Rig, omega: float, mu: float,
+                                                       paper: Regime):
+    """Detector over DDS names the core's regime; SIGINT: both exit 0; .rrd complete."""
+    expected = core_regime(omega, mu)
+    assert expected == paper  # the core reproduces the paper before it judges the detector
+    detector = rig.start_detector(mu)
+    sim = rig.start_sim(omega, mu)
+    assert rig.wait_regime(expected.value, timeout=60.0), (
+        f'detector never reported {expected.value} 3 times in a row; reports: '
+        f'{regime_segments(rig.detector_reports())}\n{_outputs(rig)}')
+    _assert_clean_exit(sim)
+    _assert_clean_exit(detector)
+    _assert_recording_complete(rig.recording)
+
+
+@pytest.mark.slow
+@pytest.mark.e2e
+def test_sim_restart_detector_goes_stale_then_resynchronises(rig: Rig):
+    """Stop the sim (SIGTERM) under a running detector: STALE, then back on a restart."""
+    omega, mu = 0.4, 0.2
+    expected = core_regime(omega, mu).value
+    detector = rig.start_detector(mu)
+    sim = rig.start_sim(omega, mu)
+    assert rig.wait_regime(expected, timeout=60.0), _outputs(rig)
+    _assert_clean_exit(sim, signal.SIGTERM)
+    mark = len(rig.listener.snapshot())
+    stale = rig.listener.wait_for(
+        lambda r: r['hardware_id'] == MACHINE and r['level'] == STALE_LEVEL
+        and r['topic'] == '/diagnostics' and 'detector' in r['name'], 30.0, since=mark)
+    assert stale is not None, f'no STALE report after the sim stopped\n{_outputs(rig)}'
+    assert detector.running()
+    after_stale = rig.listener.snapshot().index(stale)
+    rig.start_sim(omega, mu)
+    assert rig.wait_regime(expected, timeout=60.0, since=after_stale), (
+        f'detector did not resynchronise: {regime_segments(rig.detector_reports(mark))}\n'
+        f'{_outputs(rig)}')
+    assert len([p for p in rig.procs if p.argv[0].endswith('detector')]) == 1
+    _assert_clean_exit(rig.procs[-1])
+    _assert_clean_exit(detector, signal.SIGTERM)
+    _assert_recording_complete(rig.recording)
