@@ -62,7 +62,7 @@ class AnalyzerConfig:
     probes: ProbePair = field(default_factory=ProbePair)
     scale: MachineScale = field(default_factory=MachineScale)
     machine: RotorParams = field(default_factory=RotorParams)
-    sg_window: int = 15
+    sg_window: int = 7
     sg_order: int = 3
     k_sigma: float = 4.0
     rel_floor: float = 0.002

@@ -12,27 +12,34 @@ From the shaft orbit (x, y) [m], the keyphasor angle θ and the configured machi
 X, Y and their derivatives come from Savitzky–Golay filters whose coefficients are
 computed once (:class:`SavitzkyGolay`), so each window costs a few correlations.
 
-Sticking threshold
-------------------
-A sample sticks (rolls without slip, on Σs) when it is in contact and
-|V_rel| < v_stick, with
+Sticking
+--------
+A sample sticks (rolls without slip, on Σs) when it is in contact and V_rel = 0.  Two
+estimators, chosen per window:
 
-    v_stick = max(k_sigma · σ_V,  rel_floor · Ω Rd)
+* ``'folded'`` (steady full contact, at least ``min_turns`` turns of ψ = θ − φ): V_rel is
+  averaged over ψ bins and the stick intervals are extrapolated from the profile's edges
+  (:func:`rotor_monitor.dsp.sticking.fold_sticking`); accurate to about ±0.03 in τ_rel at
+  the default 1 µm probe noise.
+* ``'threshold'`` (otherwise): samples in contact with |V_rel| < v_stick,
 
-σ_V is the noise of V_rel propagated from the probe noise σ, which is measured in every
-window from the fourth differences of X and Y (σ = 1.4826 · MAD(Δ⁴X) / sqrt(70), blind to
-the smooth orbit): σ_V = σ · sqrt(‖c'‖² + 2 mean(φ'²)) with ‖c'‖ the norm of the SG
-derivative operator in d/dτ.  Runs of sticking samples shorter than ``min_stick`` samples
-(a V_rel zero crossing passing through the band) are discarded, and slip gaps shorter
-than ``min_slip`` samples inside a stick run (noise spikes) are filled.
+      v_stick = max(k_sigma · σ_V,  rel_floor · Ω Rd),
 
+  runs shorter than ``min_stick`` samples dropped and slip gaps shorter than
+  ``min_slip`` samples filled.  Coarser: the departure from a stick is gradual, so a
+  band of k_sigma σ_V delays it.
+
+σ_V, the noise of one V_rel sample, is propagated from the probe noise σ, measured in
+every window from the fourth differences of X and Y (σ = 1.4826 · MAD(Δ⁴X) / sqrt(70),
+blind to the smooth orbit): σ_V = σ · sqrt(‖c'‖² + 2 mean(φ'²)), ‖c'‖ the norm of the SG
+derivative operator in d/dτ.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Tuple
+from typing import Optional, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -40,6 +47,7 @@ from scipy import ndimage
 from scipy.signal import savgol_coeffs
 
 from rotor_monitor.core.params import MachineScale
+from rotor_monitor.dsp.sticking import fold_sticking, FoldedSticking
 
 #: Factor from the MAD of a 4th difference of white noise to its σ: 1.4826 / sqrt(70).
 _MAD4_TO_SIGMA = 1.482602218505602 / math.sqrt(70.0)
@@ -135,19 +143,31 @@ class SavitzkyGolay:
         return float(np.linalg.norm(self.coeffs[0]))
 
 
-def noise_sigma(a: np.ndarray) -> float:
+def noise_sigma(a: np.ndarray) -> np.ndarray:
     """
     Robust σ of white noise on a smooth, well-sampled signal (MAD of 4th differences).
 
     A sinusoid with P samples per cycle and amplitude A contributes about A (2π/P)⁴ to a
     4th difference, far below the noise for P ≳ 20; isolated kinks and spikes barely move
-    the median.  Returns 0 for fewer than 5 samples.
+    the median.
+
+    Parameters
+    ----------
+    a : numpy.ndarray
+        Samples along the last axis, shape (..., n).
+
+    Returns
+    -------
+    numpy.ndarray or float
+        σ per row (0 for fewer than 5 samples).
+
     """
     a = np.asarray(a, dtype=float)
     if a.shape[-1] < 5:
-        return 0.0
-    d4 = a[4:] - 4.0 * a[3:-1] + 6.0 * a[2:-2] - 4.0 * a[1:-3] + a[:-4]
-    return float(_MAD4_TO_SIGMA * np.median(np.abs(d4)))
+        return np.zeros(a.shape[:-1]) if a.ndim > 1 else 0.0
+    d4 = a[..., 4:] - 4.0 * a[..., 3:-1] + 6.0 * a[..., 2:-2] - 4.0 * a[..., 1:-3] + a[..., :-4]
+    out = _MAD4_TO_SIGMA * np.median(np.abs(d4), axis=-1)
+    return float(out) if a.ndim == 1 else out
 
 
 def _runs(mask: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
@@ -228,7 +248,13 @@ class Kinematics:
     vrel_sigma : float
         Propagated noise σ_V of V_rel.
     stick_threshold : float
-        v_stick used for the stick mask.
+        v_stick of the threshold estimator (also reported when the folded one is used).
+    stick_method : str
+        'folded' or 'threshold' (see the module docstring).
+    psi_turns : float
+        Turns of the relative angle ψ = θ − φ in the window (relative-angle periods).
+    folded : FoldedSticking or None
+        The folded-profile details when ``stick_method == 'folded'``.
 
     """
 
@@ -250,6 +276,9 @@ class Kinematics:
     noise_sigma: float
     vrel_sigma: float
     stick_threshold: float
+    stick_method: str = 'threshold'
+    psi_turns: float = 0.0
+    folded: Optional[FoldedSticking] = None
 
 
 class KinematicsEstimator:
@@ -265,32 +294,45 @@ class KinematicsEstimator:
     r0, rd : float
         Nondimensional clearance R0 = r0/e and contact radius Rd = r_d/e.
     sg_window : int
-        Savitzky–Golay window (odd number of samples).
+        Savitzky–Golay window (odd number of samples).  Short, because the stick
+        arrival is a kink that a long window smears; the folding averages the noise.
     sg_order : int
-        Savitzky–Golay polynomial order.
+        Savitzky–Golay polynomial order (3: no derivative bias on a ~100 samples/cycle
+        whirl, unlike order 1–2 whose bias would shift V_rel by a few tenths).
     k_sigma : float
-        v_stick ≥ k_sigma · σ_V (see the module docstring).
+        Band of both estimators in units of the (per-sample or per-bin) noise.
     rel_floor : float
-        v_stick ≥ rel_floor · Ω Rd.
+        v_stick ≥ rel_floor · Ω Rd for the threshold estimator.
     min_stick, min_slip : int
-        Shortest stick run kept and shortest slip gap kept [samples].
+        Threshold estimator: shortest stick run kept and shortest slip gap kept
+        [samples].
+    fold_bins : int
+        ψ bins of the folded estimator.
+    min_turns : float
+        Fewest ψ turns for the folded estimator.
+    max_fold_residual : float
+        Largest residual ratio (RMS of V_rel about its bin mean over σ_V) for which the
+        window counts as steady and the folded estimator is used.
 
     """
 
     def __init__(self, sample_rate_hz: float, scale: MachineScale = MachineScale(),
-                 r0: float = 1.05, rd: float = 21.0, sg_window: int = 15, sg_order: int = 3,
+                 r0: float = 1.05, rd: float = 21.0, sg_window: int = 7, sg_order: int = 3,
                  k_sigma: float = 4.0, rel_floor: float = 0.002, min_stick: int = 8,
-                 min_slip: int = 3) -> None:
+                 min_slip: int = 3, fold_bins: int = 64, min_turns: float = 8.0,
+                 max_fold_residual: float = 3.0) -> None:
         for name, v in (('sample_rate_hz', sample_rate_hz), ('r0', r0), ('rd', rd),
-                        ('k_sigma', k_sigma)):
+                        ('k_sigma', k_sigma), ('min_turns', min_turns),
+                        ('max_fold_residual', max_fold_residual)):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
                     math.isfinite(v) and v > 0):
                 raise ValueError(f'{name} must be a finite number > 0, got {v!r}')
         if not (math.isfinite(rel_floor) and rel_floor >= 0):
             raise ValueError(f'rel_floor must be finite and >= 0, got {rel_floor!r}')
-        for name, v in (('min_stick', min_stick), ('min_slip', min_slip)):
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ValueError(f'{name} must be an integer >= 1, got {v!r}')
+        for name, v, lo in (('min_stick', min_stick, 1), ('min_slip', min_slip, 1),
+                            ('fold_bins', fold_bins, 8)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+                raise ValueError(f'{name} must be an integer >= {lo}, got {v!r}')
         self.sample_rate_hz = float(sample_rate_hz)
         self.scale = scale
         self.r0 = float(r0)
@@ -299,6 +341,9 @@ class KinematicsEstimator:
         self.rel_floor = float(rel_floor)
         self.min_stick = int(min_stick)
         self.min_slip = int(min_slip)
+        self.fold_bins = int(fold_bins)
+        self.min_turns = float(min_turns)
+        self.max_fold_residual = float(max_fold_residual)
         self.h = scale.omega2 / self.sample_rate_hz  # sample spacing in τ
         self.sg = SavitzkyGolay(sg_window, sg_order, delta=self.h)
 
@@ -336,11 +381,11 @@ class KinematicsEstimator:
                              f'got {n}')
         if not (np.isfinite(x).all() and np.isfinite(y).all() and np.isfinite(th).all()):
             raise ValueError('kinematics: x, y or phase contains NaN or inf')
-        e = self.scale.eccentricity_m
+        inv_e = 1.0 / self.scale.eccentricity_m
         with np.errstate(all='ignore'):
             xy = np.empty((3, n))
-            xy[0] = x / e
-            xy[1] = y / e
+            np.multiply(x, inv_e, out=xy[0])
+            np.multiply(y, inv_e, out=xy[1])
             xy[2] = np.unwrap(th)
             sm = self.sg.apply(xy[:2], 0)
             dv = self.sg.apply(xy, 1)
@@ -350,22 +395,41 @@ class KinematicsEstimator:
             cross = xs * yd - ys * xd
             dphi = cross / (r * r)
             vrel = omega * self.rd + cross / r
-            sigma = math.sqrt(0.5 * (noise_sigma(xy[0]) ** 2 + noise_sigma(xy[1]) ** 2))
+            sig2 = noise_sigma(xy[:2])
+            sigma = float(np.sqrt(0.5 * (sig2[0] ** 2 + sig2[1] ** 2)))
             whirl_angle = np.unwrap(np.arctan2(ys, xs))
             if not (np.isfinite(r).all() and np.isfinite(omega).all()
-                    and np.isfinite(whirl_angle).all() and math.isfinite(sigma)):
-                raise ValueError('kinematics: values too large (non-finite intermediate '
-                                 'results); check the units (metres) of the probe signals')
+                    and np.isfinite(whirl_angle).all() and math.isfinite(sigma)
+                    and np.isfinite(vrel).all()):
+                raise ValueError('kinematics: values too large or degenerate (non-finite '
+                                 'intermediate results); check the units (metres) of the '
+                                 'probe signals')
             contact = r >= self.r0
+            n_contact = int(np.count_nonzero(contact))
             omega_mean = float(omega.mean())
-            dphi_ok = np.where(np.isfinite(dphi), dphi, 0.0)
             vrel_sigma = sigma * math.sqrt(self.sg.derivative_gain ** 2
-                                           + 2.0 * float(np.mean(dphi_ok ** 2)))
+                                           + 2.0 * float(np.mean(dphi * dphi)))
             thr = max(self.k_sigma * vrel_sigma, self.rel_floor * abs(omega_mean) * self.rd)
-            vrel_ok = np.where(np.isfinite(vrel), vrel, np.inf)
-            stick = clean_runs(contact & (np.abs(vrel_ok) < thr), self.min_stick,
-                               self.min_slip) & contact
-            crossings = count_crossings(vrel_ok, thr, stick, contact)
+            psi = xy[2] - whirl_angle
+            turns = float(abs(psi[-1] - psi[0]) / (2.0 * math.pi))
+            folded = None
+            if n_contact == n and turns >= self.min_turns and vrel_sigma > 0:
+                folded = fold_sticking(vrel, psi, vrel_sigma, self.fold_bins, self.k_sigma)
+                if folded is not None and folded.residual_ratio > self.max_fold_residual:
+                    folded = None
+            if folded is not None:
+                method = 'folded'
+                b = (np.floor(np.mod(psi, 2.0 * math.pi) * (self.fold_bins / (2.0 * math.pi)))
+                     .astype(np.intp)) % self.fold_bins
+                stick = folded.cover[b] >= 0.5
+                stick_fraction = folded.tau_rel
+                crossings = int(round(folded.crossings_per_turn * turns))
+            else:
+                method = 'threshold'
+                stick = clean_runs(contact & (np.abs(vrel) < thr), self.min_stick,
+                                   self.min_slip) & contact
+                stick_fraction = float(np.count_nonzero(stick)) / n
+                crossings = count_crossings(vrel, thr, stick, contact)
             duration = (n - 1) * self.h
             swept = float(whirl_angle[-1] - whirl_angle[0])
         whirl_speed = swept / duration if duration > 0 else math.nan
@@ -373,12 +437,12 @@ class KinematicsEstimator:
             direction = 'none'
         else:
             direction = 'forward' if swept > 0 else 'backward'
-        n_contact = int(np.count_nonzero(contact))
         return Kinematics(
             tau=np.arange(n) * self.h, r=r, dphi=dphi, vrel=vrel, omega=omega,
             contact=contact, stick=stick, contact_fraction=n_contact / n,
-            stick_fraction=float(np.count_nonzero(stick)) / n, crossings=crossings,
+            stick_fraction=stick_fraction, crossings=crossings,
             mean_vrel=float(vrel[contact].mean()) if n_contact else math.nan,
             omega_mean=omega_mean, whirl_speed=whirl_speed,
             whirl_hz=whirl_speed * self.scale.natural_frequency_hz, whirl_direction=direction,
-            noise_sigma=sigma, vrel_sigma=vrel_sigma, stick_threshold=thr)
+            noise_sigma=sigma, vrel_sigma=vrel_sigma, stick_threshold=thr,
+            stick_method=method, psi_turns=turns, folded=folded)

@@ -43,7 +43,7 @@ class RegimeThresholds:
     contact_min: float = 0.005
     contact_full: float = 0.995
     rolling_min: float = 0.97
-    stick_min: float = 0.03
+    stick_min: float = 0.005
     omega_min: float = 1e-3
 
     def __post_init__(self) -> None:
