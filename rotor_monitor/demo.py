@@ -213,7 +213,8 @@ def split_reports(records: Sequence[Dict[str, Any]], t0: float,
     Returns
     -------
     (detector, truth) : two lists of (time_s, regime, speed_rpm)
-        The detector's statuses on /diagnostics (``'stale'`` for a STALE level) and the
+        The detector's regime statuses on /diagnostics (those with a ``regime`` key;
+        ``'stale'`` for a STALE level or an empty regime) and the
         sim's ground truth from ``sim/ground_truth``; the speed is the latest the sim
         reported where a status does not carry its own.
 
@@ -232,7 +233,9 @@ def split_reports(records: Sequence[Dict[str, Any]], t0: float,
                 last_rpm = rpm if not math.isnan(rpm) else last_rpm
                 truth.append((t, values.get('regime', ''), last_rpm))
             continue
-        regime = values.get('regime', '') or STALE
+        if 'regime' not in values:
+            continue  # the detector's other statuses (e.g. its whirl summary)
+        regime = values['regime'] or STALE
         if rec['level'] == STALE_LEVEL:
             regime = STALE
         detector.append((t, regime, rpm if not math.isnan(rpm) else last_rpm))

@@ -103,7 +103,8 @@ def test_split_reports_sorts_detector_truth_and_other_machines():
         rec('/diagnostics', 'sim: driver', MACHINE, 0, {'speed_rpm': '4800.0'}, 10.1),
         rec('/diagnostics', 'detector: e2e_rotor', MACHINE, 2, {'regime': 'pure_rolling'},
             10.5),
-        rec('/diagnostics', 'detector: e2e_rotor', MACHINE, STALE_LEVEL, {}, 11.0),
+        rec('/diagnostics', 'detector: e2e_rotor', MACHINE, STALE_LEVEL, {'regime': ''}, 11.0),
+        rec('/diagnostics', 'detector: whirl', MACHINE, 0, {'whirl_hz': '-95.0'}, 11.0),
         rec('/diagnostics', 'detector: other', 'other_machine', 0, {'regime': 'x'}, 11.0),
     ]
     detector, truth = split_reports(records, 10.0, MACHINE)
