@@ -1,4 +1,5 @@
-"""rotor_monitor: friction-induced backward whirl monitoring for rotating machinery.
+"""
+rotor_monitor: friction-induced backward whirl monitoring for rotating machinery.
 
 The ROS-free core lives in :mod:`rotor_monitor.core` (model, Filippov integrator, analytic
 formulas, steady-state classification, figures, command line) and the signal processing in

@@ -1,4 +1,5 @@
-"""Closed-form results of the rotor/stator rubbing model (MODEL.md, paper Eqs. 6, 9, 18, 19).
+"""
+Closed-form results of the rotor/stator rubbing model (MODEL.md, paper Eqs. 6, 9, 18, 19).
 
 Every function broadcasts over numpy arrays.  The polar contact state is
 x = (x1, x2, x3, x4, θ) = (R, R', φ, φ', Ωτ mod 2π) along the last axis.
@@ -16,7 +17,8 @@ from rotor_monitor.core.params import RotorParams
 
 def rolling_radius(omega: ArrayLike, beta: ArrayLike = 0.04, r0: ArrayLike = 1.05,
                    rd: ArrayLike = 21.0) -> np.ndarray:
-    """Steady pure-rolling (dry whip) radius without unbalance.
+    """
+    Steady pure-rolling (dry whip) radius without unbalance.
 
     The positive root of (β + 1) R² − R0 R − Ω² Rd² = 0, from the radial equation with
     R' = 0 and φ' = −Ω Rd / R.
@@ -30,6 +32,7 @@ def rolling_radius(omega: ArrayLike, beta: ArrayLike = 0.04, r0: ArrayLike = 1.0
     -------
     numpy.ndarray
         Rolling radius R (≥ R0 / (β + 1)); it is a contact solution only where R > R0.
+
     """
     omega, beta, r0, rd = (np.asarray(v, dtype=float) for v in (omega, beta, r0, rd))
     k = beta + 1.0
@@ -53,7 +56,8 @@ def mu_lim(beta: ArrayLike = 0.04, zeta: ArrayLike = 0.05, gamma: ArrayLike = 0.
 def eq18_coefficients(mu: ArrayLike, beta: ArrayLike = 0.04, zeta: ArrayLike = 0.05,
                       gamma: ArrayLike = 0.05, r0: ArrayLike = 1.05, rd: ArrayLike = 21.0
                       ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Coefficients (a, b, c) of the paper's Eq. (18), a Ω² + b Ω + c = 0.
+    """
+    Coefficients (a, b, c) of the paper's Eq. (18), a Ω² + b Ω + c = 0.
 
     a = [4ζ²(β+1) − (γ−μ)²] Rd²,  b = [(γ−μ) + 2μ(β+1)] 2ζ R0 Rd,  c = (γ + μβ) μ R0².
     """
@@ -68,7 +72,8 @@ def eq18_coefficients(mu: ArrayLike, beta: ArrayLike = 0.04, zeta: ArrayLike = 0
 def critical_speed(mu: ArrayLike, beta: ArrayLike = 0.04, zeta: ArrayLike = 0.05,
                    gamma: ArrayLike = 0.05, r0: ArrayLike = 1.05, rd: ArrayLike = 21.0
                    ) -> np.ndarray:
-    """Critical speed Ω_c for continuous pure rolling, the paper's Eq. (19).
+    """
+    Critical speed Ω_c for continuous pure rolling, the paper's Eq. (19).
 
     Ω_c = R0 [ζ(γ + μ + 2μβ) + (μ − γ) sqrt(ζ² + γμ + μ²β)] / (Rd [(μ − γ)² − 4ζ²(β + 1)])
 
@@ -78,6 +83,7 @@ def critical_speed(mu: ArrayLike, beta: ArrayLike = 0.04, zeta: ArrayLike = 0.05
     -------
     numpy.ndarray
         Ω_c, NaN where μ ≤ μ_lim (no rolling at any speed); Ω_c → ∞ as μ → μ_lim⁺.
+
     """
     mu, beta, zeta, gamma, r0, rd = (
         np.asarray(v, dtype=float) for v in (mu, beta, zeta, gamma, r0, rd))
@@ -91,7 +97,8 @@ def critical_speed(mu: ArrayLike, beta: ArrayLike = 0.04, zeta: ArrayLike = 0.05
 
 
 def rolling_holds(omega: ArrayLike, p: RotorParams) -> np.ndarray:
-    """Whether friction can hold steady pure rolling at Ω (unbalance neglected).
+    """
+    Whether friction can hold steady pure rolling at Ω (unbalance neglected).
 
     True where the rolling radius is a contact solution (R > R0) and
     μ (R − R0) ≥ 2ζ Ω Rd + γ R, i.e. L_F1 H ≤ 0 on the rolling orbit.
@@ -133,7 +140,8 @@ def f1(x: ArrayLike, p: RotorParams) -> np.ndarray:
 
 
 def l2f1h(x: ArrayLike, p: RotorParams) -> np.ndarray:
-    """Second Lie derivative L²_F1 H = ∇(L_F1 H) · F1 (paper Eq. 9), in contact.
+    """
+    Second Lie derivative L²_F1 H = ∇(L_F1 H) · F1 (paper Eq. 9), in contact.
 
     Its sign at a point where H = 0 and L_F1 H = 0 decides a grazing/crossing–sliding
     bifurcation (> 0: the orbit leaves Σs into S1 tangentially).

@@ -1,4 +1,5 @@
-"""Compiled event-driven integrator of the Filippov rotor/stator system.
+"""
+Compiled event-driven integrator of the Filippov rotor/stator system.
 
 One numba function, :func:`run`, holds the whole loop: DOP853 steps with scipy's error
 control, located events (contact, separation, reaching Σ, leaving Σs), the Filippov
@@ -132,7 +133,7 @@ def lie(y, p):
 
 @_jit
 def n_events(mode):
-    """Number of terminal event functions of a mode."""
+    """Return the number of terminal event functions of a mode."""
     if mode == MODE_FREE:
         return 1
     if mode == MODE_STICK:
@@ -247,7 +248,8 @@ def cartesian_of(y, out):
 
 @_jit
 def decide_on_sigma(y, p, came_from):
-    """Filippov decision at a state on Σ (H = 0): the mode to continue in and the event.
+    """
+    Filippov decision at a state on Σ (H = 0): the mode to continue in and the event.
 
     ``came_from`` is the slip mode the orbit arrived in, or STICK for a state placed on Σ
     by an initial condition.  An orbit that arrived from S1 had H' = L_F1 H ≤ 0, so a
@@ -376,7 +378,8 @@ def _g_at(idx, mode, t, t_old, h, y_old, F, p, ytmp, g):
 
 @_jit
 def _find_root(idx, mode, lo, hi, flo, fhi, t_old, h, y_old, F, p, ytmp, g):
-    """Root of event function ``idx`` on the dense output in [lo, hi] (flo > 0 ≥ fhi).
+    """
+    Root of event function ``idx`` on the dense output in [lo, hi] (flo > 0 ≥ fhi).
 
     Illinois (modified regula falsi): bracketed, superlinear.  Returns the bracket end
     where the event function has already switched (g ≤ 0), so that the state handed to
@@ -569,7 +572,8 @@ def _needs_dense(mode, ya, yb, tr):
 @_jit
 def _process_interval(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, ytmp2, periods,
                       counters):
-    """Account for [ta, tb] of the current step: time in mode, R extrema, period ends.
+    """
+    Account for [ta, tb] of the current step: time in mode, R extrema, period ends.
 
     ``ya``/``yb`` are the states at ta/tb; the dense output (t_old, h, y_old, F) is only
     read when the interval holds an extremum of R or a relative-angle period boundary.
@@ -633,7 +637,8 @@ def _record_event(events, counters, t, kind, mode_after, y_cart_x, y_cart_y, max
 
 @_jit
 def _transition(mode, idx, y, p, ynew):
-    """Apply the switching rule for event ``idx`` of ``mode`` at state ``y``.
+    """
+    Apply the switching rule for event ``idx`` of ``mode`` at state ``y``.
 
     Writes the state in the new mode's coordinates to ``ynew`` and returns
     (new mode, event kind or -1).
@@ -676,7 +681,8 @@ def _transition(mode, idx, y, p, ynew):
 @_jit
 def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs, max_step,
         max_events, samples, events, periods, tr, counters, work):
-    """Integrate from (t, y, mode) to t_end.
+    """
+    Integrate from (t, y, mode) to t_end.
 
     Parameters
     ----------
@@ -702,6 +708,7 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
     -------
     int
         The mode at the end; counters hold status, step counts and the next step size.
+
     """
     K = work[0:N_STAGES_EXT]
     F = work[N_STAGES_EXT:N_STAGES_EXT + N_DENSE]

@@ -4,7 +4,8 @@ from enum import IntEnum
 
 
 class Mode(IntEnum):
-    """Which smooth vector field drives the state.
+    """
+    Which smooth vector field drives the state.
 
     FREE is free flight (R < R0), integrated in Cartesian coordinates so that the centre
     R = 0 is regular; the contact modes use the polar form, where R ≥ R0 > 0.

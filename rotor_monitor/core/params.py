@@ -1,4 +1,5 @@
-"""Validated parameters of the nondimensional rotor/stator model and its physical scale.
+"""
+Validated parameters of the nondimensional rotor/stator model and its physical scale.
 
 The model is the one of Lu et al. (Appl. Sci. 2024, 14, 7338), restated in MODEL.md:
 
@@ -42,7 +43,8 @@ def _check_range(name: str, value: Any) -> float:
 
 @dataclass(frozen=True)
 class RotorParams:
-    """Nondimensional parameters of the Jeffcott rotor rubbing on a flexible stator.
+    """
+    Nondimensional parameters of the Jeffcott rotor rubbing on a flexible stator.
 
     Defaults are the paper's base set (β = 0.04, ζ = 0.05, R0 = 1.05, Rd = 20 R0) at the
     stick–slip case of its Fig. 6 (γ = 0.05, μ = 0.2, Ω = 0.4).
@@ -72,6 +74,7 @@ class RotorParams:
     ValueError
         If a value is not a finite real number in its allowed range; the message names the
         parameter and the range.
+
     """
 
     beta: float = 0.04
@@ -116,7 +119,8 @@ class RotorParams:
 
 @dataclass(frozen=True)
 class MachineScale:
-    """Physical scale that maps the nondimensional model onto a machine.
+    """
+    Physical scale that maps the nondimensional model onto a machine.
 
     Parameters
     ----------
@@ -129,8 +133,11 @@ class MachineScale:
     -----
     The defaults (f_n = 100 Hz, e = 0.2 mm) put the paper's base set R0 = 1.05, Rd = 21 on
     a small test rig: clearance r0 = 0.21 mm, contact radius r_d = 4.2 mm, Ω = 1 at
-    6000 rpm, backward whirl lines up to about 250 Hz.  Nondimensional time is τ = ω2 t, speed Ω = ω / ω2, lengths R = r / e and slip speed
+    6000 rpm, backward whirl lines up to about 250 Hz.
+
+    Nondimensional time is τ = ω2 t, speed Ω = ω / ω2, lengths R = r / e and slip speed
     V_rel = v_rel / (e ω2).
+
     """
 
     natural_frequency_hz: float = 100.0

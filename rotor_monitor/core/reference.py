@@ -1,4 +1,5 @@
-"""Plain-scipy reference integrator: ``solve_ivp`` (DOP853) per smooth segment.
+"""
+Plain-scipy reference integrator: ``solve_ivp`` (DOP853) per smooth segment.
 
 A straightforward event-driven implementation of the same Filippov system as
 :mod:`rotor_monitor.core.engine`, built only from scipy and Python: the right-hand sides
@@ -14,12 +15,12 @@ import math
 from typing import List
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from rotor_monitor.core import engine as eng
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.core.simulate import (Events, FilippovError, initial_state, param_vector,
                                          StartSpec, Trajectory)
+from scipy.integrate import solve_ivp
 
 _rhs = eng.rhs.py_func
 _event_values = eng.event_values.py_func
@@ -37,7 +38,8 @@ def simulate_reference(params: RotorParams, t_end: float, dt: float,
                        start: StartSpec = 'backward', rtol: float = 1e-9,
                        atol: float = 1e-12, max_step: float = 0.5,
                        max_events: int = 100000) -> Trajectory:
-    """Simulate with scipy's solve_ivp, one call per smooth segment.
+    """
+    Simulate with scipy's solve_ivp, one call per smooth segment.
 
     Parameters
     ----------
@@ -56,6 +58,7 @@ def simulate_reference(params: RotorParams, t_end: float, dt: float,
     -------
     Trajectory
         Samples and events (no period statistics).
+
     """
     p = param_vector(params)
     st = initial_state(params, start)

@@ -25,7 +25,8 @@ TAU_REL_ONE_TOL = 1e-9
 
 def regime_from_stats(contact_fraction: float, tau_rel: float, crossings: int,
                       mean_vrel: float, one_tol: float = TAU_REL_ONE_TOL) -> Regime:
-    """Name the regime of one steady period (or window) from its statistics.
+    """
+    Name the regime of one steady period (or window) from its statistics.
 
     Parameters
     ----------
@@ -45,6 +46,7 @@ def regime_from_stats(contact_fraction: float, tau_rel: float, crossings: int,
     -------
     Regime
         The regime; the order of the tests is the order of the checks below.
+
     """
     if contact_fraction <= 0.0:
         return Regime.NO_CONTACT

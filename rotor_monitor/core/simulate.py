@@ -1,4 +1,5 @@
-"""Exact (event-driven Filippov) simulation of the rotor/stator system.
+"""
+Exact (event-driven Filippov) simulation of the rotor/stator system.
 
 :class:`Simulator` is a stateful integrator that advances in blocks of samples and can
 change parameters between blocks (as the ``sim`` node does); :func:`simulate` is the
@@ -63,7 +64,8 @@ class Events:
 
 @dataclass
 class Periods:
-    """Exact statistics of each completed relative-angle period (ψ = θ − φ advances 2π).
+    """
+    Exact statistics of each completed relative-angle period (ψ = θ − φ advances 2π).
 
     Attributes
     ----------
@@ -81,6 +83,7 @@ class Periods:
         Mean φ' (negative: backward whirl).
     vrel_mean : numpy.ndarray
         Mean V_rel over the contact time (0 without contact).
+
     """
 
     tau_end: np.ndarray
@@ -120,7 +123,8 @@ class Periods:
 
 @dataclass
 class Trajectory:
-    """Samples of the state at a fixed rate plus the located events.
+    """
+    Samples of the state at a fixed rate plus the located events.
 
     All sample arrays have one entry per sample: time ``tau``, Cartesian ``x``, ``y``
     (X = R cos φ, Y = R sin φ, stator frame), ``r``, ``dr`` (R'), ``phi`` (wrapped to
@@ -166,7 +170,8 @@ class Trajectory:
 
 @dataclass(frozen=True)
 class State:
-    """A state of the piecewise-smooth system in its mode's coordinates.
+    """
+    A state of the piecewise-smooth system in its mode's coordinates.
 
     ``y`` is (X, Y, X', Y', θ) in FREE mode and (R, R', φ, φ', θ) in the contact modes.
     """
@@ -196,7 +201,7 @@ class State:
 
 
 def param_vector(p: RotorParams) -> np.ndarray:
-    """The engine's parameter vector of a RotorParams."""
+    """Return the engine's parameter vector of a RotorParams."""
     v = np.zeros(eng.NP)
     v[eng.P_BETA], v[eng.P_ZETA], v[eng.P_GAMMA], v[eng.P_MU] = p.beta, p.zeta, p.gamma, p.mu
     v[eng.P_R0], v[eng.P_RD], v[eng.P_OMEGA], v[eng.P_FORCE] = p.r0, p.rd, p.omega, p.forcing
@@ -204,7 +209,8 @@ def param_vector(p: RotorParams) -> np.ndarray:
 
 
 def classify_state(polar: tuple, p: RotorParams) -> Mode:
-    """The mode a physical state (R, R', φ, φ', θ) belongs to under parameters p.
+    """
+    Return the mode a physical state (R, R', φ, φ', θ) belongs to under parameters p.
 
     R < R0 is free flight; in contact the sign of H = Ω Rd + R φ' picks S1 or S2, and a
     state on Σ is placed by Filippov's rule (sliding where L_F1 H < 0 < L_F2 H).
@@ -235,7 +241,8 @@ StartSpec = Union[str, State]
 
 
 def initial_state(p: RotorParams, start: StartSpec = 'backward') -> State:
-    """Initial state of a run.
+    """
+    Return the initial state of a run.
 
     Parameters
     ----------
@@ -252,6 +259,7 @@ def initial_state(p: RotorParams, start: StartSpec = 'backward') -> State:
     -------
     State
         The initial state.
+
     """
     if isinstance(start, State):
         return start
@@ -266,7 +274,8 @@ def initial_state(p: RotorParams, start: StartSpec = 'backward') -> State:
 
 
 class Simulator:
-    """Stateful exact integrator of the Filippov rotor/stator system.
+    """
+    Stateful exact integrator of the Filippov rotor/stator system.
 
     Parameters
     ----------
@@ -288,6 +297,7 @@ class Simulator:
     >>> block = sim.advance(1000, 0.05)    # samples at τ = 0, 0.05, ..., 49.95
     >>> sim.tau
     50.0
+
     """
 
     def __init__(self, params: RotorParams, start: StartSpec = 'backward',
@@ -317,22 +327,22 @@ class Simulator:
 
     @property
     def params(self) -> RotorParams:
-        """Current parameters."""
+        """Return the current parameters."""
         return self._params
 
     @property
     def tau(self) -> float:
-        """Current nondimensional time."""
+        """Return the current nondimensional time."""
         return self._tau
 
     @property
     def mode(self) -> Mode:
-        """Current mode."""
+        """Return the current mode."""
         return Mode(self._mode)
 
     @property
     def state(self) -> State:
-        """Current state."""
+        """Return the current state."""
         return State(Mode(self._mode), tuple(self._y[:5]))
 
     @property
@@ -350,7 +360,8 @@ class Simulator:
         return Periods.from_records(self._last_period[None, :])
 
     def set_params(self, params: RotorParams) -> None:
-        """Continue from the current physical state with new parameters.
+        """
+        Continue from the current physical state with new parameters.
 
         The physical state (R, R', φ, φ', θ) is kept; only the mode is decided anew, since
         a new speed moves Σ (V_rel = Ω Rd + φ' R) and a new R0 moves the contact circle.
@@ -365,7 +376,8 @@ class Simulator:
         self._y[:5] = st.y
 
     def advance(self, n_samples: int, dt: float) -> Trajectory:
-        """Integrate over n_samples · dt and return the samples at τ + k dt, k < n_samples.
+        """
+        Integrate over n_samples · dt and return the samples at τ + k dt, k < n_samples.
 
         Parameters
         ----------
@@ -383,6 +395,7 @@ class Simulator:
         ------
         FilippovError
             On a Zeno point, an exhausted event budget or divergence.
+
         """
         if isinstance(n_samples, bool) or int(n_samples) != n_samples or n_samples < 0:
             raise ValueError(f'n_samples must be an integer >= 0, got {n_samples!r}')
@@ -458,7 +471,8 @@ class Simulator:
 def simulate(params: RotorParams, t_end: float, dt: float, start: StartSpec = 'backward',
              rtol: float = 1e-9, atol: float = 1e-12, max_step: float = 0.5,
              t_start: float = 0.0) -> Trajectory:
-    """Simulate from τ = 0 to t_end and return samples at k·dt for τ ≥ t_start.
+    """
+    Simulate from τ = 0 to t_end and return samples at k·dt for τ ≥ t_start.
 
     Parameters
     ----------
@@ -477,6 +491,7 @@ def simulate(params: RotorParams, t_end: float, dt: float, start: StartSpec = 'b
     -------
     Trajectory
         Samples, events and periods.
+
     """
     sim = Simulator(params, start, rtol=rtol, atol=atol, max_step=max_step)
     parts = []

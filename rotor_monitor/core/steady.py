@@ -1,4 +1,5 @@
-"""Steady-state classification of the rubbing rotor.
+"""
+Steady-state classification of the rubbing rotor.
 
 The criterion (documented in README, tested in test/test_steady.py)
 -------------------------------------------------------------------
@@ -14,6 +15,7 @@ records exact statistics for each).  The run proceeds in chunks of τ and stops 
   |φ' − Ω| ≤ tol·max(Ω, 1) at its end.  Then τ_rel = 1 on Σs and 0 otherwise.
 * otherwise at ``max_time`` the last periods are reported with ``converged = False``
   (quasi-periodic or chaotic motion, or a transient too slow for the budget).
+
 """
 
 from __future__ import annotations
@@ -33,7 +35,8 @@ from rotor_monitor.core.simulate import Periods, Simulator, StartSpec
 
 @dataclass
 class SteadyResult:
-    """Steady-state statistics and regime of one parameter point.
+    """
+    Steady-state statistics and regime of one parameter point.
 
     Attributes
     ----------
@@ -61,6 +64,7 @@ class SteadyResult:
         Analytic critical speed (None where μ ≤ μ_lim) and limit friction.
     start : str
         The initial state used.
+
     """
 
     regime: str
@@ -107,13 +111,13 @@ def _from_periods(pr: Periods, k: int, regime_tol: float) -> Dict[str, Any]:
     contact_time = float((pr.contact_fraction[sl] * w).sum())
     vrel = float((pr.vrel_mean[sl] * pr.contact_fraction[sl] * w).sum() / contact_time) \
         if contact_time > 0 else 0.0
-    out = dict(
-        tau_rel=float((pr.tau_rel[sl] * w).sum() / tot),
-        whirl_frequency=float((pr.whirl_speed[sl] * w).sum() / tot),
-        mean_radius=float((pr.r_mean[sl] * w).sum() / tot),
-        r_min=float(pr.r_min[sl].min()), r_max=float(pr.r_max[sl].max()),
-        contact_fraction=float(contact_time / tot),
-        period=tot / k, crossings=float(pr.crossings[sl].sum() / k))
+    out = {
+        'tau_rel': float((pr.tau_rel[sl] * w).sum() / tot),
+        'whirl_frequency': float((pr.whirl_speed[sl] * w).sum() / tot),
+        'mean_radius': float((pr.r_mean[sl] * w).sum() / tot),
+        'r_min': float(pr.r_min[sl].min()), 'r_max': float(pr.r_max[sl].max()),
+        'contact_fraction': float(contact_time / tot),
+        'period': tot / k, 'crossings': float(pr.crossings[sl].sum() / k)}
     # A period with separations has contact fraction < 1 by construction; one that only
     # grazes the clearance circle (contact fraction 1 - 1e-15) counts as full contact.
     cf = out['contact_fraction']
@@ -124,11 +128,20 @@ def _from_periods(pr: Periods, k: int, regime_tol: float) -> Dict[str, Any]:
     return out
 
 
+def _state_stats(r: float, dphi: float, tau_rel: float, contact: float, regime: str
+                 ) -> Dict[str, Any]:
+    # Statistics of a stationary state (no relative-angle period).
+    return {'tau_rel': tau_rel, 'whirl_frequency': dphi, 'mean_radius': r, 'r_min': r,
+            'r_max': r, 'contact_fraction': contact, 'period': None, 'crossings': 0.0,
+            'regime': regime}
+
+
 def classify(params: RotorParams, start: StartSpec = 'backward', tol: float = 1e-6,
              rtol: float = 1e-9, atol: float = 1e-12, chunk: float = 50.0,
              min_time: float = 50.0, max_time: float = 20000.0,
              regime_tol: float = 1e-9) -> SteadyResult:
-    """Run past the transient and classify the steady state (criterion in module doc).
+    """
+    Run past the transient and classify the steady state (criterion in module doc).
 
     Parameters
     ----------
@@ -154,6 +167,7 @@ def classify(params: RotorParams, start: StartSpec = 'backward', tol: float = 1e
     -------
     SteadyResult
         Statistics and regime.
+
     """
     for name, v in (('tol', tol), ('chunk', chunk), ('max_time', max_time)):
         if not (math.isfinite(v) and v > 0):
@@ -193,11 +207,8 @@ def classify(params: RotorParams, start: StartSpec = 'backward', tol: float = 1e
             contact = mode != Mode.FREE
             vrel = params.omega * params.rd + r * dphi
             tau_rel = 1.0 if mode == Mode.STICK else 0.0
-            stats = dict(tau_rel=tau_rel, whirl_frequency=dphi, mean_radius=r, r_min=r,
-                         r_max=r, contact_fraction=1.0 if contact else 0.0, period=None,
-                         crossings=0.0,
-                         regime=regime_from_stats(1.0 if contact else 0.0, tau_rel, 0,
-                                                  vrel).value)
+            stats = _state_stats(r, dphi, tau_rel, 1.0 if contact else 0.0, regime_from_stats(
+                1.0 if contact else 0.0, tau_rel, 0, vrel).value)
             break
         prev_state = state
     if stats is None:
@@ -206,9 +217,8 @@ def classify(params: RotorParams, start: StartSpec = 'backward', tol: float = 1e
             stats = _from_periods(periods, k_found, regime_tol)
         else:
             r, dr, _, dphi, _ = sim.state.polar()
-            stats = dict(tau_rel=0.0, whirl_frequency=dphi, mean_radius=r, r_min=r, r_max=r,
-                         contact_fraction=0.0 if sim.mode == Mode.FREE else 1.0, period=None,
-                         crossings=0.0, regime=Regime.UNDETERMINED.value)
+            stats = _state_stats(r, dphi, 0.0, 0.0 if sim.mode == Mode.FREE else 1.0,
+                                 Regime.UNDETERMINED.value)
     oc = float(critical_speed(params.mu, params.beta, params.zeta, params.gamma, params.r0,
                               params.rd))
     return SteadyResult(
@@ -222,7 +232,8 @@ def classify(params: RotorParams, start: StartSpec = 'backward', tol: float = 1e
 def tau_rel_threshold(params: RotorParams, vrel_threshold: np.ndarray, periods: int = 50,
                       start: StartSpec = 'backward', samples_per_unit: float = 2000.0,
                       transient: float = 3000.0) -> np.ndarray:
-    """τ_rel as a threshold code measures it: fraction of time with |V_rel| < ε.
+    """
+    τ_rel as a threshold code measures it: fraction of time with |V_rel| < ε.
 
     Runs past ``transient``, samples ``periods`` steady periods densely and returns, for
     each ε in ``vrel_threshold``, the fraction of samples with |V_rel| < ε.  It shows how a
