@@ -57,7 +57,7 @@ def resolve_executable(executable: str, package: str = PACKAGE) -> Path:
 
     try:
         prefix = get_package_prefix(package)
-    except PackageNotFoundError as exc:
+    except (PackageNotFoundError, OSError) as exc:  # OSError: AMENT_PREFIX_PATH unset
         raise LookupError(
             f'package {package!r} is not in the ament index (AMENT_PREFIX_PATH='
             f"{os.environ.get('AMENT_PREFIX_PATH', '')!r})") from exc
@@ -175,6 +175,8 @@ class NodeProcess:
         """Start the process."""
         self.argv = [str(executable), *args]
         self.log_path = Path(log_path)
+        #: Set once :meth:`stop` or :meth:`kill` was called: an exit after it is no crash.
+        self.stopped = False
         self.log_path.parent.mkdir(parents=True, exist_ok=True)
         self._log = open(self.log_path, 'wb')
         # A session of its own: a Ctrl-C in the terminal reaches only the orchestrator,
@@ -192,9 +194,12 @@ class NodeProcess:
         """Return True while the process has not exited."""
         return self.popen.poll() is None
 
+    def crashed(self) -> bool:
+        """Return True if the process exited without being stopped."""
+        return not self.stopped and self.popen.poll() is not None
+
     def output(self) -> str:
-        """Return everything the process printed so far."""
-        self._log.flush()
+        """Return everything the process printed so far (it writes the file itself)."""
         return self.log_path.read_text(errors='replace')
 
     def stop(self, sig: int = signal.SIGINT, timeout: float = 15.0) -> int:
@@ -214,6 +219,7 @@ class NodeProcess:
             The exit status; ``-9`` if it had to be killed.
 
         """
+        self.stopped = True
         if self.popen.poll() is None:
             self.popen.send_signal(sig)
             try:
@@ -225,6 +231,7 @@ class NodeProcess:
 
     def kill(self) -> None:
         """Kill the process (and anything it started) at once."""
+        self.stopped = True
         if self.popen.poll() is None:
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(self.popen.pid, signal.SIGKILL)

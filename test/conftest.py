@@ -1,12 +1,18 @@
 """Test-wide settings: DDS stays on loopback, each test session has its own domain."""
 
 import os
+import sys
 
 # Set before rclpy is imported anywhere: DDS must never leave loopback, and a
 # test-specific domain keeps parallel runs (and other ROS users) apart.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(100 + os.getpid() % 100))
 os.environ.pop('ROS_STATIC_PEERS', None)
+# The venv is an install prefix (scripts/setup-venv installs the package into it): the
+# ament index must find rotor_monitor there, as `ros2 run` would after sourcing it.
+_prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+if sys.prefix not in _prefixes:
+    os.environ['AMENT_PREFIX_PATH'] = os.pathsep.join([sys.prefix] + _prefixes)
 
 
 import pytest  # noqa: E402

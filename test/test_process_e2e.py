@@ -32,9 +32,12 @@ MACHINE = 'e2e_rotor'
 BASE = {'beta': 0.04, 'zeta': 0.05, 'gamma': 0.05, 'r0': 1.05, 'rd': 21.0}
 RPM_PER_OMEGA = 6000.0
 STALE_LEVEL = 3  # diagnostic_msgs/DiagnosticStatus.STALE
-# Entities of the detector's recording (rotor_monitor/rerun_log.py) that must hold data.
-ENTITIES = ('/traces/probe_x', '/traces/probe_y', '/orbit/unfiltered', '/spectrum/full',
-            '/regime/state', '/speed/rotor')
+# Entities (or entity trees, ending in '/') of the detector's recording that must hold
+# data on the stamp timeline (rotor_monitor/rerun_log.py; the spectrum's entities depend
+# on the rerun-sdk version).
+ENTITIES = ('/traces/probe_x', '/traces/probe_y', '/orbit/unfiltered', '/spectrum/',
+            '/cascade/', '/kinematics/vrel', '/regime/state', '/speed/rotor',
+            '/speed/critical')
 
 
 def core_regime(omega: float, mu: float) -> Regime:
@@ -179,7 +182,7 @@ class Rig:
                 run = run + 1 if name == regime else 0
                 if run >= consecutive:
                     return True
-            if any(not p.running() for p in self.procs[-2:]):
+            if any(p.crashed() for p in self.procs):
                 return False
             time.sleep(0.2)
         return False
@@ -218,8 +221,9 @@ def _assert_recording_complete(path: Path) -> None:
     assert ok, out
     contents = recording_contents(path)
     for entity in ENTITIES:
-        assert contents.get(entity, {}).get('stamp', 0) > 0, (
-            f'{entity} has no data on the stamp timeline: {sorted(contents)}')
+        rows = sum(c.get('stamp', 0) for path, c in contents.items()
+                   if path == entity or (entity.endswith('/') and path.startswith(entity)))
+        assert rows > 0, f'{entity} has no data on the stamp timeline: {sorted(contents)}'
 
 
 @pytest.mark.slow
