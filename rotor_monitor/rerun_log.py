@@ -1,0 +1,759 @@
+"""
+Rerun logging of the detector: a monitoring blueprint and columnar logging (ROS-free).
+
+The :class:`RerunLogger` turns the detector's per-block samples and per-window results into
+a Rerun recording laid out like a machinery-monitoring screen:
+
+========================  ====================================================================
+entity                    content
+========================  ====================================================================
+``traces/probe_x|y``      raw probe readings [µm], columnar (``send_columns``), every sample
+``traces/keyphasor``      once-per-revolution marks (points on the X trace)
+``orbit/*``               unfiltered orbit, 1X ellipse, keyphasor dot, clearance circle, probe
+                          axes, in the stator frame ``rotor_probe_plane`` [µm]; Rerun's 2D
+                          views point +y down, so y is logged negated to show the frame y up
+``spectrum/*``            full spectrum, 0-pk amplitude [µm] of each whirl circle against the
+                          signed frequency [Hz] (negative: backward whirl)
+``cascade``               full-spectrum cascade: the last spectra as an image, rows = windows
+                          (newest at the bottom), columns = frequency, colour = dB re max
+``kinematics/*``          slip speed V_rel [m/s] rebuilt from the probes, sticking samples
+``regime/*``              τ_rel estimate, contact fraction, confidence; the regime as a state
+                          timeline (rerun ≥ 0.24) or a text log
+``whirl/*``               whirl frequency and 1X [Hz], backward/forward ratio
+``speed/*``               rotor speed and the analytic critical speed Ω_c [rpm]
+``events``                regime changes and input faults (text log)
+========================  ====================================================================
+
+Everything is logged on the timeline ``stamp`` that follows the message stamps (not wall
+time): a timestamp timeline when the stamps look like epoch time (≥ 1e9 s), a duration
+timeline otherwise (simulated time starting near 0).
+
+The module supports rerun-sdk 0.23 up to 0.41; where the SDK changed (``Scalars`` vs
+``Scalar``, ``SeriesLines`` vs ``SeriesLine``, ``serve_web`` vs ``serve_grpc`` +
+``serve_web_viewer``, bar-chart abscissa, ``StateChange``) it picks what is available.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+import os
+from pathlib import Path
+from typing import Any, List, Optional, Sequence
+
+import numpy as np
+
+#: Rerun output modes accepted by :class:`RerunLogger` (parameter ``rerun_mode``).
+MODES = ('off', 'save', 'spawn', 'connect', 'serve')
+
+#: Name of the timeline that follows the message stamps.
+TIMELINE = 'stamp'
+
+#: Default address of a running viewer for mode 'connect'.
+DEFAULT_ADDRESS = 'rerun+http://127.0.0.1:9876/proxy'
+
+#: Stamps at or above this many seconds are taken for epoch time (2001-09-09).
+EPOCH_THRESHOLD_S = 1.0e9
+
+_UM = 1.0e6  # metres to micrometres, the unit of probe displays
+
+# Anchor colours of the viridis map (matplotlib's, sampled at 0, .25, .5, .75, 1); a
+# piecewise-linear LUT is close enough for a display and keeps matplotlib out of the node.
+_VIRIDIS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98],
+                     [253, 231, 37]], dtype=float)
+
+_LEVEL_COLOURS = {'OK': (80, 200, 120), 'WARN': (255, 190, 40), 'ERROR': (255, 70, 70),
+                  'STALE': (150, 150, 150)}
+
+
+def version_tuple(text: str) -> tuple:
+    """Turn a version string such as '0.23.1' or '2.1.0rc1' into a tuple of three ints."""
+    parts = []
+    for p in (text.split('.') + ['0', '0'])[:3]:
+        digits = ''
+        for ch in p:
+            if not ch.isdigit():
+                break
+            digits += ch
+        parts.append(int(digits) if digits else 0)
+    return tuple(parts)
+
+
+# rerun-sdk 0.23 converts time ranges with np.asarray(copy=...), which numpy < 2 refuses
+# (the batch comes out corrupt); with numpy 1.x the views show their whole history.
+_NUMPY_COPY_OK = version_tuple(np.__version__) >= (2, 0, 0)
+
+
+def _rr() -> Any:
+    import rerun as rr  # imported lazily: 'off' mode must not pay for the SDK
+    return rr
+
+
+def sdk_version() -> tuple:
+    """Return the installed rerun-sdk version as a tuple of ints, e.g. (0, 41, 0)."""
+    return version_tuple(_rr().__version__)
+
+
+def viridis(u: np.ndarray) -> np.ndarray:
+    """
+    Map values in [0, 1] to RGB uint8 colours of (approximately) the viridis map.
+
+    Parameters
+    ----------
+    u : numpy.ndarray
+        Values, clipped to [0, 1]; NaN maps to 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        Array of shape ``u.shape + (3,)``, dtype uint8.
+
+    """
+    u = np.nan_to_num(np.clip(np.asarray(u, dtype=float), 0.0, 1.0))
+    pos = u * (len(_VIRIDIS) - 1)
+    i = np.minimum(pos.astype(int), len(_VIRIDIS) - 2)
+    f = (pos - i)[..., None]
+    rgb = _VIRIDIS[i] * (1.0 - f) + _VIRIDIS[i + 1] * f
+    return rgb.astype(np.uint8)
+
+
+def ellipse_points(fwd: complex, bwd: complex, n: int = 129) -> np.ndarray:
+    """
+    Points of the 1X orbit z(θ) = A₊ e^{iθ} + A₋ e^{−iθ} over one revolution.
+
+    Parameters
+    ----------
+    fwd, bwd : complex
+        Complex amplitudes A₊ (forward circle) and A₋ (backward circle) [any length unit].
+    n : int
+        Number of points (the first and last coincide, closing the curve).
+
+    Returns
+    -------
+    numpy.ndarray
+        Array (n, 2) of (x, y).
+
+    """
+    th = np.linspace(0.0, 2.0 * math.pi, n)
+    z = complex(fwd) * np.exp(1j * th) + complex(bwd) * np.exp(-1j * th)
+    return np.column_stack([z.real, z.imag])
+
+
+@dataclass
+class WindowView:
+    """
+    What the logger draws for one analysis window (SI units, frame ``rotor_probe_plane``).
+
+    Parameters
+    ----------
+    stamp : float
+        Time of the window on the ``stamp`` timeline [s] (its last sample).
+    orbit_x, orbit_y : numpy.ndarray
+        Unfiltered shaft position in the frame [m] (decimated by the caller if wanted).
+    freqs_hz, amp_m : numpy.ndarray
+        Full spectrum: signed frequencies [Hz] (ascending) and 0-pk whirl amplitudes [m].
+    regime : str
+        Regime name (a :class:`rotor_monitor.core.regimes.Regime` value).
+    level : str
+        Diagnostic level name: 'OK', 'WARN', 'ERROR' or 'STALE'.
+    fwd_1x, bwd_1x : complex or None
+        1X forward and backward circle amplitudes (complex, phase at the keyphasor) [m].
+    t_kin, vrel_m_s, sticking : numpy.ndarray or None
+        Kinematics of the samples new in this window: times [s], slip speed V_rel [m/s]
+        and whether each sample sticks (pure rolling).
+    confidence, tau_rel, contact_fraction : float
+        Regime confidence in [0, 1], τ_rel estimate, fraction of samples in contact.
+    whirl_hz, one_x_hz, bf_ratio : float
+        Dominant whirl frequency (signed) [Hz], 1X [Hz], backward/forward amplitude ratio.
+    speed_rpm, critical_rpm : float
+        Measured rotor speed and the analytic critical speed Ω_c (NaN if none) [rpm].
+
+    """
+
+    stamp: float
+    orbit_x: np.ndarray
+    orbit_y: np.ndarray
+    freqs_hz: np.ndarray
+    amp_m: np.ndarray
+    regime: str = 'undetermined'
+    level: str = 'OK'
+    fwd_1x: Optional[complex] = None
+    bwd_1x: Optional[complex] = None
+    t_kin: Optional[np.ndarray] = None
+    vrel_m_s: Optional[np.ndarray] = None
+    sticking: Optional[np.ndarray] = None
+    confidence: float = math.nan
+    tau_rel: float = math.nan
+    contact_fraction: float = math.nan
+    whirl_hz: float = math.nan
+    one_x_hz: float = math.nan
+    bf_ratio: float = math.nan
+    speed_rpm: float = math.nan
+    critical_rpm: float = math.nan
+
+
+def validate_settings(mode: str, path: str = '', address: str = '',
+                      max_file_mb: float = 0.0, max_files: int = 1,
+                      spectrum_max_hz: float = 500.0, cascade_rows: int = 120,
+                      cascade_every: int = 1, trace_stride: int = 1) -> None:
+    """
+    Check logger settings; raise ValueError naming the first bad one.
+
+    Parameters
+    ----------
+    mode, path, address : str
+        Output mode, file and viewer address, as for :class:`RerunLogger`.
+    max_file_mb, spectrum_max_hz : float
+        File size cap and spectrum span, as for :class:`RerunLogger`.
+    max_files, cascade_rows, cascade_every, trace_stride : int
+        As for :class:`RerunLogger`.
+
+    """
+    if mode not in MODES:
+        raise ValueError(f'rerun_mode must be one of {", ".join(MODES)}; got {mode!r}')
+    if mode == 'save' and not str(path).strip():
+        raise ValueError("rerun_path must name a file when rerun_mode is 'save'")
+    if mode == 'connect' and not str(address).strip():
+        raise ValueError("rerun_address must be set when rerun_mode is 'connect'")
+    checks = (
+        ('rerun_max_file_mb', max_file_mb, math.isfinite(max_file_mb) and max_file_mb >= 0,
+         'a finite number >= 0 (0: no cap)'),
+        ('rerun_max_files', max_files, int(max_files) == max_files and max_files >= 1,
+         'an integer >= 1'),
+        ('rerun_spectrum_max_hz', spectrum_max_hz,
+         math.isfinite(spectrum_max_hz) and spectrum_max_hz > 0, 'a finite number > 0'),
+        ('rerun_cascade_rows', cascade_rows, int(cascade_rows) == cascade_rows
+         and 2 <= cascade_rows <= 4096, 'an integer in [2, 4096]'),
+        ('rerun_cascade_every', cascade_every, int(cascade_every) == cascade_every
+         and cascade_every >= 1, 'an integer >= 1'),
+        ('rerun_trace_stride', trace_stride, int(trace_stride) == trace_stride
+         and trace_stride >= 1, 'an integer >= 1'),
+    )
+    for name, value, ok, what in checks:
+        if not ok:
+            raise ValueError(f'{name} must be {what}; got {value!r}')
+
+
+def rotated_path(path: str, index: int) -> str:
+    """Return the name of the ``index``-th file of a rotated recording (0: ``path``)."""
+    if index == 0:
+        return str(path)
+    p = Path(path)
+    return str(p.with_name(f'{p.stem}.{index:04d}{p.suffix or ".rrd"}'))
+
+
+class RerunLogger:
+    """
+    Logs the detector's data to Rerun, or does nothing in mode 'off'.
+
+    Parameters
+    ----------
+    mode : str
+        'save' (write ``path``), 'spawn' (start a viewer), 'connect' (viewer at
+        ``address``), 'serve' (host the web viewer and a gRPC server) or 'off'.
+    path : str
+        Recording file for mode 'save'; its directory is created.
+    address : str
+        Viewer address for mode 'connect' (e.g. ``rerun+http://127.0.0.1:9876/proxy``).
+    machine : str
+        Machine name, used as the application's recording name.
+    clearance_m : float
+        Radial clearance r0 [m] drawn as the clearance circle (NaN: none).
+    probe_angles_rad : tuple of float
+        Mounting angles of the X and Y probes [rad], drawn as axes in the orbit view.
+    max_file_mb : float
+        Size cap of one recording file in mode 'save' [MiB]; 0 means no cap.  When a
+        file reaches it, logging continues in the next file (``name.0001.rrd``, ...).
+    max_files : int
+        How many recording files to keep when rotating; older ones are deleted.
+    spectrum_max_hz : float
+        Frequency span ±spectrum_max_hz of the spectrum and cascade displays [Hz].
+    cascade_rows : int
+        Number of spectra kept in the cascade image.
+    cascade_every : int
+        Log the cascade image every this many windows (it is the largest item).
+    trace_stride : int
+        Log every n-th probe sample (1: all).
+    recording_id : str or None
+        Recording id (files of one run share it and merge in the viewer).
+    web_port : int or None
+        Web viewer port for mode 'serve' (None: the SDK default).
+    trace_seconds, kinematics_seconds : float
+        Visible history of the probe traces and of V_rel (scrolling strip charts) [s].
+
+    Raises
+    ------
+    ValueError
+        If a setting is invalid (see :func:`validate_settings`).
+
+    """
+
+    def __init__(self, mode: str = 'off', path: str = 'recordings/rotor_monitor.rrd',
+                 address: str = DEFAULT_ADDRESS, machine: str = 'rotor',
+                 clearance_m: float = math.nan,
+                 probe_angles_rad: Sequence[float] = (math.pi / 4.0, 3.0 * math.pi / 4.0),
+                 max_file_mb: float = 0.0, max_files: int = 1,
+                 spectrum_max_hz: float = 500.0, cascade_rows: int = 120,
+                 cascade_every: int = 1, trace_stride: int = 1,
+                 recording_id: Optional[str] = None, web_port: Optional[int] = None,
+                 trace_seconds: float = 0.25, kinematics_seconds: float = 1.0) -> None:
+        """Validate the settings and open the sink (nothing in mode 'off')."""
+        for name, value in (('trace_seconds', trace_seconds),
+                            ('kinematics_seconds', kinematics_seconds)):
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f'{name} must be a finite number > 0; got {value!r}')
+        validate_settings(mode, path, address, max_file_mb, max_files, spectrum_max_hz,
+                          cascade_rows, cascade_every, trace_stride)
+        self.mode = mode
+        self.path = str(path)
+        self.address = address
+        self.machine = machine
+        self.clearance_m = float(clearance_m)
+        self.probe_angles_rad = tuple(float(a) for a in probe_angles_rad)
+        self.max_file_bytes = int(max_file_mb * 1024 * 1024)
+        self.max_files = int(max_files)
+        self.spectrum_max_hz = float(spectrum_max_hz)
+        self.cascade_rows = int(cascade_rows)
+        self.cascade_every = int(cascade_every)
+        self.trace_stride = int(trace_stride)
+        self.trace_seconds = float(trace_seconds)
+        self.kinematics_seconds = float(kinematics_seconds)
+        self.web_port = web_port
+        self.recording_id = recording_id or f'{machine}-{os.getpid()}-{id(self):x}'
+        self.files: List[str] = []  #: recording files written so far (mode 'save')
+        self.url: Optional[str] = None  #: gRPC URL in mode 'serve'
+        self._rec = None
+        self._epoch: Optional[bool] = None
+        self._cascade: Optional[np.ndarray] = None
+        self._cascade_freqs: Optional[np.ndarray] = None
+        self._windows = 0
+        self._last_regime: Optional[str] = None
+        self._axes_lim: Optional[float] = None
+        if mode != 'off':
+            self._open(0)
+
+    # -- set-up ------------------------------------------------------------------------
+    @property
+    def enabled(self) -> bool:
+        """Whether anything is logged (mode not 'off' and not closed)."""
+        return self._rec is not None
+
+    def _open(self, file_index: int) -> None:
+        rr = _rr()
+        rec = rr.RecordingStream('rotor_monitor', recording_id=self.recording_id)
+        bp = self.blueprint()
+        if self.mode == 'save':
+            target = rotated_path(self.path, file_index)
+            Path(target).parent.mkdir(parents=True, exist_ok=True)
+            rec.save(target, default_blueprint=bp)
+            self.files.append(target)
+            self._file_index = file_index
+        elif self.mode == 'spawn':
+            rec.spawn(default_blueprint=bp)
+        elif self.mode == 'connect':
+            rec.connect_grpc(self.address, default_blueprint=bp)
+        elif self.mode == 'serve':
+            if hasattr(rec, 'serve_web'):  # rerun-sdk <= 0.23
+                kw = {} if self.web_port is None else {'web_port': self.web_port}
+                rec.serve_web(open_browser=False, default_blueprint=bp, **kw)
+            else:
+                self.url = rec.serve_grpc(default_blueprint=bp)
+                kw = {} if self.web_port is None else {'web_port': self.web_port}
+                rr.serve_web_viewer(open_browser=False, connect_to=self.url, **kw)
+        self._rec = rec
+        self._log_static()
+
+    def blueprint(self) -> Any:
+        """
+        Build the monitoring-screen blueprint.
+
+        Returns
+        -------
+        rerun.blueprint.Blueprint
+            Top row: probe traces, orbit, full spectrum; middle: cascade, V_rel with the
+            stick samples, the regime timeline with τ_rel; bottom: speed against the
+            critical speed, whirl frequency and backward/forward ratio, events.
+
+        """
+        rrb = _rr().blueprint
+
+        def last(seconds: float) -> Optional[list]:
+            # Dense series show only the recent past: a monitor's scrolling strip chart.
+            if not _NUMPY_COPY_OK:
+                return None
+            return [rrb.VisibleTimeRange(
+                TIMELINE, start=rrb.TimeRangeBoundary.cursor_relative(seconds=-seconds),
+                end=rrb.TimeRangeBoundary.cursor_relative())]
+
+        # Auto-fitted bounds: in rolling the stator yields and the orbit is several
+        # clearances wide, so a fixed frame around the clearance would cut it off.
+        orbit = rrb.Spatial2DView(origin='/orbit', name='Orbit [µm] (frame, y up)')
+        if hasattr(rrb, 'StateTimelineView'):
+            regime_state = rrb.StateTimelineView(origin='/regime/state', name='Regime')
+        else:
+            regime_state = rrb.TextLogView(origin='/regime/state', name='Regime')
+        return rrb.Blueprint(
+            rrb.Vertical(
+                rrb.Horizontal(
+                    rrb.TimeSeriesView(origin='/traces', name='Probes X / Y [µm]',
+                                       time_ranges=last(self.trace_seconds)),
+                    orbit,
+                    rrb.BarChartView(origin='/spectrum',
+                                     name='Full spectrum, 0-pk [µm] (− backward, + forward)'),
+                    column_shares=[2, 1.3, 2]),
+                rrb.Horizontal(
+                    rrb.Spatial2DView(origin='/cascade',
+                                      name='Full-spectrum cascade (rows: windows, newest '
+                                           'at bottom; x: frequency)'),
+                    rrb.TimeSeriesView(origin='/kinematics',
+                                       name='Slip speed V_rel [m/s], sticking samples',
+                                       time_ranges=last(self.kinematics_seconds)),
+                    rrb.Vertical(
+                        regime_state,
+                        rrb.TimeSeriesView(origin='/regime/stats',
+                                           name='τ_rel, contact fraction, confidence'),
+                        row_shares=[1, 2]),
+                    column_shares=[2, 2, 2]),
+                rrb.Horizontal(
+                    rrb.TimeSeriesView(origin='/speed',
+                                       name='Rotor speed vs critical speed Ω_c [rpm]'),
+                    rrb.TimeSeriesView(origin='/whirl/freq', name='Whirl frequency, 1X [Hz]'),
+                    rrb.TimeSeriesView(origin='/whirl/ratio', name='Backward / forward ratio'),
+                    rrb.TextLogView(origin='/events', name='Events'),
+                    column_shares=[1.5, 1.5, 1.2, 1.8]),
+                row_shares=[3, 3, 2]),
+            *self._panels())
+
+    def _panels(self) -> list:
+        rrb = _rr().blueprint
+        try:  # rerun-sdk >= 0.24: follow the newest data, as a live monitor should
+            time_panel = rrb.TimePanel(state='collapsed', timeline=TIMELINE,
+                                       play_state='following')
+        except TypeError:
+            time_panel = rrb.TimePanel(state='collapsed')
+        return [rrb.BlueprintPanel(state='collapsed'), rrb.SelectionPanel(state='collapsed'),
+                time_panel]
+
+    def _series_style(self, path: str, colour: Sequence[int], name: str,
+                      points: bool = False) -> None:
+        rr = _rr()
+        if points:
+            style = rr.SeriesPoints(colors=[colour], names=[name], marker_sizes=[1.5])
+        elif hasattr(rr, 'SeriesLines'):
+            style = rr.SeriesLines(colors=[colour], names=[name], widths=[1.5])
+        else:  # rerun-sdk < 0.23
+            style = rr.SeriesLine(color=colour, name=name, width=1.5)
+        self._rec.log(path, style, static=True)
+
+    def _log_static(self) -> None:
+        rr = _rr()
+        rec = self._rec
+        styles = (
+            ('traces/probe_x', (70, 150, 255), 'X probe', False),
+            ('traces/probe_y', (255, 140, 60), 'Y probe', False),
+            ('traces/keyphasor', (230, 230, 230), 'keyphasor', True),
+            ('kinematics/vrel', (120, 200, 255), 'V_rel', False),
+            ('kinematics/sticking', (255, 70, 70), 'sticking', True),
+            ('regime/stats/tau_rel', (255, 70, 70), 'τ_rel', False),
+            ('regime/stats/contact_fraction', (255, 190, 40), 'contact fraction', False),
+            ('regime/stats/confidence', (150, 150, 150), 'confidence', False),
+            ('speed/rotor', (70, 150, 255), 'rotor speed', False),
+            ('speed/critical', (255, 70, 70), 'Ω_c (rolling possible above)', False),
+            ('whirl/freq/whirl', (255, 70, 70), 'dominant whirl', False),
+            ('whirl/freq/one_x', (70, 150, 255), '1X', False),
+            ('whirl/ratio/backward_forward', (255, 140, 60), 'backward/1X forward', False),
+        )
+        for path, colour, name, points in styles:
+            self._series_style(path, colour, name, points)
+        if math.isfinite(self.clearance_m) and self.clearance_m > 0:
+            th = np.linspace(0.0, 2.0 * math.pi, 181)
+            r = self.clearance_m * _UM
+            rec.log('orbit/clearance', rr.LineStrips2D(
+                [np.column_stack([r * np.cos(th), -r * np.sin(th)])], colors=[(200, 60, 60)],
+                radii=[-1.5], draw_order=1.0), static=True)
+            # A strip's label sits at its centre; a point on the circle carries it instead.
+            rec.log('orbit/clearance_label', rr.Points2D(
+                [(0.0, -r)], colors=[(200, 60, 60)], radii=[-2.0],
+                labels=[f'clearance r0 = {r:.0f} µm'], draw_order=1.0), static=True)
+
+    def _log_axes(self, lim: float) -> None:
+        """Probe axes and frame axes of the orbit view, ``lim`` µm long."""
+        rr = _rr()
+        self._axes_lim = lim
+        vec = [(lim * math.cos(a), -lim * math.sin(a)) for a in self.probe_angles_rad]
+        self._rec.log('orbit/probes', rr.Arrows2D(
+            vectors=vec, colors=[(70, 150, 255), (255, 140, 60)], radii=[-1.0],
+            labels=[f'X probe {math.degrees(self.probe_angles_rad[0]):.0f}°',
+                    f'Y probe {math.degrees(self.probe_angles_rad[1]):.0f}°'],
+            draw_order=0.5))
+        self._rec.log('orbit/frame', rr.LineStrips2D(
+            [[(-lim, 0.0), (lim, 0.0)], [(0.0, -lim), (0.0, lim)]], colors=[(90, 90, 90)],
+            radii=[-0.5], draw_order=0.1))
+
+    # -- time --------------------------------------------------------------------------
+    def _time_column(self, t_s: np.ndarray) -> Any:
+        rr = _rr()
+        ns = np.round(np.asarray(t_s, dtype=float) * 1e9).astype(np.int64)
+        if self._epoch is None:
+            self._epoch = bool(ns.size and ns[0] >= EPOCH_THRESHOLD_S * 1e9)
+        if self._epoch:
+            return rr.TimeColumn(TIMELINE, timestamp=ns.astype('datetime64[ns]'))
+        return rr.TimeColumn(TIMELINE, duration=ns.astype('timedelta64[ns]'))
+
+    def _set_time(self, t_s: float) -> None:
+        ns = int(round(float(t_s) * 1e9))
+        if self._epoch is None:
+            self._epoch = ns >= EPOCH_THRESHOLD_S * 1e9
+        rec = self._rec
+        if hasattr(rec, 'set_time'):
+            if self._epoch:
+                rec.set_time(TIMELINE, timestamp=np.datetime64(ns, 'ns'))
+            else:
+                rec.set_time(TIMELINE, duration=np.timedelta64(ns, 'ns'))
+        else:  # rerun-sdk < 0.23
+            rec.set_time_seconds(TIMELINE, ns * 1e-9)
+
+    def _scalar_columns(self, values: np.ndarray) -> Any:
+        rr = _rr()
+        values = np.asarray(values, dtype=np.float64)
+        if hasattr(rr, 'Scalars'):
+            return rr.Scalars.columns(scalars=values)
+        return rr.Scalar.columns(scalar=values)  # rerun-sdk < 0.23
+
+    def _scalar(self, value: float) -> Any:
+        rr = _rr()
+        return rr.Scalars(float(value)) if hasattr(rr, 'Scalars') else rr.Scalar(float(value))
+
+    def _send(self, path: str, t_s: np.ndarray, values: np.ndarray) -> None:
+        if len(t_s):
+            self._rec.send_columns(path, indexes=[self._time_column(t_s)],
+                                   columns=self._scalar_columns(values))
+
+    # -- data --------------------------------------------------------------------------
+    def log_block(self, t_s: np.ndarray, probe_x_m: np.ndarray, probe_y_m: np.ndarray,
+                  phase_rad: Optional[np.ndarray] = None) -> None:
+        """
+        Log one block of probe samples as columns (one call per series, not per sample).
+
+        Parameters
+        ----------
+        t_s : numpy.ndarray
+            Sample times on the stamp timeline [s].
+        probe_x_m, probe_y_m : numpy.ndarray
+            Probe readings [m] (logged in µm).
+        phase_rad : numpy.ndarray, optional
+            Keyphasor phase [rad]; its wraps are marked on the X trace.
+
+        """
+        if self._rec is None:
+            return
+        s = slice(None, None, self.trace_stride)
+        t = np.asarray(t_s, dtype=float)
+        px = np.asarray(probe_x_m, dtype=float)
+        self._send('traces/probe_x', t[s], px[s] * _UM)
+        self._send('traces/probe_y', t[s], np.asarray(probe_y_m, dtype=float)[s] * _UM)
+        if phase_rad is not None and len(phase_rad) > 1:
+            wraps = np.flatnonzero(np.diff(np.asarray(phase_rad, dtype=float)) < -math.pi) + 1
+            if wraps.size:
+                self._send('traces/keyphasor', t[wraps], px[wraps] * _UM)
+
+    def log_window(self, view: WindowView) -> None:
+        """
+        Log the results of one analysis window (orbit, spectrum, cascade, regime, ...).
+
+        Parameters
+        ----------
+        view : WindowView
+            The window's results in SI units.
+
+        """
+        if self._rec is None:
+            return
+        rr = _rr()
+        rec = self._rec
+        self._set_time(view.stamp)
+        self._windows += 1
+        ox = np.asarray(view.orbit_x, dtype=float) * _UM
+        oy = np.asarray(view.orbit_y, dtype=float) * _UM
+        if ox.size:
+            r_max = float(np.max(np.hypot(ox, oy)))
+            rec.log('orbit/unfiltered', rr.LineStrips2D(
+                [np.column_stack([ox, -oy])], colors=[(120, 200, 255)],
+                radii=[-0.75], draw_order=2.0))
+            # Axes a little longer than the orbit (or the clearance); redrawn only when the
+            # orbit size changes by more than 20 %.
+            clr = self.clearance_m * _UM if math.isfinite(self.clearance_m) else 0.0
+            lim = 1.2 * max(r_max, clr, 1e-6)
+            if self._axes_lim is None or abs(lim / self._axes_lim - 1.0) > 0.2:
+                self._log_axes(lim)
+        if view.fwd_1x is not None and view.bwd_1x is not None:
+            pts = ellipse_points(view.fwd_1x * _UM, view.bwd_1x * _UM)
+            pts[:, 1] *= -1.0
+            rec.log('orbit/ellipse_1x', rr.LineStrips2D(
+                [pts], colors=[(255, 230, 80)], radii=[-1.5], draw_order=3.0))
+            kp = (view.fwd_1x + view.bwd_1x) * _UM  # 1X position at the keyphasor mark
+            rec.log('orbit/keyphasor', rr.Points2D(
+                [(kp.real, -kp.imag)], colors=[(255, 255, 255)], radii=[-4.0],
+                labels=['1X, keyphasor'], draw_order=4.0))
+        self._log_spectrum(view)
+        if view.t_kin is not None and view.vrel_m_s is not None and len(view.t_kin):
+            t = np.asarray(view.t_kin, dtype=float)
+            v = np.asarray(view.vrel_m_s, dtype=float)
+            self._send('kinematics/vrel', t, v)
+            if view.sticking is not None:
+                st = np.asarray(view.sticking, dtype=bool)
+                self._send('kinematics/sticking', t[st], v[st])
+        for name, value in (('tau_rel', view.tau_rel),
+                            ('contact_fraction', view.contact_fraction),
+                            ('confidence', view.confidence)):
+            if math.isfinite(value):
+                rec.log(f'regime/stats/{name}', self._scalar(value))
+        if math.isfinite(view.speed_rpm):
+            rec.log('speed/rotor', self._scalar(view.speed_rpm))
+        if math.isfinite(view.critical_rpm):
+            rec.log('speed/critical', self._scalar(view.critical_rpm))
+        if math.isfinite(view.whirl_hz):
+            rec.log('whirl/freq/whirl', self._scalar(view.whirl_hz))
+        if math.isfinite(view.one_x_hz):
+            rec.log('whirl/freq/one_x', self._scalar(view.one_x_hz))
+        if math.isfinite(view.bf_ratio):
+            rec.log('whirl/ratio/backward_forward', self._scalar(view.bf_ratio))
+        if view.regime != self._last_regime:
+            self._log_regime(view)
+        self._maybe_rotate()
+
+    def _log_regime(self, view: WindowView) -> None:
+        rr = _rr()
+        self._last_regime = view.regime
+        colour = _LEVEL_COLOURS.get(view.level, (200, 200, 200))
+        if hasattr(rr, 'StateChange'):
+            self._rec.log('regime/state', rr.StateChange(state=view.regime))
+        else:
+            self._rec.log('regime/state', rr.TextLog(view.regime, level=view.level,
+                                                     color=colour))
+        conf = f'{view.confidence:.2f}' if math.isfinite(view.confidence) else 'n/a'
+        tau = f'{view.tau_rel:.3f}' if math.isfinite(view.tau_rel) else 'n/a'
+        self._rec.log('events', rr.TextLog(
+            f'regime {view.regime} (confidence {conf}, tau_rel {tau})', level=view.level,
+            color=colour))
+
+    def _log_spectrum(self, view: WindowView) -> None:
+        rr = _rr()
+        f = np.asarray(view.freqs_hz, dtype=float)
+        a = np.asarray(view.amp_m, dtype=float) * _UM
+        if f.size == 0 or f.shape != a.shape:
+            return
+        keep = np.abs(f) <= self.spectrum_max_hz
+        f, a = f[keep], a[keep]
+        if f.size == 0:
+            return
+        width = float(np.median(np.diff(f))) if f.size > 1 else 1.0
+        if sdk_version() >= (0, 24, 0):  # bar charts take an abscissa from 0.24 on
+            for side, sel, colour in (('backward', f < 0, (255, 90, 90)),
+                                      ('forward', f >= 0, (80, 160, 255))):
+                if sel.any():
+                    self._rec.log(f'spectrum/{side}', rr.BarChart(
+                        a[sel], abscissa=f[sel], widths=[width], color=colour))
+        else:
+            self._rec.log('spectrum/full', rr.BarChart(a, color=(80, 160, 255)))
+        self._update_cascade(f, a)
+
+    def _update_cascade(self, f: np.ndarray, a: np.ndarray) -> None:
+        rr = _rr()
+        if self._cascade is None or self._cascade.shape[1] != f.size or not np.allclose(
+                self._cascade_freqs, f):
+            self._cascade = np.full((self.cascade_rows, f.size), np.nan)
+            self._cascade_freqs = f.copy()
+            self._log_cascade_axis(f)
+        self._cascade = np.roll(self._cascade, -1, axis=0)
+        self._cascade[-1] = a
+        if self._windows % self.cascade_every:
+            return
+        with np.errstate(divide='ignore', invalid='ignore'):
+            peak = np.nanmax(self._cascade)
+            db = 20.0 * np.log10(np.maximum(self._cascade, 1e-12) / peak)
+        rgb = viridis((db + 60.0) / 60.0)  # 60 dB dynamic range
+        rgb[np.isnan(self._cascade)] = 0
+        self._rec.log('cascade/image', rr.Image(rgb))
+
+    def _log_cascade_axis(self, f: np.ndarray) -> None:
+        """Frequency ticks under the cascade image, in its pixel coordinates."""
+        rr = _rr()
+        span = max(abs(float(f[0])), abs(float(f[-1])))
+        decade = 10.0 ** math.floor(math.log10(max(span / 3.0, 1e-9)))
+        step = next(m * decade for m in (1.0, 2.0, 5.0, 10.0) if span / (m * decade) <= 3.5)
+        ticks = np.arange(-math.floor(span / step), math.floor(span / step) + 1) * step
+        col = np.interp(ticks, f, np.arange(f.size)) + 0.5
+        rows = float(self.cascade_rows)
+        strips = [[(c, rows), (c, rows + 3.0)] for c in col]
+        zero = float(np.interp(0.0, f, np.arange(f.size))) + 0.5
+        strips.append([(zero, 0.0), (zero, rows)])
+        self._rec.log('cascade/axis', rr.LineStrips2D(
+            strips, colors=[(200, 200, 200)], radii=[0.3], draw_order=5.0), static=True)
+        self._rec.log('cascade/ticks', rr.Points2D(
+            [(c, rows + 5.0) for c in col], radii=[0.01], colors=[(200, 200, 200)],
+            labels=[f'{t:+.0f} Hz' if t else '0' for t in ticks], draw_order=5.0),
+            static=True)
+
+    def log_event(self, stamp: float, text: str, level: str = 'WARN') -> None:
+        """
+        Log a text event (input fault, stale stream, resynchronisation).
+
+        Parameters
+        ----------
+        stamp : float
+            Time on the stamp timeline [s].
+        text : str
+            What happened.
+        level : str
+            'OK', 'WARN', 'ERROR' or 'STALE' (shown as the text log level).
+
+        """
+        if self._rec is None:
+            return
+        self._set_time(stamp)
+        self._rec.log('events', _rr().TextLog(
+            text, level=level, color=_LEVEL_COLOURS.get(level, (200, 200, 200))))
+
+    # -- size cap and shutdown -----------------------------------------------------------
+    def _maybe_rotate(self) -> None:
+        if self.mode != 'save' or self.max_file_bytes <= 0:
+            return
+        try:
+            size = os.path.getsize(self.files[-1])
+        except OSError:
+            return
+        if size < self.max_file_bytes:
+            return
+        self._finish()
+        self._cascade = None
+        self._last_regime = None
+        self._axes_lim = None
+        self._open(self._file_index + 1)
+        while len(self.files) > self.max_files:
+            old = self.files.pop(0)
+            try:
+                os.remove(old)
+            except OSError:
+                pass
+
+    def _finish(self) -> None:
+        rec, self._rec = self._rec, None
+        if rec is None:
+            return
+        try:
+            rec.flush()
+        finally:
+            rec.disconnect()  # drops the sink: a file gets its footer and is complete
+
+    def close(self) -> None:
+        """Flush everything and close the sink (the .rrd file is complete afterwards)."""
+        self._finish()
+
+    def __enter__(self) -> 'RerunLogger':
+        """Return self (use as a context manager to close on exit)."""
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        """Close the logger."""
+        self.close()
