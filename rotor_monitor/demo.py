@@ -248,9 +248,9 @@ def format_segments(title: str, segments: Sequence[Segment]) -> List[str]:
     if not segments:
         return lines + ['    (no reports)']
     for s in segments:
-        speeds = ' '.join(f'{v:6.0f}' if math.isfinite(v) else '     ?' for v in s.speed_rpm)
+        a, b = (f'{v:.0f}' if math.isfinite(v) else '?' for v in s.speed_rpm)
         lines.append(f'    {s.start:5.1f} s - {s.end:5.1f} s  {s.regime:<20} '
-                     f'{s.reports:4d} reports  rpm {speeds.replace(" ", " -> ", 1)}')
+                     f'{s.reports:4d} reports  {a:>5} -> {b:>5} rpm')
     return lines
 
 
@@ -430,7 +430,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         print(f'demo: {exc}', file=sys.stderr)
         codes['error'] = 1
     finally:
-        # Sim first, so that the detector's last windows and STALE report are recorded.
+        # The sim first: the detector sees the stream end, then gets its own SIGINT.
         for name in ('sim', 'detector'):
             if name in procs:
                 codes[name] = procs[name].stop(signal.SIGINT, timeout=20.0)
@@ -441,6 +441,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     start = min((r['wall'] for r in records if r['topic'] == 'sim/ground_truth'),
                 default=t0_wall)
     detector, truth = split_reports(records, start, machine)
+    # Before the sim's first block the detector can only say that it waits for data.
+    detector = [r for r in detector if r[0] >= 0.0]
     ok, verify_out = verify_recording(recording) if recording.exists() else (False, 'missing')
     size_mb = recording.stat().st_size / 1e6 if recording.exists() else 0.0
     share = agreement(detector, truth)
