@@ -68,10 +68,10 @@ def _params(a: argparse.Namespace, **override) -> RotorParams:
         return RotorParams(unbalance=not getattr(a, 'no_unbalance', False), **kw)
     except ValueError as err:
         text = str(err)
-        name = text.split(' ', 1)[0]
-        flag = _FLAG_OF.get(name)
-        if flag is None:  # a combination (r0 < rd): name both
+        if 'smaller than rd' in text:  # a combination: name both flags
             flag = '--r0/--rd'
+        else:
+            flag = _FLAG_OF.get(text.split(' ', 1)[0], '--' + text.split(' ', 1)[0])
         raise UsageError(f'{flag}: {text}') from None
 
 

@@ -1,0 +1,114 @@
+"""The rotor-monitor command line, run as a user runs it (a separate process)."""
+
+import json
+import os
+from pathlib import Path
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from rotor_monitor.core import analytic as an
+from rotor_monitor.core.params import RotorParams
+from rotor_monitor.core.simulate import simulate
+from rotor_monitor.core.sweep import read_csv
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def run_cli(*args, check=True):
+    """Run ``python -m rotor_monitor.core.cli`` on the source tree."""
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    proc = subprocess.run([sys.executable, '-m', 'rotor_monitor.core.cli', *args], cwd=REPO,
+                          env=env, capture_output=True, text=True, timeout=600)
+    if check:
+        assert proc.returncode == 0, proc.stderr
+    return proc
+
+
+def test_classify_json_has_the_documented_keys_and_values():
+    out = json.loads(run_cli('classify', '--omega', '0.4', '--mu', '0.2', '--gamma', '0.05',
+                             '--json').stdout)
+    for key in ('regime', 'tau_rel', 'whirl_frequency', 'mean_radius', 'contact_fraction'):
+        assert key in out
+    assert out['regime'] == 'stick_slip'
+    assert 0 < out['tau_rel'] < 1
+    assert out['whirl_frequency'] < 0
+    assert out['contact_fraction'] == 1.0
+
+
+def test_critical_speed_json_matches_eq19_and_is_null_below_mu_lim():
+    out = json.loads(run_cli('critical-speed', '--mu', '0.3', '--gamma', '0.05',
+                             '--json').stdout)
+    assert out['omega_c'] == pytest.approx(float(an.critical_speed(0.3, gamma=0.05)))
+    assert out['mu_lim'] == pytest.approx(float(an.mu_lim(0.04, 0.05, 0.05)))
+    low = json.loads(run_cli('critical-speed', '--mu', '0.12', '--json').stdout)
+    assert low['omega_c'] is None
+
+
+@pytest.mark.parametrize('args, flag', [
+    (['classify', '--mu', '-0.2'], '--mu'),
+    (['classify', '--omega', 'nan'], '--omega'),
+    (['classify', '--r0', '0'], '--r0'),
+    (['classify', '--rd', '1.0'], '--r0/--rd'),
+    (['classify', '--zeta', 'fast'], '--zeta'),
+    (['critical-speed', '--gamma', 'inf'], '--gamma'),
+    (['simulate', '--dt', '0'], '--dt'),
+    (['simulate', '--output', 'x.txt'], '--output'),
+    (['sweep', '--omega', '0.1:1'], '--omega'),
+    (['sweep', '--workers', '0'], '--workers'),
+])
+def test_bad_values_exit_2_with_one_line_naming_the_flag(args, flag):
+    proc = run_cli(*args, check=False)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert flag in lines[0]
+
+
+def test_simulate_writes_what_the_core_computes(tmp_path):
+    out = tmp_path / 'run.csv'
+    run_cli('simulate', '--omega', '0.4', '--mu', '0.2', '--t-end', '30', '--dt', '0.05',
+            '--output', str(out))
+    data = np.genfromtxt(out, delimiter=',', names=True)
+    ref = simulate(RotorParams(omega=0.4, mu=0.2), 30.0, 0.05)
+    np.testing.assert_allclose(data['x'], ref.x, rtol=1e-10, atol=1e-10)
+    np.testing.assert_array_equal(data['mode'], ref.mode)
+    events = (tmp_path / 'run_events.csv').read_text().splitlines()
+    assert events[0] == 'tau,kind,mode_after,x,y'
+    assert len(events) - 1 == len(ref.events)
+    npz = tmp_path / 'run.npz'
+    run_cli('simulate', '--t-end', '10', '--output', str(npz))
+    with np.load(npz) as z:
+        assert len(z['tau']) == 1000
+        assert json.loads(str(z['params']))['mu'] == 0.2
+
+
+def test_sweep_json_and_csv_agree(tmp_path):
+    csv = tmp_path / 'sweep.csv'
+    out = json.loads(run_cli('sweep', '--omega', '0.2:0.8:3', '--mu', '0.3', '--workers', '2',
+                             '--output', str(csv), '--json', '-q').stdout)
+    pts = out['points']
+    assert [p['omega'] for p in pts] == [0.2, 0.5, 0.8]
+    cols = read_csv(str(csv))
+    np.testing.assert_allclose(cols['tau_rel'], [p['tau_rel'] for p in pts])
+    # μ = 0.3, γ = 0.05 (paper Fig. 9): dry whip above Ω_c = 0.053, except in the dip of
+    # τ_rel around Ω ≈ 0.45 where the unbalance breaks the rolling into stick–slip.
+    assert [p['regime'] for p in pts] == ['pure_rolling', 'stick_slip', 'pure_rolling']
+
+
+@pytest.mark.slow
+def test_figures_quick_writes_every_plot_and_table(tmp_path):
+    run_cli('figures', str(tmp_path), '--quick', '--workers', '2')
+    for name in ('figure_cases.png', 'fig9_tau_rel.png', 'fig10_regime_map.png',
+                 'fig11_critical_speed.png', 'figure_cases.csv', 'fig9_tau_rel.csv',
+                 'fig10_regime_map.csv', 'fig11_critical_speed.csv', 'threshold_fig6.csv',
+                 'summary.md'):
+        assert (tmp_path / name).stat().st_size > 100, name
+    assert (tmp_path / 'fig9_tau_rel.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    fig11 = read_csv(str(tmp_path / 'fig11_critical_speed.csv'))
+    np.testing.assert_allclose(fig11['omega_c_simulated'], fig11['omega_c_analytic'],
+                               rtol=1e-5)
+    summary = (tmp_path / 'summary.md').read_text()
+    assert '0.6478' in summary and 'stick slip' in summary
