@@ -88,7 +88,8 @@ class SpectrumLines:
     forward_hz, forward_amp : float
         Frequency [Hz] and amplitude [m] of the dominant forward line.
     backward_to_1x : float
-        backward_amp / forward_1x (inf if the forward 1X vanishes).
+        backward_amp / forward_1x (inf if the forward 1X vanishes, nan if either is
+        undefined, e.g. a stopped rotor).
 
     """
 
@@ -248,6 +249,9 @@ class WindowAnalyzer:
         b_hz, b_amp = self.spectrum.peak(spec, -0.5 * fs, -lo)
         f_hz, f_amp = self.spectrum.peak(spec, lo, 0.5 * fs)
         f1 = ell.forward_radius
-        ratio = b_amp / f1 if f1 > 0 else math.inf
+        if math.isnan(f1) or math.isnan(b_amp):
+            ratio = math.nan
+        else:
+            ratio = b_amp / f1 if f1 > 0 else math.inf
         return SpectrumLines(float(speed_hz), f1, ell.backward_radius, b_hz, b_amp, f_hz,
                              f_amp, ratio)

@@ -393,8 +393,12 @@ class KinematicsEstimator:
             xd, yd, omega = dv[0], dv[1], dv[2]
             r = np.hypot(xs, ys)
             cross = xs * yd - ys * xd
-            dphi = cross / (r * r)
-            vrel = omega * self.rd + cross / r
+            # At the centre (R = 0, e.g. a shaft at rest) the whirl angle is undefined:
+            # report φ' = 0 there instead of 0/0.
+            centre = r == 0.0
+            r_safe = np.where(centre, 1.0, r)
+            dphi = np.where(centre, 0.0, cross / (r_safe * r_safe))
+            vrel = omega * self.rd + np.where(centre, 0.0, cross / r_safe)
             sig2 = noise_sigma(xy[:2])
             sigma = float(np.sqrt(0.5 * (sig2[0] ** 2 + sig2[1] ** 2)))
             whirl_angle = np.unwrap(np.arctan2(ys, xs))

@@ -93,7 +93,8 @@ class FullSpectrum:
         Returns
         -------
         tuple of float
-            (frequency, amplitude); (nan, nan) if no bin lies in the band.
+            (frequency, amplitude); (nan, nan) if no bin lies in the band, (nan, 0) if
+            the band holds no energy.
 
         """
         f = self.freqs_hz
@@ -103,6 +104,8 @@ class FullSpectrum:
         amp = np.abs(self.phasor)
         k = int(sel[np.argmax(amp[sel])])
         a0 = amp[k]
+        if not a0 > 0.0:
+            return math.nan, 0.0  # an empty band has no line
         if 0 < k < amp.size - 1 and a0 > 0.0 and amp[k - 1] > 0.0 and amp[k + 1] > 0.0:
             lm, l0, lp = np.log(amp[k - 1]), np.log(a0), np.log(amp[k + 1])
             den = lm - 2.0 * l0 + lp
@@ -139,11 +142,21 @@ class FullSpectrumAnalyzer:
         self.freqs_hz = np.fft.fftshift(np.fft.fftfreq(self.length, 1.0 / self.sample_rate_hz))
         self._scaled_window = self.window / self.coherent_sum
         self._t = np.arange(self.length) / self.sample_rate_hz
-        # Window response (normalised to 1 at the bin centre) at fractional bin offsets.
-        self._scallop_delta = np.linspace(0.0, 0.5, 51)
+        # Window response |W(d)| (1 at d = 0) at fractional bin offsets d, and the
+        # neighbour ratio ρ(δ) = (|W(1 − δ)| − |W(−1 − δ)|) / |W(δ)| of a line at offset δ,
+        # tabulated once to locate lines between bins.
+        self._delta = np.linspace(-0.5, 0.5, 201)
+        self._half = 100
         k = np.arange(self.length)
-        self._scallop_gain = np.abs(np.exp(
-            -2j * math.pi * np.outer(self._scallop_delta, k) / self.length) @ self._scaled_window)
+
+        def response(d: np.ndarray) -> np.ndarray:
+            return np.abs(np.exp(-2j * math.pi * np.outer(d, k) / self.length)
+                          @ self._scaled_window)
+
+        self._gain = response(self._delta)
+        self._rho = (response(1.0 - self._delta) - response(-1.0 - self._delta)) / self._gain
+        # ρ(δ) must be monotonic to be inverted (true for all WINDOW_NAMES at N ≥ 16).
+        self._interp_ok = bool(np.all(np.diff(self._rho) > 0))
 
     def compute(self, x: ArrayLike, y: ArrayLike) -> FullSpectrum:
         """
@@ -162,21 +175,37 @@ class FullSpectrumAnalyzer:
     def peak(self, spectrum: FullSpectrum, f_lo_hz: float, f_hi_hz: float
              ) -> Tuple[float, float]:
         """
-        Largest line in [f_lo, f_hi]: interpolated frequency [Hz], corrected 0-pk amplitude.
+        Largest line in [f_lo, f_hi]: its frequency [Hz] and 0-pk amplitude, exact for one line.
 
-        Like :meth:`FullSpectrum.peak`, but the amplitude is divided by this window's
-        response at the interpolated offset from the bin centre (tabulated once), which
-        removes the scalloping loss of a line between bins.
+        The offset δ of the line from the tallest bin is found from the neighbour ratio
+        (a₊₁ − a₋₁) / a₀, inverted through this window's tabulated response (computed
+        once), and the amplitude is a₀ divided by the response at δ, which removes the
+        scalloping loss.  Exact for an isolated line; other lines and noise bias it by
+        their leakage.
+
+        Returns
+        -------
+        tuple of float
+            (frequency, amplitude); (nan, nan) if no bin lies in the band, (nan, 0) if
+            the band holds no energy.
+
         """
-        f, a = spectrum.peak(f_lo_hz, f_hi_hz)
-        if not math.isfinite(f):
-            return f, a
-        k = np.searchsorted(self.freqs_hz, f)
-        k = min(max(k, 1), self.length - 1)
-        nearest = self.freqs_hz[k] if abs(self.freqs_hz[k] - f) < abs(
-            self.freqs_hz[k - 1] - f) else self.freqs_hz[k - 1]
-        delta = abs(f - nearest) / spectrum.bin_hz
-        return f, a / float(np.interp(delta, self._scallop_delta, self._scallop_gain))
+        f = spectrum.freqs_hz
+        sel = np.flatnonzero((f >= f_lo_hz) & (f <= f_hi_hz))
+        if sel.size == 0:
+            return math.nan, math.nan
+        amp = np.abs(spectrum.phasor)
+        k = int(sel[np.argmax(amp[sel])])
+        a0 = float(amp[k])
+        if not a0 > 0.0:
+            return math.nan, 0.0
+        if self._interp_ok and 0 < k < amp.size - 1:
+            rho = (amp[k + 1] - amp[k - 1]) / a0
+            delta = float(np.interp(rho, self._rho, self._delta))
+        else:
+            delta = 0.0
+        gain = float(np.interp(abs(delta), self._delta[self._half:], self._gain[self._half:]))
+        return float(f[k] + delta * spectrum.bin_hz), a0 / gain
 
     def line(self, x: ArrayLike, y: ArrayLike, freq_hz: float) -> complex:
         """
