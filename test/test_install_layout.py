@@ -41,8 +41,9 @@ ROSDEP_KEYS: Dict[str, 'str | None'] = {
     'ament_flake8': 'ament_flake8', 'ament_pep257': 'ament_pep257',
     'rerun': None,
 }
-# Declared without an import: `ros2 launch` itself, for the installed launch file.
-DECLARED_WITHOUT_IMPORT = {'ros2launch'}
+# Declared without an import: `ros2 launch` itself, for the installed launch file, and
+# std_msgs, whose Header every stamped message of the interface carries.
+DECLARED_WITHOUT_IMPORT = {'ros2launch', 'std_msgs'}
 
 
 def _imported_modules(paths) -> Set[str]:
