@@ -20,6 +20,11 @@ The interface (topic ``probes``) is fixed so that a real probe driver can publis
   simulator), ``header.frame_id`` is ``rotor_probe_plane`` (stator-fixed, z along the
   rotor axis, rotor spinning counterclockwise about +z).
 
+The companion topic ``rotor_state`` (sensor_msgs/JointState, one per block, same stamp)
+carries the joint ``rotor`` with position = keyphasor phase at the stamp [rad] and
+velocity = rotor speed [rad/s]; see :func:`make_rotor_state` and
+:func:`decode_rotor_state`.
+
 :func:`decode_block` validates everything a consumer relies on and raises
 :class:`StreamError` whose ``kind`` is a short stable string (see :data:`ERROR_KINDS`), so
 that a node can report each kind of fault once and keep running.  This module does not
@@ -35,7 +40,7 @@ from typing import Any, Optional
 
 import numpy as np
 from numpy.typing import ArrayLike
-from sensor_msgs.msg import PointCloud2, PointField
+from sensor_msgs.msg import JointState, PointCloud2, PointField
 
 #: Frame of the probe readings (stator-fixed probe plane).
 FRAME_ID = 'rotor_probe_plane'
@@ -69,7 +74,10 @@ ERROR_KINDS = (
     'phase_range',   # phase outside [0, 2π]
     'stamp',         # header stamp invalid (negative or nanosec >= 1e9)
     'frame_id',      # header.frame_id differs from the expected one
+    'joint',         # rotor_state without exactly one joint 'rotor' with position/velocity
 )
+#: Joint name of the rotor in ``rotor_state``.
+ROTOR_JOINT = 'rotor'
 
 
 class StreamError(ValueError):
@@ -325,6 +333,50 @@ def encode_block(stamp_ns: int, t_offset: ArrayLike, x: ArrayLike, y: ArrayLike,
     if any(c.shape[0] != n for c in cols):
         raise StreamError('size_mismatch', 't_offset, x, y and phase must have the same '
                                            f'length, got {[c.shape[0] for c in cols]}')
+    rows = np.empty((n, 4), dtype=np.float64)
+    for i, c in enumerate(cols):
+        rows[:, i] = c
+    return encode_rows(stamp_ns, rows, frame_id, max_block_size, out)
+
+
+def encode_rows(stamp_ns: int, rows: np.ndarray, frame_id: str = FRAME_ID,
+                max_block_size: int = MAX_BLOCK_SIZE,
+                out: Optional[PointCloud2] = None, check_values: bool = True
+                ) -> PointCloud2:
+    """
+    Pack samples already laid out as (n × 4) rows of t_offset, x, y, phase.
+
+    The fast path of :func:`encode_block` for a producer that fills the rows itself; the
+    same checks apply, except that a producer which guarantees finite values, increasing
+    t_offset and wrapped phases itself may skip the value checks.
+
+    Parameters
+    ----------
+    stamp_ns : int
+        Time of the first sample [ns], ≥ 0.
+    rows : numpy.ndarray
+        C-contiguous float64 array of shape (n, 4).
+    frame_id, max_block_size, out
+        As for :func:`encode_block`.
+    check_values : bool
+        Check finiteness, t_offset order and phase range (shape, size and stamp are
+        always checked).
+
+    Returns
+    -------
+    sensor_msgs.msg.PointCloud2
+        The message.
+
+    Raises
+    ------
+    StreamError
+        As :func:`encode_block`.
+
+    """
+    rows = np.ascontiguousarray(rows, dtype='<f8')
+    if rows.ndim != 2 or rows.shape[1] != 4:
+        raise StreamError('size_mismatch', f'rows must have shape (n, 4), got {rows.shape}')
+    n = rows.shape[0]
     if n == 0:
         raise StreamError('empty', 'cannot encode a block without samples')
     if n > max_block_size:
@@ -333,16 +385,16 @@ def encode_block(stamp_ns: int, t_offset: ArrayLike, x: ArrayLike, y: ArrayLike,
     stamp_ns = int(stamp_ns)
     if stamp_ns < 0:
         raise StreamError('stamp', f'stamp_ns must be >= 0, got {stamp_ns}')
-    rec = np.empty(n, dtype=SAMPLE_DTYPE)
-    for name, c in zip(FIELD_NAMES, cols):
-        rec[name] = c
-    # Same checks as decode_block, so that a publisher never emits a block it would refuse.
-    if not all(np.isfinite(c).all() for c in cols):
-        raise StreamError('non_finite', 'cannot encode non-finite samples')
-    if n > 1 and not (np.diff(cols[0]) > 0.0).all():
-        raise StreamError('t_offset', 't_offset must be strictly increasing')
-    if cols[3].min() < 0.0 or cols[3].max() > TWO_PI:
-        raise StreamError('phase_range', 'phase must be in [0, 2π]')
+    if check_values:
+        # The checks of decode_block: a publisher never emits a block it would refuse.
+        if not np.isfinite(rows).all():
+            raise StreamError('non_finite', 'cannot encode non-finite samples')
+        t = rows[:, 0]
+        if n > 1 and not (t[1:] > t[:-1]).all():
+            raise StreamError('t_offset', 't_offset must be strictly increasing')
+        phase = rows[:, 3]
+        if phase.min() < 0.0 or phase.max() > TWO_PI:
+            raise StreamError('phase_range', 'phase must be in [0, 2π]')
 
     msg = out if out is not None else PointCloud2()
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
@@ -354,7 +406,79 @@ def encode_block(stamp_ns: int, t_offset: ArrayLike, x: ArrayLike, y: ArrayLike,
     msg.is_bigendian = False
     msg.point_step = POINT_STEP
     msg.row_step = POINT_STEP * n
-    # array.array from bytes is one memcpy; the generated setter accepts it unchecked.
-    msg.data = array.array('B', rec.tobytes())
+    nbytes = POINT_STEP * n
+    data = msg.data
+    if isinstance(data, array.array) and len(data) == nbytes:
+        # Reused message of the same size: overwrite its buffer, no allocation.
+        memoryview(data).cast('B')[:] = memoryview(rows).cast('B')
+    else:
+        data = array.array('B')
+        data.frombytes(memoryview(rows).cast('B'))
+        msg.data = data
     msg.is_dense = True
     return msg
+
+
+def make_rotor_state(stamp_ns: int, phase: float, speed_rad_s: float,
+                     out: Optional[JointState] = None) -> JointState:
+    """
+    Build the ``rotor_state`` message of a block.
+
+    Parameters
+    ----------
+    stamp_ns : int
+        Stamp of the block [ns] (the probe block's ``header.stamp``).
+    phase : float
+        Keyphasor phase at the stamp [rad].
+    speed_rad_s : float
+        Rotor speed [rad/s] (positive: counterclockwise about +z).
+    out : sensor_msgs.msg.JointState, optional
+        A message to fill in place.
+
+    Returns
+    -------
+    sensor_msgs.msg.JointState
+        Joint ``rotor`` with one position and one velocity.
+
+    """
+    msg = out if out is not None else JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    if out is not None and len(msg.position) == 1 and len(msg.velocity) == 1 and \
+            msg.name == [ROTOR_JOINT]:
+        msg.position[0] = float(phase)  # in place: no new arrays per block
+        msg.velocity[0] = float(speed_rad_s)
+        return msg
+    msg.header.frame_id = FRAME_ID
+    msg.name = [ROTOR_JOINT]
+    msg.position = [float(phase)]
+    msg.velocity = [float(speed_rad_s)]
+    return msg
+
+
+def decode_rotor_state(msg: Any) -> tuple:
+    """
+    Unpack a ``rotor_state`` message.
+
+    Returns
+    -------
+    tuple
+        (stamp_ns, phase [rad], speed [rad/s]).
+
+    Raises
+    ------
+    StreamError
+        'type', 'joint', 'non_finite' or 'stamp' for a message that does not fit.
+
+    """
+    if not isinstance(msg, JointState):
+        raise StreamError('type', f'expected sensor_msgs/JointState, got '
+                                  f'{type(msg).__name__}')
+    if list(msg.name) != [ROTOR_JOINT] or len(msg.position) != 1 or len(msg.velocity) != 1:
+        raise StreamError('joint', f'expected one joint {ROTOR_JOINT!r} with a position and a '
+                                   f'velocity, got names {list(msg.name)}, '
+                                   f'{len(msg.position)} position(s), '
+                                   f'{len(msg.velocity)} velocity value(s)')
+    phase, speed = float(msg.position[0]), float(msg.velocity[0])
+    if not (math.isfinite(phase) and math.isfinite(speed)):
+        raise StreamError('non_finite', f'rotor_state phase {phase!r}, speed {speed!r}')
+    return _stamp_to_ns(msg.header.stamp), phase, speed
