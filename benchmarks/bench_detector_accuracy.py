@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass
-import math
 import sys
 import time
 from typing import List, Optional, Tuple
@@ -82,8 +81,12 @@ class WindowScore:
 
 
 def simulate_case(case: Case, scale: MachineScale) -> Tuple[Trajectory, np.ndarray]:
-    """Run the simulator for a case; return the trajectory and the sample index of every
-    speed step (empty for constant speed)."""
+    """
+    Run the simulator for a case.
+
+    Returns the trajectory and the sample index of every speed step (empty for constant
+    speed).
+    """
     h = scale.omega2 / FS
     p = case.params.replace(omega=case.omega_start)
     sim = Simulator(p, start='backward')

@@ -18,7 +18,7 @@ def chirp_phase(n, f0, f1, fs=10000.0):
 
 @pytest.mark.parametrize('weights', [None, 'hann'])
 def test_demodulation_recovers_forward_backward_and_offset(weights):
-    """z = c + a_f e^{iθ} + a_b e^{−iθ} with θ from a speed ramp: exact recovery."""
+    """Recover c, a_f, a_b of z = c + a_f e^{iθ} + a_b e^{−iθ} exactly, θ from a speed ramp."""
     n = 3000
     th = chirp_phase(n, 40.0, 55.0)
     a_f, a_b, c = 40e-6 * np.exp(0.4j), 15e-6 * np.exp(-2.0j), 3e-6 - 1e-6j
@@ -44,7 +44,7 @@ def test_demodulation_rejects_other_whirl_lines():
 @pytest.mark.parametrize('a,b,alpha', [(3.0, 1.0, 0.0), (3.0, 1.0, 0.7), (2.0, -0.5, 2.5),
                                        (1.0, 1.0, 1.2)])
 def test_ellipse_geometry_against_a_drawn_ellipse(a, b, alpha):
-    """x' = a cos θ, y' = b sin θ rotated by α: radii (a ± b)/2, axes |a|, |b|, angle α."""
+    """Drawn ellipse a cos θ + i b sin θ rotated by α: radii (a ± b)/2, axes |a|, |b|, angle α."""
     th = np.linspace(0, 2 * math.pi, 720, endpoint=False)
     zp = a * np.cos(th) + 1j * b * np.sin(th)
     z = zp * np.exp(1j * alpha)
@@ -82,11 +82,11 @@ def test_too_little_rotation_gives_nan_not_a_guess():
 
 
 @pytest.mark.parametrize('kw,match', [
-    (dict(x=np.zeros(5), y=np.zeros(4), phase=np.zeros(5)), 'equal length'),
-    (dict(x=np.zeros(0), y=np.zeros(0), phase=np.zeros(0)), 'no samples'),
-    (dict(x=np.array([np.nan, 0.0]), y=np.zeros(2), phase=np.zeros(2)), 'NaN'),
-    (dict(x=np.zeros(2), y=np.zeros(2), phase=np.array([0.0, np.inf])), 'NaN'),
-    (dict(x=np.zeros(2), y=np.zeros(2), phase=np.zeros(2), weights=np.array([1.0, -1])),
+    ({'x': np.zeros(5), 'y': np.zeros(4), 'phase': np.zeros(5)}, 'equal length'),
+    ({'x': np.zeros(0), 'y': np.zeros(0), 'phase': np.zeros(0)}, 'no samples'),
+    ({'x': np.array([np.nan, 0.0]), 'y': np.zeros(2), 'phase': np.zeros(2)}, 'NaN'),
+    ({'x': np.zeros(2), 'y': np.zeros(2), 'phase': np.array([0.0, np.inf])}, 'NaN'),
+    ({'x': np.zeros(2), 'y': np.zeros(2), 'phase': np.zeros(2), 'weights': np.array([1.0, -1])},
      'weights'),
 ])
 def test_demodulation_input_errors(kw, match):

@@ -32,7 +32,7 @@ def test_circle_on_a_bin_has_its_radius_at_plus_or_minus_f(window, sign):
 
 
 def test_two_lines_at_plus_minus_f_ellipse_convention():
-    """z = A e^{iωt} + B e^{−iωt}: lines A at +f and B at −f, A + B the semi-major axis."""
+    """Lines A at +f and B at −f for z = A e^{iωt} + B e^{−iωt}; A + B is the semi-major axis."""
     f = 61 * BIN
     a, b = 30e-6, 12e-6
     _, x, y = whirl_orbit(N, FS, [(a, f), (b * 1j, -f)])
@@ -52,8 +52,12 @@ def test_two_lines_at_plus_minus_f_ellipse_convention():
 
 @pytest.mark.parametrize('offset_bins', [0.0, 0.25, 0.5, -0.37])
 def test_off_bin_line_frequency_and_corrected_amplitude(offset_bins):
-    """Between bins, the interpolated peak is within 2 % of a bin and the scalloping-
-    corrected amplitude within 0.5 %; line() evaluates the exact phasor."""
+    """
+    Locate a line between bins and measure its height.
+
+    The peak is within 2 % of a bin, the scalloping-corrected amplitude within 0.5 %, and
+    line() evaluates the exact phasor.
+    """
     f = -(200.0 + offset_bins) * BIN
     a = 10e-6 * np.exp(1.1j)
     _, x, y = whirl_orbit(N, FS, [(a, f), (3e-6, 50.0)])
@@ -95,7 +99,7 @@ def test_frequency_axis_is_ascending_and_two_sided():
 
 @pytest.mark.parametrize('bad', [np.nan, np.inf, -np.inf])
 def test_non_finite_samples_raise(bad):
-    """NaN or inf in the orbit is a clear error."""
+    """Reject NaN or inf in the orbit with a clear error."""
     x = np.zeros(64)
     x[5] = bad
     with pytest.raises(ValueError, match='NaN or inf'):
@@ -139,8 +143,8 @@ def test_cascade_rejects_a_different_frequency_axis():
     assert len(casc) == 1
 
 
-@pytest.mark.parametrize('kw', [dict(max_rows=0), dict(max_rows=2.5),
-                                dict(max_freq_hz=-1.0), dict(max_freq_hz=math.nan)])
+@pytest.mark.parametrize('kw', [{'max_rows': 0}, {'max_rows': 2.5},
+                                {'max_freq_hz': -1.0}, {'max_freq_hz': math.nan}])
 def test_cascade_validates_its_settings(kw):
     """Bad cascade settings raise ValueError naming the setting."""
     with pytest.raises(ValueError, match=list(kw)[0]):

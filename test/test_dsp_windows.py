@@ -31,11 +31,11 @@ def test_make_window_errors(args, match):
         make_window(*args)
 
 
-@pytest.mark.parametrize('kw,match', [(dict(length=8), 'length'), (dict(overlap=1.0), 'overlap'),
-                                      (dict(overlap=-0.1), 'overlap'),
-                                      (dict(window='gauss'), 'unknown window')])
+@pytest.mark.parametrize('kw,match', [({'length': 8}, 'length'), ({'overlap': 1.0}, 'overlap'),
+                                      ({'overlap': -0.1}, 'overlap'),
+                                      ({'window': 'gauss'}, 'unknown window')])
 def test_window_spec_validation(kw, match):
-    """WindowSpec rejects bad settings with a message naming the setting."""
+    """Reject bad window settings with a message naming the setting."""
     with pytest.raises(ValueError, match=match):
         WindowSpec(**kw)
 

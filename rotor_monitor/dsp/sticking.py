@@ -32,7 +32,8 @@ TWO_PI = 2.0 * math.pi
 
 @dataclass(frozen=True)
 class FoldedSticking:
-    """Sticking statistics of one window from the ψ-folded V_rel profile.
+    """
+    Sticking statistics of one window from the ψ-folded V_rel profile.
 
     Attributes
     ----------
@@ -55,6 +56,7 @@ class FoldedSticking:
         periodic (steady) motion, large when the motion is not periodic in ψ.
     turns : float
         ψ turns covered by the window.
+
     """
 
     profile: np.ndarray
@@ -71,7 +73,7 @@ class FoldedSticking:
 
 def _runs_circular(mask: np.ndarray) -> List[Tuple[int, int]]:
     """
-    Runs of True in a circular bool array as (start, end) with end exclusive.
+    Return the runs of True in a circular bool array as (start, end) with end exclusive.
 
     Indices may run past len(mask) (they wrap); an all-True or all-False mask is the
     caller's concern.
@@ -80,8 +82,8 @@ def _runs_circular(mask: np.ndarray) -> List[Tuple[int, int]]:
     r0 = int(np.flatnonzero(~mask)[0])  # start the scan at a False entry
     rolled = mask[(np.arange(n) + r0) % n].astype(np.int8)
     d = np.diff(np.concatenate(([0], rolled, [0])))
-    return [(int(s) + r0, int(e) + r0) for s, e in zip(np.flatnonzero(d == 1),
-                                                        np.flatnonzero(d == -1))]
+    starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
+    return [(int(s) + r0, int(e) + r0) for s, e in zip(starts, ends)]
 
 
 def _crossing(vals: np.ndarray, level: float) -> Optional[float]:
@@ -128,7 +130,8 @@ def _edge(ext: np.ndarray, band3: np.ndarray, origin: int, step: int, sign: floa
 def fold_sticking(vrel: np.ndarray, psi: np.ndarray, sigma_v: float, bins: int = 64,
                   k_sigma: float = 4.0, hysteresis: float = 3.0, level_ratio: float = 8.0,
                   departure_exponent: float = 1.5) -> Optional[FoldedSticking]:
-    """Estimate the sticking fraction of a steady window by folding V_rel over ψ.
+    """
+    Estimate the sticking fraction of a steady window by folding V_rel over ψ.
 
     Parameters
     ----------

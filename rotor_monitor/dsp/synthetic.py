@@ -128,7 +128,7 @@ def rubbing_orbit(n: int, sample_rate_hz: float, omega: float, radius: float,
         g = np.linspace(psi0, psi0 + 2.0 * math.pi * turns, grid * turns + 1)
         rate = omega - (np.asarray(vrel_of_psi(g), dtype=float) - omega * rd) / radius
         if not (rate > 0).all():
-            raise ValueError('rubbing_orbit: ψ\' = Ω − φ\' must stay > 0')
+            raise ValueError("rubbing_orbit: ψ' = Ω − φ' must stay > 0")
         inv = 1.0 / rate
         tau_g = np.concatenate(([0.0], np.cumsum(0.5 * (inv[1:] + inv[:-1]) * np.diff(g))))
         if tau_g[-1] >= tau[-1]:
