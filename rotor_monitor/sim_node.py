@@ -203,6 +203,12 @@ class SimNode(Node):
         return self._rpm
 
     def _coerce_parameters(self, params: List[Parameter]) -> List[Parameter]:
+        """
+        Pre-set: accept ints for doubles; log and report a change that will be refused.
+
+        rclpy checks read-only flags and descriptor ranges after this callback and before
+        the on-set one, so this is the one place that sees every refused change.
+        """
         out = []
         for p in params:
             spec = self._SPEC.get(p.name)
@@ -210,25 +216,37 @@ class SimNode(Node):
                     isinstance(spec.default, float):
                 p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
             out.append(p)
+        problem = self._problem(out)
+        if problem is not None:
+            self._rejected = problem
+            self._rejected_wall = time.monotonic()
+            self._n_rejected += 1
+            self.get_logger().warn(f'refused parameter change: {problem}')
         return out
+
+    def _problem(self, params: List[Parameter]) -> Optional[str]:
+        names = [p.name for p in params if p.name in self._SPEC]
+        fixed = [n for n in names if n not in RUNTIME_PARAMS]
+        if fixed:  # read_only refuses these; keep the reason explicit
+            return f'{fixed[0]}: can only be set at start-up (read-only)'
+        try:
+            self._candidate(params)
+        except ConfigError as exc:
+            if exc.name in names:
+                return str(exc)
+            # A combination: say which change caused it.
+            changed = ', '.join(f'{p.name}={p.value!r}' for p in params if p.name in names)
+            return f'{changed} refused: {exc}'
+        return None
 
     def _candidate(self, params: List[Parameter]) -> SimConfig:
         changes = {p.name: p.value for p in params if p.name in self._SPEC}
         return self._cfg.replace(**changes)
 
     def _validate_parameters(self, params: List[Parameter]) -> SetParametersResult:
-        names = [p.name for p in params if p.name in self._SPEC]
-        try:
-            fixed = [n for n in names if n not in RUNTIME_PARAMS]
-            if fixed:  # read_only already refuses these; keep the reason explicit
-                raise ConfigError(fixed[0], 'can only be set at start-up')
-            self._candidate(params)
-        except ConfigError as exc:
-            self._rejected = str(exc)
-            self._rejected_wall = time.monotonic()
-            self._n_rejected += 1
-            self.get_logger().warn(f'refused parameter change: {exc}')
-            return SetParametersResult(successful=False, reason=str(exc))
+        problem = self._problem(params)
+        if problem is not None:
+            return SetParametersResult(successful=False, reason=problem)
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, params: List[Parameter]) -> None:
