@@ -95,3 +95,16 @@ def test_simulated_rolling_friction_limit_approaches_mu_lim_with_speed(gamma):
         vals.append(m)
     assert lim < vals[1] < vals[0]
     assert vals[1] - lim < 1e-3
+
+
+def test_phase_locked_intermittent_rub_ends_on_the_section_criterion():
+    # Forward whirl that loses and regains contact every cycle, locked to the rotor: ψ
+    # never advances by 2π, so only the Poincaré section of the maxima of R can end it.
+    p = RotorParams(omega=0.6, mu=0.2, gamma=0.05)
+    r = classify(p, start='forward')
+    assert r.converged and r.criterion == 'section'
+    assert r.regime == Regime.INTERMITTENT_RUB.value
+    assert 0.0 < r.contact_fraction < 1.0
+    assert r.r_min < p.r0 < r.r_max
+    # Locked to the rotor: the mean whirl speed is the rotor speed.
+    assert r.whirl_frequency == pytest.approx(p.omega, rel=1e-6)

@@ -46,8 +46,9 @@ NE = 5
 
 # Period-tracker state (persists across calls; see _tracker_* below).
 (T_HAS_REF, T_PSI_REF, T_T0, T_STICK, T_CONTACT, T_NCROSS, T_NSEP, T_NSTICK, T_NSLIP,
- T_Q5, T_Q6, T_PHI0, T_RMIN, T_RMAX, T_PHI_CONT, T_PHI_RAW, T_LAST_T) = range(17)
-NT = 17
+ T_Q5, T_Q6, T_PHI0, T_RMIN, T_RMAX, T_PHI_CONT, T_PHI_RAW, T_OMRD, T_Q5OFF,
+ T_Q6OFF) = range(19)
+NT = 19
 # Period record columns.
 (PR_TEND, PR_T, PR_TAU_REL, PR_CONTACT, PR_NCROSS, PR_NSEP, PR_NSTICK, PR_NSLIP,
  PR_RMEAN, PR_RMIN, PR_RMAX, PR_DPHI, PR_VREL) = range(13)
@@ -55,8 +56,11 @@ NPR = 13
 
 # Counters / results.
 (C_STATUS, C_NSTEP, C_NREJ, C_NFEV, C_NEVENT, C_NPERIOD, C_NSAMPLE, C_NRECOVER,
- C_H, C_T, C_MODE, C_ZENO, C_NGRAZE) = range(13)
-NC = 13
+ C_H, C_T, C_MODE, C_ZENO, C_NGRAZE, C_NSECTION) = range(14)
+NC = 14
+# Extremum records of R: time, R, ψ, φ', mode, the two quadratures, φ, +1 max / −1 min.
+SE_T, SE_R, SE_PSI, SE_DPHI, SE_MODE, SE_Q5, SE_Q6, SE_PHI, SE_KIND = range(9)
+NSE = 9
 
 STATUS_OK, STATUS_EVENT_BUDGET, STATUS_ZENO, STATUS_STEP_TOO_SMALL, STATUS_DIVERGED, \
     STATUS_PERIOD_BUFFER = range(6)
@@ -537,8 +541,13 @@ def _close_period(tr, tp, mode, y, periods, counters):
 
 
 @_jit
-def _extremum(mode, ta, tb, ya, yb, t_old, h, y_old, F, tr, ytmp):
-    """Track min/max of R over [ta, tb]: end values and an interior root of R'."""
+def _extremum(mode, ta, tb, ya, yb, t_old, h, y_old, F, tr, ytmp, sections, counters):
+    """
+    Track min/max of R over [ta, tb]; record each interior extremum.
+
+    The maxima of R form a Poincaré section that also catches steady orbits whose relative
+    angle ψ does not advance (phase-locked forward whirl with intermittent contact).
+    """
     _tracker_radius(tr, _radius(mode, yb))
     dra = _dradius(mode, ya)
     drb = _dradius(mode, yb)
@@ -555,8 +564,29 @@ def _extremum(mode, ta, tb, ya, yb, t_old, h, y_old, F, tr, ytmp):
             hi = mid
         if hi - lo <= 4e-16 * abs(hi) + 1e-300:
             break
-    _dense_eval(0.5 * (lo + hi), t_old, h, y_old, F, ytmp)
-    _tracker_radius(tr, _radius(mode, ytmp))
+    tm = 0.5 * (lo + hi)
+    _dense_eval(tm, t_old, h, y_old, F, ytmp)
+    r = _radius(mode, ytmp)
+    _tracker_radius(tr, r)
+    k = int(counters[C_NSECTION])
+    if k < sections.shape[0]:
+        phi_c = tr[T_PHI_CONT] + _wrap_pi(_phi_raw(mode, ytmp) - tr[T_PHI_RAW])
+        rec = sections[k]
+        rec[SE_T] = tm
+        rec[SE_R] = r
+        rec[SE_PSI] = ytmp[4] - phi_c
+        if mode == MODE_FREE:
+            rec[SE_DPHI] = (ytmp[0] * ytmp[3] - ytmp[1] * ytmp[2]) / (r * r)
+        elif mode == MODE_STICK:
+            rec[SE_DPHI] = -tr[T_OMRD] / r
+        else:
+            rec[SE_DPHI] = ytmp[3]
+        rec[SE_MODE] = mode
+        rec[SE_Q5] = ytmp[5] + tr[T_Q5OFF]
+        rec[SE_Q6] = ytmp[6] + tr[T_Q6OFF]
+        rec[SE_PHI] = phi_c
+        rec[SE_KIND] = 1.0 if dra > 0.0 else -1.0
+        counters[C_NSECTION] = k + 1
 
 
 @_jit
@@ -571,7 +601,7 @@ def _needs_dense(mode, ya, yb, tr):
 
 @_jit
 def _process_interval(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, ytmp2, periods,
-                      counters):
+                      sections, counters):
     """
     Account for [ta, tb] of the current step: time in mode, R extrema, period ends.
 
@@ -584,7 +614,8 @@ def _process_interval(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, ytm
     while True:
         dpsi_b = _psi_at(tr, mode, yb) - tr[T_PSI_REF]
         if abs(dpsi_b) < TWO_PI:
-            _extremum(mode, t_lo, tb, ytmp2, yb, t_old, h, y_old, F, tr, ytmp)
+            _extremum(mode, t_lo, tb, ytmp2, yb, t_old, h, y_old, F, tr, ytmp, sections,
+                      counters)
             _tracker_time(tr, mode, tb - t_lo)
             break
         sign = 1.0 if dpsi_b > 0 else -1.0
@@ -603,7 +634,8 @@ def _process_interval(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, ytm
         _dense_eval(tp, t_old, h, y_old, F, ytmp)
         if mode == MODE_STICK:
             ytmp[3] = -p[P_OMEGA] * p[P_RD] / ytmp[0]
-        _extremum(mode, t_lo, tp, ytmp2, ytmp, t_old, h, y_old, F, tr, ytmp2)
+        _extremum(mode, t_lo, tp, ytmp2, ytmp, t_old, h, y_old, F, tr, ytmp2, sections,
+                  counters)
         _tracker_time(tr, mode, tp - t_lo)
         _close_period(tr, tp, mode, ytmp, periods, counters)
         if counters[C_STATUS] != STATUS_OK:
@@ -680,7 +712,7 @@ def _transition(mode, idx, y, p, ynew):
 
 @_jit
 def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs, max_step,
-        max_events, samples, events, periods, tr, counters, work):
+        max_events, samples, events, periods, sections, tr, counters, work):
     """
     Integrate from (t, y, mode) to t_end.
 
@@ -726,6 +758,7 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
     gd_new = work[base + 10]
 
     counters[C_STATUS] = STATUS_OK
+    tr[T_OMRD] = p[P_OMEGA] * p[P_RD]
     k_sample = 0
     # A sample exactly at the start time is the current state.
     while k_sample < n_samples and t_sample0 + k_sample * dt_sample <= t:
@@ -751,9 +784,11 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
             y[2] -= TWO_PI * math.floor(y[2] / TWO_PI)
         if abs(y[5]) > 1e6:
             tr[T_Q5] -= y[5]
+            tr[T_Q5OFF] += y[5]
             y[5] = 0.0
         if abs(y[6]) > 1e6:
             tr[T_Q6] -= y[6]
+            tr[T_Q6OFF] += y[6]
             y[6] = 0.0
         ne = n_events(mode)
         event_values(mode, y, p, g_old)
@@ -891,7 +926,7 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
             k_sample += 1
         if t_stop > t:
             _process_interval(mode, t, t_stop, y, ystop, t, h, y, F, p, tr, ytmp, ytmp2,
-                              periods, counters)
+                              periods, sections, counters)
             if counters[C_STATUS] != STATUS_OK:
                 counters[C_T] = t
                 counters[C_MODE] = mode

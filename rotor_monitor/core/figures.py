@@ -259,6 +259,10 @@ def fig10(outdir: str, base: RotorParams, n_omega: int, n_mu: int, workers: Opti
                         origin='lower', aspect='auto', extent=ext, cmap='viridis', vmin=0,
                         vmax=1, interpolation='nearest')
     fig.colorbar(im, ax=axes[1], label='τ_rel')
+    conv = cols['converged'].reshape(n_mu, n_omega) > 0
+    og, mg = np.meshgrid(omegas, mus)
+    if (~conv).any():
+        axes[0].plot(og[~conv], mg[~conv], 'kx', ms=4, label='not converged (chaotic?)')
     lo, hi = _boundaries(omegas, mus, regime)
     mu_line = np.linspace(float(an.mu_lim(base.beta, base.zeta, gamma)) + 1e-4, 0.4, 400)
     oc = an.critical_speed(mu_line, base.beta, base.zeta, gamma, base.r0, base.rd)

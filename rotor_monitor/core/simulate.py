@@ -122,6 +122,59 @@ class Periods:
 
 
 @dataclass
+class Sections:
+    """
+    Extrema of R (R' = 0) located on the dense output; the maxima are a Poincaré section.
+
+    Attributes
+    ----------
+    tau, r, psi, dphi : numpy.ndarray
+        Time, R, relative angle ψ = θ − φ (continuous up to multiples of 2π), φ'.
+    mode : numpy.ndarray
+        Mode at the extremum.
+    int_r, int_vrel, phi : numpy.ndarray
+        ∫R dτ, ∫V_rel dτ over contact, and the continuous φ there (differences between two
+        points give exact window means).
+    kind : numpy.ndarray
+        +1 for a maximum of R, −1 for a minimum.
+
+    """
+
+    tau: np.ndarray
+    r: np.ndarray
+    psi: np.ndarray
+    dphi: np.ndarray
+    mode: np.ndarray
+    int_r: np.ndarray
+    int_vrel: np.ndarray
+    phi: np.ndarray
+    kind: np.ndarray
+
+    _FIELDS = ('tau', 'r', 'psi', 'dphi', 'mode', 'int_r', 'int_vrel', 'phi', 'kind')
+
+    def __len__(self) -> int:
+        return len(self.tau)
+
+    @classmethod
+    def from_records(cls, rec: np.ndarray) -> 'Sections':
+        """Build from the engine's extremum records (n × 9)."""
+        return cls(*(rec[:, i].copy() for i in range(len(cls._FIELDS))))
+
+    @classmethod
+    def concatenate(cls, parts) -> 'Sections':
+        """Join section lists in time order."""
+        parts = list(parts)
+        if not parts:
+            return cls.from_records(np.zeros((0, eng.NSE)))
+        return cls(*(np.concatenate([getattr(p, f) for p in parts]) for f in cls._FIELDS))
+
+    def tail(self, n: int) -> 'Sections':
+        """Return the last n points."""
+        sl = slice(max(0, len(self) - n), len(self))
+        return Sections(*(getattr(self, f)[sl] for f in self._FIELDS))
+
+
+@dataclass
 class Trajectory:
     """
     Samples of the state at a fixed rate plus the located events.
@@ -144,18 +197,21 @@ class Trajectory:
     mode: np.ndarray
     events: Events = field(default_factory=Events.empty)
     periods: Optional[Periods] = None
+    sections: Optional[Sections] = None
 
     def __len__(self) -> int:
         return len(self.tau)
 
     @classmethod
-    def from_samples(cls, s: np.ndarray, events: Events, periods: Periods) -> 'Trajectory':
+    def from_samples(cls, s: np.ndarray, events: Events, periods: Optional[Periods],
+                     sections: Optional[Sections] = None) -> 'Trajectory':
         """Build from the engine's sample matrix (n × 10)."""
         return cls(tau=s[:, eng.S_TAU].copy(), x=s[:, eng.S_X].copy(), y=s[:, eng.S_Y].copy(),
                    r=s[:, eng.S_R].copy(), dr=s[:, eng.S_DR].copy(),
                    phi=s[:, eng.S_PHI].copy(), dphi=s[:, eng.S_DPHI].copy(),
                    theta=s[:, eng.S_THETA].copy(), vrel=s[:, eng.S_VREL].copy(),
-                   mode=s[:, eng.S_MODE].astype(np.int8), events=events, periods=periods)
+                   mode=s[:, eng.S_MODE].astype(np.int8), events=events, periods=periods,
+                   sections=sections)
 
     @classmethod
     def concatenate(cls, parts) -> 'Trajectory':
@@ -165,7 +221,9 @@ class Trajectory:
         arrays = {n: np.concatenate([getattr(p, n) for p in parts]) for n in names}
         return cls(**arrays, events=Events.concatenate(p.events for p in parts),
                    periods=Periods.concatenate(p.periods for p in parts
-                                               if p.periods is not None))
+                                               if p.periods is not None),
+                   sections=Sections.concatenate(p.sections for p in parts
+                                                 if p.sections is not None))
 
 
 @dataclass(frozen=True)
@@ -441,10 +499,11 @@ class Simulator:
         samples = np.zeros((n, eng.NS))
         events = np.zeros((max(max_events, 0), eng.NE))
         periods = np.zeros((int(64 + 20.0 * span), eng.NPR))
+        sections = np.zeros((int(64 + 20.0 * span), eng.NSE))
         counters = np.zeros(eng.NC)
         mode = eng.run(self._mode, self._y, self._tau, t_end, t0, dt, n, self._p, self.rtol,
                        self.atol, self._h, self.max_step, max(max_events, 0), samples,
-                       events, periods, self._tr, counters, self._work)
+                       events, periods, sections, self._tr, counters, self._work)
         status = int(counters[eng.C_STATUS])
         self.n_steps += int(counters[eng.C_NSTEP])
         self.n_rejected += int(counters[eng.C_NREJ])
@@ -465,7 +524,9 @@ class Simulator:
         ev = Events(events[:ne, 0].copy(), events[:ne, 1].astype(np.int8),
                     events[:ne, 2].astype(np.int8), events[:ne, 3].copy(),
                     events[:ne, 4].copy())
-        return Trajectory.from_samples(samples, ev, Periods.from_records(periods[:npd]))
+        nse = int(counters[eng.C_NSECTION])
+        return Trajectory.from_samples(samples, ev, Periods.from_records(periods[:npd]),
+                                       Sections.from_records(sections[:nse]))
 
 
 def simulate(params: RotorParams, t_end: float, dt: float, start: StartSpec = 'backward',

@@ -13,6 +13,11 @@ records exact statistics for each).  The run proceeds in chunks of τ and stops 
 * **stationary** (synchronous whirl, ψ constant, no period can complete): no period ended
   in the last chunk and over that chunk R changed by ≤ tol·R, |R'| ≤ tol·R and
   |φ' − Ω| ≤ tol·max(Ω, 1) at its end.  Then τ_rel = 1 on Σs and 0 otherwise.
+* **section** (a limit cycle whose ψ does not advance, e.g. phase-locked forward whirl
+  with intermittent contact): on the Poincaré section of the maxima of R, for some
+  k ∈ {1, …, 8} the points j, j − k, j − 2k agree in R (tol·R), ψ mod 2π (tol·2π), φ'
+  (tol·max(|φ'|, 1)), mode and return time (tol·T).  The window between j − k and j gives
+  exact statistics from the located events and the quadratures.
 * otherwise at ``max_time`` the last periods are reported with ``converged = False``
   (quasi-periodic or chaotic motion, or a transient too slow for the budget).
 
@@ -27,10 +32,10 @@ from typing import Any, Dict, Optional
 import numpy as np
 
 from rotor_monitor.core.analytic import critical_speed, mu_lim
-from rotor_monitor.core.modes import Mode
+from rotor_monitor.core.modes import EventKind, Mode
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.core.regimes import Regime, regime_from_stats
-from rotor_monitor.core.simulate import Periods, Simulator, StartSpec
+from rotor_monitor.core.simulate import Events, Periods, Sections, Simulator, StartSpec
 
 
 @dataclass
@@ -64,6 +69,9 @@ class SteadyResult:
         Analytic critical speed (None where μ ≤ μ_lim) and limit friction.
     start : str
         The initial state used.
+    criterion : str
+        Which criterion ended the run: 'relative_period', 'stationary', 'section' or
+        'none' (not converged).
 
     """
 
@@ -82,6 +90,7 @@ class SteadyResult:
     omega_c: Optional[float]
     mu_lim: float
     start: str
+    criterion: str = 'none'
 
     def as_dict(self) -> Dict[str, Any]:
         """Return a JSON-serialisable dict."""
@@ -126,6 +135,62 @@ def _from_periods(pr: Periods, k: int, regime_tol: float) -> Dict[str, Any]:
     out['regime'] = regime_from_stats(cf, out['tau_rel'], int(round(out['crossings'])),
                                       vrel, one_tol=regime_tol).value
     return out
+
+
+def _window_stats(t_a: float, t_b: float, mode_a: int, ev: Events) -> Dict[str, float]:
+    """Exact time in each mode and event counts over [t_a, t_b] from the located events."""
+    sel = (ev.tau > t_a) & (ev.tau <= t_b)
+    times = np.concatenate([[t_a], ev.tau[sel], [t_b]])
+    modes = np.concatenate([[mode_a], ev.mode[sel]]).astype(int)
+    dur = np.diff(times)
+    kinds = ev.kind[sel]
+    return {'stick': float(dur[modes == Mode.STICK].sum()),
+            'contact': float(dur[modes != Mode.FREE].sum()),
+            'crossings': float((kinds == EventKind.CROSSING).sum()),
+            'separations': float((kinds == EventKind.SEPARATION).sum())}
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def _section_match(se: Sections, k: int, tol: float) -> bool:
+    j = len(se) - 1
+    if j - 2 * k < 0:
+        return False
+    t = se.tau
+    if abs((t[j] - t[j - k]) - (t[j - k] - t[j - 2 * k])) > tol * (t[j] - t[j - k]):
+        return False
+    for a, b in ((j, j - k), (j - k, j - 2 * k)):
+        if se.mode[a] != se.mode[b]:
+            return False
+        if abs(se.r[a] - se.r[b]) > tol * se.r[a]:
+            return False
+        if abs(_wrap(se.psi[a] - se.psi[b])) > tol * 2 * math.pi:
+            return False
+        if abs(se.dphi[a] - se.dphi[b]) > tol * max(abs(se.dphi[a]), 1.0):
+            return False
+    return True
+
+
+def _from_sections(ext: Sections, se: Sections, k: int, ev: Events, regime_tol: float
+                   ) -> Dict[str, Any]:
+    a, b = len(se) - 1 - k, len(se) - 1
+    t_a, t_b = se.tau[a], se.tau[b]
+    period = t_b - t_a
+    w = _window_stats(t_a, t_b, int(se.mode[a]), ev)
+    inside = (ext.tau >= t_a) & (ext.tau <= t_b)
+    cf = w['contact'] / period
+    if cf > 1.0 - regime_tol and w['separations'] == 0:
+        cf = 1.0
+    tau_rel = w['stick'] / period
+    vrel = (se.int_vrel[b] - se.int_vrel[a]) / w['contact'] if w['contact'] > 0 else 0.0
+    return {'tau_rel': tau_rel, 'whirl_frequency': float((se.phi[b] - se.phi[a]) / period),
+            'mean_radius': float((se.int_r[b] - se.int_r[a]) / period),
+            'r_min': float(ext.r[inside].min()), 'r_max': float(ext.r[inside].max()),
+            'contact_fraction': cf, 'period': float(period), 'crossings': w['crossings'],
+            'regime': regime_from_stats(cf, tau_rel, int(w['crossings']), vrel,
+                                        one_tol=regime_tol).value}
 
 
 def _state_stats(r: float, dphi: float, tau_rel: float, contact: float, regime: str
@@ -181,8 +246,18 @@ def classify(params: RotorParams, start: StartSpec = 'backward', tol: float = 1e
     k_found = 0
     stats: Optional[Dict[str, Any]] = None
     periods = Periods.concatenate([])
+    criterion = 'none'
+    ext = Sections.concatenate([])
+    events = Events.empty()
     while sim.tau < max_time - 1e-9:
         tr = sim.run_until(min(sim.tau + chunk, max_time))
+        # The last 200 extrema of R and the events since the oldest of them.
+        ext = Sections.concatenate([ext, tr.sections]).tail(200)
+        events = Events.concatenate([events, tr.events])
+        if len(ext):
+            keep = events.tau >= ext.tau[0]
+            events = Events(*(getattr(events, f)[keep]
+                              for f in ('tau', 'kind', 'mode', 'x', 'y')))
         parts.append(tr.periods)
         if len(parts) > 8:
             parts = [Periods.concatenate(parts)]
@@ -197,6 +272,7 @@ def classify(params: RotorParams, start: StartSpec = 'backward', tol: float = 1e
                 break
         if converged:
             stats = _from_periods(periods, k_found, regime_tol)
+            criterion = 'relative_period'
             break
         state = sim.state.polar()
         r, dr, _, dphi, _ = state
@@ -209,8 +285,21 @@ def classify(params: RotorParams, start: StartSpec = 'backward', tol: float = 1e
             tau_rel = 1.0 if mode == Mode.STICK else 0.0
             stats = _state_stats(r, dphi, tau_rel, 1.0 if contact else 0.0, regime_from_stats(
                 1.0 if contact else 0.0, tau_rel, 0, vrel).value)
+            criterion = 'stationary'
             break
         prev_state = state
+        sel = ext.kind > 0
+        maxima = Sections(*(getattr(ext, f)[sel] for f in Sections._FIELDS))
+        for k in range(1, 9):
+            # A decaying oscillation about a stationary state also repeats on the section;
+            # it is left to the stationarity test.
+            if _section_match(maxima, k, tol) and np.ptp(ext.r[-4 * k:]) > 1e3 * tol * r:
+                converged, k_found = True, k
+                stats = _from_sections(ext, maxima, k, events, regime_tol)
+                criterion = 'section'
+                break
+        if converged:
+            break
     if stats is None:
         if len(periods):
             k_found = min(4, len(periods))
@@ -226,7 +315,7 @@ def classify(params: RotorParams, start: StartSpec = 'backward', tol: float = 1e
         period_multiplicity=k_found if stats.get('period') is not None else 0,
         omega_c=None if math.isnan(oc) else oc,
         mu_lim=float(mu_lim(params.beta, params.zeta, params.gamma)), start=start_name,
-        **stats)
+        criterion=criterion, **stats)
 
 
 def tau_rel_threshold(params: RotorParams, vrel_threshold: np.ndarray, periods: int = 50,
