@@ -733,8 +733,9 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
         Tolerances, initial step and maximum step.
     max_events : int
         Event budget of this call (size of ``events``).
-    samples, events, periods, tr, counters, work : arrays
-        Outputs and persistent tracker state; ``work`` is scratch of shape (32, NY).
+    samples, events, periods, sections, tr, counters, work : arrays
+        Outputs (samples, events, period and extremum records, counters), the persistent
+        tracker state and scratch ``work`` of shape (40, NY).
 
     Returns
     -------
