@@ -85,10 +85,10 @@ def main() -> int:
     """Run the benchmark and print the figures; exit status 1 if a target is missed."""
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--rounds', type=int, default=5)
-    ap.add_argument('--blocks', type=int, default=40, help='blocks per round and side')
+    ap.add_argument('--blocks', type=int, default=20, help='blocks per round and side')
     ap.add_argument('--block-size', type=int, default=None)
     ap.add_argument('--no-subscriber', action='store_true')
-    ap.add_argument('--chunk', type=int, default=4, help='blocks per alternation')
+    ap.add_argument('--chunk', type=int, default=2, help='blocks per alternation')
     ap.add_argument('--cpu', type=int, default=None,
                     help='CPU to pin this process to (default: the first allowed one)')
     ap.add_argument('-p', dest='params', action='append', default=[],

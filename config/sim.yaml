@@ -42,7 +42,7 @@ sim:
     # probe sample rate [Hz]
     sample_rate_hz: 10000.0
     # samples per published block [samples]
-    block_size: 1024
+    block_size: 2048
     # X probe axis, counterclockwise from +x of rotor_probe_plane [deg]
     probe_x_angle_deg: 45.0
     # Y probe axis, counterclockwise from +x; orthogonal to the X probe (±90°) [deg]

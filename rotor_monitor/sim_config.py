@@ -11,7 +11,8 @@ rpm, plus the dimensionless model coefficients of MODEL.md:
 
 The defaults are the paper's base set (β 0.04, ζ 0.05, γ 0.05, μ 0.2, R0 1.05, Rd 21) on
 f_n = 100 Hz and e = 0.2 mm, i.e. r0 = 0.21 mm and r_d = 4.2 mm, at Ω = 0.4 (2400 rpm),
-sampled at 10 kHz in blocks of 1024 samples.
+sampled at 10 kHz in blocks of 2048 samples (0.2 s: per-block publishing costs stay
+well below the integrator's, see benchmarks/bench_sim_node.py).
 
 :data:`PARAMS` is the single table of every parameter (default, unit, range, whether it
 may change at run time); the node declares its ROS parameters from it, and
@@ -121,7 +122,7 @@ PARAMS: Tuple[ParamSpec, ...] = (
     _P('ramp_rate_rpm_per_s', 300.0, 'rpm/s', 'ramp: rate of speed change (> 0)',
        0.0, 1.0e6, runtime=True),
     _P('sample_rate_hz', 10000.0, 'Hz', 'probe sample rate', 1.0, 1.0e7),
-    _P('block_size', 1024, 'samples', 'samples per published block',
+    _P('block_size', 2048, 'samples', 'samples per published block',
        1, MAX_BLOCK_SIZE),
     _P('probe_x_angle_deg', 45.0, 'deg', 'X probe axis, counterclockwise from +x of '
        'rotor_probe_plane', -360.0, 360.0),
@@ -215,7 +216,7 @@ class SimConfig:
     ramp_end_rpm: float = 3000.0
     ramp_rate_rpm_per_s: float = 300.0
     sample_rate_hz: float = 10000.0
-    block_size: int = 1024
+    block_size: int = 2048
     probe_x_angle_deg: float = 45.0
     probe_y_angle_deg: float = 135.0
     noise_m_rms: float = 1.0e-6

@@ -51,6 +51,8 @@ from rotor_monitor.stream import encode_rows, JointState, make_rotor_state, Poin
 
 #: Wall-time interval between /diagnostics messages [s].
 DIAGNOSTICS_PERIOD_S = 0.1
+#: Shortest wall-time interval between /clock messages [s].
+CLOCK_PERIOD_S = 0.01
 #: Blocks the paced mode publishes at once to catch up before it gives up the schedule.
 MAX_CATCH_UP_BLOCKS = 8
 #: How long a refused parameter change keeps the driver status at WARN [s of wall time].
@@ -178,11 +180,17 @@ class SimNode(Node):
         self._lag_events = 0
         self._next_spin = 0.0
         self._clock_msg = ClockMsg()
+        self._last_clock_wall = -math.inf
+        self._clock_pending: Optional[int] = None
         self._publish_clock(self.epoch_ns)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.paced:
             period = cfg.block_period_s / cfg.rate_factor
-            self._timer = self.create_timer(
-                min(period, 0.05), self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self._timer = self.create_timer(min(period, 0.05), self._on_timer, clock=steady)
+        if self._clock_pub is not None:
+            # Publishes the last block's end if the throttle held it back.
+            self._clock_timer = self.create_timer(2 * CLOCK_PERIOD_S, self._flush_clock,
+                                                  clock=steady)
         self.get_logger().info(
             f'simulating {cfg.machine_name}: f_n {cfg.natural_frequency_hz:g} Hz, '
             f'e {cfg.eccentricity_m:g} m, R0 {cfg.r0:g}, Rd {cfg.rd:g}, mu {cfg.mu:g}, '
@@ -331,18 +339,31 @@ class SimNode(Node):
         self._last_truth = truth
         self.sample_index += n
         self.sequence += 1
-        self._publish_clock(self.stamp_ns(self.sample_index))
+        self._publish_clock(self.stamp_ns(self.sample_index), force=False)
         self._publish_diagnostics(force=False)
         if cfg.duration_s > 0 and self.sim_time_s >= cfg.duration_s - 0.5 * cfg.dt_s:
             self.done = True
         return True
 
-    def _publish_clock(self, stamp_ns: int) -> None:
+    def _publish_clock(self, stamp_ns: int, force: bool = True) -> None:
+        # After each block, but at most every CLOCK_PERIOD_S of wall time: as fast as
+        # possible that is ~100 Hz instead of ~1 kHz, and the value is always the end of
+        # the last published block, so use_sim_time subscribers never run ahead of data.
         if self._clock_pub is None:
             return
+        now = time.monotonic()
+        if not force and now - self._last_clock_wall < CLOCK_PERIOD_S:
+            self._clock_pending = stamp_ns
+            return
+        self._last_clock_wall = now
+        self._clock_pending = None
         msg = self._clock_msg
         msg.clock.sec, msg.clock.nanosec = divmod(stamp_ns, 1_000_000_000)
         self._clock_pub.publish(msg)
+
+    def _flush_clock(self) -> None:
+        if self._clock_pending is not None:
+            self._publish_clock(self._clock_pending)
 
     def driver_status(self) -> DiagnosticStatus:
         """Return the node's own status: OK, WARN (refused change, lagging) or ERROR."""
@@ -411,7 +432,7 @@ class SimNode(Node):
             self._publish_diagnostics(force=False)
 
     def run_fast(self, executor: Any, max_blocks: Optional[int] = None,
-                 spin_period_s: float = 0.05) -> int:
+                 spin_period_s: float = 0.1) -> int:
         """
         Publish blocks as fast as possible, serving callbacks every ``spin_period_s``.
 
@@ -422,8 +443,9 @@ class SimNode(Node):
         max_blocks : int, optional
             Stop after this many blocks (for benchmarks); None: until done or shutdown.
         spin_period_s : float
-            Wall time between executor passes (one pass costs ~0.2 ms, a block ~0.7 ms,
-            so serving every block would cost a quarter of the throughput).
+            Wall time between executor passes: a pass costs ~0.2-1 ms, a 2048-sample
+            block ~1.5 ms, so serving after every block would cost much of the throughput;
+            parameter changes are still applied between two blocks.
 
         Returns
         -------
