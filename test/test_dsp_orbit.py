@@ -56,7 +56,9 @@ def test_ellipse_geometry_against_a_drawn_ellipse(a, b, alpha):
     # Independent truth: direction of the farthest point of the drawn ellipse.
     if abs(abs(a) - abs(b)) > 1e-9:
         far = z[np.argmax(np.abs(z))]
-        assert math.isclose(ell.inclination_rad, np.angle(far) % math.pi, abs_tol=1e-2)
+        diff = (ell.inclination_rad - np.angle(far)) % math.pi  # axes are lines: period π
+        assert min(diff, math.pi - diff) < 1e-2
+        assert 0.0 <= ell.inclination_rad < math.pi
     expected = 'forward' if a * b > 0 else 'backward'
     assert ell.precession == ('line' if abs(a) == abs(b) and a * b < 0 else expected)
     xs, ys = ell.orbit(th)

@@ -117,3 +117,13 @@ def test_missing_speed():
     """A non-finite speed gives no verdict."""
     chk = analytic_check(P, math.nan, Regime.PURE_ROLLING)
     assert not chk.rolling_possible and not chk.disagreement and math.isnan(chk.omega_ratio)
+
+
+@pytest.mark.parametrize('omega', [0.0, 0.05, 0.13, 0.2, 0.9, 3.0])
+@pytest.mark.parametrize('mu', [0.1, 0.16, 0.2, 0.3])
+def test_scalar_rolling_condition_matches_the_core(omega, mu):
+    """The per-window scalar rolling condition equals rotor_monitor.core.analytic's."""
+    from rotor_monitor.core.analytic import rolling_holds
+    from rotor_monitor.dsp.regime import _rolling_holds
+    p = P.replace(mu=mu)
+    assert _rolling_holds(omega, p) == bool(rolling_holds(omega, p))

@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 from rotor_monitor.core.params import MachineScale, RotorParams
 from rotor_monitor.dsp.geometry import ProbePair
 from rotor_monitor.dsp.kinematics import Kinematics, KinematicsEstimator
-from rotor_monitor.dsp.orbit import _demodulate, Ellipse1X, orbit_stats, OrbitStats
+from rotor_monitor.dsp.orbit import _demodulate, Ellipse1X, OrbitStats, radius_stats
 from rotor_monitor.dsp.regime import (analytic_check, AnalyticCheck, classify,
                                       RegimeEstimate, RegimeThresholds)
 from rotor_monitor.dsp.spectrum import FullSpectrum, FullSpectrumAnalyzer
@@ -123,7 +123,8 @@ class WindowResult:
     ellipse : Ellipse1X
         1X ellipse [m] from synchronous demodulation with the keyphasor.
     orbit : OrbitStats
-        Radius of the unfiltered orbit against the clearance [m].
+        Radius of the (unfiltered, 1X and all) orbit against the clearance [m], from the
+        Savitzky–Golay-smoothed R of the kinematics, which removes probe noise only.
     kinematics : Kinematics
         R, φ', V_rel, contact/stick masks and fractions (nondimensional).
     regime : RegimeEstimate
@@ -231,12 +232,14 @@ class WindowAnalyzer:
         m = self._inv
         x = m[0, 0] * dx + m[0, 1] * dy
         y = m[1, 0] * dx + m[1, 1] * dy
-        kin = self.kinematics.estimate(x, y, th)
-        spec = self.spectrum.compute(x, y)
+        kin = self.kinematics._estimate(x, y, th)
+        spec = self.spectrum._compute(x + 1j * y)
         u = np.exp(1j * th)
-        ell = _demodulate(x + 1j * y, u, self._weights)
-        r0_m = self.config.machine.r0 * self.config.scale.eccentricity_m
-        ost = orbit_stats(x, y, r0_m)
+        ell = _demodulate(x, y, u.real, u.imag, self._weights)
+        e = self.config.scale.eccentricity_m
+        # Radius of the orbit from the kinematics' (lightly smoothed) R: the same
+        # unfiltered orbit, without recomputing the radius of the noisy samples.
+        ost = radius_stats(kin.r * e, self.config.machine.r0 * e)
         speed_hz = kin.omega_mean * self.config.scale.natural_frequency_hz
         lines = self._lines(spec, speed_hz, ell)
         reg = classify(kin, self.config.thresholds)

@@ -49,13 +49,31 @@ from rotor_monitor.dsp.savgol import SavitzkyGolay
 from rotor_monitor.dsp.sticking import fold_sticking, FoldedSticking
 
 __all__ = ['clean_runs', 'count_crossings', 'Kinematics', 'KinematicsEstimator', 'noise_sigma',
-           'SavitzkyGolay']
+           'SavitzkyGolay', 'unwrap']
+
+TWO_PI = 2.0 * math.pi
 
 #: Factor from the MAD of a 4th difference of white noise to its σ: 1.4826 / sqrt(70).
 _MAD4_TO_SIGMA = 1.482602218505602 / math.sqrt(70.0)
 
 
-def noise_sigma(a: np.ndarray) -> np.ndarray:
+def unwrap(p: np.ndarray) -> np.ndarray:
+    """
+    Unwrap an angle sequence (like numpy.unwrap with the default period 2π, but faster).
+
+    Steps larger than π are taken as wraps of ±2π.
+    """
+    p = np.asarray(p, dtype=float)
+    d = np.diff(p)
+    d -= TWO_PI * np.round(d * (1.0 / TWO_PI))
+    out = np.empty_like(p)
+    out[0] = p[0]
+    np.cumsum(d, out=out[1:])
+    out[1:] += p[0]
+    return out
+
+
+def noise_sigma(a: np.ndarray, stride: int = 1) -> np.ndarray:
     """
     Robust σ of white noise on a smooth, well-sampled signal (MAD of 4th differences).
 
@@ -67,6 +85,9 @@ def noise_sigma(a: np.ndarray) -> np.ndarray:
     ----------
     a : numpy.ndarray
         Samples along the last axis, shape (..., n).
+    stride : int
+        Use every ``stride``-th fourth difference for the median (cheaper; the MAD of
+        n / stride values is still within a few per cent for n / stride ≳ 500).
 
     Returns
     -------
@@ -77,8 +98,16 @@ def noise_sigma(a: np.ndarray) -> np.ndarray:
     a = np.asarray(a, dtype=float)
     if a.shape[-1] < 5:
         return np.zeros(a.shape[:-1]) if a.ndim > 1 else 0.0
-    d4 = a[..., 4:] - 4.0 * a[..., 3:-1] + 6.0 * a[..., 2:-2] - 4.0 * a[..., 1:-3] + a[..., :-4]
-    out = _MAD4_TO_SIGMA * np.median(np.abs(d4), axis=-1)
+    n = a.shape[-1]
+    s = slice(0, n - 4, stride)
+
+    def at(k: int) -> np.ndarray:
+        return a[..., k:n - 4 + k:stride]
+
+    d4 = np.abs(at(4) - 4.0 * at(3) + 6.0 * at(2) - 4.0 * at(1) + a[..., s])
+    # The middle order statistic (np.partition is much cheaper than np.median here).
+    k = d4.shape[-1] // 2
+    out = _MAD4_TO_SIGMA * np.partition(d4, k, axis=-1)[..., k]
     return float(out) if a.ndim == 1 else out
 
 
@@ -293,38 +322,47 @@ class KinematicsEstimator:
                              f'got {n}')
         if not (np.isfinite(x).all() and np.isfinite(y).all() and np.isfinite(th).all()):
             raise ValueError('kinematics: x, y or phase contains NaN or inf')
+        return self._estimate(x, y, th)
+
+    def _estimate(self, x: np.ndarray, y: np.ndarray, th: np.ndarray) -> Kinematics:
+        """Run :meth:`estimate` on validated 1-D float arrays (finite, equal length)."""
+        n = x.size
         inv_e = 1.0 / self.scale.eccentricity_m
         with np.errstate(all='ignore'):
             xy = np.empty((3, n))
             np.multiply(x, inv_e, out=xy[0])
             np.multiply(y, inv_e, out=xy[1])
-            xy[2] = np.unwrap(th)
+            xy[2] = unwrap(th)
             sm = self.sg.apply(xy[:2], 0)
             dv = self.sg.apply(xy, 1)
             xs, ys = sm[0], sm[1]
             xd, yd, omega = dv[0], dv[1], dv[2]
-            r = np.hypot(xs, ys)
-            cross = xs * yd - ys * xd
-            # At the centre (R = 0, e.g. a shaft at rest) the whirl angle is undefined:
-            # report φ' = 0 there instead of 0/0.
-            centre = r == 0.0
-            r_safe = np.where(centre, 1.0, r)
-            dphi = np.where(centre, 0.0, cross / (r_safe * r_safe))
-            vrel = omega * self.rd + np.where(centre, 0.0, cross / r_safe)
-            sig2 = noise_sigma(xy[:2])
+            r2 = xs * xs
+            r2 += ys * ys
+            r = np.sqrt(r2)
+            cross = xs * yd
+            cross -= ys * xd
+            # At the centre (R = 0, e.g. a shaft at rest) cross = 0 as well; the floor
+            # makes φ' = 0 there instead of 0/0.
+            dphi = cross / np.maximum(r2, 1e-300)
+            vrel = cross / np.maximum(r, 1e-300)
+            vrel += omega * self.rd
+            sig2 = noise_sigma(xy[:2], stride=max(1, n // 1024))
             sigma = float(np.sqrt(0.5 * (sig2[0] ** 2 + sig2[1] ** 2)))
-            whirl_angle = np.unwrap(np.arctan2(ys, xs))
-            if not (np.isfinite(r).all() and np.isfinite(omega).all()
-                    and np.isfinite(whirl_angle).all() and math.isfinite(sigma)
-                    and np.isfinite(vrel).all()):
+            whirl_angle = unwrap(np.arctan2(ys, xs))
+            omega_mean = float(omega.mean())
+            dphi2 = float(np.dot(dphi, dphi)) / n
+            # One sum per array is enough to catch inf/NaN from overflow (a finite sum
+            # can only turn infinite if the values are absurdly large anyway).
+            if not (math.isfinite(float(r.sum())) and math.isfinite(omega_mean)
+                    and math.isfinite(float(vrel.sum())) and math.isfinite(dphi2)
+                    and math.isfinite(sigma) and math.isfinite(float(whirl_angle[-1]))):
                 raise ValueError('kinematics: values too large or degenerate (non-finite '
                                  'intermediate results); check the units (metres) of the '
                                  'probe signals')
             contact = r >= self.r0
             n_contact = int(np.count_nonzero(contact))
-            omega_mean = float(omega.mean())
-            vrel_sigma = sigma * math.sqrt(self.sg.derivative_gain ** 2
-                                           + 2.0 * float(np.mean(dphi * dphi)))
+            vrel_sigma = sigma * math.sqrt(self.sg.derivative_gain ** 2 + 2.0 * dphi2)
             thr = max(self.k_sigma * vrel_sigma, self.rel_floor * abs(omega_mean) * self.rd)
             psi = xy[2] - whirl_angle
             turns = float(abs(psi[-1] - psi[0]) / (2.0 * math.pi))
@@ -335,9 +373,7 @@ class KinematicsEstimator:
                     folded = None
             if folded is not None:
                 method = 'folded'
-                b = (np.floor(np.mod(psi, 2.0 * math.pi) * (self.fold_bins / (2.0 * math.pi)))
-                     .astype(np.intp)) % self.fold_bins
-                stick = folded.cover[b] >= 0.5
+                stick = folded.cover[folded.bin_index] >= 0.5
                 stick_fraction = folded.tau_rel
                 crossings = int(round(folded.crossings_per_turn * turns))
             else:

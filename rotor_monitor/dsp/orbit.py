@@ -67,8 +67,8 @@ class Ellipse1X:
     @property
     def inclination_rad(self) -> float:
         """Angle of the major axis from the frame's +x axis, counterclockwise, in [0, π)."""
-        ang = 0.5 * (np.angle(self.forward) + np.angle(self.backward))
-        return float(ang % math.pi)
+        ang = float(0.5 * (np.angle(self.forward) + np.angle(self.backward)) % math.pi)
+        return 0.0 if ang > math.pi - 1e-12 else ang  # round-off just below π is 0
 
     @property
     def precession(self) -> str:
@@ -141,24 +141,31 @@ def demodulate_1x(x: ArrayLike, y: ArrayLike, phase: ArrayLike,
     if w.shape != x.shape or not np.isfinite(w).all() or (w < 0).any() or w.sum() <= 0:
         raise ValueError('demodulate_1x: weights must be finite, >= 0, not all 0, and of '
                          'the same length as x')
-    return _demodulate(x + 1j * y, np.exp(1j * th), w)
+    return _demodulate(x, y, np.cos(th), np.sin(th), w)
 
 
-def _demodulate(z: np.ndarray, u: np.ndarray, w: np.ndarray) -> Ellipse1X:
-    """Weighted LS fit of z ≈ a_f u + a_b conj(u) + c (u = exp(iθ)); inputs validated."""
-    wu = w * u
+def _demodulate(x: np.ndarray, y: np.ndarray, c: np.ndarray, s: np.ndarray, w: np.ndarray
+                ) -> Ellipse1X:
+    """
+    Weighted LS fit of z ≈ a_f u + a_b conj(u) + c, u = cos θ + i sin θ; inputs validated.
+
+    The sums are taken in real arithmetic (dot products), avoiding complex temporaries.
+    """
+    wc, ws, wx, wy = w * c, w * s, w * x, w * y
     s0 = float(w.sum())
-    s1 = complex(wu.sum())               # Σ w u
-    s2 = complex(np.dot(wu, u))          # Σ w u²
-    wz = w * z
-    r_f = complex(np.dot(wz, np.conj(u)))  # Σ w z conj(u)
-    r_b = complex(np.dot(wz, u))           # Σ w z u
-    r_c = complex(wz.sum())
+    s1 = complex(wc.sum(), ws.sum())                                  # Σ w u
+    s2 = complex(np.dot(wc, c) - np.dot(ws, s), 2.0 * np.dot(wc, s))  # Σ w u²
+    xc, ys_, yc, xs = np.dot(wx, c), np.dot(wy, s), np.dot(wy, c), np.dot(wx, s)
+    r_f = complex(xc + ys_, yc - xs)  # Σ w z conj(u)
+    r_b = complex(xc - ys_, yc + xs)  # Σ w z u
+    r_c = complex(wx.sum(), wy.sum())
     # Normal equations G p = r for p = (a_f, a_b, c), G_jk = Σ w conj(b_j) b_k.
     g = np.array([[s0, np.conj(s2), np.conj(s1)],
                   [s2, s0, s1],
                   [s1, np.conj(s1), s0]], dtype=complex)
-    if np.linalg.cond(g) > 1e8:
+    # Degenerate when the samples span too little rotation (u nearly constant): the
+    # normalised determinant of the Gram matrix, 1 for a uniform spread, goes to 0.
+    if abs(np.linalg.det(g)) < 1e-10 * s0 ** 3:
         return Ellipse1X(complex(math.nan, math.nan), complex(math.nan, math.nan),
                          complex(math.nan, math.nan))
     a_f, a_b, c = np.linalg.solve(g, np.array([r_f, r_b, r_c]))
@@ -208,9 +215,36 @@ def orbit_stats(x: ArrayLike, y: ArrayLike, clearance: float) -> OrbitStats:
                          f'{x.shape} and {y.shape}')
     if not (math.isfinite(clearance) and clearance > 0):
         raise ValueError(f'orbit_stats: clearance must be finite and > 0, got {clearance!r}')
-    r = np.hypot(x, y)
-    if not np.isfinite(r).all():
+    if not (np.isfinite(x).all() and np.isfinite(y).all()):
         raise ValueError('orbit_stats: x or y contains NaN or inf')
+    return _orbit_stats(x, y, float(clearance))
+
+
+def _orbit_stats(x: np.ndarray, y: np.ndarray, clearance: float) -> OrbitStats:
+    """Radius statistics of validated finite samples."""
+    with np.errstate(over='ignore'):
+        r = np.sqrt(x * x + y * y)
+    if not math.isfinite(float(r.sum())):
+        r = np.hypot(x, y)  # x² overflowed: hypot does not
+    return radius_stats(r, clearance)
+
+
+def radius_stats(r: np.ndarray, clearance: float) -> OrbitStats:
+    """
+    Radius statistics of finite orbit radii r (≥ 0) against a clearance circle r0 > 0.
+
+    Parameters
+    ----------
+    r : numpy.ndarray
+        Orbit radii, non-empty.
+    clearance : float
+        Radial clearance, same unit.
+
+    Returns
+    -------
+    OrbitStats
+
+    """
     rmax = float(r.max())
     return OrbitStats(float(r.min()), float(r.mean()), rmax, float(clearance),
                       rmax / clearance, float(np.mean(r >= clearance)))

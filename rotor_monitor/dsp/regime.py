@@ -8,10 +8,11 @@ model's closed-form prediction (Ω_c, μ_lim).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 import math
-from typing import Optional
+from typing import Optional, Tuple
 
-from rotor_monitor.core.analytic import critical_speed, mu_lim, rolling_holds
+from rotor_monitor.core.analytic import critical_speed, mu_lim
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.core.regimes import Regime
 from rotor_monitor.dsp.kinematics import Kinematics
@@ -214,6 +215,22 @@ _FULL_CONTACT = (Regime.PURE_ROLLING, Regime.STICK_SLIP, Regime.CONTINUOUS_CROSS
                  Regime.FORWARD_RUB, Regime.BACKWARD_SLIP)
 
 
+@lru_cache(maxsize=64)
+def _limits(params: RotorParams) -> Tuple[float, float]:
+    """μ_lim and Ω_c of a machine (cached: the same machine is checked every window)."""
+    ml = float(mu_lim(params.beta, params.zeta, params.gamma))
+    oc = float(critical_speed(params.mu, params.beta, params.zeta, params.gamma, params.r0,
+                              params.rd))
+    return ml, oc
+
+
+def _rolling_holds(omega: float, p: RotorParams) -> bool:
+    """Scalar form of rotor_monitor.core.analytic.rolling_holds (same formula)."""
+    k = p.beta + 1.0
+    r = (p.r0 + math.sqrt(p.r0 * p.r0 + 4.0 * k * omega * omega * p.rd * p.rd)) / (2.0 * k)
+    return r > p.r0 and p.mu * (r - p.r0) >= 2.0 * p.zeta * omega * p.rd + p.gamma * r
+
+
 def analytic_check(params: RotorParams, omega: float, regime: Regime) -> AnalyticCheck:
     """
     Compare a window's regime with the model's rolling prediction at speed Ω.
@@ -232,14 +249,12 @@ def analytic_check(params: RotorParams, omega: float, regime: Regime) -> Analyti
     AnalyticCheck
 
     """
-    ml = float(mu_lim(params.beta, params.zeta, params.gamma))
-    oc = float(critical_speed(params.mu, params.beta, params.zeta, params.gamma, params.r0,
-                              params.rd))
+    ml, oc = _limits(params)
     if not math.isfinite(omega) or omega < 0:
         return AnalyticCheck(omega, oc, math.nan, ml, False, False, False,
                              'rotor speed not available')
     ratio = omega / oc if math.isfinite(oc) else 0.0
-    possible = bool(params.mu > ml and omega >= oc and rolling_holds(omega, params))
+    possible = bool(params.mu > ml and omega >= oc and _rolling_holds(omega, params))
     observed = regime == Regime.PURE_ROLLING
     disagree = (observed and not possible) or (
         possible and regime in _FULL_CONTACT and not observed)

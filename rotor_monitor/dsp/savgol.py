@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import ndimage
 from scipy.signal import savgol_coeffs
 
 
@@ -77,13 +76,20 @@ class SavitzkyGolay:
         """
         if deriv not in (0, 1):
             raise ValueError(f'deriv must be 0 or 1, got {deriv!r}')
-        a = np.asarray(a, dtype=float)
+        a = np.ascontiguousarray(a, dtype=float)
         n = a.shape[-1]
         if n < self.window_length:
             raise ValueError(f'Savitzky-Golay needs at least {self.window_length} samples, '
                              f'got {n}')
-        out = ndimage.correlate1d(a, self.coeffs[deriv], axis=-1, mode='constant')
         m, big_m = self.half, self.window_length
+        c = self.coeffs[deriv]
+        out = np.empty(a.shape)
+        # Interior: numpy's compiled 1-D correlation, row by row (cheaper than a general
+        # n-d filter for the few short rows used here).
+        rows_in = a.reshape(-1, n)
+        rows_out = out.reshape(-1, n)
+        for i in range(rows_in.shape[0]):
+            rows_out[i, m:n - m] = np.correlate(rows_in[i], c, 'valid')
         out[..., :m] = a[..., :big_m] @ self.left[deriv].T
         out[..., n - m:] = a[..., n - big_m:] @ self.right[deriv].T
         return out

@@ -35,6 +35,12 @@ from numpy.typing import ArrayLike
 from rotor_monitor.dsp.windows import make_window
 
 
+def _band(freqs: np.ndarray, f_lo: float, f_hi: float) -> Tuple[int, int]:
+    """Index range [lo, hi) of the ascending bins with f_lo ≤ f ≤ f_hi."""
+    return (int(np.searchsorted(freqs, f_lo, side='left')),
+            int(np.searchsorted(freqs, f_hi, side='right')))
+
+
 @dataclass(frozen=True)
 class FullSpectrum:
     """
@@ -50,6 +56,9 @@ class FullSpectrum:
         Sample rate [Hz].
     enbw_bins : float
         Equivalent noise bandwidth of the window in bins, N Σw² / (Σw)².
+    amplitude : numpy.ndarray
+        0-pk line height per bin, |phasor|: the radius of each whirl circle (computed
+        from ``phasor`` when not given).
 
     """
 
@@ -57,11 +66,11 @@ class FullSpectrum:
     phasor: np.ndarray
     sample_rate_hz: float
     enbw_bins: float
+    amplitude: Optional[np.ndarray] = None
 
-    @property
-    def amplitude(self) -> np.ndarray:
-        """Return the 0-pk line height per bin: the radius of each whirl circle."""
-        return np.abs(self.phasor)
+    def __post_init__(self) -> None:
+        if self.amplitude is None:
+            object.__setattr__(self, 'amplitude', np.abs(self.phasor))
 
     @property
     def amplitude_pk_pk(self) -> np.ndarray:
@@ -98,11 +107,11 @@ class FullSpectrum:
 
         """
         f = self.freqs_hz
-        sel = np.flatnonzero((f >= f_lo_hz) & (f <= f_hi_hz))
-        if sel.size == 0:
+        amp = self.amplitude
+        lo, hi = _band(f, f_lo_hz, f_hi_hz)
+        if hi <= lo:
             return math.nan, math.nan
-        amp = np.abs(self.phasor)
-        k = int(sel[np.argmax(amp[sel])])
+        k = lo + int(np.argmax(amp[lo:hi]))
         a0 = amp[k]
         if not a0 > 0.0:
             return math.nan, 0.0  # an empty band has no line
@@ -168,7 +177,10 @@ class FullSpectrumAnalyzer:
             If the lengths differ from N or the samples are not finite.
 
         """
-        z = self._complex(x, y)
+        return self._compute(self._complex(x, y))
+
+    def _compute(self, z: np.ndarray) -> FullSpectrum:
+        """Full spectrum of a validated complex orbit of length N."""
         phasor = np.fft.fftshift(np.fft.fft(z * self._scaled_window))
         return FullSpectrum(self.freqs_hz, phasor, self.sample_rate_hz, self.enbw_bins)
 
@@ -191,11 +203,11 @@ class FullSpectrumAnalyzer:
 
         """
         f = spectrum.freqs_hz
-        sel = np.flatnonzero((f >= f_lo_hz) & (f <= f_hi_hz))
-        if sel.size == 0:
+        amp = spectrum.amplitude
+        lo, hi = _band(f, f_lo_hz, f_hi_hz)
+        if hi <= lo:
             return math.nan, math.nan
-        amp = np.abs(spectrum.phasor)
-        k = int(sel[np.argmax(amp[sel])])
+        k = lo + int(np.argmax(amp[lo:hi]))
         a0 = float(amp[k])
         if not a0 > 0.0:
             return math.nan, 0.0

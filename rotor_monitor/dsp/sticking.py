@@ -56,6 +56,8 @@ class FoldedSticking:
         periodic (steady) motion, large when the motion is not periodic in ψ.
     turns : float
         ψ turns covered by the window.
+    bin_index : numpy.ndarray
+        ψ bin of every sample.
 
     """
 
@@ -69,36 +71,32 @@ class FoldedSticking:
     threshold: float
     residual_ratio: float
     turns: float
+    bin_index: np.ndarray
 
 
-def _runs_circular(mask: np.ndarray) -> List[Tuple[int, int]]:
+def _runs_circular(mask: List[bool]) -> List[Tuple[int, int]]:
     """
-    Return the runs of True in a circular bool array as (start, end) with end exclusive.
+    Return the runs of True in a circular list of bools as (start, end), end exclusive.
 
-    Indices may run past len(mask) (they wrap); an all-True or all-False mask is the
-    caller's concern.
+    Indices may run past len(mask) (they wrap).  The profile has only ``bins`` entries,
+    so plain Python is cheaper here than numpy's per-call overhead.  The mask must hold
+    at least one False.
     """
-    n = mask.size
-    r0 = int(np.flatnonzero(~mask)[0])  # start the scan at a False entry
-    rolled = mask[(np.arange(n) + r0) % n].astype(np.int8)
-    d = np.diff(np.concatenate(([0], rolled, [0])))
-    starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
-    return [(int(s) + r0, int(e) + r0) for s, e in zip(starts, ends)]
+    n = len(mask)
+    r0 = mask.index(False)  # start the scan at a False entry
+    runs = []
+    start = None
+    for k in range(r0, r0 + n + 1):
+        v = mask[k % n] if k < r0 + n else False
+        if v and start is None:
+            start = k
+        elif not v and start is not None:
+            runs.append((start, k))
+            start = None
+    return runs
 
 
-def _crossing(vals: np.ndarray, level: float) -> Optional[float]:
-    """Fractional index where vals (walking away from index 0) first reaches ``level``."""
-    hit = np.flatnonzero(vals >= level)
-    if hit.size == 0:
-        return None
-    j = int(hit[0])
-    if j == 0:
-        return 0.0
-    a, b = vals[j - 1], vals[j]
-    return (j - 1) + ((level - a) / (b - a) if b != a else 0.0)
-
-
-def _edge(ext: np.ndarray, band3: np.ndarray, origin: int, step: int, sign: float,
+def _edge(prof: List[float], band: List[bool], origin: int, step: int, sign: float,
           t1: float, level_ratio: float) -> Optional[Tuple[float, float, float, float]]:
     """
     Level crossings of one excursion next to a band run.
@@ -106,25 +104,32 @@ def _edge(ext: np.ndarray, band3: np.ndarray, origin: int, step: int, sign: floa
     Walks from bin ``origin`` (the last band bin) in direction ``step`` over the
     excursion of the given sign (up to the next band bin).  Returns (p1, p2, T1, T2):
     the fractional bin-centre positions where the signed profile first reaches T1 and
-    T2, or None if it never exceeds T1.
+    T2 (p2 nan if T2 is not reached), or None if the excursion never exceeds T1.
     """
-    b = ext.size // 3
-    idx = origin + step * np.arange(0, b // 2 + 1) + b
-    inside = band3[idx]
-    inside[0] = False
-    end = int(np.argmax(inside)) if inside.any() else idx.size
-    vals = sign * ext[idx[:end]]
-    peak = float(vals.max())
+    n = len(prof)
+    vals = [sign * prof[origin % n]]
+    for k in range(1, n // 2 + 1):
+        j = (origin + step * k) % n
+        if band[j]:
+            break
+        vals.append(sign * prof[j])
+    peak = max(vals)
     if peak <= t1:
         return None
     t2 = min(level_ratio * t1, 0.7 * peak)
-    k1 = _crossing(vals, t1)
-    k2 = _crossing(vals, t2) if t2 > t1 else None
-    if k1 is None:
+
+    def crossing(level: float) -> float:
+        for k in range(1, len(vals)):
+            if vals[k] >= level:
+                a, b = vals[k - 1], vals[k]
+                return (k - 1) + ((level - a) / (b - a) if b != a else 0.0)
+        return math.nan
+
+    k1 = 0.0 if vals[0] >= t1 else crossing(t1)
+    if math.isnan(k1):
         return None
-    p1 = origin + step * k1
-    p2 = None if k2 is None else origin + step * k2
-    return p1, (math.nan if p2 is None else p2), t1, t2
+    k2 = crossing(t2) if t2 > t1 else math.nan
+    return origin + step * k1, origin + step * k2, t1, t2
 
 
 def fold_sticking(vrel: np.ndarray, psi: np.ndarray, sigma_v: float, bins: int = 64,
@@ -159,66 +164,72 @@ def fold_sticking(vrel: np.ndarray, psi: np.ndarray, sigma_v: float, bins: int =
         None when a bin holds no sample (too few turns in the window).
 
     """
-    b = (np.floor((np.asarray(psi) % TWO_PI) * (bins / TWO_PI)).astype(np.intp)) % bins
+    psi = np.asarray(psi, dtype=float)
+    # Shift by whole turns so that ψ ≥ 0 and truncation is the floor.
+    base = TWO_PI * math.floor(float(psi.min()) / TWO_PI)
+    b = ((psi - base) * (bins / TWO_PI)).astype(np.intp)
+    if bins & (bins - 1) == 0:
+        b &= bins - 1  # power of two: cheaper than %
+    else:
+        b %= bins
     counts = np.bincount(b, minlength=bins)
     if counts.min() == 0:
         return None
     prof = np.bincount(b, vrel, minlength=bins) / counts
-    resid = vrel - prof[b]
-    ratio = float(np.sqrt(np.mean(resid * resid)) / sigma_v) if sigma_v > 0 else math.inf
+    # Σ (v − v̄_bin)² = Σ v² − Σ_bins count · v̄², without gathering v̄ per sample.
+    rss = max(0.0, float(np.dot(vrel, vrel)) - float(np.dot(counts, prof * prof)))
+    ratio = math.sqrt(rss / vrel.size) / sigma_v if sigma_v > 0 else math.inf
     turns = float(abs(psi[-1] - psi[0]) / TWO_PI)
-    t1 = k_sigma * float(np.median(sigma_v / np.sqrt(counts)))
-    band = np.abs(prof) <= t1
-    if band.any() and not band.all():
-        for s, e in _runs_circular(~band):
-            idx = np.arange(s, e) % bins
-            if np.abs(prof[idx]).max() < hysteresis * t1:
-                band[idx] = True
-    cover = np.zeros(bins)
+    t1 = k_sigma * sigma_v / math.sqrt(float(np.median(counts)))
+    p = prof.tolist()
+    band = [abs(v) <= t1 for v in p]
+    if any(band) and not all(band):
+        for s, e in _runs_circular([not v for v in band]):
+            if max(abs(p[k % bins]) for k in range(s, e)) < hysteresis * t1:
+                for k in range(s, e):
+                    band[k % bins] = True
+    cover = [0.0] * bins
     intervals: List[Tuple[float, float]] = []
     crossings = 0
-    if band.all():
-        cover[:] = 1.0
+    sign = [0.0 if bd else math.copysign(1.0, v) for v, bd in zip(p, band)]
+    if all(band):
+        cover = [1.0] * bins
         intervals.append((0.0, TWO_PI))
-    elif not band.any():
-        sg = np.sign(prof)
-        crossings = int(np.count_nonzero(sg != np.roll(sg, 1)))
     else:
-        ext = np.concatenate([prof, prof, prof])
-        band3 = np.concatenate([band, band, band])
-        # Direct sign changes between adjacent excursion bins (crossings faster than a bin).
-        sg = np.where(band, 0.0, np.sign(prof))
-        crossings += int(np.count_nonzero(sg * np.roll(sg, 1) < 0))
+        # Direct sign changes between adjacent excursion bins (crossings within a bin).
+        crossings += sum(1 for k in range(bins) if sign[k] * sign[k - 1] < 0)
+    if any(band) and not all(band):
         for s, e in _runs_circular(band):
             mid = 0.5 * (s + e - 1)
-            sl = float(np.sign(ext[bins + s - 1]))
-            sr = float(np.sign(ext[bins + e]))
-            left = _edge(ext, band3, s, -1, sl, t1, level_ratio)
-            right = _edge(ext, band3, e - 1, +1, sr, t1, level_ratio)
+            sl = sign[(s - 1) % bins]
+            sr = sign[e % bins]
+            left = _edge(p, band, s, -1, sl, t1, level_ratio)
+            right = _edge(p, band, e - 1, +1, sr, t1, level_ratio)
             if left is None or right is None:
                 continue
             p1, p2, lt1, lt2 = left
-            psi1 = p1 if math.isnan(p2) or p1 == p2 else p1 + lt1 * (p1 - p2) / (lt2 - lt1)
-            psi1 = min(max(psi1, p1 if math.isnan(p2) else p2), mid + 0.5)
+            if math.isnan(p2) or p1 == p2:
+                psi1 = p1
+            else:  # linear arrival: extrapolate the two crossings to V = 0
+                psi1 = max(p1 + lt1 * (p1 - p2) / (lt2 - lt1), p2)
+            psi1 = min(psi1, mid + 0.5)
             q1, q2, rt1, rt2 = right
             if math.isnan(q2) or q1 == q2:
                 psi0 = q1
-            else:
+            else:  # departure ∝ (ψ − ψ0)^p
                 inv = 1.0 / departure_exponent
-                c = (q2 - q1) / (rt2 ** inv - rt1 ** inv)
-                psi0 = q1 - c * rt1 ** inv
-            psi0 = max(min(psi0, q1 if math.isnan(q2) else q2), mid + 0.5)
+                psi0 = min(q1 - (q2 - q1) / (rt2 ** inv - rt1 ** inv) * rt1 ** inv, q2)
+            psi0 = max(psi0, mid + 0.5)
             if psi0 > psi1:
                 # Bin-centre coordinates (centre of bin j at j) to bin edges (j + 0.5).
                 lo, hi = psi1 + 0.5, psi0 + 0.5
-                j = np.arange(math.floor(lo), math.ceil(hi))
-                ov = np.clip(np.minimum(hi, j + 1) - np.maximum(lo, j), 0.0, 1.0)
-                np.add.at(cover, j % bins, ov)
+                for j in range(math.floor(lo), math.ceil(hi)):
+                    cover[j % bins] += max(0.0, min(hi, j + 1) - max(lo, j))
                 scale = TWO_PI / bins
                 intervals.append(((lo % bins) * scale, (lo % bins + hi - lo) * scale))
             elif sl != sr:
                 crossings += 1
-        np.clip(cover, 0.0, 1.0, out=cover)
+    cover = np.minimum(np.asarray(cover), 1.0)
     tau_rel = float(np.dot(counts, cover) / counts.sum())
     return FoldedSticking(prof, counts, cover, intervals, tau_rel, len(intervals), crossings,
-                          t1, ratio, turns)
+                          t1, ratio, turns, b)
