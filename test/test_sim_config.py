@@ -64,6 +64,25 @@ def test_each_invalid_value_names_the_parameter(name, value, needle):
     assert text.split(':')[0] in PARAM_BY_NAME or text.startswith('unknown_thing')
 
 
+@pytest.mark.parametrize('spec', PARAMS, ids=[p.name for p in PARAMS])
+def test_every_parameter_refuses_a_wrong_type_and_out_of_range_values(spec):
+    """Each parameter: a value of the wrong type, and values below/above its range."""
+    wrong = {bool: 'yes', int: 'many', float: 'fast', str: 3}[type(spec.default)]
+    bad = [wrong]
+    if spec.lo is not None:
+        step = 1 if isinstance(spec.default, int) else abs(spec.lo) * 0.5 + 1e-3
+        bad += [spec.lo - step, spec.hi * 2 + 1]
+    if spec.choices:
+        bad.append('none_of_them')
+    for value in bad:
+        if isinstance(spec.default, int) and not isinstance(spec.default, bool) and \
+                isinstance(value, float):
+            value = int(value) if value == int(value) else value
+        with pytest.raises(ConfigError) as err:
+            SimConfig().replace(**{spec.name: value})
+        assert str(err.value).startswith(spec.name + ': '), (value, str(err.value))
+
+
 def test_valid_variants_are_accepted():
     """Ints for floats, a left-handed orthogonal pair, a ramp and a coast-down."""
     cfg = SimConfig(speed_rpm=3000, probe_x_angle_deg=0.0, probe_y_angle_deg=-90.0)

@@ -363,6 +363,26 @@ def test_coast_down_through_the_critical_speed_changes_the_regime_live(ctx):
     assert not set(below) & {'pure_rolling', 'stick_slip'}
 
 
+def test_every_parameter_has_a_descriptor_with_range_and_read_only_flag(ctx):
+    """Descriptors carry the unit in the description, the range and read_only."""
+    from rotor_monitor.sim_config import PARAMS
+    context, executor = ctx
+    sim = make_sim(context, executor)
+    for spec, d in zip(PARAMS, sim.describe_parameters([p.name for p in PARAMS])):
+        assert d.description.startswith(spec.description)
+        if spec.unit:
+            assert d.description.endswith(f'[{spec.unit}]')
+        assert d.read_only == (not spec.runtime)
+        if spec.lo is not None and isinstance(spec.default, float):
+            r = d.floating_point_range[0]
+            assert (r.from_value, r.to_value) == (spec.lo, spec.hi)
+        elif spec.lo is not None:
+            r = d.integer_range[0]
+            assert (r.from_value, r.to_value) == (spec.lo, spec.hi)
+        if spec.choices:
+            assert all(c in d.additional_constraints for c in spec.choices)
+
+
 def test_config_yaml_holds_every_parameter_at_its_default(ctx):
     """config/sim.yaml (sim: ros__parameters:) gives exactly the built-in defaults."""
     path = REPO / 'config' / 'sim.yaml'
