@@ -224,3 +224,15 @@ def test_invalid_integrator_settings_are_refused():
         sim.advance(-1, 0.1)
     with pytest.raises(ValueError, match='dt'):
         sim.advance(10, math.nan)
+
+
+def test_rotor_angle_is_wrapped_to_its_half_open_range():
+    from rotor_monitor.core.engine import _wrap_2pi
+    two_pi = 2 * math.pi
+    for a in (-1e-300, -5.7e-14, 0.0, two_pi * (1 - 1e-16), two_pi, 7 * two_pi - 1e-13,
+              -3 * two_pi, 1e6 + 0.1):
+        w = _wrap_2pi(a)
+        assert 0.0 <= w < two_pi
+        assert math.isclose(math.cos(w), math.cos(a), abs_tol=1e-9)
+    tr = simulate(RotorParams(), 2000.0, 0.05)
+    assert tr.theta.min() >= 0.0 and tr.theta.max() < two_pi

@@ -418,6 +418,19 @@ def _wrap_pi(a):
 
 
 @_jit
+def _wrap_2pi(a):
+    """Wrap an angle to [0, 2π); the floor formula alone can round to −1e-14 or 2π."""
+    w = a - TWO_PI * math.floor(a / TWO_PI)
+    if w < 0.0:
+        w += TWO_PI
+    if w >= TWO_PI:
+        w -= TWO_PI
+    if w < 0.0:
+        w = 0.0
+    return w
+
+
+@_jit
 def _phi_raw(mode, y):
     if mode == MODE_FREE:
         return math.atan2(y[1], y[0])
@@ -468,8 +481,7 @@ def _write_sample(mode, t, y, p, out):
         out[S_PHI] = _wrap_pi(phi)
         out[S_DPHI] = dphi
         out[S_VREL] = 0.0 if mode == MODE_STICK else p[P_OMEGA] * p[P_RD] + r * dphi
-    th = y[4]
-    out[S_THETA] = th - TWO_PI * math.floor(th / TWO_PI)
+    out[S_THETA] = _wrap_2pi(y[4])
     out[S_MODE] = mode
 
 
