@@ -185,7 +185,9 @@ PARAMS: Tuple[ParamSpec, ...] = (
        "'connect' (rerun_address), 'serve' the web viewer, or 'off'", choices=MODES),
     _P('rerun_path', 'recordings/rotor_monitor.rrd', '', "recording file of mode 'save'"),
     _P('rerun_address', DEFAULT_ADDRESS, '', "viewer address of mode 'connect'"),
-    _P('rerun_web_port', 0, '', "web viewer port of mode 'serve' (0: the SDK default)",
+    _P('rerun_web_port', 0, '', "web viewer (HTTP) port of mode 'serve' (0: the SDK "
+       'default)', 0, 65535),
+    _P('rerun_grpc_port', 0, '', "gRPC port of mode 'serve' (0: the SDK default, 9876)",
        0, 65535),
     _P('rerun_max_file_mb', 256.0, 'MiB', 'size cap of one recording file; logging goes '
        'on in the next file (name.0001.rrd, ...); 0: no cap', 0.0, 1.0e6),
@@ -279,6 +281,7 @@ class DetectorConfig:
     rerun_path: str = 'recordings/rotor_monitor.rrd'
     rerun_address: str = DEFAULT_ADDRESS
     rerun_web_port: int = 0
+    rerun_grpc_port: int = 0
     rerun_max_file_mb: float = 256.0
     rerun_max_files: int = 4
     rerun_spectrum_max_hz: float = 500.0
@@ -394,7 +397,7 @@ class DetectorConfig:
             max_file_mb=self.rerun_max_file_mb, max_files=self.rerun_max_files,
             spectrum_max_hz=self.rerun_spectrum_max_hz, cascade_rows=self.rerun_cascade_rows,
             cascade_every=self.rerun_cascade_every, trace_stride=self.rerun_trace_stride,
-            web_port=self.rerun_web_port or None)
+            web_port=self.rerun_web_port or None, grpc_port=self.rerun_grpc_port or None)
 
 
 @dataclass(frozen=True)

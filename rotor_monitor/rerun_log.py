@@ -276,8 +276,8 @@ class RerunLogger:
         Log every n-th probe sample (1: all).
     recording_id : str or None
         Recording id (files of one run share it and merge in the viewer).
-    web_port : int or None
-        Web viewer port for mode 'serve' (None: the SDK default).
+    web_port, grpc_port : int or None
+        Web viewer (HTTP) and gRPC ports of mode 'serve' (None: the SDK defaults).
     trace_seconds, kinematics_seconds : float
         Visible history of the probe traces and of V_rel (scrolling strip charts) [s].
 
@@ -296,7 +296,8 @@ class RerunLogger:
                  spectrum_max_hz: float = 500.0, cascade_rows: int = 120,
                  cascade_every: int = 1, trace_stride: int = 1,
                  recording_id: Optional[str] = None, web_port: Optional[int] = None,
-                 trace_seconds: float = 0.25, kinematics_seconds: float = 1.0) -> None:
+                 grpc_port: Optional[int] = None, trace_seconds: float = 0.25,
+                 kinematics_seconds: float = 1.0) -> None:
         """Validate the settings and open the sink (nothing in mode 'off')."""
         for name, value in (('trace_seconds', trace_seconds),
                             ('kinematics_seconds', kinematics_seconds)):
@@ -319,6 +320,7 @@ class RerunLogger:
         self.trace_seconds = float(trace_seconds)
         self.kinematics_seconds = float(kinematics_seconds)
         self.web_port = web_port
+        self.grpc_port = grpc_port
         self.recording_id = recording_id or f'{machine}-{os.getpid()}-{id(self):x}'
         self.files: List[str] = []  #: recording files written so far (mode 'save')
         self.url: Optional[str] = None  #: gRPC URL in mode 'serve'
@@ -353,13 +355,13 @@ class RerunLogger:
         elif self.mode == 'connect':
             rec.connect_grpc(self.address, default_blueprint=bp)
         elif self.mode == 'serve':
+            web = {} if self.web_port is None else {'web_port': self.web_port}
+            grpc = {} if self.grpc_port is None else {'grpc_port': self.grpc_port}
             if hasattr(rec, 'serve_web'):  # rerun-sdk <= 0.23
-                kw = {} if self.web_port is None else {'web_port': self.web_port}
-                rec.serve_web(open_browser=False, default_blueprint=bp, **kw)
+                rec.serve_web(open_browser=False, default_blueprint=bp, **web, **grpc)
             else:
-                self.url = rec.serve_grpc(default_blueprint=bp)
-                kw = {} if self.web_port is None else {'web_port': self.web_port}
-                rr.serve_web_viewer(open_browser=False, connect_to=self.url, **kw)
+                self.url = rec.serve_grpc(default_blueprint=bp, **grpc)
+                rr.serve_web_viewer(open_browser=False, connect_to=self.url, **web)
         self._rec = rec
         self._log_static()
 
@@ -547,6 +549,8 @@ class RerunLogger:
         """
         if self._rec is None:
             return
+        # Files rotate only here, before a block: each file starts with probe data.
+        self._maybe_rotate()
         s = slice(None, None, self.trace_stride)
         t = np.asarray(t_s, dtype=float)
         px = np.asarray(probe_x_m, dtype=float)
@@ -620,7 +624,6 @@ class RerunLogger:
             rec.log('whirl/ratio/backward_forward', self._scalar(view.bf_ratio))
         if view.regime != self._last_regime:
             self._log_regime(view)
-        self._maybe_rotate()
 
     def _log_regime(self, view: WindowView) -> None:
         rr = _rr()
