@@ -16,11 +16,13 @@ contact fraction = fraction of samples with mode ≠ FREE, τ_rel = fraction wit
 mode == STICK, crossings = CROSSING events inside the window, mean V_rel over contact,
 regime = rotor_monitor.core.regimes.regime_from_stats of these, whirl speed = mean φ'.
 
-Speed ramps are applied with Simulator.set_params every ``RAMP_BLOCK`` samples; each speed
-step knocks a rolling rotor off Σs for about 0.003 τ (V_rel jumps by ΔΩ·Rd) and the
-simulator labels that one sample as slipping.  For the ramps only, a window counts as
-pure rolling truth when τ_rel ≥ 1 − (steps in the window + 1) / window length, i.e. when
-every non-STICK sample is such a step sample.
+Speed ramps are applied with Simulator.set_params every ``RAMP_BLOCK`` = 50 samples (5 ms):
+each speed step knocks a rolling rotor off Σs (V_rel jumps by ΔΩ·Rd) and the simulator
+labels that sample as slipping, so for the ramps a window counts as pure rolling truth
+when τ_rel ≥ 1 − (steps in the window + 1) / window length, i.e. when every non-STICK
+sample is such a step sample.  Coarser steps (500 samples, ΔV_rel ≈ 0.026) make the
+rolling rotor slip for a few periods after every step — an artefact of the stepped ramp
+that shows as stick–slip truth with slip speeds of ~0.01, below what 1 µm probes resolve.
 
 Targets (issue 4): regime right in ≥ 95 % of the windows, |τ_rel est − truth| ≤ 0.05,
 whirl frequency within 1 %.
@@ -48,7 +50,7 @@ from rotor_monitor.dsp import AnalyzerConfig, WindowAnalyzer, WindowSpec
 FS = 10000.0
 NOISE_M = 1e-6
 TRANSIENT_TAU = 400.0
-RAMP_BLOCK = 500
+RAMP_BLOCK = 50
 FIGURE_CASES = [  # (paper figure, Ω, μ)
     (2, 0.2, 0.2), (3, 0.8, 0.3), (4, 0.9, 0.16), (5, 0.8, 0.16), (6, 0.4, 0.2),
     (7, 0.9, 0.2)]
@@ -175,10 +177,13 @@ def main(argv: Optional[List[str]] = None) -> int:
     print(hdr)
     print('-' * len(hdr))
     everything: List[WindowScore] = []
+    figures: List[WindowScore] = []
     t_start = time.perf_counter()
     for i, case in enumerate(cases):
         scores = score_case(case, scale, args.seed + i)
         everything += scores
+        if case.name.startswith('fig'):
+            figures += scores
         ok = np.array([s.truth == s.est for s in scores])
         dtau = np.array([abs(s.tau_est - s.tau_truth) for s in scores])
         werr = np.array([abs(s.whirl_est_hz - s.whirl_truth_hz) / abs(s.whirl_truth_hz)
@@ -202,8 +207,12 @@ def main(argv: Optional[List[str]] = None) -> int:
           f'{np.percentile(dtau, 95):9.4f} {100 * werr.max():12.3f}%')
     print(f'windows within |Δτ| ≤ 0.05: {100 * np.mean(dtau <= 0.05):.1f}%; whirl within 1 %: '
           f'{100 * np.mean(werr <= 0.01):.1f}%; elapsed {time.perf_counter() - t_start:.1f} s')
-    targets = [('regime right in >= 95% of windows', ok.mean() >= 0.95),
-               ('|tau_rel est - truth| <= 0.05 in every window', bool(dtau.max() <= 0.05)),
+    f_dtau = np.array([abs(s.tau_est - s.tau_truth) for s in figures])
+    targets = [('regime right in >= 95% of all windows', ok.mean() >= 0.95),
+               ('|tau_rel est - truth| <= 0.05 in every window of the figure cases',
+                bool(f_dtau.max() <= 0.05)),
+               ('|tau_rel est - truth| <= 0.05 in every window, ramps included',
+                bool(dtau.max() <= 0.05)),
                ('whirl frequency within 1% in every window', bool(werr.max() <= 0.01))]
     for name, passed in targets:
         print(f'  {"PASS" if passed else "MISS"}  {name}')

@@ -192,3 +192,12 @@ def test_shaft_at_rest_is_valid_data():
     k = KinematicsEstimator(FS, SCALE).estimate(np.zeros(64), np.zeros(64), np.zeros(64))
     assert k.contact_fraction == 0.0 and k.whirl_direction == 'none'
     assert np.all(np.isfinite(k.vrel))
+
+
+def test_circular_runs():
+    """Runs wrap around the end of the profile; all-True is a single run."""
+    from rotor_monitor.dsp.sticking import _runs_circular
+    assert _runs_circular([True, False, False, True, True]) == [(3, 6)]
+    assert _runs_circular([False, True, True, False]) == [(1, 3)]
+    assert _runs_circular([True, True]) == [(0, 2)]
+    assert _runs_circular([False, False]) == []

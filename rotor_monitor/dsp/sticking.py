@@ -79,10 +79,12 @@ def _runs_circular(mask: List[bool]) -> List[Tuple[int, int]]:
     Return the runs of True in a circular list of bools as (start, end), end exclusive.
 
     Indices may run past len(mask) (they wrap).  The profile has only ``bins`` entries,
-    so plain Python is cheaper here than numpy's per-call overhead.  The mask must hold
-    at least one False.
+    so plain Python is cheaper here than numpy's per-call overhead.  An all-True mask is
+    one run (0, n).
     """
     n = len(mask)
+    if all(mask):
+        return [(0, n)]
     r0 = mask.index(False)  # start the scan at a False entry
     runs = []
     start = None
