@@ -169,8 +169,9 @@ PARAMS: Tuple[ParamSpec, ...] = (
        'its last occurrence', 0.0, 3600.0, runtime=True),
     _P('log_throttle_s', 10.0, 's', 'shortest wall-time interval between two log lines of '
        'one fault kind', 0.0, 3600.0, runtime=True),
-    _P('diagnostics_period_s', 0.5, 's', 'wall-time interval of /diagnostics (level changes '
-       'are published at once)', 0.01, 60.0, runtime=True),
+    _P('diagnostics_period_s', 0.5, 's', 'wall-time interval of /diagnostics (level and '
+       'regime changes are published at once; 0: after every window)', 0.0, 60.0,
+       runtime=True),
     # Topics and QoS.
     _P('publish_spectrum', True, '', 'publish the full spectrum of every window on '
        'full_spectrum'),
@@ -943,7 +944,7 @@ class DetectorNode(Node):
                                  qos)
         # Staleness is judged on the wall clock: simulated time stops with the stream.
         self._timer = self.create_timer(
-            min(0.1, cfg.diagnostics_period_s), self.core.tick,
+            min(0.1, max(cfg.diagnostics_period_s, 0.01)), self.core.tick,
             clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f'monitoring {cfg.machine_name}: f_n {cfg.natural_frequency_hz:g} Hz, '

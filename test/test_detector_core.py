@@ -1,0 +1,446 @@
+# Copyright 2024 rotor_monitor maintainers
+# Licensed under the Apache License, Version 2.0
+"""
+DetectorCore without a ROS graph: known signals in, regimes, levels and faults out.
+
+Streams come from test_detector_signals (exact dry whip, synchronous circles), packed by
+hand from the wire format; the clock is a fake, so staleness and throttling are exact.
+"""
+
+import math
+from typing import Any, List, Tuple
+
+from hypothesis import given, HealthCheck, settings, strategies as st
+import numpy as np
+import pytest
+
+from rotor_monitor.core.analytic import critical_speed
+from rotor_monitor.detector_node import (decode_spectrum, DetectorConfig, DetectorCore,
+                                         DiagnosticArray, DiagnosticStatus)
+from rotor_monitor.diagnostics import ERROR, OK, STALE, WARN
+from rotor_monitor.rerun_log import RerunLogger
+from rotor_monitor.stream import JointState, PointCloud2, PointField
+from test_detector_signals import (  # noqa: I100, I201 - the test helper module beside this
+    E, FN, FS, pack, R0, rolling_orbit, stream, synchronous_orbit)
+
+
+class FakeClock:
+    """Monotonic clock the test moves by hand."""
+
+    def __init__(self) -> None:
+        """Start at an arbitrary time."""
+        self.now = 100.0
+
+    def __call__(self) -> float:
+        """Return the current time [s]."""
+        return self.now
+
+
+class Harness:
+    """A DetectorCore with captured outputs and a fake clock."""
+
+    def __init__(self, **params: Any) -> None:
+        """Build the core with parameters (Rerun off unless given)."""
+        params.setdefault('rerun_mode', 'off')
+        self.cfg = DetectorConfig(**params)
+        self.clock = FakeClock()
+        self.out: List[Tuple[str, Any]] = []
+        self.logs: List[Tuple[int, str]] = []
+        self.core = DetectorCore(self.cfg, lambda t, m: self.out.append((t, m)),
+                                 lambda lvl, txt: self.logs.append((lvl, txt)),
+                                 rerun=RerunLogger('off'), clock=self.clock)
+
+    def feed(self, msgs, dt: float = 0.01) -> int:
+        """Pass messages to the core, ``dt`` seconds apart; return the windows analysed."""
+        n = 0
+        for m in msgs:
+            n += self.core.on_probes(m)
+            self.clock.now += dt
+        return n
+
+    def published(self, topic: str) -> list:
+        """Return the messages published on a topic, oldest first."""
+        return [m for t, m in self.out if t == topic]
+
+    def status(self) -> DiagnosticStatus:
+        """Return the last published status."""
+        return self.published('diagnostics')[-1].status[0]
+
+    def values(self) -> dict:
+        """Return the key/values of the last published status."""
+        return {kv.key: kv.value for kv in self.status().values}
+
+
+def level(status: DiagnosticStatus) -> int:
+    """Convert the bytes level of a DiagnosticStatus to an int."""
+    return int.from_bytes(status.level, 'little')
+
+
+# ------------------------------------------------------------------------ known signals
+
+@pytest.mark.parametrize('angles', [(45.0, 135.0), (0.0, 90.0), (-30.0, 60.0)])
+def test_exact_dry_whip_is_pure_rolling_then_error(angles):
+    """V_rel ≡ 0 backward whirl: pure rolling, whirl frequency exact, ERROR when sustained."""
+    omega = 0.4
+    orbit, whirl_hz, radius = rolling_orbit(omega)
+    h = Harness(probe_x_angle_deg=angles[0], probe_y_angle_deg=angles[1],
+                dry_whip_windows=3, diagnostics_period_s=0.0)
+    n = h.feed(stream(orbit, omega, 2.4576, angles_deg=angles, noise_m=0.5e-6))
+    assert n >= 8
+    assert h.core.status.last.regime.value == 'pure_rolling'
+    assert h.core.status.regime_counts == {'pure_rolling': n}
+    v = h.values()
+    st_ = h.status()
+    assert level(st_) == ERROR and 'sustained dry whip' in st_.message
+    assert float(v['whirl_frequency_hz']) == pytest.approx(whirl_hz, rel=0.01)
+    assert v['whirl_direction'] == 'backward'
+    assert float(v['tau_rel']) >= 0.97
+    assert float(v['backward_line_hz']) == pytest.approx(whirl_hz, rel=0.01)
+    assert float(v['speed_rpm']) == pytest.approx(omega * 60.0 * FN, rel=1e-3)
+    oc = float(critical_speed(0.2, 0.04, 0.05, 0.05, R0, 21.0))
+    assert float(v['omega_c']) == pytest.approx(oc, rel=1e-9)
+    assert float(v['omega_over_omega_c']) == pytest.approx(omega / oc, rel=1e-3)
+    assert v['rolling_possible'] == 'true' and v['rolling_observed'] == 'true'
+    assert v['disagreement'] == 'false'
+    assert float(v['orbit_radius_max_m']) == pytest.approx(E * radius, rel=0.01)
+    # The first windows were WARN (pure rolling, not yet sustained), then ERROR.
+    levels = [level(a.status[0]) for a in h.published('diagnostics')]
+    assert WARN in levels and levels.index(ERROR) > levels.index(WARN)
+
+
+def test_full_spectrum_topic_shows_the_backward_line():
+    """full_spectrum: the dry-whip circle is a line at −|whirl| with its 0-pk radius."""
+    omega = 0.4
+    orbit, whirl_hz, radius = rolling_orbit(omega)
+    h = Harness()
+    h.feed(stream(orbit, omega, 1.2288))
+    spectra = h.published('full_spectrum')
+    assert spectra
+    msg = spectra[-1]
+    assert msg.header.frame_id == 'rotor_probe_plane' and msg.point_step == 16
+    assert [f.name for f in msg.fields] == ['frequency', 'amplitude']
+    f, a = decode_spectrum(msg)
+    assert f.size == 4096 and np.all(np.diff(f) > 0)
+    k = int(np.argmax(a))
+    assert abs(f[k] - whirl_hz) <= FS / 4096
+    # Hann scalloping: the tallest bin holds between 85 % and 100 % of the circle radius.
+    assert 0.84 * E * radius <= a[k] <= 1.0001 * E * radius
+
+
+def test_whirl_topic_gives_the_1x_ellipse():
+    """A forward 1X circle a plus backward 1X circle b: radii a and b on topic whirl."""
+    omega = 0.3
+    h = Harness()
+    h.feed(stream(synchronous_orbit(omega, 0.6, backward=0.2), omega, 1.2288))
+    w = h.published('whirl')[-1]
+    v = {kv.key: kv.value for kv in w.values}
+    assert float(v['forward_1x_m']) == pytest.approx(0.6 * E, rel=1e-3)
+    assert float(v['backward_1x_m']) == pytest.approx(0.2 * E, rel=1e-3)
+    assert float(v['semi_major_1x_m']) == pytest.approx(0.8 * E, rel=1e-3)
+    assert float(v['semi_minor_1x_m']) == pytest.approx(0.4 * E, rel=1e-3)
+    assert v['precession_1x'] == 'forward'
+
+
+def test_synchronous_orbit_inside_the_clearance_is_ok():
+    """A forward 1X circle of R = 0.5 < R0: no contact, level OK."""
+    omega = 0.3
+    h = Harness()
+    h.feed(stream(synchronous_orbit(omega, 0.5), omega, 1.2288, noise_m=1e-6))
+    st_ = h.status()
+    assert h.values()['regime'] == 'no_contact' and level(st_) == OK
+    assert h.values()['whirl_direction'] == 'forward'
+
+
+def test_forward_synchronous_rub_is_a_warning():
+    """A forward 1X circle of R = 1.3 > R0 slips forward all the time: forward rub, WARN."""
+    omega = 0.3
+    h = Harness()
+    h.feed(stream(synchronous_orbit(omega, 1.3), omega, 1.2288, noise_m=1e-6))
+    assert h.values()['regime'] == 'forward_rub'
+    assert level(h.status()) == WARN
+
+
+# ------------------------------------------------------------------------ bad input
+
+def _good(seconds: float = 1.2288, t0_ns: int = 0, start: int = 0):
+    orbit, _, _ = rolling_orbit(0.4)
+    return stream(orbit, 0.4, seconds, t0_ns=t0_ns, start_sample=start)
+
+
+def _mutate(**changes):
+    def f(msg: PointCloud2) -> Any:
+        for k, v in changes.items():
+            setattr(msg, k, v)
+        return msg
+    return f
+
+
+def _field(i: int, **changes):
+    def f(msg: PointCloud2) -> PointCloud2:
+        fl = list(msg.fields)
+        old = fl[i]
+        fl[i] = PointField(name=changes.get('name', old.name),
+                           offset=changes.get('offset', old.offset),
+                           datatype=changes.get('datatype', old.datatype),
+                           count=changes.get('count', old.count))
+        msg.fields = fl
+        return msg
+    return f
+
+
+def _drop_field(msg: PointCloud2) -> PointCloud2:
+    msg.fields = list(msg.fields)[:3]
+    return msg
+
+
+def _sample(col: int, value: float):
+    def f(msg: PointCloud2) -> PointCloud2:
+        data = np.frombuffer(bytes(msg.data), dtype='<f8').reshape(-1, 4).copy()
+        data[len(data) // 2, col] = value
+        msg.data = data.tobytes()
+        return msg
+    return f
+
+
+def _huge(msg: PointCloud2) -> PointCloud2:
+    n = 200000
+    return pack(0, np.arange(n) / FS, np.zeros(n), np.zeros(n), np.zeros(n))
+
+
+@pytest.mark.parametrize('kind, mutate', [
+    ('malformed_type', lambda m: JointState()),
+    ('malformed_type', lambda m: 'not a message'),
+    ('malformed_fields', _drop_field),
+    ('malformed_fields', _field(1, datatype=PointField.FLOAT32)),
+    ('malformed_fields', _field(2, offset=12)),
+    ('malformed_fields', _field(0, name='time')),
+    ('malformed_point_step', _mutate(point_step=24)),
+    ('malformed_endianness', _mutate(is_bigendian=True)),
+    ('malformed_height', _mutate(height=2)),
+    ('malformed_empty', _mutate(width=0)),
+    ('malformed_row_step', _mutate(row_step=7)),
+    ('malformed_size_mismatch', lambda m: _mutate(data=bytes(m.data)[:-8])(m)),
+    ('malformed_too_large', _huge),
+    ('malformed_non_finite', _sample(1, math.nan)),
+    ('malformed_non_finite', _sample(2, math.inf)),
+    ('malformed_non_finite', _sample(0, -math.inf)),
+    ('malformed_t_offset', _sample(0, 0.0)),
+    ('malformed_phase_range', _sample(3, 7.0)),
+])
+def test_malformed_messages_are_reported_once_and_analysis_resumes(kind, mutate):
+    """Each malformed kind: ERROR naming it, one log line for a burst, then recovery."""
+    h = Harness(diagnostics_period_s=0.0, fault_hold_s=1.0, log_throttle_s=10.0)
+    good = _good(2.4576)
+    h.feed(good[:12])
+    windows_before = h.core.status.windows
+    bad = [mutate(m) for m in _good(0.3072, start=12 * 1024)]
+    for _ in range(3):
+        for m in bad:
+            assert h.core.on_probes(m) == 0  # never a window from invalid data
+    assert h.core.status.windows == windows_before
+    st_ = h.status()
+    assert level(st_) == ERROR
+    assert kind in st_.message
+    assert any(kv.key == f'fault_{kind}' for kv in st_.values)
+    lines = [t for lvl, t in h.logs if t.startswith(f'input fault {kind}:')]
+    assert len(lines) == 1, lines  # 9 occurrences, one throttled log line
+    # Good data again (a gap: the bad blocks replaced samples): the window restarts, the
+    # regime comes back, and once the fault's hold time has passed the level drops.
+    h.clock.now += 2.0
+    h.feed(good[15:])
+    assert h.core.status.windows > windows_before
+    assert h.values()['regime'] == 'pure_rolling'
+    assert kind not in h.status().message
+
+
+def test_repeated_block_is_dropped_and_reported():
+    """The same stamp twice: WARN stamp_repeated, the duplicate is not analysed."""
+    h = Harness(diagnostics_period_s=0.0)
+    msgs = _good(1.2288)
+    h.feed(msgs[:6])
+    blocks = h.core.blocks
+    h.core.on_probes(msgs[5])
+    assert h.core.blocks == blocks and h.core.dropped == 1
+    st_ = h.status()
+    assert level(st_) >= WARN and 'stamp_repeated' in st_.message
+    h.feed(msgs[6:])
+    assert h.core.resets == 1  # only the start-up resynchronisation
+
+
+def test_gap_restarts_the_window_instead_of_stitching():
+    """Dropped blocks: WARN stamp_gap; no analysed window spans the missing samples."""
+    h = Harness(diagnostics_period_s=0.0)
+    msgs = _good(3.6864)
+    kept = msgs[:10] + msgs[13:]          # blocks 10..12 lost
+    h.feed(kept)
+    st_ = h.status()
+    assert 'stamp_gap' in st_.message and level(st_) >= WARN
+    detail = {kv.key: kv.value for kv in st_.values}['fault_stamp_gap']
+    assert 'about 3 blocks' in detail
+    gap_start = 10 * 1024 / FS          # first missing sample [s]
+    gap_end = 13 * 1024 / FS            # first sample after the gap
+    starts = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+              for m in h.published('full_spectrum')]
+    assert starts
+    for s in starts:
+        end = s + 4095 / FS
+        assert end < gap_start or s >= gap_end - 1e-9, (s, end)
+    assert any(s >= gap_end - 1e-9 for s in starts)  # analysis resumed after the gap
+
+
+def test_stamp_backwards_restarts_the_window():
+    """A block older than the previous one: WARN stamp_backwards, then fresh windows."""
+    h = Harness(diagnostics_period_s=0.0)
+    msgs = _good(2.4576)
+    h.feed(msgs[:12])
+    again = _good(1.2288, t0_ns=0)     # the stream starts over at stamp 0 (replay)
+    h.feed(again)
+    st_ = h.status()
+    assert 'stamp_backwards' in st_.message
+    assert h.values()['regime'] == 'pure_rolling'
+    assert h.core.resets == 2
+
+
+def test_sample_rate_change_is_reported_and_analysed_at_the_new_rate():
+    """Blocks at 5 kHz while 10 kHz is configured: WARN once, whirl still exact."""
+    omega = 0.4
+    orbit, whirl_hz, _ = rolling_orbit(omega)
+    h = Harness(diagnostics_period_s=0.0, sample_rate_hz=10000.0)
+    h.feed(stream(orbit, omega, 1.2288))
+    slow = stream(orbit, omega, 2.4576, fs=5000.0, block=512, t0_ns=2_000_000_000)
+    h.feed(slow)
+    st_ = h.status()
+    v = h.values()
+    assert 'sample_rate_change' in st_.message
+    assert float(v['sample_rate_hz']) == pytest.approx(5000.0)
+    assert v['regime'] == 'pure_rolling'
+    assert float(v['whirl_frequency_hz']) == pytest.approx(whirl_hz, rel=0.01)
+    assert len([t for _, t in h.logs if t.startswith('input fault sample_rate_change')]) == 1
+
+
+def test_non_uniform_sampling_inside_a_block_is_dropped():
+    """t_offset steps that vary by more than 1 %: ERROR-free drop with a named WARN."""
+    h = Harness(diagnostics_period_s=0.0)
+    msgs = _good(1.2288)
+    h.feed(msgs[:4])
+    t = np.arange(1024) / FS
+    t[500:] += 0.3 / FS
+    bad = pack(msgs[4].header.stamp.sec * 10**9 + msgs[4].header.stamp.nanosec, t,
+               np.zeros(1024), np.zeros(1024), np.zeros(1024))
+    assert h.core.on_probes(bad) == 0
+    assert 'nonuniform_sampling' in h.status().message
+
+
+def test_stale_stream_then_resynchronises_without_restart():
+    """No blocks for longer than stale_timeout_s: STALE; a new stream: regime again."""
+    h = Harness(stale_timeout_s=1.0, diagnostics_period_s=0.2)
+    h.feed(_good(1.2288))
+    assert h.values()['regime'] == 'pure_rolling'
+    h.clock.now += 1.5
+    h.core.tick()
+    st_ = h.status()
+    assert level(st_) == STALE and 'stale' in st_.message
+    assert h.values()['stream'] == 'stale' and h.values()['regime'] == ''
+    # A restarted sim: stamps from 0 again, much earlier than the last ones.
+    h.feed(_good(1.2288, t0_ns=0))
+    st_ = h.status()
+    assert level(st_) != STALE and h.values()['regime'] == 'pure_rolling'
+    assert 'stamp_backwards' not in st_.message  # resynchronised, not a fault
+    assert any('resumed' in t for _, t in h.logs)
+    assert any('stale' in t for lvl, t in h.logs if lvl == WARN)
+
+
+def test_before_any_data_the_status_is_stale():
+    """A detector without a stream reports STALE (no probe data yet)."""
+    h = Harness(diagnostics_period_s=0.1)
+    h.core.tick()
+    st_ = h.status()
+    assert level(st_) == STALE and 'no probe data' in st_.message
+
+
+def test_rotor_state_speed_and_faults():
+    """rotor_state: the speed is reported; a message without the rotor joint is a WARN."""
+    h = Harness(diagnostics_period_s=0.0)
+    js = JointState(name=['rotor'], position=[1.0], velocity=[2.0 * math.pi * 40.0])
+    h.core.on_rotor_state(js)
+    h.feed(_good(1.2288))
+    assert float(h.values()['rotor_state_speed_rpm']) == pytest.approx(2400.0)
+    h.core.on_rotor_state(JointState(name=['a', 'b'], position=[1.0, 2.0], velocity=[]))
+    h.core.on_rotor_state(JointState(name=['rotor'], position=[1.0], velocity=[math.nan]))
+    h.core.on_rotor_state('garbage')
+    h.feed(_good(0.1024, start=12 * 1024))
+    assert 'rotor_state' in h.status().message
+    assert len([t for _, t in h.logs if t.startswith('input fault rotor_state')]) == 1
+
+
+def test_diagnostic_array_carries_bytes_levels_and_machine():
+    """/diagnostics: one status, hardware_id = machine_name, level bytes from the constants."""
+    h = Harness(machine_name='pump_7', diagnostics_period_s=0.0)
+    h.feed(_good(0.6144))
+    arr = h.published('diagnostics')[-1]
+    assert isinstance(arr, DiagnosticArray) and len(arr.status) == 1
+    s = arr.status[0]
+    assert s.hardware_id == 'pump_7' and s.name == 'detector: pump_7'
+    assert isinstance(s.level, bytes)
+    assert s.level in (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR,
+                       DiagnosticStatus.STALE)
+    keys = {kv.key for kv in s.values}
+    for k in ('regime', 'confidence', 'tau_rel', 'whirl_frequency_hz',
+              'backward_forward_ratio', 'omega_over_omega_c', 'rolling_possible',
+              'rolling_observed', 'disagreement', 'speed_rpm'):
+        assert k in keys
+
+
+# ------------------------------------------------------------------------ properties
+
+_FIELDS = st.lists(st.builds(
+    PointField, name=st.sampled_from(['t_offset', 'x', 'y', 'phase', 'z', '']),
+    offset=st.integers(0, 40), datatype=st.integers(0, 9), count=st.integers(0, 2)),
+    max_size=5)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.binary(max_size=4096), width=st.integers(0, 300),
+       height=st.integers(0, 2), point_step=st.sampled_from([0, 8, 24, 32, 33]),
+       fields=st.one_of(st.none(), _FIELDS), big=st.booleans())
+def test_arbitrary_messages_never_crash_nor_make_a_regime(data, width, height, point_step,
+                                                          fields, big):
+    """Random bytes and framing: no exception, no hang, no regime from invalid data."""
+    h = Harness(diagnostics_period_s=0.0)
+    msg = pack(0, np.arange(4) / FS, np.zeros(4), np.zeros(4), np.zeros(4))
+    msg.data = data
+    msg.width, msg.height, msg.point_step = width, height, point_step
+    msg.row_step = width * point_step
+    msg.is_bigendian = big
+    if fields is not None:
+        msg.fields = fields
+    for _ in range(3):
+        h.core.on_probes(msg)
+    assert h.core.status.last is None
+    assert not h.published('full_spectrum')
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(values=st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64),
+                       min_size=3, max_size=3),
+       scale=st.sampled_from([0.0, 1e-300, 1e-6, 1.0, 1e150, 1e300]))
+def test_arbitrary_sample_values_never_crash(values, scale):
+    """Well-framed blocks of extreme or invalid values: a verdict or a named fault only."""
+    h = Harness(diagnostics_period_s=0.0)
+    n = 1024
+    rng = np.random.default_rng(0)
+    for k in range(5):
+        x = scale * rng.standard_normal(n)
+        y = scale * rng.standard_normal(n)
+        x[::97] = values[0]
+        y[::89] = values[1]
+        phase = np.mod(np.arange(n) * 0.02 + values[2] if math.isfinite(values[2]) else
+                       np.arange(n) * 0.02, 2 * math.pi)
+        h.core.on_probes(pack(k * n * 100000, np.arange(n) / FS, x, y, phase))
+    bad_input = not all(math.isfinite(v) for v in values[:2])
+    if bad_input:
+        assert h.core.status.last is None
+        assert 'malformed_non_finite' in h.core.faults.records
+    else:
+        # Either every window got a regime, or the DSP refused them with a named reason.
+        assert h.core.status.windows > 0 or 'analysis_error' in h.core.faults.records
