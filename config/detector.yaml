@@ -1,0 +1,102 @@
+# Parameters of the detector node (rub and backward-whirl monitor), see docs/detector.md.
+# ros2 run rotor_monitor detector --ros-args --params-file <share>/config/detector.yaml
+# The machine block must describe the monitored machine with the sim's names and units
+# (defaults: the paper's base set on f_n = 100 Hz, e = 0.2 mm, as config/sim.yaml);
+# (run time) marks the parameters that `ros2 param set` may change while the node runs
+# (the analysis window restarts), the others are read at start-up only.
+detector:
+  ros__parameters:
+    # hardware_id of the status on /diagnostics
+    machine_name: 'rotor_sim'
+    # f_n = ω2/2π, natural frequency of the rotor on the stator at zero clearance [Hz]; range [0.1,
+    # 100000] (run time)
+    natural_frequency_hz: 100.0
+    # mass eccentricity e; R = r/e [m]; range [1e-09, 1] (run time)
+    eccentricity_m: 0.0002
+    # radial clearance r0 (R0 = r0/e) [m]; range [1e-09, 1] (run time)
+    clearance_m: 0.00021
+    # disk radius at the contact r_d (Rd = r_d/e), > clearance_m [m]; range [1e-09, 10] (run time)
+    disk_radius_m: 0.0042
+    # shaft/contact stiffness ratio β = k_s/k_b; range [0, 100] (run time)
+    beta: 0.04
+    # damping ratio ζ; range [0, 10] (run time)
+    zeta: 0.05
+    # cross-coupling stiffness ratio γ = Q_s/k_b; range [0, 10] (run time)
+    gamma: 0.05
+    # Coulomb friction coefficient μ at the rub; range [0, 10] (run time)
+    mu: 0.2
+    # X probe axis, counterclockwise from +x of rotor_probe_plane [deg]; range [-360, 360] (run
+    # time)
+    probe_x_angle_deg: 45.0
+    # Y probe axis, counterclockwise from +x (not parallel to the X probe) [deg]; range [-360, 360]
+    # (run time)
+    probe_y_angle_deg: 135.0
+    # expected probe sample rate; a stream at another rate is reported (sample_rate_change) and
+    # analysed at its own rate [Hz]; range [1, 1e+07] (run time)
+    sample_rate_hz: 10000.0
+    # largest accepted block (larger ones are refused as malformed_too_large); at most
+    # window_length [samples]; range [1, 65536] (run time)
+    max_block_size: 4096
+    # samples per analysis window [samples]; range [16, 1048576] (run time)
+    window_length: 4096
+    # fraction of a window shared with the next one; range [0, 0.95] (run time)
+    window_overlap: 0.5
+    # window function of the spectrum and 1X fit; one of rect, hann, hamming, blackman,
+    # blackmanharris, flattop (run time)
+    window_function: 'hann'
+    # stamp deviation from the expected next sample time tolerated before a gap (or a step back)
+    # resets the window [samples]; range [0.01, 1000] (run time)
+    max_gap_samples: 0.5
+    # Savitzky–Golay window of the kinematics (odd) [samples]; range [5, 1001] (run time)
+    sg_window: 15
+    # Savitzky–Golay polynomial order (< sg_window − 1); range [1, 10] (run time)
+    sg_order: 3
+    # consecutive pure-rolling windows that raise the status to ERROR (sustained dry whip)
+    # [windows]; range [1, 100000] (run time)
+    dry_whip_windows: 3
+    # wall time without a probe block after which the status is STALE [s]; range [0.05, 3600] (run
+    # time)
+    stale_timeout_s: 2.0
+    # wall time an input fault keeps the status raised after its last occurrence [s]; range [0,
+    # 3600] (run time)
+    fault_hold_s: 5.0
+    # shortest wall-time interval between two log lines of one fault kind [s]; range [0, 3600] (run
+    # time)
+    log_throttle_s: 10.0
+    # wall-time interval of /diagnostics (level and regime changes are published at once; 0: after
+    # every window) [s]; range [0, 60] (run time)
+    diagnostics_period_s: 0.5
+    # publish the full spectrum of every window on full_spectrum
+    publish_spectrum: true
+    # publish the whirl/orbit summary of every window on whirl
+    publish_whirl: true
+    # reliable QoS for probes and rotor_state instead of sensor-data (best effort)
+    reliable: false
+    # history depth of the probes and rotor_state subscriptions [messages]; range [1, 10000]
+    qos_depth: 50
+    # Rerun output: 'save' (rerun_path), 'spawn' a viewer, 'connect' (rerun_address), 'serve' the
+    # web viewer, or 'off'; one of off, save, spawn, connect, serve
+    rerun_mode: 'save'
+    # recording file of mode 'save'
+    rerun_path: 'recordings/rotor_monitor.rrd'
+    # viewer address of mode 'connect'
+    rerun_address: 'rerun+http://127.0.0.1:9876/proxy'
+    # web viewer (HTTP) port of mode 'serve' (0: the SDK default); range [0, 65535]
+    rerun_web_port: 0
+    # gRPC port of mode 'serve' (0: the SDK default, 9876); range [0, 65535]
+    rerun_grpc_port: 0
+    # size cap of one recording file; logging goes on in the next file (name.0001.rrd, ...); 0: no
+    # cap [MiB]; range [0, 1e+06]
+    rerun_max_file_mb: 256.0
+    # recording files kept when rotating (oldest deleted) [files]; range [1, 100000]
+    rerun_max_files: 4
+    # frequency span ±f of the spectrum and cascade views [Hz]; range [1, 1e+07]
+    rerun_spectrum_max_hz: 500.0
+    # spectra kept in the cascade image [windows]; range [2, 4096]
+    rerun_cascade_rows: 120
+    # log the cascade image every n windows [windows]; range [1, 100000]
+    rerun_cascade_every: 5
+    # log every n-th probe sample of the traces [samples]; range [1, 100000]
+    rerun_trace_stride: 1
+    # newest samples of a window drawn as the unfiltered orbit [samples]; range [16, 1048576]
+    rerun_orbit_points: 1024
