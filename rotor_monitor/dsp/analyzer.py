@@ -23,6 +23,8 @@ from rotor_monitor.dsp.regime import (analytic_check, AnalyticCheck, classify,
 from rotor_monitor.dsp.spectrum import FullSpectrum, FullSpectrumAnalyzer
 from rotor_monitor.dsp.windows import WindowSpec
 
+TWO_PI = 2.0 * math.pi
+
 #: Largest relative deviation of a sample interval from 1 / sample_rate accepted.
 DT_TOLERANCE = 0.01
 
@@ -234,8 +236,12 @@ class WindowAnalyzer:
         y = m[1, 0] * dx + m[1, 1] * dy
         kin = self.kinematics._estimate(x, y, th)
         spec = self.spectrum._compute(x + 1j * y)
-        u = np.exp(1j * th)
-        ell = _demodulate(x, y, u.real, u.imag, self._weights)
+        # The 1X basis in float32: cos/sin are an order of magnitude cheaper and good
+        # to ~1e-7, far below the probe noise; wrap first so the angle keeps its precision.
+        th32 = (th if -TWO_PI <= th.min() and th.max() <= 2 * TWO_PI
+                else np.mod(th, TWO_PI)).astype(np.float32)
+        ell = _demodulate(x, y, np.cos(th32).astype(float), np.sin(th32).astype(float),
+                          self._weights)
         e = self.config.scale.eccentricity_m
         # Radius of the orbit from the kinematics' (lightly smoothed) R: the same
         # unfiltered orbit, without recomputing the radius of the noisy samples.

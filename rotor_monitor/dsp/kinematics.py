@@ -73,6 +73,13 @@ def unwrap(p: np.ndarray) -> np.ndarray:
     return out
 
 
+def _wrapped_diff(p: np.ndarray) -> np.ndarray:
+    """Steps of an angle sequence wrapped to [−π, π]."""
+    d = np.diff(p)
+    d -= TWO_PI * np.rint(d * (1.0 / TWO_PI))
+    return d
+
+
 def noise_sigma(a: np.ndarray, stride: int = 1) -> np.ndarray:
     """
     Robust σ of white noise on a smooth, well-sampled signal (MAD of 4th differences).
@@ -287,6 +294,16 @@ class KinematicsEstimator:
         self.max_fold_residual = float(max_fold_residual)
         self.h = scale.omega2 / self.sample_rate_hz  # sample spacing in τ
         self.sg = SavitzkyGolay(sg_window, sg_order, delta=self.h)
+        self._tau_cache: dict = {}
+
+    def _tau(self, n: int) -> np.ndarray:
+        """Return τ of n samples from the window start (cached per length, read-only)."""
+        tau = self._tau_cache.get(n)
+        if tau is None:
+            tau = np.arange(n) * self.h
+            tau.flags.writeable = False
+            self._tau_cache = {n: tau}
+        return tau
 
     def estimate(self, x_m: ArrayLike, y_m: ArrayLike, phase: ArrayLike) -> Kinematics:
         """
@@ -329,14 +346,21 @@ class KinematicsEstimator:
         n = x.size
         inv_e = 1.0 / self.scale.eccentricity_m
         with np.errstate(all='ignore'):
-            xy = np.empty((3, n))
+            xy = np.empty((2, n))
             np.multiply(x, inv_e, out=xy[0])
             np.multiply(y, inv_e, out=xy[1])
-            xy[2] = unwrap(th)
-            sm = self.sg.apply(xy[:2], 0)
+            sm = self.sg.apply(xy, 0)
             dv = self.sg.apply(xy, 1)
             xs, ys = sm[0], sm[1]
-            xd, yd, omega = dv[0], dv[1], dv[2]
+            xd, yd = dv[0], dv[1]
+            # Rotor speed Ω = dθ/dτ from the wrapped keyphasor steps: central differences,
+            # exact for a phase that is quadratic in time (constant acceleration).
+            dth = _wrapped_diff(th)
+            omega = np.empty(n)
+            np.add(dth[:-1], dth[1:], out=omega[1:-1])
+            omega[1:-1] *= 0.5 / self.h
+            omega[0] = dth[0] / self.h
+            omega[-1] = dth[-1] / self.h
             r2 = xs * xs
             r2 += ys * ys
             r = np.sqrt(r2)
@@ -347,16 +371,19 @@ class KinematicsEstimator:
             dphi = cross / np.maximum(r2, 1e-300)
             vrel = cross / np.maximum(r, 1e-300)
             vrel += omega * self.rd
-            sig2 = noise_sigma(xy[:2], stride=max(1, n // 1024))
+            sig2 = noise_sigma(xy, stride=max(1, n // 512))
             sigma = float(np.sqrt(0.5 * (sig2[0] ** 2 + sig2[1] ** 2)))
-            whirl_angle = unwrap(np.arctan2(ys, xs))
+            # float32 atan2 is ~5x cheaper and exact to ~1e-7 rad, far below the noise
+            # (σ/R ~ 1e-3 rad); the steps are summed in float64.
+            phi = np.arctan2(ys.astype(np.float32), xs.astype(np.float32)).astype(float)
+            swept = float(_wrapped_diff(phi).sum())  # net whirl angle of the window
             omega_mean = float(omega.mean())
             dphi2 = float(np.dot(dphi, dphi)) / n
             # One sum per array is enough to catch inf/NaN from overflow (a finite sum
             # can only turn infinite if the values are absurdly large anyway).
             if not (math.isfinite(float(r.sum())) and math.isfinite(omega_mean)
                     and math.isfinite(float(vrel.sum())) and math.isfinite(dphi2)
-                    and math.isfinite(sigma) and math.isfinite(float(whirl_angle[-1]))):
+                    and math.isfinite(sigma) and math.isfinite(swept)):
                 raise ValueError('kinematics: values too large or degenerate (non-finite '
                                  'intermediate results); check the units (metres) of the '
                                  'probe signals')
@@ -364,11 +391,14 @@ class KinematicsEstimator:
             n_contact = int(np.count_nonzero(contact))
             vrel_sigma = sigma * math.sqrt(self.sg.derivative_gain ** 2 + 2.0 * dphi2)
             thr = max(self.k_sigma * vrel_sigma, self.rel_floor * abs(omega_mean) * self.rd)
-            psi = xy[2] - whirl_angle
-            turns = float(abs(psi[-1] - psi[0]) / (2.0 * math.pi))
+            # ψ = θ − φ only matters modulo 2π (for the bins); its turns come from the sums
+            # of the wrapped steps.
+            psi = th - phi
+            turns = abs(float(dth.sum()) - swept) / TWO_PI
             folded = None
             if n_contact == n and turns >= self.min_turns and vrel_sigma > 0:
-                folded = fold_sticking(vrel, psi, vrel_sigma, self.fold_bins, self.k_sigma)
+                folded = fold_sticking(vrel, psi, vrel_sigma, self.fold_bins, self.k_sigma,
+                                       turns=turns)
                 if folded is not None and folded.residual_ratio > self.max_fold_residual:
                     folded = None
             if folded is not None:
@@ -383,17 +413,17 @@ class KinematicsEstimator:
                 stick_fraction = float(np.count_nonzero(stick)) / n
                 crossings = count_crossings(vrel, thr, stick, contact)
             duration = (n - 1) * self.h
-            swept = float(whirl_angle[-1] - whirl_angle[0])
         whirl_speed = swept / duration if duration > 0 else math.nan
         if abs(swept) < math.pi:
             direction = 'none'
         else:
             direction = 'forward' if swept > 0 else 'backward'
         return Kinematics(
-            tau=np.arange(n) * self.h, r=r, dphi=dphi, vrel=vrel, omega=omega,
+            tau=self._tau(n), r=r, dphi=dphi, vrel=vrel, omega=omega,
             contact=contact, stick=stick, contact_fraction=n_contact / n,
             stick_fraction=stick_fraction, crossings=crossings,
-            mean_vrel=float(vrel[contact].mean()) if n_contact else math.nan,
+            mean_vrel=(float(vrel.mean()) if n_contact == n else
+                       float(vrel[contact].mean()) if n_contact else math.nan),
             omega_mean=omega_mean, whirl_speed=whirl_speed,
             whirl_hz=whirl_speed * self.scale.natural_frequency_hz, whirl_direction=direction,
             noise_sigma=sigma, vrel_sigma=vrel_sigma, stick_threshold=thr,

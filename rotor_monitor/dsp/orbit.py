@@ -151,25 +151,36 @@ def _demodulate(x: np.ndarray, y: np.ndarray, c: np.ndarray, s: np.ndarray, w: n
 
     The sums are taken in real arithmetic (dot products), avoiding complex temporaries.
     """
-    wc, ws, wx, wy = w * c, w * s, w * x, w * y
+    wc, ws = w * c, w * s
     s0 = float(w.sum())
-    s1 = complex(wc.sum(), ws.sum())                                  # Σ w u
-    s2 = complex(np.dot(wc, c) - np.dot(ws, s), 2.0 * np.dot(wc, s))  # Σ w u²
-    xc, ys_, yc, xs = np.dot(wx, c), np.dot(wy, s), np.dot(wy, c), np.dot(wx, s)
-    r_f = complex(xc + ys_, yc - xs)  # Σ w z conj(u)
-    r_b = complex(xc - ys_, yc + xs)  # Σ w z u
-    r_c = complex(wx.sum(), wy.sum())
-    # Normal equations G p = r for p = (a_f, a_b, c), G_jk = Σ w conj(b_j) b_k.
-    g = np.array([[s0, np.conj(s2), np.conj(s1)],
-                  [s2, s0, s1],
-                  [s1, np.conj(s1), s0]], dtype=complex)
+    s1 = complex(float(wc.sum()), float(ws.sum()))                      # Σ w u
+    s2 = complex(float(np.dot(wc, c) - np.dot(ws, s)), 2.0 * float(np.dot(wc, s)))  # Σ w u²
+    xc, ys_ = float(np.dot(wc, x)), float(np.dot(ws, y))
+    yc, xs = float(np.dot(wc, y)), float(np.dot(ws, x))
+    r = (complex(xc + ys_, yc - xs),                       # Σ w z conj(u)
+         complex(xc - ys_, yc + xs),                       # Σ w z u
+         complex(float(np.dot(w, x)), float(np.dot(w, y))))  # Σ w z
+    # Normal equations G p = r for p = (a_f, a_b, c), G_jk = Σ w conj(b_j) b_k; solved by
+    # Cramer's rule (a 3×3 system: plain Python beats numpy's call overhead).
+    g = ((s0, s2.conjugate(), s1.conjugate()),
+         (s2, s0, s1),
+         (s1, s1.conjugate(), s0))
+    det = _det3(g)
     # Degenerate when the samples span too little rotation (u nearly constant): the
     # normalised determinant of the Gram matrix, 1 for a uniform spread, goes to 0.
-    if abs(np.linalg.det(g)) < 1e-10 * s0 ** 3:
+    if not abs(det) >= 1e-10 * s0 ** 3:
         return Ellipse1X(complex(math.nan, math.nan), complex(math.nan, math.nan),
                          complex(math.nan, math.nan))
-    a_f, a_b, c = np.linalg.solve(g, np.array([r_f, r_b, r_c]))
-    return Ellipse1X(complex(a_f), complex(a_b), complex(c))
+    p = [_det3(tuple(tuple(r[i] if j == k else g[i][j] for j in range(3)) for i in range(3)))
+         / det for k in range(3)]
+    return Ellipse1X(p[0], p[1], p[2])
+
+
+def _det3(m) -> complex:
+    """Determinant of a 3×3 matrix given as nested tuples."""
+    return (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
 
 
 @dataclass(frozen=True)

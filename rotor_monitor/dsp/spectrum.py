@@ -32,6 +32,7 @@ from typing import Deque, Optional, Tuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rotor_monitor.dsp._fft import fft_inplace
 from rotor_monitor.dsp.windows import make_window
 
 
@@ -150,6 +151,11 @@ class FullSpectrumAnalyzer:
         self.enbw_bins = float(self.length * np.sum(self.window ** 2) / self.coherent_sum ** 2)
         self.freqs_hz = np.fft.fftshift(np.fft.fftfreq(self.length, 1.0 / self.sample_rate_hz))
         self._scaled_window = self.window / self.coherent_sum
+        # Multiplying by (−1)^k shifts the DFT by N/2 bins, so the FFT comes out in
+        # ascending frequency order (−fs/2 first) with no fftshift copy (even N only).
+        self._shift = self.length % 2 == 0
+        self._fft_weights = self._scaled_window * (
+            np.where(np.arange(self.length) % 2 == 0, 1.0, -1.0) if self._shift else 1.0)
         self._t = np.arange(self.length) / self.sample_rate_hz
         # Window response |W(d)| (1 at d = 0) at fractional bin offsets d, and the
         # neighbour ratio ρ(δ) = (|W(1 − δ)| − |W(−1 − δ)|) / |W(δ)| of a line at offset δ,
@@ -181,7 +187,9 @@ class FullSpectrumAnalyzer:
 
     def _compute(self, z: np.ndarray) -> FullSpectrum:
         """Full spectrum of a validated complex orbit of length N."""
-        phasor = np.fft.fftshift(np.fft.fft(z * self._scaled_window))
+        phasor = fft_inplace(z * self._fft_weights)
+        if not self._shift:
+            phasor = np.fft.fftshift(phasor)
         return FullSpectrum(self.freqs_hz, phasor, self.sample_rate_hz, self.enbw_bins)
 
     def peak(self, spectrum: FullSpectrum, f_lo_hz: float, f_hi_hz: float

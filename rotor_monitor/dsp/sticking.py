@@ -50,7 +50,7 @@ class FoldedSticking:
     sticks_per_turn, crossings_per_turn : int
         Stick intervals and V_rel zero crossings without sticking in one ψ turn.
     threshold : float
-        The band T1 = k_sigma · median per-bin noise of the profile.
+        The band T1 = k_sigma · σ_V / sqrt(mean samples per bin).
     residual_ratio : float
         RMS of V_rel minus its bin's mean over the expected noise σ_V: ≈ 1 for a
         periodic (steady) motion, large when the motion is not periodic in ψ.
@@ -136,7 +136,8 @@ def _edge(prof: List[float], band: List[bool], origin: int, step: int, sign: flo
 
 def fold_sticking(vrel: np.ndarray, psi: np.ndarray, sigma_v: float, bins: int = 64,
                   k_sigma: float = 4.0, hysteresis: float = 3.0, level_ratio: float = 8.0,
-                  departure_exponent: float = 1.5) -> Optional[FoldedSticking]:
+                  departure_exponent: float = 1.5, turns: Optional[float] = None
+                  ) -> Optional[FoldedSticking]:
     """
     Estimate the sticking fraction of a steady window by folding V_rel over ψ.
 
@@ -151,7 +152,7 @@ def fold_sticking(vrel: np.ndarray, psi: np.ndarray, sigma_v: float, bins: int =
     bins : int
         Number of ψ bins per turn.
     k_sigma : float
-        The band T1 is k_sigma times the median per-bin noise σ_V / sqrt(count).
+        The band T1 is k_sigma times the per-bin noise σ_V / sqrt(mean count).
     hysteresis : float
         Excursions out of the band that never reach hysteresis · T1 count as noise
         (they join the band).
@@ -159,6 +160,8 @@ def fold_sticking(vrel: np.ndarray, psi: np.ndarray, sigma_v: float, bins: int =
         Second level T2 = level_ratio · T1 (at most 0.7 × the excursion's peak).
     departure_exponent : float
         Exponent p of the departure extrapolation, V ∝ (ψ − ψ0)^p.
+    turns : float, optional
+        ψ turns in the window; by default |ψ[-1] − ψ[0]| / 2π (ψ must then be unwrapped).
 
     Returns
     -------
@@ -181,8 +184,9 @@ def fold_sticking(vrel: np.ndarray, psi: np.ndarray, sigma_v: float, bins: int =
     # Σ (v − v̄_bin)² = Σ v² − Σ_bins count · v̄², without gathering v̄ per sample.
     rss = max(0.0, float(np.dot(vrel, vrel)) - float(np.dot(counts, prof * prof)))
     ratio = math.sqrt(rss / vrel.size) / sigma_v if sigma_v > 0 else math.inf
-    turns = float(abs(psi[-1] - psi[0]) / TWO_PI)
-    t1 = k_sigma * sigma_v / math.sqrt(float(np.median(counts)))
+    if turns is None:
+        turns = float(abs(psi[-1] - psi[0]) / TWO_PI)
+    t1 = k_sigma * sigma_v * math.sqrt(bins / vrel.size)  # σ_V / sqrt(mean count)
     p = prof.tolist()
     band = [abs(v) <= t1 for v in p]
     if any(band) and not all(band):
@@ -225,8 +229,14 @@ def fold_sticking(vrel: np.ndarray, psi: np.ndarray, sigma_v: float, bins: int =
             if psi0 > psi1:
                 # Bin-centre coordinates (centre of bin j at j) to bin edges (j + 0.5).
                 lo, hi = psi1 + 0.5, psi0 + 0.5
-                for j in range(math.floor(lo), math.ceil(hi)):
-                    cover[j % bins] += max(0.0, min(hi, j + 1) - max(lo, j))
+                first, last = math.floor(lo), math.ceil(hi) - 1
+                if first == last:
+                    cover[first % bins] += hi - lo
+                else:
+                    cover[first % bins] += first + 1 - lo
+                    cover[last % bins] += hi - last
+                    for j in range(first + 1, last):
+                        cover[j % bins] += 1.0
                 scale = TWO_PI / bins
                 intervals.append(((lo % bins) * scale, (lo % bins + hi - lo) * scale))
             elif sl != sr:
