@@ -74,7 +74,7 @@ def unwrap(p: np.ndarray) -> np.ndarray:
 
 
 def _wrapped_diff(p: np.ndarray) -> np.ndarray:
-    """Steps of an angle sequence wrapped to [−π, π]."""
+    """Return the steps of an angle sequence, each wrapped to [−π, π]."""
     d = np.diff(p)
     d -= TWO_PI * np.rint(d * (1.0 / TWO_PI))
     return d

@@ -177,7 +177,7 @@ def _demodulate(x: np.ndarray, y: np.ndarray, c: np.ndarray, s: np.ndarray, w: n
 
 
 def _det3(m) -> complex:
-    """Determinant of a 3×3 matrix given as nested tuples."""
+    """Return the determinant of a 3×3 matrix given as nested tuples."""
     return (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
             - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
             + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
