@@ -201,3 +201,13 @@ def test_circular_runs():
     assert _runs_circular([False, True, True, False]) == [(1, 3)]
     assert _runs_circular([True, True]) == [(0, 2)]
     assert _runs_circular([False, False]) == []
+
+
+def test_unwrap_matches_numpy():
+    """The fast unwrap equals numpy.unwrap on wrapped random walks of either sign."""
+    from rotor_monitor.dsp.kinematics import unwrap
+    rng = np.random.default_rng(9)
+    for drift in (0.3, -0.3, 0.0):
+        p = np.cumsum(drift + rng.normal(0, 0.5, 2000))
+        w = np.angle(np.exp(1j * p))
+        np.testing.assert_allclose(unwrap(w), np.unwrap(w), atol=1e-9)
