@@ -24,7 +24,7 @@ import signal
 import subprocess
 import sys
 import time
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Mapping, NamedTuple, Optional, Sequence, Tuple
 
 from rotor_monitor.processes import (child_env, DEMO_DOMAIN_ID, DiagnosticsListener,
                                      NodeProcess, resolve_executable)
@@ -43,6 +43,8 @@ SCENARIO: Dict[str, Any] = {
 DURATION_S = 20.0
 RECORDING = Path('recordings') / 'rotor_monitor.rrd'
 STALE = 'stale'
+#: What the summary calls a status before the detector's first analysed window.
+NO_WINDOW = 'no_window_yet'
 #: diagnostic_msgs/DiagnosticStatus.STALE as an int (the message constant is bytes).
 STALE_LEVEL = 3
 
@@ -74,6 +76,30 @@ def ros_args(params: Mapping[str, Any]) -> List[str]:
     return ['--ros-args', *out] if out else []
 
 
+class Report(NamedTuple):
+    """
+    One regime report of the detector or of the sim's ground truth.
+
+    Attributes
+    ----------
+    t : float
+        Receive time [s since the sim's first block].
+    regime : str
+        ``Regime`` value, or ``'stale'``.
+    speed_rpm : float
+        Rotor speed [rpm] (NaN where unknown).
+    tau_rel : float
+        Sticking fraction: the detector's τ_rel estimate, or the exact fraction on Σs of
+        the sim's block (NaN where not given).
+
+    """
+
+    t: float
+    regime: str
+    speed_rpm: float
+    tau_rel: float = math.nan
+
+
 @dataclass
 class Segment:
     """
@@ -89,6 +115,8 @@ class Segment:
         Number of reports in the stretch.
     speed_rpm : tuple of float
         Rotor speed at the first and the last report (NaN where unknown).
+    tau_rel : tuple of float
+        Smallest and largest τ_rel reported in the stretch (NaN where none).
 
     """
 
@@ -97,15 +125,25 @@ class Segment:
     regime: str
     reports: int
     speed_rpm: Tuple[float, float]
+    tau_rel: Tuple[float, float] = (math.nan, math.nan)
 
 
-def regime_segments(reports: Sequence[Tuple[float, str, float]]) -> List[Segment]:
+def _span(span: Tuple[float, float], value: float) -> Tuple[float, float]:
+    """Widen a (min, max) span by a value, ignoring NaN."""
+    if math.isnan(value):
+        return span
+    lo, hi = span
+    return (value if math.isnan(lo) else min(lo, value),
+            value if math.isnan(hi) else max(hi, value))
+
+
+def regime_segments(reports: Sequence[Report]) -> List[Segment]:
     """
     Merge time-ordered regime reports into segments of one regime.
 
     Parameters
     ----------
-    reports : sequence of (time_s, regime, speed_rpm)
+    reports : sequence of Report
         Reports in time order.
 
     Returns
@@ -115,27 +153,29 @@ def regime_segments(reports: Sequence[Tuple[float, str, float]]) -> List[Segment
 
     """
     segments: List[Segment] = []
-    for t, regime, rpm in reports:
+    for rep in reports:
         last = segments[-1] if segments else None
-        if last is not None and last.regime == regime:
-            last.end, last.reports = t, last.reports + 1
-            last.speed_rpm = (last.speed_rpm[0], rpm)
+        if last is not None and last.regime == rep.regime:
+            last.end, last.reports = rep.t, last.reports + 1
+            last.speed_rpm = (last.speed_rpm[0], rep.speed_rpm)
         else:
-            segments.append(Segment(t, t, regime, 1, (rpm, rpm)))
+            last = Segment(rep.t, rep.t, rep.regime, 1, (rep.speed_rpm, rep.speed_rpm))
+            segments.append(last)
+        last.tau_rel = _span(last.tau_rel, rep.tau_rel)
     return segments
 
 
-def agreement(detector: Sequence[Tuple[float, str, float]],
-              truth: Sequence[Tuple[float, str, float]]) -> Optional[float]:
+def agreement(detector: Sequence[Report], truth: Sequence[Report]) -> Optional[float]:
     """
     Fraction of detector reports that name the regime the sim's ground truth had then.
 
     Each detector report is compared with the latest ground-truth report at or before
-    it; stale reports and reports before the first ground truth do not count.
+    it; stale reports, reports before the first analysed window and reports before the
+    first ground truth do not count.
 
     Parameters
     ----------
-    detector, truth : sequence of (time_s, regime, speed_rpm)
+    detector, truth : sequence of Report
         Time-ordered reports.
 
     Returns
@@ -146,13 +186,13 @@ def agreement(detector: Sequence[Tuple[float, str, float]],
     """
     hits = total = 0
     j = -1
-    for t, regime, _ in detector:
-        while j + 1 < len(truth) and truth[j + 1][0] <= t:
+    for rep in detector:
+        while j + 1 < len(truth) and truth[j + 1].t <= rep.t:
             j += 1
-        if j < 0 or regime == STALE:
+        if j < 0 or rep.regime in (STALE, NO_WINDOW):
             continue
         total += 1
-        hits += regime == truth[j][1]
+        hits += rep.regime == truth[j].regime
     return hits / total if total else None
 
 
@@ -196,8 +236,7 @@ def report_source(record: Mapping[str, Any]) -> str:
 
 
 def split_reports(records: Sequence[Dict[str, Any]], t0: float,
-                  machine: str) -> Tuple[List[Tuple[float, str, float]],
-                                         List[Tuple[float, str, float]]]:
+                  machine: str) -> Tuple[List[Report], List[Report]]:
     """
     Sort listener records into the detector's and the sim's regime reports.
 
@@ -212,9 +251,9 @@ def split_reports(records: Sequence[Dict[str, Any]], t0: float,
 
     Returns
     -------
-    (detector, truth) : two lists of (time_s, regime, speed_rpm)
+    (detector, truth) : two lists of Report
         The detector's regime statuses on /diagnostics (those with a ``regime`` key;
-        ``'stale'`` for a STALE level or an empty regime) and the
+        ``'stale'`` for a STALE level, ``'no_window_yet'`` for an empty regime) and the
         sim's ground truth from ``sim/ground_truth``; the speed is the latest the sim
         reported where a status does not carry its own.
 
@@ -231,14 +270,14 @@ def split_reports(records: Sequence[Dict[str, Any]], t0: float,
         if source == 'truth':
             if rec['topic'] == 'sim/ground_truth':
                 last_rpm = rpm if not math.isnan(rpm) else last_rpm
-                truth.append((t, values.get('regime', ''), last_rpm))
+                truth.append(Report(t, values.get('regime', ''), last_rpm,
+                                    _float(values.get('stick_fraction', 'nan'))))
             continue
         if 'regime' not in values:
             continue  # the detector's other statuses (e.g. its whirl summary)
-        regime = values['regime'] or STALE
-        if rec['level'] == STALE_LEVEL:
-            regime = STALE
-        detector.append((t, regime, rpm if not math.isnan(rpm) else last_rpm))
+        regime = STALE if rec['level'] == STALE_LEVEL else (values['regime'] or NO_WINDOW)
+        detector.append(Report(t, regime, rpm if not math.isnan(rpm) else last_rpm,
+                               _float(values.get('tau_rel', 'nan'))))
     return detector, truth
 
 
@@ -249,8 +288,11 @@ def format_segments(title: str, segments: Sequence[Segment]) -> List[str]:
         return lines + ['    (no reports)']
     for s in segments:
         a, b = (f'{v:.0f}' if math.isfinite(v) else '?' for v in s.speed_rpm)
+        lo, hi = s.tau_rel
+        tau = '' if math.isnan(lo) else f'  tau_rel {lo:.3f}' + (
+            f'-{hi:.3f}' if f'{hi:.3f}' != f'{lo:.3f}' else '')
         lines.append(f'    {s.start:5.1f} s - {s.end:5.1f} s  {s.regime:<20} '
-                     f'{s.reports:4d} reports  {a:>5} -> {b:>5} rpm')
+                     f'{s.reports:4d} reports  {a:>5} -> {b:>5} rpm{tau}')
     return lines
 
 
@@ -412,17 +454,23 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             raise RuntimeError('detector exited at start-up:\n' + procs['detector'].output())
         procs['sim'] = NodeProcess(sim_exe, ros_args(sim_params), env,
                                    args.log_dir / 'sim.log')
-        t0 = time.monotonic()
+        # The run starts at the sim's first block (its start-up may compile the core).
+        first = None
+        while first is None:
+            first = listener.wait_for(lambda r: r['topic'] == 'sim/ground_truth', 1.0)
+            if first is None and not procs['sim'].running():
+                raise RuntimeError('sim exited at start-up:\n' + procs['sim'].output())
+        t0 = first['wall']
         shown = ''
         while time.monotonic() - t0 < args.duration:
             for name, proc in procs.items():
                 if not proc.running():
                     raise RuntimeError(f'{name} exited early:\n{proc.output()}')
             detector, truth = split_reports(listener.snapshot(), t0, machine)
-            if detector and detector[-1][1] != shown:
-                t, shown, rpm = detector[-1]
+            if detector and detector[-1].regime != shown:
+                t, shown, rpm, _ = detector[-1]
                 print(f'demo: {t:5.1f} s  {rpm:5.0f} rpm  detector: {shown}'
-                      f"  (sim: {truth[-1][1] if truth else '?'})", flush=True)
+                      f"  (sim: {truth[-1].regime if truth else '?'})", flush=True)
             time.sleep(0.2)
     except KeyboardInterrupt:
         print('demo: interrupted', file=sys.stderr)
@@ -442,7 +490,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 default=t0_wall)
     detector, truth = split_reports(records, start, machine)
     # Before the sim's first block the detector can only say that it waits for data.
-    detector = [r for r in detector if r[0] >= 0.0]
+    detector = [r for r in detector if r.t >= 0.0]
     ok, verify_out = verify_recording(recording) if recording.exists() else (False, 'missing')
     size_mb = recording.stat().st_size / 1e6 if recording.exists() else 0.0
     share = agreement(detector, truth)

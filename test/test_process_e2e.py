@@ -22,8 +22,8 @@ import pytest
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.core.regimes import Regime, regime_from_stats
 from rotor_monitor.core.simulate import Simulator
-from rotor_monitor.demo import (agreement, recording_contents, regime_segments, ros_args,
-                                Segment, split_reports, verify_recording)
+from rotor_monitor.demo import (agreement, recording_contents, regime_segments, Report,
+                                ros_args, split_reports, verify_recording)
 from rotor_monitor.processes import (child_env, DiagnosticsListener, NodeProcess,
                                      reserve_domain_id, resolve_executable)
 
@@ -74,23 +74,27 @@ def test_ros_args_are_parsed_back_by_rclpy():
 
 
 def test_regime_segments_merge_runs_and_keep_speeds():
-    """Consecutive equal regimes form one segment with first/last time and speed."""
-    reports = [(0.0, 'a', 100.0), (1.0, 'a', 110.0), (2.0, 'b', 120.0), (3.0, 'a', 130.0),
-               (4.0, 'a', math.nan)]
+    """Consecutive equal regimes form one segment: times, speeds, the τ_rel span."""
+    reports = [Report(0.0, 'a', 100.0, 0.5), Report(1.0, 'a', 110.0, 0.7),
+               Report(2.0, 'b', 120.0), Report(3.0, 'a', 130.0, 1.0),
+               Report(4.0, 'a', math.nan, math.nan)]
     segs = regime_segments(reports)
     assert [(s.start, s.end, s.regime, s.reports) for s in segs] == [
         (0.0, 1.0, 'a', 2), (2.0, 2.0, 'b', 1), (3.0, 4.0, 'a', 2)]
-    assert segs[0].speed_rpm == (100.0, 110.0)
-    assert isinstance(segs[1], Segment) and regime_segments([]) == []
+    assert segs[0].speed_rpm == (100.0, 110.0) and segs[0].tau_rel == (0.5, 0.7)
+    assert all(math.isnan(v) for v in segs[1].tau_rel)
+    assert segs[2].tau_rel == (1.0, 1.0) and math.isnan(segs[2].speed_rpm[1])
+    assert regime_segments([]) == []
 
 
 def test_agreement_compares_with_latest_truth_and_skips_stale():
     """Each report is scored against the truth in force at its time."""
-    truth = [(0.0, 'x', 0.0), (2.0, 'y', 0.0)]
-    detector = [(-1.0, 'x', 0.0), (0.5, 'x', 0.0), (1.5, 'y', 0.0), (2.5, 'y', 0.0),
-                (3.0, 'stale', 0.0)]
+    truth = [Report(0.0, 'x', 0.0), Report(2.0, 'y', 0.0)]
+    detector = [Report(-1.0, 'x', 0.0), Report(0.5, 'x', 0.0), Report(1.5, 'y', 0.0),
+                Report(2.5, 'y', 0.0), Report(3.0, 'stale', 0.0),
+                Report(3.5, 'no_window_yet', 0.0)]
     assert agreement(detector, truth) == pytest.approx(2 / 3)
-    assert agreement([(1.0, 'stale', 0.0)], truth) is None
+    assert agreement([Report(1.0, 'stale', 0.0)], truth) is None
 
 
 def test_split_reports_sorts_detector_truth_and_other_machines():
@@ -101,18 +105,21 @@ def test_split_reports_sorts_detector_truth_and_other_machines():
 
     records = [
         rec('sim/ground_truth', 'sim: ground truth', MACHINE, 0,
-            {'regime': 'pure_rolling', 'speed_rpm': '4800.0'}, 10.0),
+            {'regime': 'pure_rolling', 'speed_rpm': '4800.0', 'stick_fraction': '1.0'}, 10.0),
         rec('/diagnostics', 'sim: ground truth', MACHINE, 0, {'regime': 'pure_rolling'}, 10.1),
         rec('/diagnostics', 'sim: driver', MACHINE, 0, {'speed_rpm': '4800.0'}, 10.1),
-        rec('/diagnostics', 'detector: e2e_rotor', MACHINE, 2, {'regime': 'pure_rolling'},
-            10.5),
+        rec('/diagnostics', 'detector: e2e_rotor', MACHINE, 2,
+            {'regime': 'pure_rolling', 'tau_rel': '0.98'}, 10.5),
         rec('/diagnostics', 'detector: e2e_rotor', MACHINE, STALE_LEVEL, {'regime': ''}, 11.0),
         rec('/diagnostics', 'detector: whirl', MACHINE, 0, {'whirl_hz': '-95.0'}, 11.0),
+        rec('/diagnostics', 'detector: e2e_rotor', MACHINE, 0, {'regime': ''}, 11.5),
         rec('/diagnostics', 'detector: other', 'other_machine', 0, {'regime': 'x'}, 11.0),
     ]
     detector, truth = split_reports(records, 10.0, MACHINE)
-    assert truth == [(0.0, 'pure_rolling', 4800.0)]
-    assert detector == [(0.5, 'pure_rolling', 4800.0), (1.0, 'stale', 4800.0)]
+    assert truth == [Report(0.0, 'pure_rolling', 4800.0, 1.0)]
+    assert detector[0] == Report(0.5, 'pure_rolling', 4800.0, 0.98)
+    assert detector[1][:3] == (1.0, 'stale', 4800.0)
+    assert detector[2][:3] == (1.5, 'no_window_yet', 4800.0) and len(detector) == 3
 
 
 def test_domain_reservation_excludes_other_processes():
@@ -176,7 +183,7 @@ class Rig:
         import time
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            names = [r[1] for r in self.detector_reports(since)]
+            names = [r.regime for r in self.detector_reports(since)]
             run = 0
             for name in names:
                 run = run + 1 if name == regime else 0
