@@ -132,10 +132,11 @@ def truth_of(tr: Trajectory, sl: slice, steps: np.ndarray, n: int
     return regime, tau_rel, float(np.mean(tr.dphi[sl]))
 
 
-def score_case(case: Case, scale: MachineScale, seed: int) -> List[WindowScore]:
+def score_case(case: Case, scale: MachineScale, seed: int, sg_window: int = 7
+               ) -> List[WindowScore]:
     """Simulate one case and score every window."""
     cfg = AnalyzerConfig(sample_rate_hz=FS, window=WindowSpec(4096, 0.5, 'hann'),
-                         scale=scale, machine=case.params)
+                         scale=scale, machine=case.params, sg_window=sg_window)
     an = WindowAnalyzer(cfg)
     tr, steps = simulate_case(case, scale)
     px, py = probe_signals(tr, an, scale, np.random.default_rng(seed))
@@ -161,6 +162,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument('--ramp-seconds', type=float, default=10.0,
                     help='length of the run-up and the coast-down [s]')
     ap.add_argument('--seed', type=int, default=1)
+    ap.add_argument('--sg-window', type=int, default=AnalyzerConfig().sg_window,
+                    help='Savitzky-Golay window of the kinematics [samples]')
     ap.add_argument('--verbose', action='store_true', help='print every window')
     args = ap.parse_args(argv)
     scale = MachineScale()
@@ -180,7 +183,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     figures: List[WindowScore] = []
     t_start = time.perf_counter()
     for i, case in enumerate(cases):
-        scores = score_case(case, scale, args.seed + i)
+        scores = score_case(case, scale, args.seed + i, args.sg_window)
         everything += scores
         if case.name.startswith('fig'):
             figures += scores
