@@ -878,10 +878,18 @@ def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
 
 
 def _coerce(spec: ParamSpec, value: Any) -> Any:
-    """Accept an integer for a floating-point parameter (``mu:=1``)."""
+    """
+    Accept an integer for a floating-point parameter (``mu:=1``), and ``off`` as a string.
+
+    ROS reads ``-p rerun_mode:=off`` as YAML, where a bare ``off`` is the boolean false;
+    for a string parameter whose choices include 'off' that can only mean 'off'.
+    """
     if isinstance(spec.default, float) and isinstance(value, int) and \
             not isinstance(value, bool):
         return float(value)
+    if value is False and isinstance(spec.default, str) and spec.choices and \
+            'off' in spec.choices:
+        return 'off'
     return value
 
 
@@ -978,9 +986,12 @@ class DetectorNode(Node):
         out = []
         for p in params:
             spec = PARAM_BY_NAME.get(p.name)
-            if spec is not None and p.type_ == Parameter.Type.INTEGER and \
-                    isinstance(spec.default, float):
-                p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+            if spec is not None and p.type_ in (Parameter.Type.INTEGER, Parameter.Type.BOOL):
+                value = _coerce(spec, p.value)
+                if isinstance(value, float) and p.type_ == Parameter.Type.INTEGER:
+                    p = Parameter(p.name, Parameter.Type.DOUBLE, value)
+                elif isinstance(value, str):
+                    p = Parameter(p.name, Parameter.Type.STRING, value)
             out.append(p)
         return out
 
