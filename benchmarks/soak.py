@@ -26,6 +26,7 @@ Exit status 0 when every check passes, 1 otherwise.
 
 import argparse
 import math
+import os
 from pathlib import Path
 import shutil
 import signal
@@ -38,7 +39,7 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from rotor_monitor.demo import ros_args, verify_recording  # noqa: E402
+from rotor_monitor.demo import ros_args, STALE_LEVEL, verify_recording  # noqa: E402
 from rotor_monitor.processes import (child_env, DiagnosticsListener, NodeProcess,  # noqa: E402
                                      reserve_domain_id, resolve_executable)
 
@@ -108,6 +109,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--keep', action='store_true', help='keep the recording directory')
     args = parser.parse_args(argv)
 
+    # The venv is the install prefix, as for scripts/demo (ros2 run would use the sourced one).
+    os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
     work = Path(tempfile.mkdtemp(prefix='rotor_monitor_soak_'))
     recording = work / 'soak.rrd'
     duration = 60.0 * args.minutes
@@ -173,9 +176,21 @@ def main(argv: Optional[List[str]] = None) -> int:
             print(f'soak: {exc}', file=sys.stderr)
             codes['error'] = 1
         finally:
-            for name in ('sim', 'detector'):
-                if name in procs:
-                    codes[name] = procs[name].stop(signal.SIGINT, timeout=30.0)
+            if 'sim' in procs:
+                codes['sim'] = procs['sim'].stop(signal.SIGINT, timeout=30.0)
+            if 'detector' in procs:
+                # Let the detector drain its queue: its STALE report comes after the last
+                # block it analysed, and carries the final window count.
+                mark = len(listener.snapshot())
+                final = listener.wait_for(
+                    lambda r: r['hardware_id'] == MACHINE and r['level'] == STALE_LEVEL
+                    and 'regime' in r['values'], 30.0, since=mark)
+                for rec in listener.snapshot()[mark:]:
+                    if rec['name'].endswith(': driver'):
+                        last_sim = rec['values']
+                if final is not None:
+                    last_det = final['values']
+                codes['detector'] = procs['detector'].stop(signal.SIGINT, timeout=30.0)
             listener.close()
 
     files = sorted(work.glob('soak*.rrd'))
@@ -196,7 +211,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     print(f'  detector: {windows} windows analysed, {expected_windows:.0f} expected from the '
           f'published blocks (ratio {ratio:.3f}); stamp gaps (dropped blocks) {gaps}; '
           f'other input faults {({k: v for k, v in faults.items() if k != "fault_stamp_gap"})}')
-    checks.append(('no dropped blocks', gaps == 0 and ratio >= 0.99))
+    # A lost block is a stamp gap for the detector, which also resets its window there.
+    checks.append(('no dropped blocks', gaps == 0 and ratio >= 0.995))
     for name in ('sim', 'detector'):
         base, peak, growth = growth_after(rss[name], warmup)
         print(f'  RSS {name}: {base:.1f} MiB after {warmup:.0f} s, peak {peak:.1f} MiB, '
