@@ -12,8 +12,11 @@ and publishes what a pair of proximity probes and a keyphasor would measure:
   status, at most every 0.1 s of wall time;
 * ``/clock`` (rosgraph_msgs/Clock): simulated time, only when ``rate_factor`` is not 1.
 
-The speed is piecewise constant per block (the profile's value at the block's middle);
-between blocks the simulator continues from its state with the new parameters.  All
+The speed follows the profile continuously: within each block it changes linearly from
+the profile's value at the block's first sample to its value one block later, and the
+core integrates that ramp exactly (Ω is a state of the integrator, with the unbalance's
+tangential inertia), so a run-up does not knock a rolling rotor off the stick surface at
+block boundaries.  Only a commanded step (``ros2 param set``) changes the speed at once.  All
 parameters are listed in :data:`rotor_monitor.sim_config.PARAMS` and docs/sim.md.
 """
 
@@ -156,7 +159,7 @@ class SimNode(Node):
         self._joint = make_rotor_state(0, 0.0, 0.0)
         self._probe = ProbeModel(cfg)
         self._profile = SpeedProfile(cfg, 0.0)
-        self._rpm = self._profile.rpm_at(0.5 * cfg.block_period_s)
+        self._rpm = self._profile.rpm_at(0.0)
         self.sim = Simulator(cfg.rotor_params(self._rpm), start=cfg.initial_whirl)
         self._fault: Optional[str] = None
         self._restart = False
@@ -304,14 +307,20 @@ class SimNode(Node):
             self.sim = Simulator(cfg.rotor_params(rpm), start=cfg.initial_whirl)
             self.get_logger().info('simulation restarted from the initial state')
         n = cfg.block_size
-        rpm = self._profile.rpm_at(self.sim_time_s + 0.5 * n * cfg.dt_s)
+        rpm = self._profile.rpm_at(self.sim_time_s)
+        rpm_end = self._profile.rpm_at(self.sim_time_s + n * cfg.dt_s)
         try:
             if rpm != self._params_rpm or cfg is not self._params_cfg:
                 params = cfg.rotor_params(rpm)
-                if params != self.sim.params:
+                cur = self.sim.params
+                # The previous block ended on this speed up to round-off: no step then.
+                same_speed = abs(params.omega - cur.omega) <= 1e-12 * max(1.0, cur.omega)
+                if params.replace(omega=cur.omega) != cur or not same_speed:
                     self.sim.set_params(params)
                 self._params_rpm, self._params_cfg = rpm, cfg
-            traj = self.sim.advance(n, cfg.dt_tau)
+            omega_end = cfg.rotor_params(rpm_end).omega if rpm_end != rpm else None
+            traj = self.sim.advance(n, cfg.dt_tau, omega_end=omega_end)
+            self._params_rpm = rpm_end
             rows = self._probe.pack(traj.x, traj.y, traj.theta, self._t_offset, self._rows)
         except (ValueError, RuntimeError) as exc:
             # FilippovError is a RuntimeError; the node stays up and reports it.

@@ -380,7 +380,7 @@ def ground_truth(cfg: SimConfig, traj: Any, tau_end: float, speed_rpm: float,
     tau_end : float
         End of the block interval.
     speed_rpm : float
-        Speed of the block (piecewise constant per block).
+        Speed at the block's first sample (it ramps linearly within a ramp block).
     tau_rel : float or None
         ``sim.tau_rel_last_period`` (None before the first period: 'nan').
     stamp_ns : int

@@ -19,10 +19,10 @@ def polar(tr):
     return np.stack([tr.r, tr.dr, tr.phi, tr.dphi, tr.theta], axis=-1)
 
 
-def assert_modes_agree_with_states(tr, p, tol=1e-9):
+def assert_modes_agree_with_states(tr, p, tol=1e-9, lie=True):
     """Every sample's mode must agree with its state (the Filippov partition)."""
     m = tr.mode
-    h = p.omega * p.rd + tr.r * tr.dphi
+    h = tr.omega * p.rd + tr.r * tr.dphi
     free = m == Mode.FREE
     assert np.all(tr.r[free] <= p.r0 * (1 + tol))
     assert np.all(tr.r[~free] >= p.r0 * (1 - tol))
@@ -32,6 +32,9 @@ def assert_modes_agree_with_states(tr, p, tol=1e-9):
     if st.any():
         x = polar(tr)[st]
         assert np.max(np.abs(h[st])) <= 1e-9
+        assert np.all(tr.vrel[st] == 0.0)
+        if not lie:  # the closed-form Lie derivatives are for constant speed
+            return
         assert np.max(an.lf1h(x, p)) <= 1e-9
         assert np.min(an.lf2h(x, p)) >= -1e-9
         assert np.all(tr.vrel[st] == 0.0)
@@ -236,3 +239,32 @@ def test_rotor_angle_is_wrapped_to_its_half_open_range():
         assert math.isclose(math.cos(w), math.cos(a), abs_tol=1e-9)
     tr = simulate(RotorParams(), 2000.0, 0.05)
     assert tr.theta.min() >= 0.0 and tr.theta.max() < two_pi
+
+
+def test_a_speed_ramp_matches_the_reference_and_lands_on_the_target_speed():
+    p = RotorParams(omega=0.4, mu=0.2, gamma=0.05)
+    sim = Simulator(p, rtol=1e-12, atol=1e-14)
+    tr = sim.advance(400, 0.1, omega_end=0.6)
+    ref = simulate_reference(p, 40.0, 0.1, rtol=1e-12, atol=1e-14, alpha=0.2 / 40.0)
+    np.testing.assert_allclose(tr.omega, 0.4 + 0.2 * tr.tau / 40.0, rtol=1e-12)
+    np.testing.assert_allclose(tr.x, ref.x, atol=1e-9)
+    np.testing.assert_allclose(tr.y, ref.y, atol=1e-9)
+    np.testing.assert_array_equal(tr.mode, ref.mode)
+    assert sim.params.omega == 0.6
+    assert_modes_agree_with_states(tr, p, lie=False)
+
+
+def test_a_slow_ramp_keeps_dry_whip_rolling_on_the_analytic_radius():
+    # Without unbalance, above Ω_c, a slow run-up keeps the disk rolling (no slip event):
+    # R follows the analytic rolling radius quasi-statically and V_rel stays exactly 0.
+    # A stepwise speed change would knock the orbit off Σs at every step instead.
+    p = RotorParams(omega=0.3, mu=0.3, gamma=0.05, unbalance=False)
+    sim = Simulator(p, rtol=1e-11, atol=1e-13)
+    sim.run_until(600.0)
+    tr = sim.advance(20000, 0.1, omega_end=0.9)
+    assert len(tr.events) == 0
+    assert np.all(tr.mode == Mode.STICK)
+    assert np.all(tr.vrel == 0.0)
+    r_roll = an.rolling_radius(tr.omega, p.beta, p.r0, p.rd)
+    np.testing.assert_allclose(tr.r, r_roll, rtol=2e-3)
+    np.testing.assert_allclose(tr.dphi * tr.r, -tr.omega * p.rd, rtol=1e-12)

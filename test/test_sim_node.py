@@ -253,7 +253,7 @@ def test_integration_fault_is_reported_and_a_change_restarts(ctx):
     run_blocks(sim, col, 2)
     broken = sim.sim
 
-    def fail(*_):
+    def fail(*_, **__):
         raise RuntimeError('injected: the orbit diverged')
     broken.advance = fail
     assert not sim.step() and not sim.step()
@@ -323,7 +323,7 @@ def test_real_time_default_stamps_on_the_system_clock(ctx):
 
 
 def test_ramp_profile_sets_the_speed_of_each_block_and_restarts_on_change(ctx):
-    """Speed of block k = profile at its middle; a profile change restarts the ramp."""
+    """The speed follows the profile (velocity at each block's stamp); a change restarts it."""
     context, executor = ctx
     sim = make_sim(context, executor, profile='ramp', ramp_start_rpm=600.0,
                    ramp_end_rpm=1200.0, ramp_rate_rpm_per_s=6000.0, block_size=256,
@@ -332,13 +332,17 @@ def test_ramp_profile_sets_the_speed_of_each_block_and_restarts_on_change(ctx):
     run_blocks(sim, col, 6)
     period = 256 / 10_000.0
     for k, st in enumerate(col.states):
-        rpm = min(600.0 + 6000.0 * (k + 0.5) * period, 1200.0)
+        rpm = min(600.0 + 6000.0 * k * period, 1200.0)
         assert decode_rotor_state(st)[2] == pytest.approx(rpm * TWO_PI / 60, rel=1e-12)
+    # Within the blocks the integrator ramps continuously to the next block's speed.
+    omega2 = TWO_PI * 100.0
+    assert sim.sim.params.omega * omega2 * 60 / TWO_PI == pytest.approx(
+        min(600.0 + 6000.0 * 6 * period, 1200.0), rel=1e-12)
     assert sim.set_parameters([Parameter('ramp_end_rpm', value=300.0)])[0].successful
     run_blocks(sim, col, 2)
     # Restarted at 600 rpm at the current time, now coasting down.
     for j, st in enumerate(col.states[6:]):
-        rpm = max(600.0 - 6000.0 * (j + 0.5) * period, 300.0)
+        rpm = max(600.0 - 6000.0 * j * period, 300.0)
         assert decode_rotor_state(st)[2] == pytest.approx(rpm * TWO_PI / 60, rel=1e-12)
     assert sim.set_parameters([Parameter('profile', value='constant')])[0].successful
     run_blocks(sim, col, 1)

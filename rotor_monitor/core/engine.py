@@ -6,12 +6,17 @@ control, located events (contact, separation, reaching Σ, leaving Σs), the Fil
 crossing-or-sliding decision, Utkin's equivalent flow on Σs, sampling from the 7th-order
 dense output and exact per-period statistics.  Nothing is allocated per step.
 
-State vector (``NY`` = 7 components), by mode:
+State vector (``NY`` = 8 components), by mode:
 
-* FREE (R < R0): ``(X, Y, X', Y', θ, ∫R dτ, ∫V_rel dτ)``, Cartesian so that R = 0 is
+* FREE (R < R0): ``(X, Y, X', Y', θ, ∫R dτ, ∫V_rel dτ, Ω)``, Cartesian so that R = 0 is
   regular;
-* SLIP_POS / SLIP_NEG / STICK: ``(R, R', φ, φ', θ, ∫R dτ, ∫V_rel dτ)``, the polar form of
-  MODEL.md (R ≥ R0 > 0 there).
+* SLIP_POS / SLIP_NEG / STICK: ``(R, R', φ, φ', θ, ∫R dτ, ∫V_rel dτ, Ω)``, the polar form
+  of MODEL.md (R ≥ R0 > 0 there).
+
+The speed Ω is a state with Ω' = α (``P_ALPHA``), so a linear run-up or coast-down is
+integrated exactly: θ' = Ω, the unbalance forcing is (Ω² − iΩ') e^{iθ} (the Ω' term is
+the tangential inertia of the eccentric mass), V_rel = Ω Rd + φ' R, and on Σs
+φ' = −Ω Rd / R follows the speed.  With α = 0 this is the model of MODEL.md.
 
 The two quadratures give exact period means of R and of V_rel (over the contact time).
 On Σs φ' is not integrated but set to −Ω Rd / R after every step, so H = Ω Rd + R φ' is
@@ -30,23 +35,24 @@ import numba as nb
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-NY = 7
-# Parameter vector layout.
-P_BETA, P_ZETA, P_GAMMA, P_MU, P_R0, P_RD, P_OMEGA, P_FORCE = range(8)
+NY = 8
+# Parameter vector layout (P_UNB: 1 with unbalance, 0 without; P_ALPHA: dΩ/dτ).
+P_BETA, P_ZETA, P_GAMMA, P_MU, P_R0, P_RD, P_UNB, P_ALPHA = range(8)
 NP = 8
+Y_OMEGA = 7
 
 MODE_FREE, MODE_SLIP_POS, MODE_SLIP_NEG, MODE_STICK = 0, 1, 2, 3
 EV_CONTACT, EV_SEPARATION, EV_CROSSING, EV_STICK, EV_SLIP = 0, 1, 2, 3, 4
 
 # Sample columns.
-S_TAU, S_X, S_Y, S_R, S_DR, S_PHI, S_DPHI, S_THETA, S_VREL, S_MODE = range(10)
-NS = 10
+S_TAU, S_X, S_Y, S_R, S_DR, S_PHI, S_DPHI, S_THETA, S_VREL, S_MODE, S_OMEGA = range(11)
+NS = 11
 # Event columns: time, kind, mode after, X, Y.
 NE = 5
 
 # Period-tracker state (persists across calls; see _tracker_* below).
 (T_HAS_REF, T_PSI_REF, T_T0, T_STICK, T_CONTACT, T_NCROSS, T_NSEP, T_NSTICK, T_NSLIP,
- T_Q5, T_Q6, T_PHI0, T_RMIN, T_RMAX, T_PHI_CONT, T_PHI_RAW, T_OMRD, T_Q5OFF,
+ T_Q5, T_Q6, T_PHI0, T_RMIN, T_RMAX, T_PHI_CONT, T_PHI_RAW, T_SPARE, T_Q5OFF,
  T_Q6OFF) = range(19)
 NT = 19
 # Period record columns.
@@ -81,6 +87,11 @@ N_DENSE = _dop.INTERPOLATOR_POWER   # 7
 TWO_PI = 2.0 * math.pi
 #: Fractions of a step probed for a start-on-surface orbit that left and came back.
 SCAN = np.array([1e-6, 1e-4, 1e-2, 0.1, 0.3, 0.5, 0.7, 0.9])
+#: Event-function values up to this are "on the surface" (round-off of H = Ω Rd + R φ',
+#: R − R0 and the Lie derivatives, whose scales are 0.1 to 20 here).
+G_FLOOR = 1e-10
+#: Fractions of a step where a turning event function is probed on the dense output.
+PROBE = np.array([0.2, 0.4, 0.6, 0.8])
 #: Relative inset of R from R0 after contact/separation, so that the new mode's event
 #: function starts strictly positive (a few ulps; physically nothing).
 R_INSET = 1e-15
@@ -91,15 +102,20 @@ _jit = nb.njit(cache=True, fastmath=False, nogil=True)
 def rhs(mode, y, p, out):
     """Evaluate the vector field of ``mode`` at ``y`` into ``out``."""
     beta, zeta, gamma, mu = p[P_BETA], p[P_ZETA], p[P_GAMMA], p[P_MU]
-    r0, rd, om, force = p[P_R0], p[P_RD], p[P_OMEGA], p[P_FORCE]
+    r0, rd, alpha = p[P_R0], p[P_RD], p[P_ALPHA]
+    om = y[Y_OMEGA]
+    f2 = p[P_UNB] * om * om     # Ω² of the unbalance forcing (Ω² − iΩ') e^{iθ}
+    fa = p[P_UNB] * alpha       # Ω'
     th = y[4]
+    out[4] = om
+    out[Y_OMEGA] = alpha
     if mode == MODE_FREE:
         x, yy, u, v = y[0], y[1], y[2], y[3]
+        c, s = math.cos(th), math.sin(th)
         out[0] = u
         out[1] = v
-        out[2] = force * math.cos(th) - 2.0 * zeta * u - beta * x - gamma * yy
-        out[3] = force * math.sin(th) - 2.0 * zeta * v - beta * yy + gamma * x
-        out[4] = om
+        out[2] = f2 * c + fa * s - 2.0 * zeta * u - beta * x - gamma * yy
+        out[3] = f2 * s - fa * c - 2.0 * zeta * v - beta * yy + gamma * x
         out[5] = math.sqrt(x * x + yy * yy)
         out[6] = 0.0
         return
@@ -111,26 +127,27 @@ def rhs(mode, y, p, out):
     c = math.cos(th - phi)
     s = math.sin(th - phi)
     out[0] = dr
-    out[1] = force * c - 2.0 * zeta * dr - (beta + 1.0) * r + r * dphi * dphi + r0
+    out[1] = f2 * c + fa * s - 2.0 * zeta * dr - (beta + 1.0) * r + r * dphi * dphi + r0
     out[2] = dphi
     if mode == MODE_STICK:
-        # Utkin's equivalent flow Fs: keeps R φ' = −Ω Rd.
-        out[3] = -dr * dphi / r
+        # Utkin's equivalent flow Fs: keeps R φ' = −Ω Rd (also while Ω changes).
+        out[3] = -alpha * rd / r - dr * dphi / r
     else:
         sgn = 1.0 if mode == MODE_SLIP_POS else -1.0
-        out[3] = (force * s / r - 2.0 * zeta * dphi - 2.0 * dr * dphi / r + gamma
+        out[3] = ((f2 * s - fa * c) / r - 2.0 * zeta * dphi - 2.0 * dr * dphi / r + gamma
                   - sgn * mu * (1.0 - r0 / r))
-    out[4] = om
     out[5] = r
     out[6] = om * rd + r * dphi
 
 
 @_jit
 def lie(y, p):
-    """Return (L_F1 H, L_F2 H) at a polar contact state."""
-    r, dr, phi, dphi, th = y[0], y[1], y[2], y[3], y[4]
-    base = (p[P_FORCE] * math.sin(th - phi) - 2.0 * p[P_ZETA] * r * dphi - dr * dphi
-            + p[P_GAMMA] * r)
+    """Return (L_F1 H, L_F2 H) at a polar contact state (with Ω' = α: + α Rd)."""
+    r, dr, phi, dphi, th, om = y[0], y[1], y[2], y[3], y[4], y[Y_OMEGA]
+    alpha = p[P_ALPHA]
+    ft = p[P_UNB] * (om * om * math.sin(th - phi) - alpha * math.cos(th - phi))
+    base = (ft - 2.0 * p[P_ZETA] * r * dphi - dr * dphi + p[P_GAMMA] * r
+            + alpha * p[P_RD])
     fric = p[P_MU] * (r - p[P_R0])
     return base - fric, base + fric
 
@@ -158,7 +175,7 @@ def event_values(mode, y, p, g):
         g[1] = -l1
         g[2] = l2
         return
-    h = p[P_OMEGA] * p[P_RD] + y[0] * y[3]
+    h = y[Y_OMEGA] * p[P_RD] + y[0] * y[3]
     g[1] = h if mode == MODE_SLIP_POS else -h
 
 
@@ -171,14 +188,19 @@ def event_rates(mode, y, f, p, gd):
         return
     gd[0] = f[0]
     if mode == MODE_STICK:
-        x1, x2, x3, x4, th = y[0], y[1], y[2], -p[P_OMEGA] * p[P_RD] / y[0], y[4]
-        fc = p[P_FORCE] * math.cos(th - x3)
-        dl1 = ((-2.0 * p[P_ZETA] * x4 + p[P_GAMMA] - p[P_MU]) * f[0] - x4 * f[1] - fc * f[2]
-               + (-2.0 * p[P_ZETA] * x1 - x2) * f[3] + fc * f[4])
+        om = y[Y_OMEGA]
+        x1, x2, x3, x4, th = y[0], y[1], y[2], -om * p[P_RD] / y[0], y[4]
+        alpha = p[P_ALPHA]
+        c, s = math.cos(th - x3), math.sin(th - x3)
+        # ∂L_F1 H/∂θ = −∂/∂φ = the radial forcing; ∂/∂Ω from the Ω² of the forcing.
+        fr = p[P_UNB] * (om * om * c + alpha * s)
+        dl1 = ((-2.0 * p[P_ZETA] * x4 + p[P_GAMMA] - p[P_MU]) * f[0] - x4 * f[1] - fr * f[2]
+               + (-2.0 * p[P_ZETA] * x1 - x2) * f[3] + fr * f[4]
+               + 2.0 * p[P_UNB] * om * s * f[Y_OMEGA])
         gd[1] = -dl1
         gd[2] = dl1 + 2.0 * p[P_MU] * f[0]
         return
-    hd = y[3] * f[0] + y[0] * f[3]
+    hd = p[P_RD] * f[Y_OMEGA] + y[3] * f[0] + y[0] * f[3]
     gd[1] = hd if mode == MODE_SLIP_POS else -hd
 
 
@@ -192,21 +214,19 @@ def _hermite_min(g0, g1, d0, d1):
     best = g0
     if g1 < best:
         best, best_s = g1, 1.0
-    roots = np.empty(2)
-    nr = 0
+    r1 = -1.0
+    r2 = -1.0
     if abs(a) < 1e-300:
         if abs(b) > 1e-300:
-            roots[0] = -c / b
-            nr = 1
+            r1 = -c / b
     else:
         disc = b * b - 4.0 * a * c
         if disc >= 0.0:
             sq = math.sqrt(disc)
-            roots[0] = (-b - sq) / (2.0 * a)
-            roots[1] = (-b + sq) / (2.0 * a)
-            nr = 2
-    for k in range(nr):
-        s = roots[k]
+            r1 = (-b - sq) / (2.0 * a)
+            r2 = (-b + sq) / (2.0 * a)
+    for k in range(2):
+        s = r1 if k == 0 else r2
         if 0.0 < s < 1.0:
             s2 = s * s
             s3 = s2 * s
@@ -231,9 +251,8 @@ def polar_of(y, out):
         out[1] = math.sqrt(u * u + v * v)
         out[2] = math.atan2(v, u)
         out[3] = 0.0
-    out[4] = y[4]
-    out[5] = y[5]
-    out[6] = y[6]
+    for i in range(4, NY):
+        out[i] = y[i]
 
 
 @_jit
@@ -245,9 +264,8 @@ def cartesian_of(y, out):
     out[1] = r * s
     out[2] = dr * c - r * dphi * s
     out[3] = dr * s + r * dphi * c
-    out[4] = y[4]
-    out[5] = y[5]
-    out[6] = y[6]
+    for i in range(4, NY):
+        out[i] = y[i]
 
 
 @_jit
@@ -280,7 +298,7 @@ def decide_on_sigma(y, p, came_from):
 @_jit
 def mode_for_contact_state(y, p):
     """Slip/stick mode of a polar contact state from the sign of H (Σ: Filippov rule)."""
-    h = p[P_OMEGA] * p[P_RD] + y[0] * y[3]
+    h = y[Y_OMEGA] * p[P_RD] + y[0] * y[3]
     if h > 0.0:
         return MODE_SLIP_POS
     if h < 0.0:
@@ -375,7 +393,7 @@ def _dense_eval(t, t_old, h, y_old, F, out):
 def _g_at(idx, mode, t, t_old, h, y_old, F, p, ytmp, g):
     _dense_eval(t, t_old, h, y_old, F, ytmp)
     if mode == MODE_STICK:
-        ytmp[3] = -p[P_OMEGA] * p[P_RD] / ytmp[0]
+        ytmp[3] = -ytmp[Y_OMEGA] * p[P_RD] / ytmp[0]
     event_values(mode, ytmp, p, g)
     return g[idx]
 
@@ -470,19 +488,20 @@ def _write_sample(mode, t, y, p, out):
             out[S_DR] = 0.0
             out[S_DPHI] = 0.0
         out[S_PHI] = math.atan2(yy, x)
-        out[S_VREL] = p[P_OMEGA] * p[P_RD] + r * out[S_DPHI]
+        out[S_VREL] = y[Y_OMEGA] * p[P_RD] + r * out[S_DPHI]
     else:
         r, phi = y[0], y[2]
-        dphi = -p[P_OMEGA] * p[P_RD] / r if mode == MODE_STICK else y[3]
+        dphi = -y[Y_OMEGA] * p[P_RD] / r if mode == MODE_STICK else y[3]
         out[S_X] = r * math.cos(phi)
         out[S_Y] = r * math.sin(phi)
         out[S_R] = r
         out[S_DR] = y[1]
         out[S_PHI] = _wrap_pi(phi)
         out[S_DPHI] = dphi
-        out[S_VREL] = 0.0 if mode == MODE_STICK else p[P_OMEGA] * p[P_RD] + r * dphi
+        out[S_VREL] = 0.0 if mode == MODE_STICK else y[Y_OMEGA] * p[P_RD] + r * dphi
     out[S_THETA] = _wrap_2pi(y[4])
     out[S_MODE] = mode
+    out[S_OMEGA] = y[Y_OMEGA]
 
 
 @_jit
@@ -553,7 +572,7 @@ def _close_period(tr, tp, mode, y, periods, counters):
 
 
 @_jit
-def _extremum(mode, ta, tb, ya, yb, t_old, h, y_old, F, tr, ytmp, sections, counters):
+def _extremum(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, sections, counters):
     """
     Track min/max of R over [ta, tb]; record each interior extremum.
 
@@ -590,7 +609,7 @@ def _extremum(mode, ta, tb, ya, yb, t_old, h, y_old, F, tr, ytmp, sections, coun
         if mode == MODE_FREE:
             rec[SE_DPHI] = (ytmp[0] * ytmp[3] - ytmp[1] * ytmp[2]) / (r * r)
         elif mode == MODE_STICK:
-            rec[SE_DPHI] = -tr[T_OMRD] / r
+            rec[SE_DPHI] = -ytmp[Y_OMEGA] * p[P_RD] / r
         else:
             rec[SE_DPHI] = ytmp[3]
         rec[SE_MODE] = mode
@@ -626,7 +645,7 @@ def _process_interval(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, ytm
     while True:
         dpsi_b = _psi_at(tr, mode, yb) - tr[T_PSI_REF]
         if abs(dpsi_b) < TWO_PI:
-            _extremum(mode, t_lo, tb, ytmp2, yb, t_old, h, y_old, F, tr, ytmp, sections,
+            _extremum(mode, t_lo, tb, ytmp2, yb, t_old, h, y_old, F, p, tr, ytmp, sections,
                       counters)
             _tracker_time(tr, mode, tb - t_lo)
             break
@@ -645,8 +664,8 @@ def _process_interval(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, ytm
         tp = hi
         _dense_eval(tp, t_old, h, y_old, F, ytmp)
         if mode == MODE_STICK:
-            ytmp[3] = -p[P_OMEGA] * p[P_RD] / ytmp[0]
-        _extremum(mode, t_lo, tp, ytmp2, ytmp, t_old, h, y_old, F, tr, ytmp2, sections,
+            ytmp[3] = -ytmp[Y_OMEGA] * p[P_RD] / ytmp[0]
+        _extremum(mode, t_lo, tp, ytmp2, ytmp, t_old, h, y_old, F, p, tr, ytmp2, sections,
                   counters)
         _tracker_time(tr, mode, tp - t_lo)
         _close_period(tr, tp, mode, ytmp, periods, counters)
@@ -688,7 +707,7 @@ def _transition(mode, idx, y, p, ynew):
     (new mode, event kind or -1).
     """
     r0 = p[P_R0]
-    om_rd = p[P_OMEGA] * p[P_RD]
+    om_rd = y[Y_OMEGA] * p[P_RD]
     for i in range(NY):
         ynew[i] = y[i]
     if mode == MODE_FREE:
@@ -771,7 +790,6 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
     gd_new = work[base + 10]
 
     counters[C_STATUS] = STATUS_OK
-    tr[T_OMRD] = p[P_OMEGA] * p[P_RD]
     k_sample = 0
     # A sample exactly at the start time is the current state.
     while k_sample < n_samples and t_sample0 + k_sample * dt_sample <= t:
@@ -843,7 +861,7 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
                 counters[C_NREJ] += 1
         counters[C_NSTEP] += 1
         if mode == MODE_STICK:
-            y_new[3] = -p[P_OMEGA] * p[P_RD] / y_new[0]
+            y_new[3] = -y_new[Y_OMEGA] * p[P_RD] / y_new[0]
         if not (math.isfinite(y_new[0]) and math.isfinite(y_new[1])
                 and abs(y_new[0]) < 1e9 and abs(y_new[1]) < 1e9):
             counters[C_STATUS] = STATUS_DIVERGED
@@ -856,24 +874,28 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
         t_ev = t_new
         dense_ready = False
         for i in range(ne):
+            # An event function within G_FLOOR of zero at the step start sits on its surface
+            # (just switched there): its sign near the start is round-off, so it is only
+            # trusted where it is clearly positive.
+            on_surface = g_old[i] <= G_FLOOR
             if g_new[i] <= 0.0:
                 if not dense_ready:
                     _dense_prepare(mode, t, y, h, y_new, f_new, p, K, ytmp, F)
                     counters[C_NFEV] += N_STAGES_EXT - N_STAGES - 1
                     dense_ready = True
-                if g_old[i] > 0.0:
+                if not on_surface:
                     tr_i = _find_root(i, mode, t, t_new, g_old[i], g_new[i], t, h, y, F, p,
                                       ytmp, gtmp)
                 else:
-                    # The step started on this surface (up to round-off) and ends on its
-                    # wrong side.  If the orbit went into the mode's region and came back
-                    # within the step, locate the return; otherwise the start was a
-                    # switching the previous decision missed: switch at the start.
+                    # Started on the surface, ends on its wrong side.  If the orbit went
+                    # into the mode's region and came back within the step, locate the
+                    # return; otherwise the start was a switching the previous decision
+                    # missed: switch at the start.
                     tr_i = t
                     for frac in SCAN:
                         ta = t + frac * h
                         ga = _g_at(i, mode, ta, t, h, y, F, p, ytmp, gtmp)
-                        if ga > 0.0:
+                        if ga > G_FLOOR:
                             tr_i = _find_root(i, mode, ta, t_new, ga, g_new[i], t, h, y, F,
                                               p, ytmp, gtmp)
                             break
@@ -888,10 +910,14 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
         event_rates(mode, y, f, p, gd_old)
         event_rates(mode, y_new, f_new, p, gd_new)
         for i in range(ne):
-            if g_new[i] <= 0.0 or g_old[i] <= 0.0:
+            if g_new[i] <= 0.0 or g_old[i] <= G_FLOOR:
                 continue
             gmin, smin = _hermite_min(g_old[i], g_new[i], gd_old[i] * h, gd_new[i] * h)
-            if gmin > 0.5 * min(g_old[i], g_new[i]):
+            # Probe the dense output where the cubic dips, and wherever g turns round
+            # inside the step (falling at the start, rising at the end): the cubic's error
+            # can hide a shallow excursion across the surface.
+            turns = gd_old[i] < 0.0 < gd_new[i]
+            if gmin > 0.5 * min(g_old[i], g_new[i]) and not turns:
                 continue
             if not dense_ready:
                 _dense_prepare(mode, t, y, h, y_new, f_new, p, K, ytmp, F)
@@ -899,6 +925,11 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
                 dense_ready = True
             tm = t + smin * h
             gm = _g_at(i, mode, tm, t, h, y, F, p, ytmp, gtmp)
+            for frac in PROBE:
+                tf = t + frac * h
+                gf = _g_at(i, mode, tf, t, h, y, F, p, ytmp, gtmp)
+                if gf < gm:
+                    tm, gm = tf, gf
             if gm <= 0.0:
                 tr_i = _find_root(i, mode, t, tm, g_old[i], gm, t, h, y, F, p, ytmp, gtmp)
                 counters[C_NGRAZE] += 1
@@ -918,7 +949,7 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
             else:
                 _dense_eval(t_ev, t, h, y, F, ystop)
                 if mode == MODE_STICK:
-                    ystop[3] = -p[P_OMEGA] * p[P_RD] / ystop[0]
+                    ystop[3] = -ystop[Y_OMEGA] * p[P_RD] / ystop[0]
         if not dense_ready and (
                 (k_sample < n_samples and t_sample0 + k_sample * dt_sample <= t_stop)
                 or _needs_dense(mode, y, ystop, tr)):
@@ -934,7 +965,7 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
             else:
                 _dense_eval(ts, t, h, y, F, ytmp2)
                 if mode == MODE_STICK:
-                    ytmp2[3] = -p[P_OMEGA] * p[P_RD] / ytmp2[0]
+                    ytmp2[3] = -ytmp2[Y_OMEGA] * p[P_RD] / ytmp2[0]
                 _write_sample(mode, ts, ytmp2, p, samples[k_sample])
             k_sample += 1
         if t_stop > t:
@@ -986,6 +1017,9 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
         rhs(mode, y, p, f)
         counters[C_NFEV] += 1
         h_abs = max(min(h_next, h_abs), 1e-6)
+        if zeno > 0:
+            # A switch at the start of a segment: resolve what follows with finer steps.
+            h_abs = max(h_abs * 0.1 ** zeno, 1e-9)
     counters[C_H] = h_abs
     counters[C_T] = t
     counters[C_MODE] = mode

@@ -37,7 +37,7 @@ def _transition(mode, idx, y, p, ynew):
 def simulate_reference(params: RotorParams, t_end: float, dt: float,
                        start: StartSpec = 'backward', rtol: float = 1e-9,
                        atol: float = 1e-12, max_step: float = 0.5,
-                       max_events: int = 100000) -> Trajectory:
+                       max_events: int = 100000, alpha: float = 0.0) -> Trajectory:
     """
     Simulate with scipy's solve_ivp, one call per smooth segment.
 
@@ -53,6 +53,8 @@ def simulate_reference(params: RotorParams, t_end: float, dt: float,
         solve_ivp settings.
     max_events : int
         Event budget.
+    alpha : float
+        dΩ/dτ of a linear speed ramp starting at ``params.omega`` (0: constant speed).
 
     Returns
     -------
@@ -61,10 +63,12 @@ def simulate_reference(params: RotorParams, t_end: float, dt: float,
 
     """
     p = param_vector(params)
+    p[eng.P_ALPHA] = alpha
     st = initial_state(params, start)
     mode = int(st.mode)
     y = np.zeros(eng.NY)
     y[:5] = st.y
+    y[eng.Y_OMEGA] = params.omega
     t = 0.0
     n = int(math.floor(t_end / dt + 1e-9))
     ts_all = np.arange(n) * dt
@@ -89,7 +93,7 @@ def simulate_reference(params: RotorParams, t_end: float, dt: float,
             def ev(tt, yy, i=i, m=m, t0=t0):
                 yy = np.array(yy, dtype=float)
                 if m == eng.MODE_STICK:
-                    yy[3] = -p[eng.P_OMEGA] * p[eng.P_RD] / yy[0]
+                    yy[3] = -yy[eng.Y_OMEGA] * p[eng.P_RD] / yy[0]
                 _event_values(m, yy, p, g)
                 # At the segment start a surface the orbit sits on counts as +0, so that
                 # a first step ending on its wrong side is an event (missed switching).
@@ -109,14 +113,14 @@ def simulate_reference(params: RotorParams, t_end: float, dt: float,
         while k < n and ts_all[k] <= t_stop:
             yy = sol.sol(ts_all[k])
             if m == eng.MODE_STICK:
-                yy[3] = -p[eng.P_OMEGA] * p[eng.P_RD] / yy[0]
+                yy[3] = -yy[eng.Y_OMEGA] * p[eng.P_RD] / yy[0]
             _write_sample(m, ts_all[k], yy, p, samples[k])
             k += 1
         if idx < 0:
             break
         yev = np.array(sol.sol(t_stop), dtype=float)
         if m == eng.MODE_STICK:
-            yev[3] = -p[eng.P_OMEGA] * p[eng.P_RD] / yev[0]
+            yev[3] = -yev[eng.Y_OMEGA] * p[eng.P_RD] / yev[0]
         new_mode, kind = _transition(m, idx, yev, p, out)
         if t_stop - seg_start <= 1e-12 * max(1.0, abs(t_stop)):
             zeno += 1

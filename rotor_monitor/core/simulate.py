@@ -182,7 +182,9 @@ class Trajectory:
     All sample arrays have one entry per sample: time ``tau``, Cartesian ``x``, ``y``
     (X = R cos φ, Y = R sin φ, stator frame), ``r``, ``dr`` (R'), ``phi`` (wrapped to
     (−π, π]), ``dphi`` (φ'), ``theta`` (rotor angle Ωτ, wrapped to [0, 2π)), ``vrel``
-    (V_rel = Ω Rd + φ' R, exactly 0 on Σs) and ``mode`` (Mode values, int8).
+    (V_rel = Ω Rd + φ' R, exactly 0 on Σs), ``mode`` (Mode values, int8) and ``omega``
+    (the speed Ω, which changes during a ramp).
+
     """
 
     tau: np.ndarray
@@ -198,6 +200,7 @@ class Trajectory:
     events: Events = field(default_factory=Events.empty)
     periods: Optional[Periods] = None
     sections: Optional[Sections] = None
+    omega: Optional[np.ndarray] = None
 
     def __len__(self) -> int:
         return len(self.tau)
@@ -211,13 +214,13 @@ class Trajectory:
                    phi=s[:, eng.S_PHI].copy(), dphi=s[:, eng.S_DPHI].copy(),
                    theta=s[:, eng.S_THETA].copy(), vrel=s[:, eng.S_VREL].copy(),
                    mode=s[:, eng.S_MODE].astype(np.int8), events=events, periods=periods,
-                   sections=sections)
+                   sections=sections, omega=s[:, eng.S_OMEGA].copy())
 
     @classmethod
     def concatenate(cls, parts) -> 'Trajectory':
         """Join consecutive trajectories."""
         parts = list(parts)
-        names = ('tau', 'x', 'y', 'r', 'dr', 'phi', 'dphi', 'theta', 'vrel', 'mode')
+        names = ('tau', 'x', 'y', 'r', 'dr', 'phi', 'dphi', 'theta', 'vrel', 'mode', 'omega')
         arrays = {n: np.concatenate([getattr(p, n) for p in parts]) for n in names}
         return cls(**arrays, events=Events.concatenate(p.events for p in parts),
                    periods=Periods.concatenate(p.periods for p in parts
@@ -262,8 +265,18 @@ def param_vector(p: RotorParams) -> np.ndarray:
     """Return the engine's parameter vector of a RotorParams."""
     v = np.zeros(eng.NP)
     v[eng.P_BETA], v[eng.P_ZETA], v[eng.P_GAMMA], v[eng.P_MU] = p.beta, p.zeta, p.gamma, p.mu
-    v[eng.P_R0], v[eng.P_RD], v[eng.P_OMEGA], v[eng.P_FORCE] = p.r0, p.rd, p.omega, p.forcing
+    v[eng.P_R0], v[eng.P_RD] = p.r0, p.rd
+    v[eng.P_UNB] = 1.0 if p.unbalance else 0.0
+    v[eng.P_ALPHA] = 0.0
     return v
+
+
+def _full(vec5: tuple, omega: float) -> np.ndarray:
+    """The engine's state vector of a 5-component state at speed Ω."""
+    y = np.zeros(eng.NY)
+    y[:5] = vec5
+    y[eng.Y_OMEGA] = omega
+    return y
 
 
 def classify_state(polar: tuple, p: RotorParams) -> Mode:
@@ -276,16 +289,13 @@ def classify_state(polar: tuple, p: RotorParams) -> Mode:
     r = polar[0]
     if r < p.r0:
         return Mode.FREE
-    y = np.zeros(eng.NY)
-    y[:5] = polar
-    return Mode(eng.mode_for_contact_state(y, param_vector(p)))
+    return Mode(eng.mode_for_contact_state(_full(polar, p.omega), param_vector(p)))
 
 
 def state_from_polar(polar: tuple, p: RotorParams) -> State:
     """Build the State of a physical polar state, in the coordinates of its mode."""
     mode = classify_state(polar, p)
-    y = np.zeros(eng.NY)
-    y[:5] = polar
+    y = _full(polar, p.omega)
     if mode == Mode.FREE:
         out = np.zeros(eng.NY)
         eng.cartesian_of(y, out)
@@ -369,8 +379,7 @@ class Simulator:
         self._p = param_vector(params)
         st = initial_state(params, start)
         self._mode = int(st.mode)
-        self._y = np.zeros(eng.NY)
-        self._y[:5] = st.y
+        self._y = _full(st.y, params.omega)
         self._tau = 0.0
         self.rtol, self.atol, self.max_step = float(rtol), float(atol), float(max_step)
         self.max_event_rate = float(max_event_rate)
@@ -432,8 +441,10 @@ class Simulator:
         st = state_from_polar(polar, params)
         self._mode = int(st.mode)
         self._y[:5] = st.y
+        self._y[eng.Y_OMEGA] = params.omega
 
-    def advance(self, n_samples: int, dt: float) -> Trajectory:
+    def advance(self, n_samples: int, dt: float, omega_end: Optional[float] = None
+                ) -> Trajectory:
         """
         Integrate over n_samples · dt and return the samples at τ + k dt, k < n_samples.
 
@@ -443,6 +454,10 @@ class Simulator:
             Number of samples (≥ 0); the first one is the current state.
         dt : float
             Sample interval in τ (> 0).
+        omega_end : float, optional
+            Speed at the end of the call: Ω changes linearly from the current speed to it
+            (a run-up or coast-down, integrated exactly, with the tangential inertia of
+            the unbalance); ``params.omega`` is omega_end afterwards.  None keeps Ω.
 
         Returns
         -------
@@ -460,7 +475,21 @@ class Simulator:
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f'dt must be a finite number > 0, got {dt!r}')
         n = int(n_samples)
-        return self._run(self._tau + n * dt, self._tau, dt, n)
+        t_end = self._tau + n * dt
+        if omega_end is None or n == 0 or omega_end == self._params.omega:
+            return self._run(t_end, self._tau, dt, n)
+        target = self._params.replace(omega=omega_end)  # validates omega_end
+        self._p[eng.P_ALPHA] = (target.omega - self._params.omega) / (n * dt)
+        try:
+            tr = self._run(t_end, self._tau, dt, n)
+        finally:
+            self._p[eng.P_ALPHA] = 0.0
+        # Land exactly on the target speed (the integrated Ω is within round-off of it).
+        self._y[eng.Y_OMEGA] = target.omega
+        if self._mode == Mode.STICK:
+            self._y[3] = -target.omega * target.rd / self._y[0]
+        self._params = target
+        return tr
 
     def run_until(self, tau_end: float, dt: Optional[float] = None) -> Trajectory:
         """Integrate to tau_end, sampling every dt (no samples when dt is None)."""
