@@ -272,7 +272,7 @@ def param_vector(p: RotorParams) -> np.ndarray:
 
 
 def _full(vec5: tuple, omega: float) -> np.ndarray:
-    """The engine's state vector of a 5-component state at speed Ω."""
+    """Return the engine's state vector of a 5-component state at speed Ω."""
     y = np.zeros(eng.NY)
     y[:5] = vec5
     y[eng.Y_OMEGA] = omega
