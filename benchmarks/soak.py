@@ -39,7 +39,8 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from rotor_monitor.demo import ros_args, STALE_LEVEL, verify_recording  # noqa: E402
+from rotor_monitor.demo import (report_source, ros_args, STALE_LEVEL,  # noqa: E402
+                                verify_recording)
 from rotor_monitor.processes import (child_env, DiagnosticsListener, NodeProcess,  # noqa: E402
                                      reserve_domain_id, resolve_executable)
 
@@ -122,9 +123,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     codes: Dict[str, int] = {}
     last_det: Dict[str, str] = {}
     last_sim: Dict[str, str] = {}
+    seen = 0  # listener records already scanned
     with reserve_domain_id() as domain_id:
         env = child_env(domain_id)
-        listener = DiagnosticsListener(domain_id, 'soak_listener')
+        # /diagnostics only: the per-block ground truth would pile up in this process.
+        listener = DiagnosticsListener(domain_id, 'soak_listener', ground_truth=False)
         procs: Dict[str, NodeProcess] = {}
         try:
             procs['detector'] = NodeProcess(resolve_executable('detector'), ros_args({
@@ -138,7 +141,6 @@ def main(argv: Optional[List[str]] = None) -> int:
                 'rate_factor': args.rate_factor}), env, work / 'sim.log')
             t0 = time.monotonic()
             next_print = t0
-            seen = 0
             while (now := time.monotonic()) - t0 < duration:
                 for name, proc in procs.items():
                     if not proc.running():
@@ -153,9 +155,10 @@ def main(argv: Optional[List[str]] = None) -> int:
                     if rec['hardware_id'] != MACHINE or rec['topic'] != '/diagnostics':
                         continue
                     values = rec['values']
-                    if rec['name'].endswith(': driver'):
+                    source = report_source(rec)
+                    if source == 'sim':
                         last_sim = values
-                    elif 'regime' in values:
+                    elif source == 'detector' and 'regime' in values:
                         last_det = values
                         for key, value in values.items():
                             if key.startswith('fault_'):
@@ -176,18 +179,19 @@ def main(argv: Optional[List[str]] = None) -> int:
             print(f'soak: {exc}', file=sys.stderr)
             codes['error'] = 1
         finally:
+            mark = len(listener.snapshot())
             if 'sim' in procs:
                 codes['sim'] = procs['sim'].stop(signal.SIGINT, timeout=30.0)
             if 'detector' in procs:
                 # Let the detector drain its queue: its STALE report comes after the last
                 # block it analysed, and carries the final window count.
-                mark = len(listener.snapshot())
                 final = listener.wait_for(
                     lambda r: r['hardware_id'] == MACHINE and r['level'] == STALE_LEVEL
-                    and 'regime' in r['values'], 30.0, since=mark)
-                for rec in listener.snapshot()[mark:]:
-                    if rec['name'].endswith(': driver'):
-                        last_sim = rec['values']
+                    and report_source(r) == 'detector' and 'regime' in r['values'], 30.0,
+                    since=mark)
+                for rec in listener.snapshot()[seen:]:
+                    if rec['hardware_id'] == MACHINE and report_source(rec) == 'sim':
+                        last_sim = rec['values']  # its last count before the SIGINT
                 if final is not None:
                     last_det = final['values']
                 codes['detector'] = procs['detector'].stop(signal.SIGINT, timeout=30.0)

@@ -257,6 +257,8 @@ class DiagnosticsListener:
         DDS domain of the nodes to listen to.
     node_name : str
         Name of the listening node.
+    ground_truth : bool
+        Also subscribe to ``sim/ground_truth`` (one status per block).
 
     Attributes
     ----------
@@ -267,7 +269,8 @@ class DiagnosticsListener:
 
     """
 
-    def __init__(self, domain_id: int, node_name: str = 'rotor_monitor_listener') -> None:
+    def __init__(self, domain_id: int, node_name: str = 'rotor_monitor_listener',
+                 ground_truth: bool = True) -> None:
         """Create the node and start spinning."""
         import rclpy
         from rclpy.context import Context
@@ -287,8 +290,9 @@ class DiagnosticsListener:
         # Best effort matches both reliable and best-effort publishers.
         qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.BEST_EFFORT)
         self._node.create_subscription(DiagnosticArray, '/diagnostics', self._on_array, qos)
-        self._node.create_subscription(
-            DiagnosticStatus, 'sim/ground_truth', self._on_truth, qos)
+        if ground_truth:
+            self._node.create_subscription(
+                DiagnosticStatus, 'sim/ground_truth', self._on_truth, qos)
         self._executor = SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self._node)
         self._stop = threading.Event()
