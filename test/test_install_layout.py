@@ -60,7 +60,10 @@ def _imported_modules(paths) -> Set[str]:
                     'importorskip', 'import_module') and node.args
                     and isinstance(node.args[0], ast.Constant)):
                 found.add(str(node.args[0].value).split('.')[0])
-    return {m for m in found if m not in sys.stdlib_module_names and m != PACKAGE}
+    # Modules beside the importing file (test helpers) belong to the package's sources.
+    local = {p.stem for path in paths for p in Path(path).parent.glob('*.py')}
+    return {m for m in found if m not in sys.stdlib_module_names and m != PACKAGE
+            and m not in local}
 
 
 def _rosdep_keys(modules: Set[str]) -> Set[str]:

@@ -8,6 +8,7 @@ from pathlib import Path
 import sys
 
 import pytest
+import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 LAUNCH_FILE = REPO / 'launch' / 'monitor.launch.py'
@@ -34,7 +35,8 @@ def test_launch_file_starts_sim_and_detector_with_their_config():
         config = REPO / 'config' / f'{name}.yaml'
         assert config.is_file(), f'{config} (the launch file passes it) does not exist'
         # The node's name is the key the parameter file is written for.
-        assert config.read_text().lstrip().startswith(f'{name}:'), config
+        params = yaml.safe_load(config.read_text())
+        assert list(params) == [name] and 'ros__parameters' in params[name], config
         assert f"'{name}.yaml'" in LAUNCH_FILE.read_text()
 
 

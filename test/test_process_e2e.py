@@ -23,7 +23,7 @@ from rotor_monitor.core.params import RotorParams
 from rotor_monitor.core.regimes import Regime, regime_from_stats
 from rotor_monitor.core.simulate import Simulator
 from rotor_monitor.demo import (agreement, recording_contents, regime_segments, Report,
-                                ros_args, split_reports, verify_recording)
+                                report_source, ros_args, split_reports, verify_recording)
 from rotor_monitor.processes import (child_env, DiagnosticsListener, NodeProcess,
                                      reserve_domain_id, resolve_executable)
 
@@ -194,6 +194,13 @@ class Rig:
             time.sleep(0.2)
         return False
 
+    def wait_windows(self, count: int, timeout: float) -> bool:
+        """Wait until the detector reports at least `count` analysed windows."""
+        def enough(rec: Dict[str, Any]) -> bool:
+            return (rec['hardware_id'] == MACHINE and report_source(rec) == 'detector'
+                    and int(rec['values'].get('windows', '0') or 0) >= count)
+        return self.listener.wait_for(enough, timeout) is not None
+
     def close(self) -> None:
         """Kill whatever still runs and stop listening."""
         for proc in self.procs:
@@ -249,6 +256,8 @@ def test_detector_reports_the_regime_the_core_predicts(rig: Rig, omega: float, m
     assert rig.wait_regime(expected.value, timeout=60.0), (
         f'detector never reported {expected.value} 3 times in a row; reports: '
         f'{regime_segments(rig.detector_reports())}\n{_outputs(rig)}')
+    # Enough windows for every view of the recording (the cascade is logged every 5th).
+    assert rig.wait_windows(12, timeout=30.0), _outputs(rig)
     _assert_clean_exit(sim)
     _assert_clean_exit(detector)
     _assert_recording_complete(rig.recording)
