@@ -21,8 +21,8 @@ from typing import Any, Dict, IO, Iterator, List, Optional, Sequence
 
 PACKAGE = 'rotor_monitor'
 # DDS domains the process-level tests and the soak script reserve for themselves; the
-# in-process tests use 100..199 (test/conftest.py) and the demo DEMO_DOMAIN_ID. All of
-# them lie below Linux's ephemeral port range (domain ids up to 101 are safe there).
+# in-process tests use 100..199 (test/conftest.py) and the demo DEMO_DOMAIN_ID. These two
+# lie below Linux's ephemeral port range (domain ids up to 101 are safe there).
 TEST_DOMAIN_IDS = range(50, 100)
 DEMO_DOMAIN_ID = 42
 _LOCK_DIR = Path(os.environ.get('TMPDIR', '/tmp'))
