@@ -15,6 +15,7 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
+import time
 from typing import Any, Dict, List
 
 import pytest
@@ -180,7 +181,6 @@ class Rig:
     def wait_regime(self, regime: str, timeout: float, since: int = 0,
                     consecutive: int = 3) -> bool:
         """Wait until the detector names `regime` in `consecutive` reports in a row."""
-        import time
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             names = [r.regime for r in self.detector_reports(since)]
