@@ -94,9 +94,13 @@ detector:
     rerun_spectrum_max_hz: 500.0
     # spectra kept in the cascade image [windows]; range [2, 4096]
     rerun_cascade_rows: 120
-    # log the cascade image every n windows [windows]; range [1, 100000]
+    # log the cascade image with every n-th view [views]; range [1, 100000]
     rerun_cascade_every: 5
-    # log every n-th probe sample of the traces [samples]; range [1, 100000]
-    rerun_trace_stride: 1
+    # log every n-th probe sample and every 2n-th V_rel sample (display decimation; the analysis
+    # uses all) [samples]; range [1, 100000]
+    rerun_trace_stride: 4
+    # highest wall-clock rate of the orbit, spectrum and cascade views and of sending queued series
+    # (0: every window) [Hz]; range [0, 1000]
+    rerun_view_rate_hz: 5.0
     # newest samples of a window drawn as the unfiltered orbit [samples]; range [16, 1048576]
     rerun_orbit_points: 1024

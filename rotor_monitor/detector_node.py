@@ -197,10 +197,12 @@ PARAMS: Tuple[ParamSpec, ...] = (
     _P('rerun_spectrum_max_hz', 500.0, 'Hz', 'frequency span ±f of the spectrum and '
        'cascade views', 1.0, 1.0e7),
     _P('rerun_cascade_rows', 120, 'windows', 'spectra kept in the cascade image', 2, 4096),
-    _P('rerun_cascade_every', 5, 'windows', 'log the cascade image every n windows',
+    _P('rerun_cascade_every', 5, 'views', 'log the cascade image with every n-th view',
        1, 100000),
-    _P('rerun_trace_stride', 1, 'samples', 'log every n-th probe sample of the traces',
-       1, 100000),
+    _P('rerun_trace_stride', 4, 'samples', 'log every n-th probe sample and every 2n-th V_rel '
+       'sample (display decimation; the analysis uses all)', 1, 100000),
+    _P('rerun_view_rate_hz', 5.0, 'Hz', 'highest wall-clock rate of the orbit, spectrum and '
+       'cascade views and of sending queued series (0: every window)', 0.0, 1000.0),
     _P('rerun_orbit_points', 1024, 'samples', 'newest samples of a window drawn as the '
        'unfiltered orbit', 16, 1 << 20),
 )
@@ -288,7 +290,8 @@ class DetectorConfig:
     rerun_spectrum_max_hz: float = 500.0
     rerun_cascade_rows: int = 120
     rerun_cascade_every: int = 5
-    rerun_trace_stride: int = 1
+    rerun_trace_stride: int = 4
+    rerun_view_rate_hz: float = 5.0
     rerun_orbit_points: int = 1024
 
     def __post_init__(self) -> None:
@@ -398,6 +401,7 @@ class DetectorConfig:
             max_file_mb=self.rerun_max_file_mb, max_files=self.rerun_max_files,
             spectrum_max_hz=self.rerun_spectrum_max_hz, cascade_rows=self.rerun_cascade_rows,
             cascade_every=self.rerun_cascade_every, trace_stride=self.rerun_trace_stride,
+            view_rate_hz=self.rerun_view_rate_hz,
             web_port=self.rerun_web_port or None, grpc_port=self.rerun_grpc_port or None)
 
 
@@ -573,15 +577,20 @@ class DetectorCore:
         Rerun logger (default: the one of ``cfg``; pass a disabled logger in tests).
     clock : callable
         Monotonic wall clock [s] (default ``time.monotonic``).
+    wants : callable, optional
+        ``wants(topic)``: whether anyone listens to 'full_spectrum' or 'whirl' now; the
+        messages are neither built nor published otherwise (default: always).
 
     """
 
     def __init__(self, cfg: DetectorConfig, publish: Callable[[str, Any], None],
                  log: Callable[[int, str], None], node_name: str = 'detector',
                  rerun: Optional[RerunLogger] = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic,
+                 wants: Optional[Callable[[str], bool]] = None) -> None:
         """Build the analysis pipeline, the status and the Rerun logger."""
         self.publish = publish
+        self.wants = wants or (lambda topic: True)
         self.log = log
         self.node_name = node_name
         self.clock = clock
@@ -740,10 +749,10 @@ class DetectorCore:
         summary = summarize(res, self.cfg.natural_frequency_hz, stamp)
         self.status.update(summary)
         stamp0_ns = int(round(float(w.t[0]) * 1e9))
-        if self.cfg.publish_spectrum:
+        if self.cfg.publish_spectrum and self.wants('full_spectrum'):
             self.publish('full_spectrum', encode_spectrum(
                 stamp0_ns, res.spectrum.freqs_hz, res.spectrum.amplitude))
-        if self.cfg.publish_whirl:
+        if self.cfg.publish_whirl and self.wants('whirl'):
             self.publish('whirl', self._whirl_message(res, summary, stamp0_ns))
         if self.rerun.enabled:
             self.rerun.log_window(self._view(w, res, summary))
@@ -946,7 +955,7 @@ class DetectorNode(Node):
             if cfg.publish_whirl else None,
         }
         self.core = DetectorCore(cfg, self._publish, self._log, self.get_name(),
-                                 rerun=rerun)
+                                 rerun=rerun, wants=self._wanted)
         self.create_subscription(PointCloud2, 'probes', self.core.on_probes, qos)
         self.create_subscription(JointState, 'rotor_state', self.core.on_rotor_state,
                                  qos)
@@ -967,6 +976,11 @@ class DetectorNode(Node):
     def config(self) -> DetectorConfig:
         """Return the configuration in force."""
         return self.core.cfg
+
+    def _wanted(self, topic: str) -> bool:
+        # Per-window topics are built only for subscribers (a spectrum is 64 KiB).
+        pub = self._pubs.get(topic)
+        return pub is not None and pub.get_subscription_count() > 0
 
     def _publish(self, topic: str, msg: Any) -> None:
         pub = self._pubs.get(topic)

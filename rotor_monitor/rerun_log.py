@@ -7,7 +7,8 @@ a Rerun recording laid out like a machinery-monitoring screen:
 ========================  ====================================================================
 entity                    content
 ========================  ====================================================================
-``traces/probe_x|y``      raw probe readings [µm], columnar (``send_columns``), every sample
+``traces/probes``         raw probe readings [µm], X and Y as two scalars per row, columnar
+                          (``send_columns``), every ``trace_stride``-th sample
 ``traces/keyphasor``      once-per-revolution marks (points on the X trace)
 ``orbit/*``               unfiltered orbit, 1X ellipse, keyphasor dot, clearance circle, probe
                           axes, in the stator frame ``rotor_probe_plane`` [µm]; Rerun's 2D
@@ -39,7 +40,8 @@ from dataclasses import dataclass
 import math
 import os
 from pathlib import Path
-from typing import Any, List, Optional, Sequence
+import time
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -54,6 +56,9 @@ DEFAULT_ADDRESS = 'rerun+http://127.0.0.1:9876/proxy'
 
 #: Stamps at or above this many seconds are taken for epoch time (2001-09-09).
 EPOCH_THRESHOLD_S = 1.0e9
+
+#: Queued scalar samples that force a flush of the columns (bounds the memory).
+MAX_BUFFERED = 500_000
 
 _UM = 1.0e6  # metres to micrometres, the unit of probe displays
 
@@ -195,7 +200,8 @@ class WindowView:
 def validate_settings(mode: str, path: str = '', address: str = '',
                       max_file_mb: float = 0.0, max_files: int = 1,
                       spectrum_max_hz: float = 500.0, cascade_rows: int = 120,
-                      cascade_every: int = 1, trace_stride: int = 1) -> None:
+                      cascade_every: int = 1, trace_stride: int = 1,
+                      view_rate_hz: float = 5.0) -> None:
     """
     Check logger settings; raise ValueError naming the first bad one.
 
@@ -206,6 +212,8 @@ def validate_settings(mode: str, path: str = '', address: str = '',
     max_file_mb, spectrum_max_hz : float
         File size cap and spectrum span, as for :class:`RerunLogger`.
     max_files, cascade_rows, cascade_every, trace_stride : int
+        As for :class:`RerunLogger`.
+    view_rate_hz : float
         As for :class:`RerunLogger`.
 
     """
@@ -228,6 +236,8 @@ def validate_settings(mode: str, path: str = '', address: str = '',
          and cascade_every >= 1, 'an integer >= 1'),
         ('rerun_trace_stride', trace_stride, int(trace_stride) == trace_stride
          and trace_stride >= 1, 'an integer >= 1'),
+        ('rerun_view_rate_hz', view_rate_hz, math.isfinite(view_rate_hz)
+         and view_rate_hz >= 0, 'a finite number >= 0 (0: every window)'),
     )
     for name, value, ok, what in checks:
         if not ok:
@@ -271,9 +281,17 @@ class RerunLogger:
     cascade_rows : int
         Number of spectra kept in the cascade image.
     cascade_every : int
-        Log the cascade image every this many windows (it is the largest item).
+        Log the cascade image with every n-th logged view (it is the largest item).
     trace_stride : int
-        Log every n-th probe sample (1: all).
+        Log every n-th probe sample and every 2n-th V_rel sample (1: every probe sample).
+        The analysis always uses every sample; 4 (2.5 kHz at 10 kHz) draws lines up to
+        ~250 Hz smoothly.
+    view_rate_hz : float
+        Highest rate (wall clock) at which the per-window views (orbit, 1X ellipse,
+        spectrum, cascade) are logged, and at which queued series are sent; 0 logs every
+        window.  At real time, windows of 4096 samples with 50 % overlap at 10 kHz come at
+        4.9 Hz, so every one is logged; a detector running many times faster than real
+        time logs a view every few windows (all scalar series keep every window).
     recording_id : str or None
         Recording id (files of one run share it and merge in the viewer).
     web_port, grpc_port : int or None
@@ -297,14 +315,14 @@ class RerunLogger:
                  cascade_every: int = 1, trace_stride: int = 1,
                  recording_id: Optional[str] = None, web_port: Optional[int] = None,
                  grpc_port: Optional[int] = None, trace_seconds: float = 0.25,
-                 kinematics_seconds: float = 1.0) -> None:
+                 kinematics_seconds: float = 1.0, view_rate_hz: float = 5.0) -> None:
         """Validate the settings and open the sink (nothing in mode 'off')."""
         for name, value in (('trace_seconds', trace_seconds),
                             ('kinematics_seconds', kinematics_seconds)):
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f'{name} must be a finite number > 0; got {value!r}')
         validate_settings(mode, path, address, max_file_mb, max_files, spectrum_max_hz,
-                          cascade_rows, cascade_every, trace_stride)
+                          cascade_rows, cascade_every, trace_stride, view_rate_hz)
         self.mode = mode
         self.path = str(path)
         self.address = address
@@ -318,6 +336,8 @@ class RerunLogger:
         self.cascade_every = int(cascade_every)
         self.trace_stride = int(trace_stride)
         self.trace_seconds = float(trace_seconds)
+        self.view_rate_hz = float(view_rate_hz)
+        self.view_period_s = 1.0 / self.view_rate_hz if self.view_rate_hz > 0 else 0.0
         self.kinematics_seconds = float(kinematics_seconds)
         self.web_port = web_port
         self.grpc_port = grpc_port
@@ -327,10 +347,20 @@ class RerunLogger:
         self._rec = None
         self._epoch: Optional[bool] = None
         self._cascade: Optional[np.ndarray] = None
-        self._cascade_freqs: Optional[np.ndarray] = None
+        self._cascade_freqs: np.ndarray = np.zeros(0)
+        self._cascade_next = 0
         self._windows = 0
         self._last_regime: Optional[str] = None
         self._axes_lim: Optional[float] = None
+        self._bar_freqs: Optional[np.ndarray] = None
+        self._views = 0
+        self._last_view = -math.inf
+        self._last_flush = time.monotonic()
+        self._last_size_check = -math.inf
+        self._blocks_since_check = 0
+        self._buffers: Dict[str, List[Tuple[np.ndarray, np.ndarray]]] = {}
+        self._points: Dict[str, List[Tuple[float, float]]] = {}  # one value per window
+        self._buffered = 0
         if mode != 'off':
             self._open(0)
 
@@ -451,8 +481,6 @@ class RerunLogger:
         rr = _rr()
         rec = self._rec
         styles = (
-            ('traces/probe_x', (70, 150, 255), 'X probe', False),
-            ('traces/probe_y', (255, 140, 60), 'Y probe', False),
             ('traces/keyphasor', (230, 230, 230), 'keyphasor', True),
             ('kinematics/vrel', (120, 200, 255), 'V_rel', False),
             ('kinematics/sticking', (255, 70, 70), 'sticking', True),
@@ -467,6 +495,11 @@ class RerunLogger:
         )
         for path, colour, name, points in styles:
             self._series_style(path, colour, name, points)
+        # Both probes in one entity, two scalars per row: one time column for both, which
+        # makes the traces (the bulk of the data) about 2.5 times cheaper to log.
+        rec.log('traces/probes', rr.SeriesLines(
+            colors=[(70, 150, 255), (255, 140, 60)], names=['X probe', 'Y probe'],
+            widths=[1.5, 1.5]), static=True)
         if math.isfinite(self.clearance_m) and self.clearance_m > 0:
             th = np.linspace(0.0, 2.0 * math.pi, 181)
             r = self.clearance_m * _UM
@@ -518,9 +551,9 @@ class RerunLogger:
     def _scalar_columns(self, values: np.ndarray) -> Any:
         rr = _rr()
         values = np.asarray(values, dtype=np.float64)
-        if hasattr(rr, 'Scalars'):
+        if hasattr(rr, 'Scalars'):  # a 2-D array gives one series per column
             return rr.Scalars.columns(scalars=values)
-        return rr.Scalar.columns(scalar=values)  # rerun-sdk < 0.23
+        return rr.Scalar.columns(scalar=values)  # rerun-sdk < 0.23 (1-D only)
 
     def _scalar(self, value: float) -> Any:
         rr = _rr()
@@ -530,6 +563,37 @@ class RerunLogger:
         if len(t_s):
             self._rec.send_columns(path, indexes=[self._time_column(t_s)],
                                    columns=self._scalar_columns(values))
+
+    def _append(self, path: str, t_s: np.ndarray, values: np.ndarray) -> None:
+        """Queue samples of a scalar series; :meth:`flush_columns` sends them as columns."""
+        if len(t_s):
+            self._buffers.setdefault(path, []).append((t_s, values))
+            self._buffered += len(t_s)
+
+    def flush_columns(self) -> None:
+        """Send every queued scalar series with one ``send_columns`` call per entity."""
+        if self._rec is None:
+            return
+        for path, parts in self._buffers.items():
+            if parts:
+                t = np.concatenate([p[0] for p in parts])
+                v = np.concatenate([p[1] for p in parts])
+                self._send(path, t, v)
+        for path, pts in self._points.items():
+            if pts:
+                tv = np.array(pts, dtype=float)
+                self._send(path, tv[:, 0], tv[:, 1])
+        self._buffers = {}
+        self._points = {}
+        self._buffered = 0
+        self._last_flush = time.monotonic()
+
+    def _maybe_flush(self) -> None:
+        # Batching amortises the SDK's per-call cost when the detector runs faster than
+        # real time; at real time a flush per block keeps the live view current.
+        if self._buffered >= MAX_BUFFERED or \
+                time.monotonic() - self._last_flush >= self.view_period_s:
+            self.flush_columns()
 
     # -- data --------------------------------------------------------------------------
     def log_block(self, t_s: np.ndarray, probe_x_m: np.ndarray, probe_y_m: np.ndarray,
@@ -554,12 +618,13 @@ class RerunLogger:
         s = slice(None, None, self.trace_stride)
         t = np.asarray(t_s, dtype=float)
         px = np.asarray(probe_x_m, dtype=float)
-        self._send('traces/probe_x', t[s], px[s] * _UM)
-        self._send('traces/probe_y', t[s], np.asarray(probe_y_m, dtype=float)[s] * _UM)
+        py = np.asarray(probe_y_m, dtype=float)
+        self._append('traces/probes', t[s], np.column_stack([px[s], py[s]]) * _UM)
         if phase_rad is not None and len(phase_rad) > 1:
             wraps = np.flatnonzero(np.diff(np.asarray(phase_rad, dtype=float)) < -math.pi) + 1
             if wraps.size:
-                self._send('traces/keyphasor', t[wraps], px[wraps] * _UM)
+                self._append('traces/keyphasor', t[wraps], px[wraps] * _UM)
+        self._maybe_flush()
 
     def log_window(self, view: WindowView) -> None:
         """
@@ -573,10 +638,47 @@ class RerunLogger:
         """
         if self._rec is None:
             return
+        self._windows += 1
+        now = time.monotonic()
+        if self.view_period_s <= 0.0 or now - self._last_view >= self.view_period_s:
+            self._last_view = now
+            self._set_time(view.stamp)
+            self._log_views(view)
+        else:
+            self._add_cascade_row(view)  # the cascade keeps every window's spectrum
+        if view.t_kin is not None and view.vrel_m_s is not None and len(view.t_kin):
+            # V_rel is drawn over a second of history, so half the trace density suffices.
+            s = slice(None, None, 2 * self.trace_stride)
+            t = np.asarray(view.t_kin, dtype=float)[s]
+            v = np.asarray(view.vrel_m_s, dtype=float)[s]
+            self._append('kinematics/vrel', t, v)
+            if view.sticking is not None:
+                # Markers of the stick intervals: a quarter of the V_rel points suffices to
+                # draw them as a band, at a quarter of the cost.
+                st = np.asarray(view.sticking, dtype=bool)[s]
+                st[1::4] = st[2::4] = st[3::4] = False
+                self._append('kinematics/sticking', t[st], v[st])
+        stamp = float(view.stamp)
+        for path, value in (('regime/stats/tau_rel', view.tau_rel),
+                            ('regime/stats/contact_fraction', view.contact_fraction),
+                            ('regime/stats/confidence', view.confidence),
+                            ('speed/rotor', view.speed_rpm),
+                            ('speed/critical', view.critical_rpm),
+                            ('whirl/freq/whirl', view.whirl_hz),
+                            ('whirl/freq/one_x', view.one_x_hz),
+                            ('whirl/ratio/backward_forward', view.bf_ratio)):
+            if math.isfinite(value):
+                self._points.setdefault(path, []).append((stamp, float(value)))
+                self._buffered += 1
+        if view.regime != self._last_regime:
+            self._set_time(view.stamp)
+            self._log_regime(view)
+        self._maybe_flush()
+
+    def _log_views(self, view: WindowView) -> None:
+        """Orbit, 1X ellipse, spectrum and cascade image of one window (at the set time)."""
         rr = _rr()
         rec = self._rec
-        self._set_time(view.stamp)
-        self._windows += 1
         ox = np.asarray(view.orbit_x, dtype=float) * _UM
         oy = np.asarray(view.orbit_y, dtype=float) * _UM
         if ox.size:
@@ -600,30 +702,6 @@ class RerunLogger:
                 [(kp.real, -kp.imag)], colors=[(255, 255, 255)], radii=[-4.0],
                 labels=['1X, keyphasor'], draw_order=4.0))
         self._log_spectrum(view)
-        if view.t_kin is not None and view.vrel_m_s is not None and len(view.t_kin):
-            t = np.asarray(view.t_kin, dtype=float)
-            v = np.asarray(view.vrel_m_s, dtype=float)
-            self._send('kinematics/vrel', t, v)
-            if view.sticking is not None:
-                st = np.asarray(view.sticking, dtype=bool)
-                self._send('kinematics/sticking', t[st], v[st])
-        for name, value in (('tau_rel', view.tau_rel),
-                            ('contact_fraction', view.contact_fraction),
-                            ('confidence', view.confidence)):
-            if math.isfinite(value):
-                rec.log(f'regime/stats/{name}', self._scalar(value))
-        if math.isfinite(view.speed_rpm):
-            rec.log('speed/rotor', self._scalar(view.speed_rpm))
-        if math.isfinite(view.critical_rpm):
-            rec.log('speed/critical', self._scalar(view.critical_rpm))
-        if math.isfinite(view.whirl_hz):
-            rec.log('whirl/freq/whirl', self._scalar(view.whirl_hz))
-        if math.isfinite(view.one_x_hz):
-            rec.log('whirl/freq/one_x', self._scalar(view.one_x_hz))
-        if math.isfinite(view.bf_ratio):
-            rec.log('whirl/ratio/backward_forward', self._scalar(view.bf_ratio))
-        if view.regime != self._last_regime:
-            self._log_regime(view)
 
     def _log_regime(self, view: WindowView) -> None:
         rr = _rr()
@@ -640,43 +718,64 @@ class RerunLogger:
             f'regime {view.regime} (confidence {conf}, tau_rel {tau})', level=view.level,
             color=colour))
 
-    def _log_spectrum(self, view: WindowView) -> None:
-        rr = _rr()
+    def _add_cascade_row(self, view: WindowView) -> Optional[Tuple[np.ndarray, np.ndarray]]:
+        """Cut the spectrum to ±spectrum_max_hz [µm] and append it to the cascade buffer."""
         f = np.asarray(view.freqs_hz, dtype=float)
         a = np.asarray(view.amp_m, dtype=float) * _UM
         if f.size == 0 or f.shape != a.shape:
-            return
+            return None
         keep = np.abs(f) <= self.spectrum_max_hz
         f, a = f[keep], a[keep]
         if f.size == 0:
-            return
-        width = float(np.median(np.diff(f))) if f.size > 1 else 1.0
-        if sdk_version() >= (0, 24, 0):  # bar charts take an abscissa from 0.24 on
-            for side, sel, colour in (('backward', f < 0, (255, 90, 90)),
-                                      ('forward', f >= 0, (80, 160, 255))):
-                if sel.any():
-                    self._rec.log(f'spectrum/{side}', rr.BarChart(
-                        a[sel], abscissa=f[sel], widths=[width], color=colour))
-        else:
-            self._rec.log('spectrum/full', rr.BarChart(a, color=(80, 160, 255)))
-        self._update_cascade(f, a)
-
-    def _update_cascade(self, f: np.ndarray, a: np.ndarray) -> None:
-        rr = _rr()
-        if self._cascade is None or self._cascade.shape[1] != f.size or not np.allclose(
-                self._cascade_freqs, f):
+            return None
+        cf = self._cascade_freqs
+        if self._cascade is None or cf.size != f.size or cf[0] != f[0] or cf[-1] != f[-1]:
             self._cascade = np.full((self.cascade_rows, f.size), np.nan)
             self._cascade_freqs = f.copy()
+            self._cascade_next = 0
             self._log_cascade_axis(f)
-        self._cascade = np.roll(self._cascade, -1, axis=0)
-        self._cascade[-1] = a
-        if self._windows % self.cascade_every:
+        # Ring buffer: row _cascade_next is the oldest; the image is rolled when drawn.
+        self._cascade[self._cascade_next] = a
+        self._cascade_next = (self._cascade_next + 1) % self.cascade_rows
+        return f, a
+
+    def _log_spectrum(self, view: WindowView) -> None:
+        rr = _rr()
+        cut = self._add_cascade_row(view)
+        if cut is None:
             return
+        f, a = cut
+        if sdk_version() >= (0, 24, 0):  # bar charts take an abscissa from 0.24 on
+            sides = (('backward', f < 0, (255, 90, 90)), ('forward', f >= 0, (80, 160, 255)))
+            if self._bar_freqs is None or self._bar_freqs.shape != f.shape or not np.allclose(
+                    self._bar_freqs, f):
+                # The frequency axis is static; only the bar heights change per window
+                # (converting the abscissa costs more than the values).
+                self._bar_freqs = f.copy()
+                width = float(np.median(np.diff(f))) if f.size > 1 else 1.0
+                comp = rr.components
+                for side, sel, colour in sides:
+                    # Component batches: BarChart.from_fields without values warns.
+                    self._rec.log(f'spectrum/{side}', [
+                        comp.TensorDataBatch(f[sel]).described(
+                            rr.BarChart.descriptor_abscissa()),
+                        comp.LengthBatch([width]).described(rr.BarChart.descriptor_widths()),
+                        comp.ColorBatch([colour]).described(rr.BarChart.descriptor_color()),
+                    ], static=True)
+            for side, sel, _ in sides:
+                if sel.any():
+                    self._rec.log(f'spectrum/{side}', rr.BarChart.from_fields(values=a[sel]))
+        else:
+            self._rec.log('spectrum/full', rr.BarChart(a, color=(80, 160, 255)))
+        self._views += 1
+        if self._views % self.cascade_every:
+            return
+        rows = np.roll(self._cascade, -self._cascade_next, axis=0)  # oldest row first
         with np.errstate(divide='ignore', invalid='ignore'):
-            peak = np.nanmax(self._cascade)
-            db = 20.0 * np.log10(np.maximum(self._cascade, 1e-12) / peak)
+            peak = np.nanmax(rows)
+            db = 20.0 * np.log10(np.maximum(rows, 1e-12) / peak)
         rgb = viridis((db + 60.0) / 60.0)  # 60 dB dynamic range
-        rgb[np.isnan(self._cascade)] = 0
+        rgb[np.isnan(rows)] = 0
         self._rec.log('cascade/image', rr.Image(rgb))
 
     def _log_cascade_axis(self, f: np.ndarray) -> None:
@@ -722,16 +821,24 @@ class RerunLogger:
     def _maybe_rotate(self) -> None:
         if self.mode != 'save' or self.max_file_bytes <= 0:
             return
+        # The file size is checked every 8 blocks or 0.2 s: a stat() per block costs more.
+        self._blocks_since_check += 1
+        now = time.monotonic()
+        if now - self._last_size_check < 0.2 and self._blocks_since_check < 8:
+            return
+        self._last_size_check, self._blocks_since_check = now, 0
         try:
             size = os.path.getsize(self.files[-1])
         except OSError:
             return
-        if size < self.max_file_bytes:
+        # Queued samples will take about 16 bytes each (time and value) once sent.
+        if size + 16 * self._buffered < self.max_file_bytes:
             return
         self._finish()
         self._cascade = None
         self._last_regime = None
         self._axes_lim = None
+        self._bar_freqs = None
         self._open(self._file_index + 1)
         while len(self.files) > self.max_files:
             old = self.files.pop(0)
@@ -741,6 +848,8 @@ class RerunLogger:
                 pass
 
     def _finish(self) -> None:
+        if self._rec is not None:
+            self.flush_columns()
         rec, self._rec = self._rec, None
         if rec is None:
             return

@@ -62,7 +62,8 @@ def read_recording(path: Path) -> Tuple[Set[str], Dict[str, Tuple[np.ndarray, np
     -------
     (entities, scalars, on_stamp)
         All entity paths; for each scalar entity its (stamp ns, value) arrays sorted by
-        time; the entities that hold data on the stamp timeline.
+        time (values of shape (n, k) for k scalars per row); the entities that hold data
+        on the stamp timeline.
 
     """
     if hasattr(rr, 'dataframe') and hasattr(rr.dataframe, 'load_recording'):
@@ -97,7 +98,8 @@ def _read_dataframe(path: Path):
                 t = stamps[keep].astype('datetime64[ns]').astype(np.int64) \
                     if np.issubdtype(stamps.dtype, np.datetime64) else \
                     stamps[keep].astype('timedelta64[ns]').astype(np.int64)
-                v = np.array([vals[i][0] for i in keep], dtype=float)
+                v = np.array([vals[i] if len(vals[i]) > 1 else vals[i][0] for i in keep],
+                             dtype=float)
                 scalars[ent] = (t, v)
                 on_stamp.add(ent)
                 continue
@@ -127,7 +129,8 @@ def _read_chunks(path: Path):
                 t = stamps.astype('datetime64[ns]').astype(np.int64)
             else:
                 t = stamps.astype('timedelta64[ns]').astype(np.int64)
-            v = np.array([x[0] for x in rb.column(col).to_pylist()], dtype=float)
+            v = np.array([x if len(x) > 1 else x[0] for x in rb.column(col).to_pylist()],
+                         dtype=float)
             parts.setdefault(ent, []).append((t, v))
     scalars = {}
     for ent, lst in parts.items():
@@ -160,7 +163,7 @@ def synthetic_window(t_end: float, n: int = 1024, whirl_hz: float = -180.0,
 
 def log_run(logger: RerunLogger, t0: float, blocks: int,
             n: int = 1024) -> Tuple[np.ndarray, np.ndarray]:
-    """Log ``blocks`` probe blocks and one window per block; return all (t, probe_x)."""
+    """Log ``blocks`` probe blocks and one window per block; return (t, [probe_x, y])."""
     ts, xs = [], []
     for k in range(blocks):
         t = t0 + (k * n + np.arange(n)) / FS
@@ -170,7 +173,7 @@ def log_run(logger: RerunLogger, t0: float, blocks: int,
         logger.log_block(t, x, y, phase)
         logger.log_window(synthetic_window(float(t[-1])))
         ts.append(t)
-        xs.append(x)
+        xs.append(np.column_stack([x, y]))
     return np.concatenate(ts), np.concatenate(xs)
 
 
@@ -179,14 +182,15 @@ def log_run(logger: RerunLogger, t0: float, blocks: int,
 def test_saved_recording_is_complete_and_reads_back(tmp_path: Path) -> None:
     """Every panel's entity is there, on the stamp timeline; the traces read back exactly."""
     path = tmp_path / 'sub' / 'run.rrd'
-    logger = RerunLogger('save', path=str(path), clearance_m=0.21e-3, cascade_every=2)
+    logger = RerunLogger('save', path=str(path), clearance_m=0.21e-3, cascade_every=2,
+                         view_rate_hz=0.0)
     t, x = log_run(logger, EPOCH, blocks=6)
     logger.log_event(float(t[-1]), 'stamp_gap: 2 blocks missing', 'WARN')
     logger.close()
     assert not logger.enabled
     verify(path)
     entities, scalars, on_stamp = read_recording(path)
-    for ent in ('/traces/probe_x', '/traces/probe_y', '/traces/keyphasor',
+    for ent in ('/traces/probes', '/traces/keyphasor',
                 '/orbit/unfiltered', '/orbit/ellipse_1x', '/orbit/keyphasor',
                 '/cascade/image', '/kinematics/vrel', '/kinematics/sticking',
                 '/regime/stats/tau_rel', '/regime/state', '/speed/rotor', '/speed/critical',
@@ -195,8 +199,8 @@ def test_saved_recording_is_complete_and_reads_back(tmp_path: Path) -> None:
     assert '/orbit/clearance' in entities
     spectra = {'/spectrum/forward', '/spectrum/backward'} & on_stamp
     assert spectra or '/spectrum/full' in on_stamp
-    # The X trace: every sample, in µm, at its own stamp (not wall time).
-    st, sv = scalars['/traces/probe_x']
+    # The X and Y traces: every sample, in µm, at its own stamp (not wall time).
+    st, sv = scalars['/traces/probes']
     assert st.size == t.size
     np.testing.assert_array_equal(st, np.round(t * 1e9).astype(np.int64))
     np.testing.assert_allclose(sv, x * 1e6, rtol=1e-12, atol=1e-12)
@@ -241,7 +245,7 @@ def test_timeline_follows_stamps_as_duration_for_simulated_time(tmp_path: Path) 
     logger.close()
     verify(path)
     _, scalars, _ = read_recording(path)
-    st, sv = scalars['/traces/probe_x']
+    st, sv = scalars['/traces/probes']
     np.testing.assert_array_equal(st, np.round(t * 1e9).astype(np.int64))
     np.testing.assert_allclose(sv, x * 1e6, rtol=1e-12)
 
@@ -250,8 +254,8 @@ def test_size_cap_rotates_files_and_keeps_the_newest(tmp_path: Path) -> None:
     """A tiny cap forces rotation; at most max_files remain, each one complete."""
     path = tmp_path / 'cap.rrd'
     logger = RerunLogger('save', path=str(path), clearance_m=0.21e-3, max_file_mb=0.25,
-                         max_files=2, cascade_every=1)
-    log_run(logger, EPOCH, blocks=30, n=1024)
+                         max_files=2, cascade_every=1, view_rate_hz=0.0)
+    log_run(logger, EPOCH, blocks=48, n=1024)
     logger.close()
     assert len(logger.files) <= 2
     on_disk = sorted(tmp_path.glob('cap*.rrd'))
@@ -262,7 +266,7 @@ def test_size_cap_rotates_files_and_keeps_the_newest(tmp_path: Path) -> None:
     for p in on_disk:
         verify(p)
         _, scalars, on_stamp = read_recording(p)
-        assert '/traces/probe_x' in on_stamp
+        assert '/traces/probes' in on_stamp
         assert '/speed/rotor' in scalars
     # A rotated file starts with its own copy of the static entities.
     entities, _, _ = read_recording(on_disk[-1])
@@ -407,7 +411,7 @@ def test_connect_mode_streams_to_a_running_viewer_server(tmp_path: Path) -> None
     # read back rather than verified: what matters is that the data arrived.
     _, scalars, on_stamp = read_recording(out)
     assert '/orbit/unfiltered' in on_stamp
-    st, sv = scalars['/traces/probe_x']
+    st, sv = scalars['/traces/probes']
     np.testing.assert_array_equal(st, np.round(t * 1e9).astype(np.int64))
     np.testing.assert_allclose(sv, x * 1e6, rtol=1e-12)
 

@@ -1,0 +1,272 @@
+#!/usr/bin/env python3
+"""
+Speed of the detector: per-window cost, real-time factor, and what Rerun logging adds.
+
+Input: the simulator's probe stream (the paper's Fig. 6 machine, Ω = 0.4, μ = 0.2, stick–
+slip backward whirl, 1 µm probe noise, probes at 45°/135°, 10 kHz, blocks of 2048),
+encoded once as the PointCloud2 messages the sim publishes.
+
+Part 1, in process: the messages go through :class:`rotor_monitor.detector_node.DetectorCore`
+(decode, stream checks, sliding windows of 4096 with 50 % overlap, the DSP pipeline,
+status, spectrum and whirl messages), alternately with Rerun off and with Rerun saving to
+a file, in interleaved rounds so that the load of the shared machine hits both alike.
+CPU time is the process's (all threads, so the Rerun SDK's encoder and writer threads
+count).  Printed: median per-window time of the DSP pipeline and of the whole detector,
+the real-time factor (signal seconds per CPU second), and Rerun's CPU overhead.
+
+Part 2, over DDS: the detector runs as its own process (scripts/detector, as ``ros2 run``
+starts it) and this process publishes the same messages on ``probes`` (reliable, deep
+queue) as fast as it takes them; the detector's CPU time is read from /proc.  Printed:
+its real-time factor with Rerun off and saving.
+
+Targets (issue 4): DSP ≤ 0.5 ms median per window of 4096; the detector keeps up with at
+least 100× real time at 10 kHz; Rerun adds at most 25 % CPU time.
+
+Run from the repository root:  .venv/bin/python benchmarks/bench_detector.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Any, Dict, List
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from rotor_monitor.core.simulate import Simulator  # noqa: E402
+from rotor_monitor.detector_node import DetectorConfig, DetectorCore  # noqa: E402
+from rotor_monitor.sim_config import SimConfig  # noqa: E402
+from rotor_monitor.sim_signals import keyphasor_phase, ProbeModel  # noqa: E402
+from rotor_monitor.stream import encode_block  # noqa: E402
+
+BLOCK = 2048
+FS = 10000.0
+
+
+def make_stream(seconds: float, rpm: float = 2400.0, mu: float = 0.2) -> List[Any]:
+    """Simulate ``seconds`` of probe blocks (after a 2 s transient) as PointCloud2."""
+    cfg = SimConfig(speed_rpm=rpm, mu=mu, block_size=BLOCK)
+    sim = Simulator(cfg.rotor_params(rpm), start='backward')
+    probe = ProbeModel(cfg)
+    sim.advance(int(2.0 * FS), cfg.dt_tau)
+    t_off = np.arange(BLOCK) / FS
+    msgs = []
+    for k in range(int(seconds * FS / BLOCK)):
+        traj = sim.advance(BLOCK, cfg.dt_tau)
+        x, y = probe.measure(traj.x, traj.y, traj.theta)
+        stamp = 1_700_000_000_000_000_000 + int(round(k * BLOCK * 1e9 / FS))
+        msgs.append(encode_block(stamp, t_off, x, y, keyphasor_phase(traj.theta)))
+    return msgs
+
+
+class Clock:
+    """A fake monotonic clock that advances 1 ms per call (no staleness, no throttling)."""
+
+    def __init__(self) -> None:
+        """Start at 0."""
+        self.t = 0.0
+
+    def __call__(self) -> float:
+        """Return the time and advance it."""
+        self.t += 1e-3
+        return self.t
+
+
+def run_core(msgs: List[Any], rerun: str, path: str) -> Dict[str, float]:
+    """Feed all messages to a fresh DetectorCore; return CPU/wall time and counters."""
+    cfg = DetectorConfig(rerun_mode=rerun, rerun_path=path, rerun_max_file_mb=0.0)
+    logger = cfg.rerun_logger()
+    core = DetectorCore(cfg, lambda topic, msg: None, lambda level, text: None,
+                        rerun=logger, clock=Clock())
+    per_window: List[float] = []
+    c0, w0 = time.process_time(), time.perf_counter()
+    windows = 0
+    for m in msgs:
+        b0 = time.perf_counter()
+        n = core.on_probes(m)
+        if n:
+            per_window.append((time.perf_counter() - b0) / n)
+        windows += n
+    logger.close()  # flushing the recording is part of Rerun's cost
+    c1, w1 = time.process_time(), time.perf_counter()
+    return {'cpu': c1 - c0, 'wall': w1 - w0, 'windows': windows,
+            'dsp_cpu': core.analysis_s, 'per_window_median': statistics.median(per_window),
+            'faults': core.faults.total(), 'regime': core.status.last.regime.value}
+
+
+def dsp_median(msgs: List[Any], windows: int = 200) -> float:
+    """Median wall time of WindowAnalyzer.analyze on the stream's windows [s]."""
+    from rotor_monitor.dsp import SlidingWindows, WindowAnalyzer
+    from rotor_monitor.stream import decode_block
+
+    cfg = DetectorConfig(rerun_mode='off')
+    an = WindowAnalyzer(cfg.analyzer_config())
+    sw = SlidingWindows(cfg.window, FS)
+    ws = []
+    for m in msgs:
+        b = decode_block(m)
+        ws.extend(sw.push(b.t, b.x, b.y, b.phase))
+        if len(ws) >= windows:
+            break
+    times = []
+    for w in ws:
+        t0 = time.perf_counter()
+        an.analyze(w.t, w.probe_x, w.probe_y, w.phase)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+# ------------------------------------------------------------------------------ over DDS
+
+def _proc_cpu(pid: int) -> float:
+    """User + system CPU time of a process and its threads [s] (Linux /proc)."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def run_dds(msgs: List[Any], rerun: str, path: str, domain_id: int) -> Dict[str, float]:
+    """Run scripts/detector as a process, publish the messages to it, measure its CPU."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from rotor_monitor.detector_node import DiagnosticArray
+    from rotor_monitor.processes import child_env, status_values
+    from rotor_monitor.stream import PointCloud2
+
+    env = child_env(domain_id)
+    env['PYTHONPATH'] = os.pathsep.join([str(REPO), env.get('PYTHONPATH', '')])
+    args = [sys.executable, str(REPO / 'scripts' / 'detector'), '--ros-args',
+            '-p', f'rerun_mode:={rerun}', '-p', f'rerun_path:={path}',
+            '-p', 'rerun_max_file_mb:=0.0', '-p', 'reliable:=true', '-p', 'qos_depth:=2000',
+            '-p', 'stale_timeout_s:=30.0', '-p', 'diagnostics_period_s:=0.2',
+            '-p', 'machine_name:=bench']
+    proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, stdin=subprocess.DEVNULL, start_new_session=True)
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    node = rclpy.create_node('bench_feeder', context=context)
+    qos = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
+    pub = node.create_publisher(PointCloud2, 'probes', qos)
+    got = {'blocks': 0}
+
+    def on_diag(arr: Any) -> None:
+        for s in arr.status:
+            if s.hardware_id == 'bench':
+                got['blocks'] = max(got['blocks'], int(status_values(s).get('blocks', 0)))
+
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, qos)
+    from rclpy.executors import SingleThreadedExecutor
+    ex = SingleThreadedExecutor(context=context)
+    ex.add_node(node)
+    try:
+        deadline = time.monotonic() + 60
+        while pub.get_subscription_count() == 0 or node.count_publishers('/diagnostics') == 0:
+            if time.monotonic() > deadline or proc.poll() is not None:
+                raise RuntimeError('detector did not start:\n' + (proc.stdout.read() or ''))
+            ex.spin_once(timeout_sec=0.05)
+        time.sleep(1.0)  # let the start-up finish before the CPU clock starts
+        cpu0, w0 = _proc_cpu(proc.pid), time.perf_counter()
+        for m in msgs:
+            pub.publish(m)
+            ex.spin_once(timeout_sec=0.0)
+        deadline = time.monotonic() + 300
+        while got['blocks'] < len(msgs) and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        cpu1, w1 = _proc_cpu(proc.pid), time.perf_counter()
+    finally:
+        proc.send_signal(2)
+        try:
+            proc.communicate(timeout=60)
+        except subprocess.TimeoutExpired:  # never leave the detector running
+            proc.kill()
+            proc.communicate()
+        node.destroy_node()
+        context.try_shutdown()
+    return {'cpu': cpu1 - cpu0, 'wall': w1 - w0, 'blocks': got['blocks'],
+            'exit': proc.returncode}
+
+
+def main() -> int:
+    """Run both parts and print the figures; exit status 1 if a target is missed."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--seconds', type=float, default=30.0,
+                        help='signal duration per run [s] (default 30)')
+    parser.add_argument('--rounds', type=int, default=3, help='interleaved rounds')
+    parser.add_argument('--no-dds', action='store_true', help='skip part 2')
+    args = parser.parse_args()
+
+    t0 = time.perf_counter()
+    msgs = make_stream(args.seconds)
+    signal_s = len(msgs) * BLOCK / FS
+    print(f'stream: {len(msgs)} blocks of {BLOCK} = {signal_s:.1f} s at {FS:g} Hz '
+          f'(simulated in {time.perf_counter() - t0:.1f} s)')
+    tmp = tempfile.mkdtemp(prefix='bench_detector_')
+    ok = True
+
+    dsp = dsp_median(msgs)
+    print(f'DSP pipeline alone (WindowAnalyzer.analyze, 4096 samples): median '
+          f'{dsp * 1e3:.3f} ms per window (target <= 0.5 ms)')
+    ok &= dsp <= 0.5e-3
+
+    res: Dict[str, List[Dict[str, float]]] = {'off': [], 'save': []}
+    for r in range(args.rounds):
+        for mode in ('off', 'save') if r % 2 == 0 else ('save', 'off'):
+            res[mode].append(run_core(msgs, mode, os.path.join(tmp, f'core_{r}.rrd')))
+    for mode in ('off', 'save'):
+        cpu = statistics.median(x['cpu'] for x in res[mode])
+        pw = statistics.median(x['per_window_median'] for x in res[mode])
+        w = res[mode][0]['windows']
+        print(f'detector core, rerun {mode:4s}: {w} windows, {pw * 1e3:.3f} ms median per '
+              f'window (wall, whole detector), CPU {cpu:.2f} s for {signal_s:.1f} s of '
+              f'signal = {signal_s / cpu:6.1f}x real time; last regime '
+              f'{res[mode][0]["regime"]}, {int(res[mode][0]["faults"])} input faults')
+    ratios = [s['cpu'] / o['cpu'] for s, o in zip(res['save'], res['off'])]
+    over = statistics.median(ratios) - 1.0
+    rtf_off = signal_s / statistics.median(x['cpu'] for x in res['off'])
+    rtf_save = signal_s / statistics.median(x['cpu'] for x in res['save'])
+    size = sum(f.stat().st_size for f in Path(tmp).glob('core_*.rrd')) / max(1, args.rounds)
+    print(f'Rerun save adds {100 * over:.1f} % CPU time (per-round ratios '
+          f'{", ".join(f"{x:.3f}" for x in ratios)}; target <= 25 %); recording '
+          f'{size / 1e6:.1f} MB per {signal_s:.0f} s')
+    ok &= over <= 0.25 and rtf_off >= 100.0 and rtf_save >= 100.0
+
+    if not args.no_dds:
+        from rotor_monitor.processes import reserve_domain_id
+        dds: Dict[str, List[Dict[str, float]]] = {'off': [], 'save': []}
+        with reserve_domain_id() as domain_id:
+            for r in range(max(1, args.rounds // 2)):
+                for mode in ('off', 'save') if r % 2 == 0 else ('save', 'off'):
+                    d = run_dds(msgs, mode, os.path.join(tmp, f'dds_{mode}.rrd'), domain_id)
+                    dds[mode].append(d)
+                    ok &= d['blocks'] == len(msgs) and d['exit'] == 0
+        for mode in ('off', 'save'):
+            cpu = statistics.median(d['cpu'] for d in dds[mode])
+            d = dds[mode][-1]
+            print(f'detector process over DDS, rerun {mode:4s}: {int(d["blocks"])}/'
+                  f'{len(msgs)} blocks analysed, detector CPU {cpu:.2f} s = '
+                  f'{signal_s / cpu:6.1f}x real time (median of {len(dds[mode])}; wall '
+                  f'{d["wall"]:.2f} s with the publisher sharing the cores), exit status '
+                  f'{d["exit"]}')
+        rtf = signal_s / statistics.median(d['cpu'] for d in dds['save'])
+        over = statistics.median(s['cpu'] / o['cpu'] for s, o in zip(dds['save'], dds['off']))
+        print(f'over DDS, Rerun save adds {100 * (over - 1):.1f} % to the process CPU time')
+        ok &= rtf >= 100.0
+    for f in Path(tmp).glob('*.rrd'):
+        f.unlink()
+    os.rmdir(tmp)
+    print('targets met' if ok else 'TARGET MISSED')
+    return 0 if ok else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
