@@ -776,7 +776,8 @@ class RerunLogger:
             db = 20.0 * np.log10(np.maximum(rows, 1e-12) / peak)
         rgb = viridis((db + 60.0) / 60.0)  # 60 dB dynamic range
         rgb[np.isnan(rows)] = 0
-        self._rec.log('cascade/image', rr.Image(rgb))
+        # JPEG: the image is the largest item (147 KB raw for 120 x 410), ~10x smaller so.
+        self._rec.log('cascade/image', rr.Image(rgb).compress(jpeg_quality=85))
 
     def _log_cascade_axis(self, f: np.ndarray) -> None:
         """Frequency ticks under the cascade image, in its pixel coordinates."""
