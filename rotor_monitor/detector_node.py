@@ -580,6 +580,9 @@ class DetectorCore:
     wants : callable, optional
         ``wants(topic)``: whether anyone listens to 'full_spectrum' or 'whirl' now; the
         messages are neither built nor published otherwise (default: always).
+    stamp_clock : callable, optional
+        Current time [ns] for the /diagnostics header (the node's ROS clock); default:
+        the stamp of the last sample received.
 
     """
 
@@ -587,10 +590,12 @@ class DetectorCore:
                  log: Callable[[int, str], None], node_name: str = 'detector',
                  rerun: Optional[RerunLogger] = None,
                  clock: Callable[[], float] = time.monotonic,
-                 wants: Optional[Callable[[str], bool]] = None) -> None:
+                 wants: Optional[Callable[[str], bool]] = None,
+                 stamp_clock: Optional[Callable[[], int]] = None) -> None:
         """Build the analysis pipeline, the status and the Rerun logger."""
         self.publish = publish
         self.wants = wants or (lambda topic: True)
+        self.stamp_clock = stamp_clock or (lambda: int(round(self.last_stamp_s * 1e9)))
         self.log = log
         self.node_name = node_name
         self.clock = clock
@@ -842,8 +847,7 @@ class DetectorCore:
                                  level_name(st.level))
         self._published_level = st.level
         self._published_regime = regime
-        stamp_ns = int(round(self.last_stamp_s * 1e9))
-        self.publish('diagnostics', make_diagnostic_array(stamp_ns, [st]))
+        self.publish('diagnostics', make_diagnostic_array(self.stamp_clock(), [st]))
 
     def tick(self) -> None:
         """Timer: detect a stale stream and publish the status at the configured period."""
@@ -955,7 +959,8 @@ class DetectorNode(Node):
             if cfg.publish_whirl else None,
         }
         self.core = DetectorCore(cfg, self._publish, self._log, self.get_name(),
-                                 rerun=rerun, wants=self._wanted)
+                                 rerun=rerun, wants=self._wanted,
+                                 stamp_clock=lambda: self.get_clock().now().nanoseconds)
         self.create_subscription(PointCloud2, 'probes', self.core.on_probes, qos)
         self.create_subscription(JointState, 'rotor_state', self.core.on_rotor_state,
                                  qos)
