@@ -50,6 +50,7 @@ from rotor_monitor.stream import encode_block  # noqa: E402
 
 BLOCK = 2048
 FS = 10000.0
+WARMUP_BLOCKS = 8  # blocks a detector process gets before its CPU time is measured
 
 
 def make_stream(seconds: float, rpm: float = 2400.0, mu: float = 0.2) -> List[Any]:
@@ -174,9 +175,16 @@ def run_dds(msgs: List[Any], rerun: str, path: str, domain_id: int) -> Dict[str,
             if time.monotonic() > deadline or proc.poll() is not None:
                 raise RuntimeError('detector did not start:\n' + (proc.stdout.read() or ''))
             ex.spin_once(timeout_sec=0.05)
-        time.sleep(1.0)  # let the start-up finish before the CPU clock starts
+        # Warm-up: the first blocks pay one-time costs (numba may compile on the first
+        # window); the CPU clock starts once they are analysed.
+        warm = WARMUP_BLOCKS
+        for m in msgs[:warm]:
+            pub.publish(m)
+        deadline = time.monotonic() + 120
+        while got['blocks'] < warm and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
         cpu0, w0 = _proc_cpu(proc.pid), time.perf_counter()
-        for m in msgs:
+        for m in msgs[warm:]:
             pub.publish(m)
             ex.spin_once(timeout_sec=0.0)
         deadline = time.monotonic() + 300
@@ -190,6 +198,7 @@ def run_dds(msgs: List[Any], rerun: str, path: str, domain_id: int) -> Dict[str,
         except subprocess.TimeoutExpired:  # never leave the detector running
             proc.kill()
             proc.communicate()
+        ex.shutdown()
         node.destroy_node()
         context.try_shutdown()
     return {'cpu': cpu1 - cpu0, 'wall': w1 - w0, 'blocks': got['blocks'],
@@ -199,15 +208,18 @@ def run_dds(msgs: List[Any], rerun: str, path: str, domain_id: int) -> Dict[str,
 def main() -> int:
     """Run both parts and print the figures; exit status 1 if a target is missed."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--seconds', type=float, default=30.0,
-                        help='signal duration per run [s] (default 30)')
-    parser.add_argument('--rounds', type=int, default=3, help='interleaved rounds')
+    parser.add_argument('--seconds', type=float, default=60.0,
+                        help='signal duration per run [s] (default 60)')
+    parser.add_argument('--rounds', type=int, default=4, help='interleaved rounds (4)')
     parser.add_argument('--no-dds', action='store_true', help='skip part 2')
     args = parser.parse_args()
 
     t0 = time.perf_counter()
     msgs = make_stream(args.seconds)
     signal_s = len(msgs) * BLOCK / FS
+    for m in msgs[:WARMUP_BLOCKS]:  # one-time costs (numba compilation) before timing
+        DetectorCore(DetectorConfig(rerun_mode='off'), lambda t, x: None,
+                     lambda level, text: None, clock=Clock()).on_probes(m)
     print(f'stream: {len(msgs)} blocks of {BLOCK} = {signal_s:.1f} s at {FS:g} Hz '
           f'(simulated in {time.perf_counter() - t0:.1f} s)')
     tmp = tempfile.mkdtemp(prefix='bench_detector_')
@@ -249,15 +261,16 @@ def main() -> int:
                     d = run_dds(msgs, mode, os.path.join(tmp, f'dds_{mode}.rrd'), domain_id)
                     dds[mode].append(d)
                     ok &= d['blocks'] == len(msgs) and d['exit'] == 0
+        measured_s = (len(msgs) - WARMUP_BLOCKS) * BLOCK / FS
         for mode in ('off', 'save'):
             cpu = statistics.median(d['cpu'] for d in dds[mode])
+            runs = ', '.join(f'{x["cpu"]:.2f}' for x in dds[mode])
             d = dds[mode][-1]
             print(f'detector process over DDS, rerun {mode:4s}: {int(d["blocks"])}/'
-                  f'{len(msgs)} blocks analysed, detector CPU {cpu:.2f} s = '
-                  f'{signal_s / cpu:6.1f}x real time (median of {len(dds[mode])}; wall '
-                  f'{d["wall"]:.2f} s with the publisher sharing the cores), exit status '
-                  f'{d["exit"]}')
-        rtf = signal_s / statistics.median(d['cpu'] for d in dds['save'])
+                  f'{len(msgs)} blocks analysed, detector CPU {cpu:.2f} s for the last '
+                  f'{measured_s:.1f} s = {measured_s / cpu:6.1f}x real time (median of '
+                  f'{len(dds[mode])}; per run {runs} s), exit status {d["exit"]}')
+        rtf = measured_s / statistics.median(d['cpu'] for d in dds['save'])
         over = statistics.median(s['cpu'] / o['cpu'] for s, o in zip(dds['save'], dds['off']))
         print(f'over DDS, Rerun save adds {100 * (over - 1):.1f} % to the process CPU time')
         ok &= rtf >= 100.0

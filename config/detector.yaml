@@ -98,7 +98,7 @@ detector:
     rerun_cascade_every: 5
     # log every n-th probe sample and every 2n-th V_rel sample (display decimation; the analysis
     # uses all) [samples]; range [1, 100000]
-    rerun_trace_stride: 4
+    rerun_trace_stride: 5
     # highest wall-clock rate of the orbit, spectrum and cascade views and of sending queued series
     # (0: every window) [Hz]; range [0, 1000]
     rerun_view_rate_hz: 5.0

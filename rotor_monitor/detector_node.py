@@ -199,7 +199,7 @@ PARAMS: Tuple[ParamSpec, ...] = (
     _P('rerun_cascade_rows', 120, 'windows', 'spectra kept in the cascade image', 2, 4096),
     _P('rerun_cascade_every', 5, 'views', 'log the cascade image with every n-th view',
        1, 100000),
-    _P('rerun_trace_stride', 4, 'samples', 'log every n-th probe sample and every 2n-th V_rel '
+    _P('rerun_trace_stride', 5, 'samples', 'log every n-th probe sample and every 2n-th V_rel '
        'sample (display decimation; the analysis uses all)', 1, 100000),
     _P('rerun_view_rate_hz', 5.0, 'Hz', 'highest wall-clock rate of the orbit, spectrum and '
        'cascade views and of sending queued series (0: every window)', 0.0, 1000.0),
@@ -290,7 +290,7 @@ class DetectorConfig:
     rerun_spectrum_max_hz: float = 500.0
     rerun_cascade_rows: int = 120
     rerun_cascade_every: int = 5
-    rerun_trace_stride: int = 4
+    rerun_trace_stride: int = 5
     rerun_view_rate_hz: float = 5.0
     rerun_orbit_points: int = 1024
 
@@ -796,7 +796,9 @@ class DetectorCore:
         kin = res.kinematics
         scale = self.cfg.scale
         k = self.cfg.rerun_orbit_points
-        new = w.t > self._logged_kin_until  # log each sample's V_rel once (windows overlap)
+        # Each sample's V_rel is logged once although windows overlap: the new samples are
+        # a tail of the (sorted) window.
+        new = slice(int(np.searchsorted(w.t, self._logged_kin_until, side='right')), None)
         self._logged_kin_until = float(w.t[-1])
         level, _ = self.status.regime_level()
         return WindowView(
@@ -804,7 +806,7 @@ class DetectorCore:
             freqs_hz=res.spectrum.freqs_hz, amp_m=res.spectrum.amplitude,
             regime=s.regime.value, level=level_name(level), fwd_1x=res.ellipse.forward,
             bwd_1x=res.ellipse.backward, t_kin=w.t[new],
-            vrel_m_s=kin.vrel[new] * scale.eccentricity_m * scale.omega2,
+            vrel_m_s=kin.vrel[new] * (scale.eccentricity_m * scale.omega2),
             sticking=kin.stick[new], confidence=s.confidence, tau_rel=s.tau_rel,
             contact_fraction=s.contact_fraction, whirl_hz=s.whirl_hz,
             one_x_hz=s.speed_rpm / 60.0, bf_ratio=s.backward_forward_ratio,

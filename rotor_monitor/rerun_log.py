@@ -655,9 +655,8 @@ class RerunLogger:
             if view.sticking is not None:
                 # Markers of the stick intervals: a quarter of the V_rel points suffices to
                 # draw them as a band, at a quarter of the cost.
-                st = np.asarray(view.sticking, dtype=bool)[s]
-                st[1::4] = st[2::4] = st[3::4] = False
-                self._append('kinematics/sticking', t[st], v[st])
+                idx = np.flatnonzero(np.asarray(view.sticking, dtype=bool)[s])[::4]
+                self._append('kinematics/sticking', t[idx], v[idx])
         stamp = float(view.stamp)
         for path, value in (('regime/stats/tau_rel', view.tau_rel),
                             ('regime/stats/contact_fraction', view.contact_fraction),

@@ -15,6 +15,7 @@ Recordings are read back with rerun's own API (``rerun.dataframe`` up to 0.23,
 """
 
 import math
+import os
 from pathlib import Path
 import shutil
 import signal
@@ -390,9 +391,10 @@ def test_connect_mode_streams_to_a_running_viewer_server(tmp_path: Path) -> None
     """'connect' sends everything to a viewer's gRPC server (here one that saves it)."""
     port = free_port()
     out = tmp_path / 'received.rrd'
+    # Its own process group: the rerun launcher may run the viewer binary as a child.
     server = subprocess.Popen([rerun_cli(), '--port', str(port), '--save', str(out)],
                               stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL)
+                              stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         assert wait_for_port(port), 'the rerun gRPC server did not start'
         logger = RerunLogger('connect', address=f'rerun+http://127.0.0.1:{port}/proxy',
@@ -401,11 +403,11 @@ def test_connect_mode_streams_to_a_running_viewer_server(tmp_path: Path) -> None
         logger.close()
         time.sleep(1.0)  # let the server write what it received
     finally:
-        server.send_signal(signal.SIGINT)
+        os.killpg(server.pid, signal.SIGINT)
         try:
             server.wait(timeout=20)
         except subprocess.TimeoutExpired:
-            server.kill()
+            os.killpg(server.pid, signal.SIGKILL)
             server.wait()
     # The file is the server's (it gets no footer when the CLI is interrupted), so it is
     # read back rather than verified: what matters is that the data arrived.
