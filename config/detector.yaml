@@ -48,7 +48,7 @@ detector:
     # resets the window [samples]; range [0.01, 1000] (run time)
     max_gap_samples: 0.5
     # Savitzky–Golay window of the kinematics (odd) [samples]; range [5, 1001] (run time)
-    sg_window: 15
+    sg_window: 7
     # Savitzky–Golay polynomial order (< sg_window − 1); range [1, 10] (run time)
     sg_order: 3
     # consecutive pure-rolling windows that raise the status to ERROR (sustained dry whip)

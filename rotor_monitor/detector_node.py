@@ -156,7 +156,7 @@ PARAMS: Tuple[ParamSpec, ...] = (
     _P('max_gap_samples', 0.5, 'samples', 'stamp deviation from the expected next sample '
        'time tolerated before a gap (or a step back) resets the window', 0.01, 1000.0,
        runtime=True),
-    _P('sg_window', 15, 'samples', 'Savitzky–Golay window of the kinematics (odd)',
+    _P('sg_window', 7, 'samples', 'Savitzky–Golay window of the kinematics (odd)',
        5, 1001, runtime=True),
     _P('sg_order', 3, '', 'Savitzky–Golay polynomial order (< sg_window − 1)', 1, 10,
        runtime=True),
@@ -269,7 +269,7 @@ class DetectorConfig:
     window_overlap: float = 0.5
     window_function: str = 'hann'
     max_gap_samples: float = 0.5
-    sg_window: int = 15
+    sg_window: int = 7
     sg_order: int = 3
     dry_whip_windows: int = 3
     stale_timeout_s: float = 2.0
