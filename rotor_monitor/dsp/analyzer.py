@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import math
 from typing import Optional
 
+import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -27,6 +28,36 @@ TWO_PI = 2.0 * math.pi
 
 #: Largest relative deviation of a sample interval from 1 / sample_rate accepted.
 DT_TOLERANCE = 0.01
+
+# The input checks, compiled: one pass instead of a temporary array per test.
+_jit = nb.njit(cache=True, nogil=True)
+
+
+@_jit
+def _all_finite(a, b, c):  # pragma: no cover - compiled
+    """Return whether the equal-length 1-D arrays a, b and c are all finite."""
+    for i in range(a.size):
+        if not (math.isfinite(a[i]) and math.isfinite(b[i]) and math.isfinite(c[i])):
+            return False
+    return True
+
+
+@_jit
+def _step_error(t, dt):  # pragma: no cover - compiled
+    """
+    Check the sample times t (1-D, at least 2 samples).
+
+    Returns (finite, max |t[i+1] − t[i] − dt|); the maximum only when all are finite.
+    """
+    for i in range(t.size):
+        if not math.isfinite(t[i]):
+            return False, math.nan
+    err = abs((t[1] - t[0]) - dt)
+    for i in range(1, t.size - 1):
+        e = abs((t[i + 1] - t[i]) - dt)
+        if e > err:
+            err = e
+    return True, err
 
 
 @dataclass(frozen=True)
@@ -216,16 +247,20 @@ class WindowAnalyzer:
             raise ValueError(f'window analysis needs probe_x, probe_y and phase of shape '
                              f'({n},), got {[a.shape for a in arrays]}')
         dx, dy, th = arrays
-        if not (np.isfinite(dx).all() and np.isfinite(dy).all() and np.isfinite(th).all()):
+        if not _all_finite(dx, dy, th):
             raise ValueError('window analysis: probe_x, probe_y or phase contains NaN or inf')
         stamp = 0.0
         if t is not None:
             t = np.asarray(t, dtype=float)
-            if t.shape != (n,) or not np.isfinite(t).all():
+            finite, err = (_step_error(t, self._dt) if t.shape == (n,) and n > 1
+                           else (t.shape == (n,) and bool(np.isfinite(t).all()), math.nan))
+            if not finite:
                 raise ValueError(f'window analysis: t must be finite with shape ({n},), got '
                                  f'{t.shape}')
-            steps = np.diff(t)
-            if np.max(np.abs(steps - self._dt)) > DT_TOLERANCE * self._dt:
+            if n < 2:
+                err = np.max(np.abs(np.diff(t) - self._dt))
+            if err > DT_TOLERANCE * self._dt:
+                steps = np.diff(t)
                 raise ValueError(
                     f'window analysis: sample times are not uniform at '
                     f'{self.config.sample_rate_hz:g} Hz (intervals {steps.min():.6g} to '

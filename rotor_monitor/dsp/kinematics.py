@@ -41,12 +41,13 @@ from dataclasses import dataclass
 import math
 from typing import Optional, Tuple
 
+import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike
 
 from rotor_monitor.core.params import MachineScale
 from rotor_monitor.dsp.savgol import SavitzkyGolay
-from rotor_monitor.dsp.sticking import fold_sticking, FoldedSticking
+from rotor_monitor.dsp.sticking import _stick_mask, fold_sticking, FoldedSticking
 
 __all__ = ['clean_runs', 'count_crossings', 'Kinematics', 'KinematicsEstimator', 'noise_sigma',
            'SavitzkyGolay', 'unwrap']
@@ -55,6 +56,83 @@ TWO_PI = 2.0 * math.pi
 
 #: Factor from the MAD of a 4th difference of white noise to its σ: 1.4826 / sqrt(70).
 _MAD4_TO_SIGMA = 1.482602218505602 / math.sqrt(70.0)
+
+# The per-sample arithmetic of a window, compiled into one pass: the same scalar
+# operations in the same order as the numpy expressions they replace (no fast-math, so
+# no reassociation or fused multiply-adds), hence bit-identical results.  Reductions
+# whose numpy order (pairwise sums, BLAS dots) matters for the results stay in numpy.
+_jit = nb.njit(cache=True, nogil=True)
+_INV_TWO_PI = 1.0 / TWO_PI
+
+
+@_jit
+def _per_sample(xs, ys, xd, yd, th, phi, h, half_inv_h, rd, r0):  # pragma: no cover
+    """
+    Return the per-sample kinematics of one window (compiled).
+
+    Returns (dth, dphi_steps, omega, r, dphi, vrel, psi, contact, n_contact, finite):
+    the wrapped keyphasor and whirl-angle steps, Ω, R, φ', V_rel, ψ = θ − φ, the
+    contact mask R ≥ R0 and its count, and whether Σ R and Σ V_rel are finite.
+    """
+    n = xs.size
+    dth = np.empty(n - 1)
+    dps = np.empty(n - 1)
+    for i in range(n - 1):
+        d = th[i + 1] - th[i]
+        dth[i] = d - TWO_PI * np.rint(d * _INV_TWO_PI)
+        d = phi[i + 1] - phi[i]
+        dps[i] = d - TWO_PI * np.rint(d * _INV_TWO_PI)
+    omega = np.empty(n)
+    r = np.empty(n)
+    dphi = np.empty(n)
+    vrel = np.empty(n)
+    psi = np.empty(n)
+    contact = np.empty(n, np.bool_)
+    n_contact = 0
+    r_sum = 0.0
+    v_sum = 0.0
+    for i in range(n):
+        if i == 0:
+            om = dth[0] / h
+        elif i == n - 1:
+            om = dth[n - 2] / h
+        else:
+            om = (dth[i - 1] + dth[i]) * half_inv_h
+        omega[i] = om
+        x = xs[i]
+        y = ys[i]
+        r2 = x * x + y * y
+        ri = math.sqrt(r2)
+        cross = x * yd[i] - y * xd[i]
+        # np.maximum(., 1e-300): NaN propagates.
+        dphi[i] = cross / (1e-300 if r2 < 1e-300 else r2)
+        v = cross / (1e-300 if ri < 1e-300 else ri) + om * rd
+        vrel[i] = v
+        r[i] = ri
+        psi[i] = th[i] - phi[i]
+        c = ri >= r0
+        contact[i] = c
+        n_contact += c
+        r_sum += ri
+        v_sum += v
+    finite = math.isfinite(r_sum) and math.isfinite(v_sum)
+    return dth, dps, omega, r, dphi, vrel, psi, contact, n_contact, finite
+
+
+@_jit
+def _mad4(a, stride):  # pragma: no cover - compiled
+    """Return the middle order statistic of |Δ⁴a| (every stride-th) per row of a 2-D a."""
+    rows, n = a.shape
+    m = (n - 4 + stride - 1) // stride
+    out = np.empty(rows)
+    d4 = np.empty(m)
+    for j in range(rows):
+        for i in range(m):
+            k = i * stride
+            d4[i] = abs(a[j, k + 4] - 4.0 * a[j, k + 3] + 6.0 * a[j, k + 2]
+                        - 4.0 * a[j, k + 1] + a[j, k])
+        out[j] = np.partition(d4, m // 2)[m // 2]
+    return out
 
 
 def unwrap(p: np.ndarray) -> np.ndarray:
@@ -71,13 +149,6 @@ def unwrap(p: np.ndarray) -> np.ndarray:
     np.cumsum(d, out=out[1:])
     out[1:] += p[0]
     return out
-
-
-def _wrapped_diff(p: np.ndarray) -> np.ndarray:
-    """Return the steps of an angle sequence, each wrapped to [−π, π]."""
-    d = np.diff(p)
-    d -= TWO_PI * np.rint(d * (1.0 / TWO_PI))
-    return d
 
 
 def noise_sigma(a: np.ndarray, stride: int = 1) -> np.ndarray:
@@ -352,48 +423,34 @@ class KinematicsEstimator:
             sm = self.sg.apply(xy, 0)
             dv = self.sg.apply(xy, 1)
             xs, ys = sm[0], sm[1]
-            xd, yd = dv[0], dv[1]
-            # Rotor speed Ω = dθ/dτ from the wrapped keyphasor steps: central differences,
-            # exact for a phase that is quadratic in time (constant acceleration).
-            dth = _wrapped_diff(th)
-            omega = np.empty(n)
-            np.add(dth[:-1], dth[1:], out=omega[1:-1])
-            omega[1:-1] *= 0.5 / self.h
-            omega[0] = dth[0] / self.h
-            omega[-1] = dth[-1] / self.h
-            r2 = xs * xs
-            r2 += ys * ys
-            r = np.sqrt(r2)
-            cross = xs * yd
-            cross -= ys * xd
-            # At the centre (R = 0, e.g. a shaft at rest) cross = 0 as well; the floor
-            # makes φ' = 0 there instead of 0/0.
-            dphi = cross / np.maximum(r2, 1e-300)
-            vrel = cross / np.maximum(r, 1e-300)
-            vrel += omega * self.rd
-            sig2 = noise_sigma(xy, stride=max(1, n // 512))
-            sigma = float(np.sqrt(0.5 * (sig2[0] ** 2 + sig2[1] ** 2)))
             # float32 atan2 is ~5x cheaper and exact to ~1e-7 rad, far below the noise
             # (σ/R ~ 1e-3 rad); the steps are summed in float64.
             phi = np.arctan2(ys.astype(np.float32), xs.astype(np.float32)).astype(float)
-            swept = float(_wrapped_diff(phi).sum())  # net whirl angle of the window
+            # Per sample, in one compiled pass: the wrapped steps of θ and φ; Ω = dθ/dτ
+            # from central differences of the keyphasor steps (exact for a phase that is
+            # quadratic in time, i.e. constant acceleration); R; φ' = (X Y' − Y X') / R²
+            # and V_rel = Ω Rd + (X Y' − Y X') / R, with R² and R floored at 1e-300 so
+            # that φ' = 0 at the centre (R = 0, e.g. a shaft at rest) instead of 0/0;
+            # ψ = θ − φ; the contact mask.
+            dth, dps, omega, r, dphi, vrel, psi, contact, n_contact, finite = _per_sample(
+                xs, ys, dv[0], dv[1], th, phi, self.h, 0.5 / self.h, self.rd, self.r0)
+            sig2 = (_MAD4_TO_SIGMA * _mad4(xy, max(1, n // 512)) if n >= 5
+                    else np.zeros(2))  # as noise_sigma(xy, stride)
+            sigma = float(np.sqrt(0.5 * (sig2[0] ** 2 + sig2[1] ** 2)))
+            swept = float(dps.sum())  # net whirl angle of the window
             omega_mean = float(omega.mean())
             dphi2 = float(np.dot(dphi, dphi)) / n
-            # One sum per array is enough to catch inf/NaN from overflow (a finite sum
-            # can only turn infinite if the values are absurdly large anyway).
-            if not (math.isfinite(float(r.sum())) and math.isfinite(omega_mean)
-                    and math.isfinite(float(vrel.sum())) and math.isfinite(dphi2)
+            # Finite sums of R and V_rel are enough to catch inf/NaN from overflow (a
+            # finite sum can only turn infinite if the values are absurdly large anyway).
+            if not (finite and math.isfinite(omega_mean) and math.isfinite(dphi2)
                     and math.isfinite(sigma) and math.isfinite(swept)):
                 raise ValueError('kinematics: values too large or degenerate (non-finite '
                                  'intermediate results); check the units (metres) of the '
                                  'probe signals')
-            contact = r >= self.r0
-            n_contact = int(np.count_nonzero(contact))
             vrel_sigma = sigma * math.sqrt(self.sg.derivative_gain ** 2 + 2.0 * dphi2)
             thr = max(self.k_sigma * vrel_sigma, self.rel_floor * abs(omega_mean) * self.rd)
             # ψ = θ − φ only matters modulo 2π (for the bins); its turns come from the sums
             # of the wrapped steps.
-            psi = th - phi
             turns = abs(float(dth.sum()) - swept) / TWO_PI
             folded = None
             if n_contact == n and turns >= self.min_turns and vrel_sigma > 0:
@@ -403,7 +460,7 @@ class KinematicsEstimator:
                     folded = None
             if folded is not None:
                 method = 'folded'
-                stick = folded.cover[folded.bin_index] >= 0.5
+                stick = _stick_mask(folded.cover, folded.bin_index)  # cover[b] >= 0.5
                 stick_fraction = folded.tau_rel
                 crossings = int(round(folded.crossings_per_turn * turns))
             else:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import math
 from typing import Optional, Tuple
 
+import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -256,6 +257,22 @@ def radius_stats(r: np.ndarray, clearance: float) -> OrbitStats:
     OrbitStats
 
     """
-    rmax = float(r.max())
-    return OrbitStats(float(r.min()), float(r.mean()), rmax, float(clearance),
-                      rmax / clearance, float(np.mean(r >= clearance)))
+    rmin, rmax, n_out = _min_max_count(np.ravel(r), float(clearance))
+    rmin, rmax = float(rmin), float(rmax)
+    return OrbitStats(rmin, float(r.mean()), rmax, float(clearance),
+                      rmax / clearance, n_out / r.size)
+
+
+@nb.njit(cache=True, nogil=True)
+def _min_max_count(r, clearance):  # pragma: no cover - compiled
+    """Return min(r), max(r) and the count of r ≥ clearance in one pass (r non-empty)."""
+    rmin = r[0]
+    rmax = r[0]
+    count = 0
+    for v in r:
+        if v < rmin:
+            rmin = v
+        if v > rmax:
+            rmax = v
+        count += v >= clearance
+    return rmin, rmax, count

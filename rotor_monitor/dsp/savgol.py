@@ -56,6 +56,7 @@ class SavitzkyGolay:
             self.right[d] = np.array([
                 savgol_coeffs(self.window_length, self.polyorder, deriv=d, delta=self.delta,
                               pos=self.window_length - m + i, use='dot') for i in range(m)])
+        self._gain = {d: float(np.linalg.norm(self.coeffs[d])) for d in (0, 1)}
 
     def apply(self, a: np.ndarray, deriv: int = 0) -> np.ndarray:
         """
@@ -97,9 +98,9 @@ class SavitzkyGolay:
     @property
     def derivative_gain(self) -> float:
         """‖c'‖: noise gain of the derivative operator (σ of the output per unit σ in)."""
-        return float(np.linalg.norm(self.coeffs[1]))
+        return self._gain[1]
 
     @property
     def smoothing_gain(self) -> float:
         """‖c‖: noise gain of the smoothing operator."""
-        return float(np.linalg.norm(self.coeffs[0]))
+        return self._gain[0]

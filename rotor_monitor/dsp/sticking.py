@@ -25,9 +25,15 @@ from dataclasses import dataclass
 import math
 from typing import List, Optional, Tuple
 
+import numba as nb
 import numpy as np
 
 TWO_PI = 2.0 * math.pi
+
+# The folded estimator's per-bin logic, compiled: the same scalar operations in the same
+# order as the plain-Python reference (:func:`_runs_circular`, :func:`_edge`), so the
+# results are bit-identical, at a few microseconds instead of ~60 per window.
+_jit = nb.njit(cache=True, nogil=True)
 
 
 @dataclass(frozen=True)
@@ -134,6 +140,207 @@ def _edge(prof: List[float], band: List[bool], origin: int, step: int, sign: flo
     return origin + step * k1, origin + step * k2, t1, t2
 
 
+@_jit
+def _bin_profile(psi, vrel, bins, base):  # pragma: no cover - compiled
+    """
+    Return the ψ bin of every sample, the counts per bin and the sums of V_rel per bin.
+
+    Equivalent to ``((psi - base) * (bins / 2π)).astype(intp) % bins`` and
+    ``numpy.bincount`` with and without weights (same sequential sums).
+    """
+    n = psi.size
+    scale = bins / TWO_PI
+    pow2 = bins & (bins - 1) == 0
+    b = np.empty(n, np.intp)
+    counts = np.zeros(bins, np.intp)
+    sums = np.zeros(bins)
+    for i in range(n):
+        j = int((psi[i] - base) * scale)
+        if pow2:
+            j &= bins - 1
+        else:
+            j %= bins
+        b[i] = j
+        counts[j] += 1
+        sums[j] += vrel[i]
+    return b, counts, sums
+
+
+@_jit
+def _runs_circular_nb(mask):  # pragma: no cover - compiled
+    """Return :func:`_runs_circular` of a bool array as an (m, 2) int array."""
+    n = mask.size
+    runs = np.empty((n // 2 + 1, 2), np.int64)
+    r0 = -1
+    for k in range(n):
+        if not mask[k]:
+            r0 = k
+            break
+    if r0 < 0:
+        runs[0, 0] = 0
+        runs[0, 1] = n
+        return runs[:1]
+    m = 0
+    start = -1
+    for k in range(r0, r0 + n + 1):
+        v = mask[k % n] if k < r0 + n else False
+        if v and start < 0:
+            start = k
+        elif not v and start >= 0:
+            runs[m, 0] = start
+            runs[m, 1] = k
+            m += 1
+            start = -1
+    return runs[:m]
+
+
+@_jit
+def _crossing_nb(vals, m, level):  # pragma: no cover - compiled
+    """Return the fractional index where vals[:m] first reaches level (nan if never)."""
+    for k in range(1, m):
+        if vals[k] >= level:
+            a = vals[k - 1]
+            b = vals[k]
+            return (k - 1) + ((level - a) / (b - a) if b != a else 0.0)
+    return math.nan
+
+
+@_jit
+def _edge_nb(prof, band, origin, step, sign, t1, level_ratio, vals):  # pragma: no cover
+    """Return :func:`_edge` as (found, p1, p2, T1, T2); ``vals`` is scratch space."""
+    n = prof.size
+    vals[0] = sign * prof[origin % n]
+    m = 1
+    for k in range(1, n // 2 + 1):
+        j = (origin + step * k) % n
+        if band[j]:
+            break
+        vals[m] = sign * prof[j]
+        m += 1
+    peak = vals[0]
+    for k in range(1, m):
+        if vals[k] > peak:
+            peak = vals[k]
+    if peak <= t1:
+        return False, math.nan, math.nan, t1, math.nan
+    t2 = level_ratio * t1
+    if 0.7 * peak < t2:
+        t2 = 0.7 * peak
+    k1 = 0.0 if vals[0] >= t1 else _crossing_nb(vals, m, t1)
+    if math.isnan(k1):
+        return False, math.nan, math.nan, t1, t2
+    k2 = _crossing_nb(vals, m, t2) if t2 > t1 else math.nan
+    return True, origin + step * k1, origin + step * k2, t1, t2
+
+
+@_jit
+def _fold_profile(prof, t1, hysteresis, level_ratio, departure_exponent):  # pragma: no cover
+    """
+    Stick cover per bin, stick intervals and crossings of a folded profile.
+
+    The compiled body of :func:`fold_sticking` after the binning.  Returns (cover
+    clipped to 1, intervals as an (m, 2) array, crossings).
+    """
+    bins = prof.size
+    band = np.empty(bins, np.bool_)
+    for k in range(bins):
+        band[k] = abs(prof[k]) <= t1
+    if band.any() and not band.all():
+        runs = _runs_circular_nb(~band)
+        for r in range(runs.shape[0]):
+            s = runs[r, 0]
+            e = runs[r, 1]
+            mx = abs(prof[s % bins])
+            for k in range(s + 1, e):
+                if abs(prof[k % bins]) > mx:
+                    mx = abs(prof[k % bins])
+            if mx < hysteresis * t1:
+                for k in range(s, e):
+                    band[k % bins] = True
+    any_band = band.any()
+    all_band = band.all()
+    cover = np.zeros(bins)
+    intervals = np.empty((bins // 2 + 1, 2))
+    n_int = 0
+    crossings = 0
+    sign = np.empty(bins)
+    for k in range(bins):
+        sign[k] = 0.0 if band[k] else math.copysign(1.0, prof[k])
+    if all_band:
+        cover[:] = 1.0
+        intervals[0, 0] = 0.0
+        intervals[0, 1] = TWO_PI
+        n_int = 1
+    else:
+        # Direct sign changes between adjacent excursion bins (crossings within a bin).
+        for k in range(bins):
+            if sign[k] * sign[k - 1 if k > 0 else bins - 1] < 0:
+                crossings += 1
+    if any_band and not all_band:
+        vals = np.empty(bins // 2 + 2)
+        runs = _runs_circular_nb(band)
+        for r in range(runs.shape[0]):
+            s = runs[r, 0]
+            e = runs[r, 1]
+            mid = 0.5 * (s + e - 1)
+            sl = sign[(s - 1) % bins]
+            sr = sign[e % bins]
+            okl, p1, p2, lt1, lt2 = _edge_nb(prof, band, s, -1, sl, t1, level_ratio, vals)
+            okr, q1, q2, rt1, rt2 = _edge_nb(prof, band, e - 1, 1, sr, t1, level_ratio,
+                                             vals)
+            if not (okl and okr):
+                continue
+            if math.isnan(p2) or p1 == p2:
+                psi1 = p1
+            else:  # linear arrival: extrapolate the two crossings to V = 0
+                psi1 = p1 + lt1 * (p1 - p2) / (lt2 - lt1)
+                if p2 > psi1:
+                    psi1 = p2
+            if mid + 0.5 < psi1:
+                psi1 = mid + 0.5
+            if math.isnan(q2) or q1 == q2:
+                psi0 = q1
+            else:  # departure ∝ (ψ − ψ0)^p
+                inv = 1.0 / departure_exponent
+                psi0 = q1 - (q2 - q1) / (rt2 ** inv - rt1 ** inv) * rt1 ** inv
+                if q2 < psi0:
+                    psi0 = q2
+            if mid + 0.5 > psi0:
+                psi0 = mid + 0.5
+            if psi0 > psi1:
+                # Bin-centre coordinates (centre of bin j at j) to bin edges (j + 0.5).
+                lo = psi1 + 0.5
+                hi = psi0 + 0.5
+                first = math.floor(lo)
+                last = math.ceil(hi) - 1
+                if first == last:
+                    cover[first % bins] += hi - lo
+                else:
+                    cover[first % bins] += first + 1 - lo
+                    cover[last % bins] += hi - last
+                    for j in range(first + 1, last):
+                        cover[j % bins] += 1.0
+                scale = TWO_PI / bins
+                intervals[n_int, 0] = (lo % bins) * scale
+                intervals[n_int, 1] = (lo % bins + hi - lo) * scale
+                n_int += 1
+            elif sl != sr:
+                crossings += 1
+    for k in range(bins):
+        if cover[k] > 1.0:
+            cover[k] = 1.0
+    return cover, intervals[:n_int], crossings
+
+
+@_jit
+def _stick_mask(cover, bin_index):  # pragma: no cover - compiled
+    """Return the per-sample stick mask cover[bin_index] ≥ 0.5 of a folded estimate."""
+    out = np.empty(bin_index.size, np.bool_)
+    for i in range(bin_index.size):
+        out[i] = cover[bin_index[i]] >= 0.5
+    return out
+
+
 def fold_sticking(vrel: np.ndarray, psi: np.ndarray, sigma_v: float, bins: int = 64,
                   k_sigma: float = 4.0, hysteresis: float = 3.0, level_ratio: float = 8.0,
                   departure_exponent: float = 1.5, turns: Optional[float] = None
@@ -169,79 +376,23 @@ def fold_sticking(vrel: np.ndarray, psi: np.ndarray, sigma_v: float, bins: int =
         None when a bin holds no sample (too few turns in the window).
 
     """
-    psi = np.asarray(psi, dtype=float)
+    psi = np.ascontiguousarray(psi, dtype=float)
     # Shift by whole turns so that ψ ≥ 0 and truncation is the floor.
     base = TWO_PI * math.floor(float(psi.min()) / TWO_PI)
-    b = ((psi - base) * (bins / TWO_PI)).astype(np.intp)
-    if bins & (bins - 1) == 0:
-        b &= bins - 1  # power of two: cheaper than %
-    else:
-        b %= bins
-    counts = np.bincount(b, minlength=bins)
+    b, counts, sums = _bin_profile(psi, np.ascontiguousarray(vrel, dtype=float), int(bins),
+                                   base)
     if counts.min() == 0:
         return None
-    prof = np.bincount(b, vrel, minlength=bins) / counts
+    prof = sums / counts
     # Σ (v − v̄_bin)² = Σ v² − Σ_bins count · v̄², without gathering v̄ per sample.
     rss = max(0.0, float(np.dot(vrel, vrel)) - float(np.dot(counts, prof * prof)))
     ratio = math.sqrt(rss / vrel.size) / sigma_v if sigma_v > 0 else math.inf
     if turns is None:
         turns = float(abs(psi[-1] - psi[0]) / TWO_PI)
     t1 = k_sigma * sigma_v * math.sqrt(bins / vrel.size)  # σ_V / sqrt(mean count)
-    p = prof.tolist()
-    band = [abs(v) <= t1 for v in p]
-    if any(band) and not all(band):
-        for s, e in _runs_circular([not v for v in band]):
-            if max(abs(p[k % bins]) for k in range(s, e)) < hysteresis * t1:
-                for k in range(s, e):
-                    band[k % bins] = True
-    cover = [0.0] * bins
-    intervals: List[Tuple[float, float]] = []
-    crossings = 0
-    sign = [0.0 if bd else math.copysign(1.0, v) for v, bd in zip(p, band)]
-    if all(band):
-        cover = [1.0] * bins
-        intervals.append((0.0, TWO_PI))
-    else:
-        # Direct sign changes between adjacent excursion bins (crossings within a bin).
-        crossings += sum(1 for k in range(bins) if sign[k] * sign[k - 1] < 0)
-    if any(band) and not all(band):
-        for s, e in _runs_circular(band):
-            mid = 0.5 * (s + e - 1)
-            sl = sign[(s - 1) % bins]
-            sr = sign[e % bins]
-            left = _edge(p, band, s, -1, sl, t1, level_ratio)
-            right = _edge(p, band, e - 1, +1, sr, t1, level_ratio)
-            if left is None or right is None:
-                continue
-            p1, p2, lt1, lt2 = left
-            if math.isnan(p2) or p1 == p2:
-                psi1 = p1
-            else:  # linear arrival: extrapolate the two crossings to V = 0
-                psi1 = max(p1 + lt1 * (p1 - p2) / (lt2 - lt1), p2)
-            psi1 = min(psi1, mid + 0.5)
-            q1, q2, rt1, rt2 = right
-            if math.isnan(q2) or q1 == q2:
-                psi0 = q1
-            else:  # departure ∝ (ψ − ψ0)^p
-                inv = 1.0 / departure_exponent
-                psi0 = min(q1 - (q2 - q1) / (rt2 ** inv - rt1 ** inv) * rt1 ** inv, q2)
-            psi0 = max(psi0, mid + 0.5)
-            if psi0 > psi1:
-                # Bin-centre coordinates (centre of bin j at j) to bin edges (j + 0.5).
-                lo, hi = psi1 + 0.5, psi0 + 0.5
-                first, last = math.floor(lo), math.ceil(hi) - 1
-                if first == last:
-                    cover[first % bins] += hi - lo
-                else:
-                    cover[first % bins] += first + 1 - lo
-                    cover[last % bins] += hi - last
-                    for j in range(first + 1, last):
-                        cover[j % bins] += 1.0
-                scale = TWO_PI / bins
-                intervals.append(((lo % bins) * scale, (lo % bins + hi - lo) * scale))
-            elif sl != sr:
-                crossings += 1
-    cover = np.minimum(np.asarray(cover), 1.0)
+    cover, iv, crossings = _fold_profile(prof, float(t1), float(hysteresis),
+                                         float(level_ratio), float(departure_exponent))
+    intervals = [(lo, hi) for lo, hi in iv.tolist()]
     tau_rel = float(np.dot(counts, cover) / counts.sum())
     return FoldedSticking(prof, counts, cover, intervals, tau_rel, len(intervals), crossings,
                           t1, ratio, turns, b)
