@@ -1,12 +1,18 @@
 """
 ``scripts/demo``: the sim and the detector as two processes over DDS, and a summary.
 
-The default scenario runs the paper's base machine (β 0.04, ζ 0.05, γ 0.05, μ 0.2,
-R0 1.05, Rd 21 on f_n = 100 Hz, e = 0.2 mm) through its critical speed Ω_c (Eq. 19,
-0.129, i.e. 771 rpm). Dry-whip backward rolling only exists above Ω_c, and nothing in
-the model starts it from a forward orbit, so the speed ramp starts in backward whirl at
-2400 rpm (Ω = 0.4, the stick–slip case of the paper's Fig. 6) and runs through Ω_c down
-to 300 rpm: stick–slip, pure rolling, and the loss of rolling at Ω_c.
+Two scenarios on the paper's base machine (β 0.04, ζ 0.05, γ 0.05, R0 1.05, Rd 21 on
+f_n = 100 Hz, e = 0.2 mm):
+
+* ``runup`` (default): μ = 0.3, a run-up from 100 to 5200 rpm at 255 rpm/s from a small
+  forward orbit, through Ω_c (Eq. 19: 0.0528, 317 rpm).  Above Ω_c dry whip is possible
+  but the machine first rubs forward (intermittent, then full forward rub: the detector
+  flags "rolling possible, not observed"); near 3300 rpm (Ω ≈ 0.55) the forward rub
+  gives way to friction-driven backward whirl, pure rolling, which the detector raises to
+  ERROR as sustained dry whip.  Ω_c is necessary for dry whip, not sufficient.
+* ``coastdown``: μ = 0.2 (Ω_c = 0.129, 771 rpm), from backward whirl at 2400 rpm (the
+  stick–slip case of the paper's Fig. 6) down to 300 rpm at 120 rpm/s: stick–slip, pure
+  rolling, the loss of rolling at Ω_c, and forward rub.
 
 The nodes are started through ``<prefix>/lib/rotor_monitor/<exe>`` as ``ros2 run`` does,
 the detector saves ``recordings/rotor_monitor.rrd``, both are stopped with SIGINT and
@@ -29,17 +35,30 @@ from typing import Any, Dict, List, Mapping, NamedTuple, Optional, Sequence, Tup
 from rotor_monitor.processes import (child_env, DEMO_DOMAIN_ID, DiagnosticsListener,
                                      NodeProcess, resolve_executable)
 
-#: Sim parameters of the default scenario (names of config/sim.yaml).
-SCENARIO: Dict[str, Any] = {
-    'machine_name': 'demo_rotor',
-    'profile': 'ramp',
-    'initial_whirl': 'backward',
-    'ramp_start_rpm': 2400.0,
-    'ramp_end_rpm': 300.0,
-    'ramp_rate_rpm_per_s': 120.0,
-    'mu': 0.2,
-    'gamma': 0.05,
+#: Sim parameters of the scenarios (names of config/sim.yaml).
+SCENARIOS: Dict[str, Dict[str, Any]] = {
+    'runup': {
+        'machine_name': 'demo_rotor',
+        'profile': 'ramp',
+        'initial_whirl': 'forward',
+        'ramp_start_rpm': 100.0,
+        'ramp_end_rpm': 5200.0,
+        'ramp_rate_rpm_per_s': 255.0,
+        'mu': 0.3,
+        'gamma': 0.05,
+    },
+    'coastdown': {
+        'machine_name': 'demo_rotor',
+        'profile': 'ramp',
+        'initial_whirl': 'backward',
+        'ramp_start_rpm': 2400.0,
+        'ramp_end_rpm': 300.0,
+        'ramp_rate_rpm_per_s': 120.0,
+        'mu': 0.2,
+        'gamma': 0.05,
+    },
 }
+SCENARIO = SCENARIOS['runup']
 DURATION_S = 20.0
 RECORDING = Path('recordings') / 'rotor_monitor.rrd'
 STALE = 'stale'
@@ -397,6 +416,29 @@ def critical_speed_rpm(params: Mapping[str, Any]) -> Tuple[float, float]:
     return omega_c, scale.speed_rpm(omega_c)
 
 
+def warm_up() -> None:
+    """
+    Compile, or load from numba's cache, the JIT code the nodes run.
+
+    Run once in a child process of the installed package before the nodes start, so that
+    a fresh install's first compile does not stall the detector behind a real-time sim.
+    """
+    import numpy as np
+
+    from rotor_monitor.core.params import MachineScale, RotorParams
+    from rotor_monitor.core.simulate import Simulator
+    from rotor_monitor.dsp.analyzer import AnalyzerConfig, WindowAnalyzer
+    from rotor_monitor.dsp.geometry import ProbePair
+
+    cfg = AnalyzerConfig()
+    scale = MachineScale()
+    sim = Simulator(RotorParams())
+    n = cfg.window.length
+    tr = sim.advance(n, scale.omega2 / cfg.sample_rate_hz, omega_end=0.401)
+    px, py = ProbePair().to_probes(scale.eccentricity_m * tr.x, scale.eccentricity_m * tr.y)
+    WindowAnalyzer(cfg).analyze(np.arange(n) / cfg.sample_rate_hz, px, py, tr.theta)
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """
     Run the demo; see the module docstring.
@@ -415,6 +457,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = argparse.ArgumentParser(
         prog='scripts/demo', description='Run sim and detector as two processes over DDS '
         'on localhost through a speed ramp across the critical speed, then summarize.')
+    parser.add_argument('--scenario', choices=sorted(SCENARIOS), default='runup',
+                        help='run-up through Ω_c into dry whip (default) or coast-down '
+                             'from backward whirl through Ω_c')
     parser.add_argument('--duration', type=float, default=DURATION_S,
                         help='seconds of sim time to run (default %(default)s)')
     parser.add_argument('--domain-id', type=int, default=DEMO_DOMAIN_ID,
@@ -424,25 +469,37 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument('--log-dir', type=Path, default=Path('recordings') / 'logs',
                         help='where the node outputs are written')
     args = parser.parse_args(argv)
+    scenario = SCENARIOS[args.scenario]
 
     recording = args.recording.resolve()
     recording.parent.mkdir(parents=True, exist_ok=True)
     if recording.exists():
         recording.unlink()
     env = child_env(args.domain_id)
+    print('demo: compiling (or loading the cached) JIT code of the nodes ...', flush=True)
+    t_warm = time.monotonic()
+    # The installed package, as the nodes import it: run from outside the source tree.
+    try:
+        subprocess.run([sys.executable, '-c',
+                        'from rotor_monitor.demo import warm_up; warm_up()'],
+                       env=env, cwd='/', check=True, timeout=600)
+    except (subprocess.CalledProcessError, subprocess.TimeoutExpired) as exc:
+        print(f'demo: the warm-up of the installed package failed: {exc}', file=sys.stderr)
+        return 1
+    print(f'demo: ready after {time.monotonic() - t_warm:.1f} s', flush=True)
     sim_exe, det_exe = resolve_executable('sim'), resolve_executable('detector')
-    machine = SCENARIO['machine_name']
-    omega_c, rpm_c = critical_speed_rpm(SCENARIO)
+    machine = scenario['machine_name']
+    omega_c, rpm_c = critical_speed_rpm(scenario)
     print(f'demo: sim {sim_exe}\n      detector {det_exe}\n'
           f'      ROS_DOMAIN_ID={args.domain_id}, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST')
-    print(f"demo: ramp {SCENARIO['ramp_start_rpm']:.0f} -> {SCENARIO['ramp_end_rpm']:.0f} rpm "
-          f"at {SCENARIO['ramp_rate_rpm_per_s']:.0f} rpm/s, mu = {SCENARIO['mu']}, "
-          f"gamma = {SCENARIO['gamma']}; Omega_c = {omega_c:.4f} ({rpm_c:.0f} rpm)")
+    print(f"demo: ramp {scenario['ramp_start_rpm']:.0f} -> {scenario['ramp_end_rpm']:.0f} rpm "
+          f"at {scenario['ramp_rate_rpm_per_s']:.0f} rpm/s, mu = {scenario['mu']}, "
+          f"gamma = {scenario['gamma']}; Omega_c = {omega_c:.4f} ({rpm_c:.0f} rpm)")
 
     listener = DiagnosticsListener(args.domain_id, 'rotor_monitor_demo')
-    det_params = {'machine_name': machine, 'mu': SCENARIO['mu'], 'gamma': SCENARIO['gamma'],
+    det_params = {'machine_name': machine, 'mu': scenario['mu'], 'gamma': scenario['gamma'],
                   'rerun_mode': 'save', 'rerun_path': str(recording)}
-    sim_params = dict(SCENARIO, duration_s=0.0)
+    sim_params = dict(scenario, duration_s=0.0)
     procs: Dict[str, NodeProcess] = {}
     codes: Dict[str, int] = {}
     try:
@@ -495,8 +552,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     size_mb = recording.stat().st_size / 1e6 if recording.exists() else 0.0
     share = agreement(detector, truth)
     lines = ['', f'rotor_monitor demo: {args.duration:.0f} s, '
-             f"{SCENARIO['ramp_start_rpm']:.0f} -> {SCENARIO['ramp_end_rpm']:.0f} rpm, "
-             f"mu = {SCENARIO['mu']}, gamma = {SCENARIO['gamma']}",
+             f"{scenario['ramp_start_rpm']:.0f} -> {scenario['ramp_end_rpm']:.0f} rpm, "
+             f"mu = {scenario['mu']}, gamma = {scenario['gamma']}",
              f'Omega_c (Eq. 19) = {omega_c:.4f}  = {rpm_c:.0f} rpm: pure rolling (dry whip) '
              'is possible above it']
     lines += format_segments('Regimes reported by the detector (/diagnostics):',
