@@ -744,9 +744,12 @@ class DetectorCore:
         c0 = time.process_time()
         try:
             res = self.analyzer.analyze(w.t, w.probe_x, w.probe_y, w.phase)
-        except (ValueError, FloatingPointError, np.linalg.LinAlgError) as exc:
+        except Exception as exc:  # noqa: B902 - a monitor reports a bad window, not dies
+            # ValueError is the analyzer's documented refusal of invalid data; anything
+            # else is a bug in the analysis, reported the same way with its type.
             self.analysis_s += time.process_time() - c0
-            self._fault('analysis_error', str(exc), now)
+            text = str(exc) if isinstance(exc, ValueError) else f'{type(exc).__name__}: {exc}'
+            self._fault('analysis_error', text, now)
             self.status.reset()
             return
         self.analysis_s += time.process_time() - c0

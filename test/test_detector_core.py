@@ -444,3 +444,25 @@ def test_arbitrary_sample_values_never_crash(values, scale):
     else:
         # Either every window got a regime, or the DSP refused them with a named reason.
         assert h.core.status.windows > 0 or 'analysis_error' in h.core.faults.records
+
+
+def test_a_bug_inside_the_analysis_is_reported_and_the_detector_goes_on():
+    """An unexpected exception in one window is a named fault, not the node's death."""
+    omega = 0.4
+    orbit, _, _ = rolling_orbit(omega)
+    h = Harness(diagnostics_period_s=0.0)
+    real = h.core.analyzer.analyze
+    calls = {'n': 0}
+
+    def flaky(*args, **kwargs):
+        calls['n'] += 1
+        if calls['n'] == 2:
+            raise IndexError('index 64 is out of bounds for axis 0 with size 64')
+        return real(*args, **kwargs)
+
+    h.core.analyzer.analyze = flaky
+    n = h.feed(stream(orbit, omega, 2.4576, noise_m=0.5e-6))
+    assert calls['n'] >= 4 and n >= 3
+    assert 'analysis_error' in h.core.faults.records
+    assert any('IndexError' in text for _, text in h.logs)
+    assert h.core.status.last.regime.value == 'pure_rolling'
