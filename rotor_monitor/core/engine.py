@@ -52,9 +52,9 @@ NE = 5
 
 # Period-tracker state (persists across calls; see _tracker_* below).
 (T_HAS_REF, T_PSI_REF, T_T0, T_STICK, T_CONTACT, T_NCROSS, T_NSEP, T_NSTICK, T_NSLIP,
- T_Q5, T_Q6, T_PHI0, T_RMIN, T_RMAX, T_PHI_CONT, T_PHI_RAW, T_SPARE, T_Q5OFF,
- T_Q6OFF) = range(19)
-NT = 19
+ T_Q5, T_Q6, T_PHI0, T_RMIN, T_RMAX, T_PHI_CONT, T_PHI_RAW, T_Q5OFF,
+ T_Q6OFF) = range(18)
+NT = 18
 # Period record columns.
 (PR_TEND, PR_T, PR_TAU_REL, PR_CONTACT, PR_NCROSS, PR_NSEP, PR_NSTICK, PR_NSLIP,
  PR_RMEAN, PR_RMIN, PR_RMAX, PR_DPHI, PR_VREL) = range(13)
