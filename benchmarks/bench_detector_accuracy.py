@@ -16,13 +16,8 @@ contact fraction = fraction of samples with mode ≠ FREE, τ_rel = fraction wit
 mode == STICK, crossings = CROSSING events inside the window, mean V_rel over contact,
 regime = rotor_monitor.core.regimes.regime_from_stats of these, whirl speed = mean φ'.
 
-Speed ramps are applied with Simulator.set_params every ``RAMP_BLOCK`` = 50 samples (5 ms):
-each speed step knocks a rolling rotor off Σs (V_rel jumps by ΔΩ·Rd) and the simulator
-labels that sample as slipping, so for the ramps a window counts as pure rolling truth
-when τ_rel ≥ 1 − (steps in the window + 1) / window length, i.e. when every non-STICK
-sample is such a step sample.  Coarser steps (500 samples, ΔV_rel ≈ 0.026) make the
-rolling rotor slip for a few periods after every step — an artefact of the stepped ramp
-that shows as stick–slip truth with slip speeds of ~0.01, below what 1 µm probes resolve.
+Speed ramps are integrated exactly by the core (``Simulator.advance(..., omega_end=...)``:
+Ω is a state of the integrator), so the truth has no artefacts of speed steps.
 
 Targets (issue 4): regime right in ≥ 95 % of the windows, |τ_rel est − truth| ≤ 0.05,
 whirl frequency within 1 %.
@@ -96,15 +91,7 @@ def simulate_case(case: Case, scale: MachineScale) -> Tuple[Trajectory, np.ndarr
     n = int(round(case.duration_s * FS))
     if case.omega_start == case.omega_end:
         return sim.advance(n, h), np.zeros(0, dtype=int)
-    parts, steps = [], []
-    nblk = n // RAMP_BLOCK
-    for k in range(nblk):
-        om = case.omega_start + (case.omega_end - case.omega_start) * k / max(1, nblk - 1)
-        if k:
-            sim.set_params(p.replace(omega=om))
-            steps.append(k * RAMP_BLOCK)
-        parts.append(sim.advance(RAMP_BLOCK, h))
-    return Trajectory.concatenate(parts), np.asarray(steps, dtype=int)
+    return sim.advance(n, h, omega_end=case.omega_end), np.zeros(0, dtype=int)
 
 
 def probe_signals(tr: Trajectory, an: WindowAnalyzer, scale: MachineScale,
