@@ -767,7 +767,8 @@ class RerunLogger:
         else:
             self._rec.log('spectrum/full', rr.BarChart(a, color=(80, 160, 255)))
         self._views += 1
-        if self._views % self.cascade_every:
+        # Views 1, 1 + n, 1 + 2n, ...: the cascade shows from the first view on.
+        if (self._views - 1) % self.cascade_every:
             return
         rows = np.roll(self._cascade, -self._cascade_next, axis=0)  # oldest row first
         with np.errstate(divide='ignore', invalid='ignore'):

@@ -36,7 +36,7 @@ STALE_LEVEL = 3  # diagnostic_msgs/DiagnosticStatus.STALE
 # Entities (or entity trees, ending in '/') of the detector's recording that must hold
 # data on the stamp timeline (rotor_monitor/rerun_log.py; the spectrum's entities depend
 # on the rerun-sdk version).
-ENTITIES = ('/traces/probes', '/orbit/unfiltered', '/spectrum/',
+ENTITIES = ('/traces/probes', '/cascade/image', '/orbit/unfiltered', '/spectrum/',
             '/cascade/', '/kinematics/vrel', '/regime/state', '/speed/rotor',
             '/speed/critical')
 
