@@ -34,14 +34,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
-from rclpy.utilities import remove_ros_args
 
 from rotor_monitor.core.params import MachineScale, RotorParams
 from rotor_monitor.diagnostics import (ERROR, FaultTracker, fmt, level_name,
@@ -49,6 +46,7 @@ from rotor_monitor.diagnostics import (ERROR, FaultTracker, fmt, level_name,
                                        summarize, WARN)
 from rotor_monitor.dsp import (AnalyzerConfig, ProbePair, SlidingWindows, WINDOW_NAMES,
                                WindowAnalyzer, WindowSpec)
+from rotor_monitor.node_runner import run_node
 from rotor_monitor.rerun_log import DEFAULT_ADDRESS, MODES, RerunLogger, WindowView
 # sensor_msgs types via stream (the interface module), as in sim_node.
 from rotor_monitor.stream import (decode_block, decode_rotor_state, FRAME_ID, JointState,
@@ -1063,6 +1061,10 @@ def _parse_cli(argv: Sequence[str]) -> None:
     parser.parse_args(list(argv))
 
 
+def _spin(node: Node, executor: SingleThreadedExecutor) -> None:
+    executor.spin()
+
+
 def main(args: Optional[List[str]] = None) -> int:
     """
     Run the detector node until SIGINT/SIGTERM.
@@ -1078,39 +1080,7 @@ def main(args: Optional[List[str]] = None) -> int:
         0 on a normal or signalled exit, 2 for invalid parameters or arguments.
 
     """
-    argv = list(sys.argv if args is None else args)
-    try:
-        _parse_cli(remove_ros_args(argv)[1:])
-    except SystemExit as exc:  # --help or an unknown argument
-        return int(exc.code or 0)
-    try:
-        rclpy.init(args=argv)
-    except Exception as exc:  # noqa: B902 - rcl reports bad --ros-args as RCLError
-        print(f'detector: invalid ROS arguments: {exc}', file=sys.stderr)
-        return 2
-    node = None
-    status = 0
-    try:
-        node = DetectorNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except ConfigError as exc:
-        print(f'detector: invalid parameter {exc}', file=sys.stderr)
-        status = 2
-    except ParameterException as exc:
-        print(f'detector: invalid parameter: {exc}', file=sys.stderr)
-        status = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:  # noqa: B902 - after a signal, rcl calls fail with context errors
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
+    return run_node('detector', args, _parse_cli, DetectorNode, _spin, (ConfigError,))
 
 
 if __name__ == '__main__':

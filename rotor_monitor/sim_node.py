@@ -34,17 +34,16 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (HistoryPolicy, qos_profile_sensor_data, QoSProfile,
                        ReliabilityPolicy)
-from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from rotor_monitor.core.modes import Mode
 from rotor_monitor.core.simulate import Simulator
+from rotor_monitor.node_runner import run_node
 from rotor_monitor.sim_config import (ConfigError, PARAMS, RUNTIME_PARAMS, SimConfig,
                                       SpeedProfile)
 from rotor_monitor.sim_signals import ground_truth, ProbeModel, TRUTH_KEYS
@@ -494,6 +493,15 @@ def _parse_cli(argv: Sequence[str]) -> None:
     parser.parse_args(list(argv))
 
 
+def _spin(node: 'SimNode', executor: SingleThreadedExecutor) -> None:
+    # Paced: timers publish the blocks; as fast as possible: the node drives the loop.
+    if node.paced:
+        while rclpy.ok() and not node.done:
+            executor.spin_once(timeout_sec=0.1)
+    else:
+        node.run_fast(executor)
+
+
 def main(args: Optional[List[str]] = None) -> int:
     """
     Run the sim node until SIGINT/SIGTERM or ``duration_s``.
@@ -509,43 +517,7 @@ def main(args: Optional[List[str]] = None) -> int:
         0 on a normal or signalled exit, 2 for invalid parameters or arguments.
 
     """
-    argv = list(sys.argv if args is None else args)
-    try:
-        _parse_cli(remove_ros_args(argv)[1:])
-    except SystemExit as exc:  # --help or an unknown argument
-        return int(exc.code or 0)
-    try:
-        rclpy.init(args=argv)
-    except Exception as exc:  # noqa: B902 - rcl reports bad --ros-args as RCLError
-        print(f'sim: invalid ROS arguments: {exc}', file=sys.stderr)
-        return 2
-    node: Optional[SimNode] = None
-    status = 0
-    try:
-        node = SimNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        if node.paced:
-            while rclpy.ok() and not node.done:
-                executor.spin_once(timeout_sec=0.1)
-        else:
-            node.run_fast(executor)
-    except ConfigError as exc:
-        print(f'sim: invalid parameter {exc}', file=sys.stderr)
-        status = 2
-    except ParameterException as exc:
-        print(f'sim: invalid parameter: {exc}', file=sys.stderr)
-        status = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:  # noqa: B902 - after a signal, rcl calls fail with context errors
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
+    return run_node('sim', args, _parse_cli, SimNode, _spin, (ConfigError,))
 
 
 if __name__ == '__main__':

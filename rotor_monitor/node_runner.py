@@ -1,0 +1,75 @@
+"""The process life cycle both nodes share: arguments, rclpy start-up, spin, clean exit."""
+
+from __future__ import annotations
+
+import sys
+from typing import Callable, List, Optional, Sequence, Tuple, Type
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.utilities import remove_ros_args
+
+
+def run_node(name: str, args: Optional[Sequence[str]], parse_cli: Callable[[List[str]], None],
+             make_node: Callable[[], Node],
+             spin: Callable[[Node, SingleThreadedExecutor], None],
+             config_errors: Tuple[Type[Exception], ...]) -> int:
+    """
+    Run a node process until SIGINT/SIGTERM or until ``spin`` returns.
+
+    Parameters
+    ----------
+    name : str
+        Executable name used in error messages.
+    args : sequence of str, optional
+        Command line (default ``sys.argv``); ROS arguments follow ``--ros-args``.
+    parse_cli : callable
+        Parses the non-ROS arguments (``--help`` raises SystemExit).
+    make_node : callable
+        Builds the node; raises one of ``config_errors`` for invalid parameters.
+    spin : callable
+        Spins ``(node, executor)``.
+    config_errors : tuple of exception types
+        The node's own invalid-parameter errors.
+
+    Returns
+    -------
+    int
+        0 on a normal or signalled exit, 2 for invalid parameters or arguments.
+
+    """
+    argv = list(sys.argv if args is None else args)
+    try:
+        parse_cli(remove_ros_args(argv)[1:])
+    except SystemExit as exc:  # --help or an unknown argument
+        return int(exc.code or 0)
+    try:
+        rclpy.init(args=argv)
+    except Exception as exc:  # noqa: B902 - rcl reports bad --ros-args as RCLError
+        print(f'{name}: invalid ROS arguments: {exc}', file=sys.stderr)
+        return 2
+    node: Optional[Node] = None
+    status = 0
+    try:
+        node = make_node()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        spin(node, executor)
+    except config_errors as exc:
+        print(f'{name}: invalid parameter {exc}', file=sys.stderr)
+        status = 2
+    except ParameterException as exc:
+        print(f'{name}: invalid parameter: {exc}', file=sys.stderr)
+        status = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:  # noqa: B902 - after a signal, rcl calls fail with context errors
+        if rclpy.ok():
+            raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
