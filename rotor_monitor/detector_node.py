@@ -23,17 +23,15 @@ All parameters are listed in :data:`PARAMS` and docs/detector.md.
 
 from __future__ import annotations
 
-import argparse
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 import math
 import sys
 import time
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -46,8 +44,10 @@ from rotor_monitor.diagnostics import (ERROR, FaultTracker, fmt, level_name,
                                        summarize, WARN)
 from rotor_monitor.dsp import (AnalyzerConfig, ProbePair, SlidingWindows, WINDOW_NAMES,
                                WindowAnalyzer, WindowSpec)
-from rotor_monitor.node_runner import run_node
+from rotor_monitor.node_params import ConfigError, ParamConfig, ParamSpec
+from rotor_monitor.node_runner import parse_cli, run_node
 from rotor_monitor.rerun_log import DEFAULT_ADDRESS, MODES, RerunLogger, WindowView
+from rotor_monitor.ros_params import coerce_parameters, declare_config
 # sensor_msgs types via stream (the interface module), as in sim_node.
 from rotor_monitor.stream import (decode_block, decode_rotor_state, FRAME_ID, JointState,
                                   MAX_BLOCK_SIZE, PointCloud2, PointField, ProbeBlock,
@@ -58,62 +58,6 @@ from rotor_monitor.stream import (decode_block, decode_rotor_state, FRAME_ID, Jo
 RATE_TOLERANCE = 0.01
 #: Minimum samples per period of the natural frequency f_n (the whirl lines lie near it).
 MIN_SAMPLES_PER_FN = 4.0
-#: Parameters rclpy declares itself; they may appear in parameter files.
-_ROS_OWN_PARAMS = {'use_sim_time', 'start_type_description_service'}
-
-
-class ConfigError(ValueError):
-    """
-    An invalid detector parameter value or combination; the message starts with the name.
-
-    Parameters
-    ----------
-    name : str
-        The parameter (the first one of a combination).
-    reason : str
-        Why the value is refused.
-
-    """
-
-    def __init__(self, name: str, reason: str) -> None:
-        """Build the message ``'<name>: <reason>'``."""
-        super().__init__(f'{name}: {reason}')
-        self.name = name
-        self.reason = reason
-
-
-@dataclass(frozen=True)
-class ParamSpec:
-    """
-    One ROS parameter of the detector.
-
-    Attributes
-    ----------
-    name : str
-        Parameter name.
-    default : bool, int, float or str
-        Default value; its Python type is the parameter type.
-    unit : str
-        Unit ('' for dimensionless).
-    description : str
-        One line for the ParameterDescriptor and the docs.
-    lo, hi : float or int, optional
-        Closed range (None: no range).
-    runtime : bool
-        Whether it may change while the node runs.
-    choices : tuple of str, optional
-        Allowed values of a string parameter.
-
-    """
-
-    name: str
-    default: Any
-    unit: str
-    description: str
-    lo: Optional[float] = None
-    hi: Optional[float] = None
-    runtime: bool = False
-    choices: Optional[Tuple[str, ...]] = None
 
 
 _P = ParamSpec
@@ -208,36 +152,8 @@ PARAM_BY_NAME: Dict[str, ParamSpec] = {p.name: p for p in PARAMS}
 RUNTIME_PARAMS = tuple(p.name for p in PARAMS if p.runtime)
 
 
-def _check_value(spec: ParamSpec, value: Any) -> Any:
-    want = type(spec.default)
-    if want is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(spec.name, f'must be true or false, got {value!r}')
-        return value
-    if want is int:
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-            raise ConfigError(spec.name, f'must be an integer, got {value!r}')
-        value = int(value)
-    elif want is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-            raise ConfigError(spec.name, f'must be a number, got {value!r}')
-        value = float(value)
-        if not math.isfinite(value):
-            raise ConfigError(spec.name, f'must be finite, got {value!r}')
-    elif not isinstance(value, str):
-        raise ConfigError(spec.name, f'must be a string, got {value!r}')
-    if spec.choices is not None and value not in spec.choices:
-        raise ConfigError(spec.name, f'must be one of {", ".join(spec.choices)}; '
-                                     f'got {value!r}')
-    if spec.lo is not None and not spec.lo <= value <= spec.hi:
-        unit = f' {spec.unit}' if spec.unit else ''
-        raise ConfigError(spec.name, f'must be in [{spec.lo:g}, {spec.hi:g}]{unit}; '
-                                     f'got {value!r}')
-    return value
-
-
 @dataclass(frozen=True)
-class DetectorConfig:
+class DetectorConfig(ParamConfig):
     """
     Validated configuration of the detector (see :data:`PARAMS` for every field).
 
@@ -249,6 +165,9 @@ class DetectorConfig:
         parallel probes, an even Savitzky–Golay window, a rate too low for f_n, ...).
 
     """
+
+    _params = PARAM_BY_NAME
+    _numpy_scalars = True
 
     machine_name: str = 'rotor_sim'
     natural_frequency_hz: float = 100.0
@@ -294,9 +213,7 @@ class DetectorConfig:
 
     def __post_init__(self) -> None:
         """Check types, ranges and combinations."""
-        for f in fields(self):
-            object.__setattr__(self, f.name, _check_value(PARAM_BY_NAME[f.name],
-                                                          getattr(self, f.name)))
+        self._check_fields()
         if not self.machine_name.strip():
             raise ConfigError('machine_name', 'must not be empty')
         if self.clearance_m >= self.disk_radius_m:
@@ -332,33 +249,6 @@ class DetectorConfig:
         except ValueError as exc:
             raise ConfigError('eccentricity_m', f'the machine model refuses the geometry: '
                                                 f'{exc}') from exc
-
-    @classmethod
-    def from_mapping(cls, values: Mapping[str, Any]) -> 'DetectorConfig':
-        """
-        Build from a name → value mapping (ROS parameters, YAML), defaults elsewhere.
-
-        Raises
-        ------
-        ConfigError
-            For unknown names or invalid values.
-
-        """
-        unknown = sorted(set(values) - set(PARAM_BY_NAME))
-        if unknown:
-            raise ConfigError(unknown[0], f'unknown parameter(s) {", ".join(unknown)}')
-        return cls(**dict(values))
-
-    def replace(self, **changes: Any) -> 'DetectorConfig':
-        """Return a validated copy with some values changed."""
-        unknown = sorted(set(changes) - set(PARAM_BY_NAME))
-        if unknown:
-            raise ConfigError(unknown[0], f'unknown parameter(s) {", ".join(unknown)}')
-        return replace(self, **changes)
-
-    def as_dict(self) -> Dict[str, Any]:
-        """Return every value by name."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}
 
     @property
     def scale(self) -> MachineScale:
@@ -872,43 +762,6 @@ class DetectorCore:
 
 # ------------------------------------------------------------------------------- ROS node
 
-def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    unit = f' [{spec.unit}]' if spec.unit else ''
-    d = ParameterDescriptor(name=spec.name, description=spec.description + unit,
-                            read_only=not spec.runtime)
-    notes = []
-    if spec.choices:
-        notes.append('one of: ' + ', '.join(spec.choices))
-    if not spec.runtime:
-        notes.append('start-up only')
-    d.additional_constraints = '; '.join(notes)
-    if isinstance(spec.default, bool) or spec.lo is None:
-        return d
-    if isinstance(spec.default, int):
-        d.integer_range = [IntegerRange(from_value=int(spec.lo), to_value=int(spec.hi),
-                                        step=1)]
-    else:
-        d.floating_point_range = [FloatingPointRange(from_value=float(spec.lo),
-                                                     to_value=float(spec.hi), step=0.0)]
-    return d
-
-
-def _coerce(spec: ParamSpec, value: Any) -> Any:
-    """
-    Accept an integer for a floating-point parameter (``mu:=1``), and ``off`` as a string.
-
-    ROS reads ``-p rerun_mode:=off`` as YAML, where a bare ``off`` is the boolean false;
-    for a string parameter whose choices include 'off' that can only mean 'off'.
-    """
-    if isinstance(spec.default, float) and isinstance(value, int) and \
-            not isinstance(value, bool):
-        return float(value)
-    if value is False and isinstance(spec.default, str) and spec.choices and \
-            'off' in spec.choices:
-        return 'off'
-    return value
-
-
 class DetectorNode(Node):
     """
     The detector node: subscriptions, publishers and parameters around DetectorCore.
@@ -933,16 +786,7 @@ class DetectorNode(Node):
                  **kwargs: Any) -> None:
         """Validate the parameters, declare them, create publishers and subscriptions."""
         super().__init__(node_name, **kwargs)
-        overrides = dict(getattr(self, '_parameter_overrides', {}) or {})
-        unknown = sorted(set(overrides) - set(PARAM_BY_NAME) - _ROS_OWN_PARAMS)
-        if unknown:
-            self.get_logger().warn(f'ignoring unknown parameter(s): {", ".join(unknown)}')
-        values = {n: _coerce(PARAM_BY_NAME[n], p.value) for n, p in overrides.items()
-                  if n in PARAM_BY_NAME}
-        cfg = DetectorConfig.from_mapping(values)  # raises before any declaration
-        for name, value in cfg.as_dict().items():
-            self.declare_parameter(name, value, _descriptor(PARAM_BY_NAME[name]),
-                                   ignore_override=True)
+        cfg = declare_config(self, DetectorConfig, PARAM_BY_NAME)
         self.add_pre_set_parameters_callback(self._coerce_parameters)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -1005,17 +849,7 @@ class DetectorNode(Node):
             logger.info(text)
 
     def _coerce_parameters(self, params: List[Parameter]) -> List[Parameter]:
-        out = []
-        for p in params:
-            spec = PARAM_BY_NAME.get(p.name)
-            if spec is not None and p.type_ in (Parameter.Type.INTEGER, Parameter.Type.BOOL):
-                value = _coerce(spec, p.value)
-                if isinstance(value, float) and p.type_ == Parameter.Type.INTEGER:
-                    p = Parameter(p.name, Parameter.Type.DOUBLE, value)
-                elif isinstance(value, str):
-                    p = Parameter(p.name, Parameter.Type.STRING, value)
-            out.append(p)
-        return out
+        return coerce_parameters(params, PARAM_BY_NAME)
 
     def _candidate(self, params: List[Parameter]) -> DetectorConfig:
         return self.core.cfg.replace(**{p.name: p.value for p in params
@@ -1047,18 +881,9 @@ class DetectorNode(Node):
 
 
 def _parse_cli(argv: Sequence[str]) -> None:
-    lines = []
-    for p in PARAMS:
-        unit = f' [{p.unit}]' if p.unit else ''
-        rt = ' (run time)' if p.runtime else ''
-        lines.append(f'  {p.name} = {p.default!r}{unit}{rt}: {p.description}')
-    parser = argparse.ArgumentParser(
-        prog='detector', formatter_class=argparse.RawDescriptionHelpFormatter,
-        description='Rub and backward-whirl monitor: subscribes to probes and rotor_state, '
-                    'publishes /diagnostics, full_spectrum and whirl, logs to Rerun.',
-        epilog='ROS parameters (--ros-args -p name:=value or --params-file '
-               'share/rotor_monitor/config/detector.yaml):\n' + '\n'.join(lines))
-    parser.parse_args(list(argv))
+    parse_cli(argv, 'detector', 'Rub and backward-whirl monitor: subscribes to probes and '
+              'rotor_state, publishes /diagnostics, full_spectrum and whirl, logs to Rerun.',
+              PARAMS)
 
 
 def _spin(node: Node, executor: SingleThreadedExecutor) -> None:

@@ -2,14 +2,52 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
-from typing import Callable, List, Optional, Sequence, Tuple, Type
+from typing import Callable, Iterable, List, Optional, Sequence, Tuple, Type
 
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
+
+from rotor_monitor.node_params import ParamSpec
+
+
+def parse_cli(argv: Sequence[str], prog: str, description: str,
+              params: Iterable[ParamSpec]) -> None:
+    """
+    Parse a node's non-ROS arguments: there are none but ``--help``, which lists the table.
+
+    Parameters
+    ----------
+    argv : sequence of str
+        The arguments after the program name, ROS arguments removed.
+    prog : str
+        Executable name, also the name of its parameter file in share/rotor_monitor/config.
+    description : str
+        What the node does, for ``--help``.
+    params : iterable of ParamSpec
+        The node's parameters, listed with default, unit and description in ``--help``.
+
+    Raises
+    ------
+    SystemExit
+        After ``--help`` (status 0) or on an unknown argument (status 2).
+
+    """
+    lines = []
+    for p in params:
+        unit = f' [{p.unit}]' if p.unit else ''
+        rt = ' (run time)' if p.runtime else ''
+        lines.append(f'  {p.name} = {p.default!r}{unit}{rt}: {p.description}')
+    parser = argparse.ArgumentParser(
+        prog=prog, formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=description,
+        epilog='ROS parameters (--ros-args -p name:=value or --params-file '
+               f'share/rotor_monitor/config/{prog}.yaml):\n' + '\n'.join(lines))
+    parser.parse_args(list(argv))
 
 
 def run_node(name: str, args: Optional[Sequence[str]], parse_cli: Callable[[List[str]], None],

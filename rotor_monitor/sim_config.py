@@ -22,11 +22,12 @@ whose message names the parameter.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 import math
-from typing import Any, Dict, Mapping, Optional, Tuple
+from typing import Dict, Tuple
 
 from rotor_monitor.core.params import MachineScale, RotorParams
+from rotor_monitor.node_params import ConfigError, ParamConfig, ParamSpec
 from rotor_monitor.stream import MAX_BLOCK_SIZE
 
 PROFILES = ('constant', 'ramp')
@@ -35,60 +36,6 @@ INITIAL_WHIRL = ('backward', 'forward')
 MIN_SAMPLES_PER_PERIOD = 4.0
 #: Tolerance on the right angle between the two probes [deg].
 ORTHOGONAL_TOL_DEG = 1e-6
-
-
-class ConfigError(ValueError):
-    """
-    An invalid parameter value or combination; the message starts with the name.
-
-    Parameters
-    ----------
-    name : str
-        The parameter (or the first one of a combination).
-    reason : str
-        Why the value is refused.
-
-    """
-
-    def __init__(self, name: str, reason: str) -> None:
-        """Build the message ``'<name>: <reason>'``."""
-        super().__init__(f'{name}: {reason}')
-        self.name = name
-        self.reason = reason
-
-
-@dataclass(frozen=True)
-class ParamSpec:
-    """
-    One ROS parameter of the sim node.
-
-    Attributes
-    ----------
-    name : str
-        Parameter name.
-    default : bool, int, float or str
-        Default value; its Python type is the parameter type.
-    unit : str
-        Unit ('' for dimensionless, 'rpm', 'Hz', 'm', 'deg', 's', ...).
-    description : str
-        One line for the ParameterDescriptor and the docs.
-    lo, hi : float or int, optional
-        Closed range for the descriptor (None: no range in the descriptor).
-    runtime : bool
-        Whether ``ros2 param set`` may change it while the node runs.
-    choices : tuple of str, optional
-        Allowed values of a string parameter.
-
-    """
-
-    name: str
-    default: Any
-    unit: str
-    description: str
-    lo: Optional[float] = None
-    hi: Optional[float] = None
-    runtime: bool = False
-    choices: Optional[Tuple[str, ...]] = None
 
 
 _P = ParamSpec
@@ -148,45 +95,13 @@ PARAM_BY_NAME: Dict[str, ParamSpec] = {p.name: p for p in PARAMS}
 RUNTIME_PARAMS = tuple(p.name for p in PARAMS if p.runtime)
 
 
-def _check_type(spec: ParamSpec, value: Any) -> Any:
-    want = type(spec.default)
-    if want is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(spec.name, f'must be true or false, got {value!r}')
-        return value
-    if want is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(spec.name, f'must be an integer, got {value!r}')
-        return value
-    if want is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(spec.name, f'must be a number, got {value!r}')
-        value = float(value)
-        if not math.isfinite(value):
-            raise ConfigError(spec.name, f'must be finite, got {value!r}')
-        return value
-    if not isinstance(value, str):
-        raise ConfigError(spec.name, f'must be a string, got {value!r}')
-    return value
-
-
-def _check_range(spec: ParamSpec, value: Any) -> None:
-    if spec.choices is not None and value not in spec.choices:
-        raise ConfigError(spec.name, f'must be one of {", ".join(spec.choices)}; '
-                                     f'got {value!r}')
-    if spec.lo is not None and not spec.lo <= value <= spec.hi:
-        unit = f' {spec.unit}' if spec.unit else ''
-        raise ConfigError(spec.name, f'must be in [{spec.lo:g}, {spec.hi:g}]{unit}; '
-                                     f'got {value!r}')
-
-
 def _angle_diff_deg(a: float, b: float) -> float:
     """Return (b − a) wrapped to [0, 360)."""
     return (b - a) % 360.0
 
 
 @dataclass(frozen=True)
-class SimConfig:
+class SimConfig(ParamConfig):
     """
     Validated configuration of the sim node (see :data:`PARAMS` for every field).
 
@@ -198,6 +113,8 @@ class SimConfig:
         too low for the fastest motion, a zero ramp rate, ...).
 
     """
+
+    _params = PARAM_BY_NAME
 
     machine_name: str = 'rotor_sim'
     natural_frequency_hz: float = 100.0
@@ -230,11 +147,7 @@ class SimConfig:
 
     def __post_init__(self) -> None:
         """Check types, ranges and combinations."""
-        for f in fields(self):
-            spec = PARAM_BY_NAME[f.name]
-            value = _check_type(spec, getattr(self, f.name))
-            _check_range(spec, value)
-            object.__setattr__(self, f.name, value)
+        self._check_fields()
         if not self.machine_name.strip():
             raise ConfigError('machine_name', 'must not be empty')
         if self.clearance_m >= self.disk_radius_m:
@@ -259,33 +172,6 @@ class SimConfig:
         # The nondimensional model must accept the geometry at every configured speed.
         for rpm in {self.speed_rpm, self.ramp_start_rpm, self.ramp_end_rpm}:
             self.rotor_params(rpm)
-
-    @classmethod
-    def from_mapping(cls, values: Mapping[str, Any]) -> 'SimConfig':
-        """
-        Build from a name → value mapping (ROS parameters, YAML), defaults elsewhere.
-
-        Raises
-        ------
-        ConfigError
-            For unknown names or invalid values.
-
-        """
-        unknown = sorted(set(values) - set(PARAM_BY_NAME))
-        if unknown:
-            raise ConfigError(unknown[0], f'unknown parameter(s) {", ".join(unknown)}')
-        return cls(**dict(values))
-
-    def replace(self, **changes: Any) -> 'SimConfig':
-        """Return a validated copy with some values changed."""
-        unknown = sorted(set(changes) - set(PARAM_BY_NAME))
-        if unknown:
-            raise ConfigError(unknown[0], f'unknown parameter(s) {", ".join(unknown)}')
-        return replace(self, **changes)
-
-    def as_dict(self) -> Dict[str, Any]:
-        """Return every value by name."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}
 
     @property
     def max_speed_rpm(self) -> float:

@@ -22,7 +22,6 @@ parameters are listed in :data:`rotor_monitor.sim_config.PARAMS` and docs/sim.md
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 import time
@@ -30,8 +29,7 @@ from typing import Any, List, Optional, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
@@ -43,9 +41,10 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from rotor_monitor.core.modes import Mode
 from rotor_monitor.core.simulate import Simulator
-from rotor_monitor.node_runner import run_node
-from rotor_monitor.sim_config import (ConfigError, PARAMS, RUNTIME_PARAMS, SimConfig,
-                                      SpeedProfile)
+from rotor_monitor.node_runner import parse_cli, run_node
+from rotor_monitor.ros_params import coerce_parameters, declare_config
+from rotor_monitor.sim_config import (ConfigError, PARAM_BY_NAME, PARAMS, RUNTIME_PARAMS,
+                                      SimConfig, SpeedProfile)
 from rotor_monitor.sim_signals import ground_truth, ProbeModel, TRUTH_KEYS
 # sensor_msgs types via stream (the interface module) keep one import order for both
 # ament_flake8's default and --application-import-names rotor_monitor.
@@ -59,36 +58,6 @@ CLOCK_PERIOD_S = 0.01
 MAX_CATCH_UP_BLOCKS = 8
 #: How long a refused parameter change keeps the driver status at WARN [s of wall time].
 REJECTION_WARN_S = 5.0
-#: Parameters rclpy declares itself; they may appear in parameter files.
-_ROS_OWN_PARAMS = {'use_sim_time', 'start_type_description_service'}
-
-
-def _descriptor(spec: Any) -> ParameterDescriptor:
-    unit = f' [{spec.unit}]' if spec.unit else ''
-    d = ParameterDescriptor(
-        name=spec.name, description=spec.description + unit, read_only=not spec.runtime)
-    if spec.choices:
-        d.additional_constraints = 'one of: ' + ', '.join(spec.choices)
-    if not spec.runtime:
-        d.additional_constraints = (d.additional_constraints + '; ' if
-                                    d.additional_constraints else '') + 'start-up only'
-    if isinstance(spec.default, bool) or spec.lo is None:
-        return d
-    if isinstance(spec.default, int):
-        d.integer_range = [IntegerRange(from_value=int(spec.lo), to_value=int(spec.hi),
-                                        step=1)]
-    else:
-        d.floating_point_range = [FloatingPointRange(from_value=float(spec.lo),
-                                                     to_value=float(spec.hi), step=0.0)]
-    return d
-
-
-def _coerce(spec: Any, value: Any) -> Any:
-    """Accept an integer for a floating-point parameter (``speed_rpm:=3000``)."""
-    if isinstance(spec.default, float) and isinstance(value, int) and \
-            not isinstance(value, bool):
-        return float(value)
-    return value
 
 
 class SimNode(Node):
@@ -109,21 +78,10 @@ class SimNode(Node):
 
     """
 
-    _SPEC = {p.name: p for p in PARAMS}
-
     def __init__(self, node_name: str = 'sim', **kwargs: Any) -> None:
         """Validate the parameters, declare them and create the publishers."""
         super().__init__(node_name, **kwargs)
-        overrides = dict(getattr(self, '_parameter_overrides', {}) or {})
-        unknown = sorted(set(overrides) - set(self._SPEC) - _ROS_OWN_PARAMS)
-        if unknown:
-            self.get_logger().warn(f'ignoring unknown parameter(s): {", ".join(unknown)}')
-        values = {n: _coerce(self._SPEC[n], p.value) for n, p in overrides.items()
-                  if n in self._SPEC}
-        cfg = SimConfig.from_mapping(values)  # raises ConfigError before any declaration
-        for name, value in cfg.as_dict().items():
-            self.declare_parameter(name, value, _descriptor(self._SPEC[name]),
-                                   ignore_override=True)
+        cfg = declare_config(self, SimConfig, PARAM_BY_NAME)
         self._cfg = cfg
         self.add_pre_set_parameters_callback(self._coerce_parameters)
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -219,13 +177,7 @@ class SimNode(Node):
         rclpy checks read-only flags and descriptor ranges after this callback and before
         the on-set one, so this is the one place that sees every refused change.
         """
-        out = []
-        for p in params:
-            spec = self._SPEC.get(p.name)
-            if spec is not None and p.type_ == Parameter.Type.INTEGER and \
-                    isinstance(spec.default, float):
-                p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
-            out.append(p)
+        out = coerce_parameters(params, PARAM_BY_NAME)
         problem = self._problem(out)
         if problem is not None:
             self._rejected = problem
@@ -235,7 +187,7 @@ class SimNode(Node):
         return out
 
     def _problem(self, params: List[Parameter]) -> Optional[str]:
-        names = [p.name for p in params if p.name in self._SPEC]
+        names = [p.name for p in params if p.name in PARAM_BY_NAME]
         fixed = [n for n in names if n not in RUNTIME_PARAMS]
         if fixed:  # read_only refuses these; keep the reason explicit
             return f'{fixed[0]}: can only be set at start-up (read-only)'
@@ -250,7 +202,7 @@ class SimNode(Node):
         return None
 
     def _candidate(self, params: List[Parameter]) -> SimConfig:
-        changes = {p.name: p.value for p in params if p.name in self._SPEC}
+        changes = {p.name: p.value for p in params if p.name in PARAM_BY_NAME}
         return self._cfg.replace(**changes)
 
     def _validate_parameters(self, params: List[Parameter]) -> SetParametersResult:
@@ -260,7 +212,7 @@ class SimNode(Node):
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, params: List[Parameter]) -> None:
-        names = {p.name for p in params if p.name in self._SPEC}
+        names = {p.name for p in params if p.name in PARAM_BY_NAME}
         if not names:
             return
         self._cfg = self._candidate(params)
@@ -270,7 +222,7 @@ class SimNode(Node):
         if self._fault is not None:
             self._restart = True
         self.get_logger().info('parameters changed: ' + ', '.join(
-            f'{p.name}={p.value}' for p in params if p.name in self._SPEC))
+            f'{p.name}={p.value}' for p in params if p.name in PARAM_BY_NAME))
 
     # ---------------------------------------------------------------- simulation
 
@@ -478,19 +430,9 @@ class SimNode(Node):
 
 
 def _parse_cli(argv: Sequence[str]) -> None:
-    lines = []
-    for p in PARAMS:
-        unit = f' [{p.unit}]' if p.unit else ''
-        rt = ' (run time)' if p.runtime else ''
-        lines.append(f'  {p.name} = {p.default!r}{unit}{rt}: {p.description}')
-    parser = argparse.ArgumentParser(
-        prog='sim', formatter_class=argparse.RawDescriptionHelpFormatter,
-        description='Simulated proximity-probe driver of a rotor rubbing on its stator '
-                    '(Filippov model). Publishes probes, rotor_state, sim/ground_truth, '
-                    '/diagnostics and, unless rate_factor is 1, /clock.',
-        epilog='ROS parameters (--ros-args -p name:=value or --params-file '
-               'share/rotor_monitor/config/sim.yaml):\n' + '\n'.join(lines))
-    parser.parse_args(list(argv))
+    parse_cli(argv, 'sim', 'Simulated proximity-probe driver of a rotor rubbing on its '
+              'stator (Filippov model). Publishes probes, rotor_state, sim/ground_truth, '
+              '/diagnostics and, unless rate_factor is 1, /clock.', PARAMS)
 
 
 def _spin(node: 'SimNode', executor: SingleThreadedExecutor) -> None:

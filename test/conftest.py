@@ -1,4 +1,4 @@
-"""Test-wide settings: DDS stays on loopback, each test session has its own domain."""
+"""Test-wide settings (DDS on loopback, a domain per session) and shared fixtures."""
 
 import os
 import sys
@@ -18,6 +18,20 @@ if sys.prefix not in _prefixes:
 import pytest  # noqa: E402
 
 from rotor_monitor.processes import reserve_domain_id  # noqa: E402
+
+
+@pytest.fixture
+def ctx():
+    """Provide a private rclpy context (and executor) per test."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    context = Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    yield context, executor
+    executor.shutdown()
+    context.try_shutdown()
 
 
 @pytest.fixture

@@ -7,49 +7,23 @@ In-process tests use a private rclpy context; the signal tests start scripts/det
 a separate process (as ``ros2 run`` would) and feed it from this process over DDS.
 """
 
-import os
-from pathlib import Path
 import signal
-import subprocess
-import sys
 import time
 
 import pytest
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from rotor_monitor.demo import verify_recording
 from rotor_monitor.detector_node import (ConfigError, DetectorNode, DiagnosticArray,
                                          DiagnosticStatus, main)
-from rotor_monitor.processes import child_env
 from rotor_monitor.rerun_log import RerunLogger
 from rotor_monitor.stream import PointCloud2
-from test_detector_signals import (  # noqa: I100, I201 - the test helper module beside this
-    rolling_orbit, stream)
-
-REPO = Path(__file__).resolve().parents[1]
-
-
-@pytest.fixture
-def ctx():
-    """Provide a private rclpy context (and executor) per test."""
-    context = Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    yield context, executor
-    executor.shutdown()
-    context.try_shutdown()
-
-
-def spin_until(executor, cond, timeout=20.0):
-    """Spin until cond() holds; fail on timeout."""
-    deadline = time.monotonic() + timeout
-    while not cond():
-        assert time.monotonic() < deadline, 'timed out waiting for messages'
-        executor.spin_once(timeout_sec=0.01)
+from node_harness import (  # noqa: I100, I201 - the test helper modules beside this
+    kill_if_running, read_until, spin_until, start_node)
+from test_detector_signals import rolling_orbit, stream
 
 
 def make_detector(context, executor, **params):
@@ -93,19 +67,19 @@ def test_node_reports_sustained_dry_whip_over_dds(ctx):
     det = make_detector(context, executor, machine_name='m1', dry_whip_windows=2)
     rig = Rig(context, executor)
     spin_until(executor, lambda: rig.node.count_subscribers('probes') > 0
-               and det.count_publishers('probes') > 0)
+               and det.count_publishers('probes') > 0, timeout=20.0)
     orbit, whirl_hz, _ = rolling_orbit(0.4)
     for msg in stream(orbit, 0.4, 1.6384, noise_m=0.5e-6):
         rig.pub.publish(msg)
         executor.spin_once(timeout_sec=0.0)
     spin_until(executor, lambda: any(
-        s.level == DiagnosticStatus.ERROR for s in rig.statuses('m1')))
+        s.level == DiagnosticStatus.ERROR for s in rig.statuses('m1')), timeout=20.0)
     err = [s for s in rig.statuses('m1') if s.level == DiagnosticStatus.ERROR][-1]
     assert err.name == 'detector: m1' and 'sustained dry whip' in err.message
     v = _values(err)
     assert v['regime'] == 'pure_rolling'
     assert float(v['whirl_frequency_hz']) == pytest.approx(whirl_hz, rel=0.01)
-    spin_until(executor, lambda: rig.spectra and rig.whirl)
+    spin_until(executor, lambda: rig.spectra and rig.whirl, timeout=20.0)
     assert rig.spectra[-1].width == 4096
     assert rig.whirl[-1].hardware_id == 'm1'
 
@@ -171,36 +145,18 @@ def test_main_exits_2_with_a_clear_message(capsys):
     assert 'window_length' in capsys.readouterr().out
 
 
-def _start_detector(domain_id, tmp_path, *params):
-    env = child_env(domain_id)
-    env['PYTHONPATH'] = os.pathsep.join([str(REPO), env.get('PYTHONPATH', '')])
-    args = [sys.executable, str(REPO / 'scripts' / 'detector'), '--ros-args']
-    for p in params:
-        args += ['-p', p]
-    return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True, stdin=subprocess.DEVNULL, start_new_session=True,
-                            cwd=str(tmp_path))
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_signal_gives_a_clean_exit_and_a_complete_recording(ros_domain_id, tmp_path, sig):
     """SIGINT/SIGTERM while analysing: status 0, no traceback, the .rrd verifies."""
     rrd = tmp_path / 'rec.rrd'
-    proc = _start_detector(ros_domain_id, tmp_path, f'rerun_path:={rrd}',
-                           'reliable:=true', 'qos_depth:=500')
+    proc = start_node('detector', ros_domain_id, f'rerun_path:={rrd}', 'reliable:=true',
+                      'qos_depth:=500', cwd=tmp_path)
     context = Context()
     rclpy.init(context=context, domain_id=ros_domain_id)
     node = rclpy.create_node('feeder', context=context)
     try:
-        lines = []
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            line = proc.stdout.readline()
-            lines.append(line)
-            if 'monitoring' in line or not line:
-                break
-        assert 'monitoring' in lines[-1], ''.join(lines)
+        lines = read_until(proc, 'monitoring')
         pub = node.create_publisher(PointCloud2, 'probes', QoSProfile(
             depth=500, reliability=ReliabilityPolicy.RELIABLE))
         deadline = time.monotonic() + 20
@@ -217,9 +173,7 @@ def test_signal_gives_a_clean_exit_and_a_complete_recording(ros_domain_id, tmp_p
     finally:
         node.destroy_node()
         context.try_shutdown()
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(10)
+        kill_if_running(proc)
     text = ''.join(lines) + out
     assert proc.returncode == 0, text
     assert 'Traceback' not in text, text
@@ -231,8 +185,8 @@ def test_signal_gives_a_clean_exit_and_a_complete_recording(ros_domain_id, tmp_p
 @pytest.mark.slow
 def test_executable_refuses_bad_parameters_with_status_2(ros_domain_id, tmp_path):
     """scripts/detector with a bad combination: exit 2, the message names the parameter."""
-    proc = _start_detector(ros_domain_id, tmp_path, 'window_length:=1024',
-                           'rerun_mode:=off')
+    proc = start_node('detector', ros_domain_id, 'window_length:=1024', 'rerun_mode:=off',
+                      cwd=tmp_path)
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 2, out
     assert 'max_block_size' in out and 'Traceback' not in out

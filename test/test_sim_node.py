@@ -1,43 +1,30 @@
 """Tests of the sim node in-process (rclpy, loopback DDS, the domain of test/conftest.py)."""
 
 import math
-import os
 from pathlib import Path
 import signal
-import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from rotor_monitor.core.analytic import rolling_radius, rolling_whirl_speed
 from rotor_monitor.core.simulate import Simulator
-from rotor_monitor.processes import child_env, status_values
+from rotor_monitor.processes import status_values
 from rotor_monitor.sim_config import SimConfig
 # Message types through rotor_monitor modules: one import order for both lint configs.
 from rotor_monitor.sim_node import ClockMsg, DiagnosticArray, DiagnosticStatus, main, SimNode
 from rotor_monitor.stream import (decode_block, decode_rotor_state, FRAME_ID, JointState,
                                   PointCloud2)
+from node_harness import (  # noqa: I100, I201 - the test helper module beside this
+    kill_if_running, read_until, spin_until, start_node)
 
 REPO = Path(__file__).resolve().parents[1]
 TWO_PI = 2.0 * math.pi
-
-
-@pytest.fixture
-def ctx():
-    """Provide a private rclpy context (and executor) per test."""
-    context = Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    yield context, executor
-    executor.shutdown()
-    context.try_shutdown()
 
 
 class Collector:
@@ -60,14 +47,6 @@ class Collector:
                                                  reliability=ReliabilityPolicy.BEST_EFFORT))
         executor.add_node(self.node)
         self.executor = executor
-
-
-def spin_until(executor, cond, timeout=10.0):
-    """Spin until cond() holds; fail on timeout."""
-    deadline = time.monotonic() + timeout
-    while not cond():
-        assert time.monotonic() < deadline, 'timed out waiting for messages'
-        executor.spin_once(timeout_sec=0.01)
 
 
 def make_sim(context, executor, node_name='sim', **params):
@@ -426,38 +405,19 @@ def test_help_prints_usage_and_parameters(capsys):
     assert main(['sim', '--bogus']) == 2
 
 
-def _start(domain_id, *params):
-    env = child_env(domain_id)
-    env['PYTHONPATH'] = os.pathsep.join([str(REPO), env.get('PYTHONPATH', '')])
-    args = [sys.executable, str(REPO / 'scripts' / 'sim'), '--ros-args']
-    for p in params:
-        args += ['-p', p]
-    return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True, stdin=subprocess.DEVNULL, start_new_session=True)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize('sig, rate', [(signal.SIGINT, '2.0'), (signal.SIGTERM, '2.0'),
                                        (signal.SIGINT, '0.0'), (signal.SIGTERM, '0.0')])
 def test_signal_gives_a_clean_exit(ros_domain_id, sig, rate):
     """SIGINT/SIGTERM while publishing, paced or as fast as possible: 0, no traceback."""
-    proc = _start(ros_domain_id, 'block_size:=500', f'rate_factor:={rate}')
+    proc = start_node('sim', ros_domain_id, 'block_size:=500', f'rate_factor:={rate}')
     try:
-        lines = []
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            line = proc.stdout.readline()
-            lines.append(line)
-            if 'simulating' in line or not line:
-                break
-        assert 'simulating' in lines[-1], ''.join(lines)
+        lines = read_until(proc, 'simulating')
         time.sleep(0.5)
         proc.send_signal(sig)
         out, _ = proc.communicate(timeout=20)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(10)
+        kill_if_running(proc)
     text = ''.join(lines) + out
     assert proc.returncode == 0, text
     assert 'Traceback' not in text, text
@@ -466,7 +426,7 @@ def test_signal_gives_a_clean_exit(ros_domain_id, sig, rate):
 @pytest.mark.slow
 def test_duration_ends_a_batch_run_with_status_0(ros_domain_id):
     """rate_factor 0 and duration_s: runs as fast as possible and exits by itself."""
-    proc = _start(ros_domain_id, 'rate_factor:=0.0', 'duration_s:=2.0')
+    proc = start_node('sim', ros_domain_id, 'rate_factor:=0.0', 'duration_s:=2.0')
     out, _ = proc.communicate(timeout=90)
     assert proc.returncode == 0, out
     assert 'Traceback' not in out, out
