@@ -51,14 +51,23 @@ MODES = ('off', 'save', 'spawn', 'connect', 'serve')
 #: Name of the timeline that follows the message stamps.
 TIMELINE = 'stamp'
 
+#: Rerun application id of the recordings (the viewer keys blueprints by it).
+APPLICATION_ID = 'rotor_monitor'
+
 #: Default address of a running viewer for mode 'connect'.
 DEFAULT_ADDRESS = 'rerun+http://127.0.0.1:9876/proxy'
 
 #: Stamps at or above this many seconds are taken for epoch time (2001-09-09).
 EPOCH_THRESHOLD_S = 1.0e9
 
-#: Queued scalar samples that force a flush of the columns (bounds the memory).
-MAX_BUFFERED = 500_000
+#: Queued scalar samples that force a flush of the columns: bounds the memory of the queue
+#: and of the SDK's conversion when the detector runs much faster than real time.
+MAX_BUFFERED = 50_000
+
+#: Wall-clock period [s] of sending the queued series, and of the SDK's batcher tick, in
+#: mode 'save'. Nobody watches a file live, and the SDK keeps metadata of every chunk in
+#: memory until the file is closed (for its footer): fewer, larger chunks keep that small.
+SAVE_FLUSH_S = 2.0
 
 _UM = 1.0e6  # metres to micrometres, the unit of probe displays
 
@@ -92,6 +101,16 @@ _NUMPY_COPY_OK = version_tuple(np.__version__) >= (2, 0, 0)
 def _rr() -> Any:
     import rerun as rr  # imported lazily: 'off' mode must not pay for the SDK
     return rr
+
+
+def _cleanup_orphaned_streams() -> None:
+    # rerun-sdk 0.41 frees a dropped stream (its batcher threads, its file sink's chunk
+    # metadata) only in a sweep of orphaned recordings, which rr.init() does and a bare
+    # RecordingStream never gets: without one, every rotated file leaked them.
+    cleanup = getattr(getattr(_rr(), 'bindings', None),
+                      'flush_and_cleanup_orphaned_recordings', None)
+    if cleanup is not None:
+        cleanup()
 
 
 def sdk_version() -> tuple:
@@ -338,6 +357,8 @@ class RerunLogger:
         self.trace_seconds = float(trace_seconds)
         self.view_rate_hz = float(view_rate_hz)
         self.view_period_s = 1.0 / self.view_rate_hz if self.view_rate_hz > 0 else 0.0
+        self._flush_period_s = (max(self.view_period_s, SAVE_FLUSH_S) if mode == 'save'
+                                else self.view_period_s)
         self.kinematics_seconds = float(kinematics_seconds)
         self.web_port = web_port
         self.grpc_port = grpc_port
@@ -345,6 +366,7 @@ class RerunLogger:
         self.files: List[str] = []  #: recording files written so far (mode 'save')
         self.url: Optional[str] = None  #: gRPC URL in mode 'serve'
         self._rec = None
+        self._bp_stream = None  # blueprint stream of mode 'save', one for all files
         self._epoch: Optional[bool] = None
         self._cascade: Optional[np.ndarray] = None
         self._cascade_freqs: np.ndarray = np.zeros(0)
@@ -372,12 +394,16 @@ class RerunLogger:
 
     def _open(self, file_index: int) -> None:
         rr = _rr()
-        rec = rr.RecordingStream('rotor_monitor', recording_id=self.recording_id)
+        batching = {}
+        if self.mode == 'save' and hasattr(rr, 'ChunkBatcherConfig'):
+            batching = {'batcher_config': rr.ChunkBatcherConfig(flush_tick=SAVE_FLUSH_S)}
+        rec = rr.RecordingStream(APPLICATION_ID, recording_id=self.recording_id, **batching)
         bp = self.blueprint()
         if self.mode == 'save':
             target = rotated_path(self.path, file_index)
             Path(target).parent.mkdir(parents=True, exist_ok=True)
-            rec.save(target, default_blueprint=bp)
+            if not self._save_with_reused_blueprint(rec, target, bp):
+                rec.save(target, default_blueprint=bp)
             self.files.append(target)
             self._file_index = file_index
         elif self.mode == 'spawn':
@@ -394,6 +420,32 @@ class RerunLogger:
                 rr.serve_web_viewer(open_browser=False, connect_to=self.url, **web)
         self._rec = rec
         self._log_static()
+
+    def _save_with_reused_blueprint(self, rec: Any, target: str, bp: Any) -> bool:
+        """
+        Start a file with the blueprint sent through one blueprint stream kept for all files.
+
+        ``RecordingStream.save(default_blueprint=...)`` makes a new in-memory blueprint
+        stream per call that rerun-sdk (0.23 to 0.41 at least) never frees: two threads
+        and about 1 MB per rotated file. This does what it does with one stream, refilled
+        for each file, through the SDK's internals; False (nothing done) where they differ.
+        """
+        rr = _rr()
+        bindings = getattr(rr, 'bindings', None)
+        try:
+            if self._bp_stream is None:
+                self._bp_stream = rr.RecordingStream._from_native(bindings.new_blueprint(
+                    application_id=APPLICATION_ID, make_default=False,
+                    make_thread_default=False, default_enabled=True))
+            stream = self._bp_stream
+            stream.set_time('blueprint', sequence=0)
+            bp.to_blueprint()._log_to_stream(stream)
+            storage = stream.memory_recording().storage
+            bindings.save(path=str(target), default_blueprint=storage,
+                          recording=rec.to_native())
+        except (AttributeError, TypeError):
+            return False
+        return True
 
     def blueprint(self) -> Any:
         """
@@ -592,7 +644,7 @@ class RerunLogger:
         # Batching amortises the SDK's per-call cost when the detector runs faster than
         # real time; at real time a flush per block keeps the live view current.
         if self._buffered >= MAX_BUFFERED or \
-                time.monotonic() - self._last_flush >= self.view_period_s:
+                time.monotonic() - self._last_flush >= self._flush_period_s:
             self.flush_columns()
 
     # -- data --------------------------------------------------------------------------
@@ -858,10 +910,15 @@ class RerunLogger:
             rec.flush()
         finally:
             rec.disconnect()  # drops the sink: a file gets its footer and is complete
+            del rec
+            _cleanup_orphaned_streams()
 
     def close(self) -> None:
         """Flush everything and close the sink (the .rrd file is complete afterwards)."""
         self._finish()
+        if self._bp_stream is not None:
+            self._bp_stream = None
+            _cleanup_orphaned_streams()
 
     def __enter__(self) -> 'RerunLogger':
         """Return self (use as a context manager to close on exit)."""

@@ -23,7 +23,7 @@ import socket
 import subprocess
 import sys
 import time
-from typing import Dict, Set, Tuple
+from typing import Dict, Optional, Set, Tuple
 import warnings
 
 import numpy as np
@@ -140,6 +140,19 @@ def _read_chunks(path: Path):
         order = np.argsort(t, kind='stable')
         scalars[ent] = (t[order], v[order])
     return entities, scalars, on_stamp
+
+
+def blueprint_entities(path: Path) -> Optional[Set[str]]:
+    """Return the entities of the file's blueprint store (None where the SDK cannot tell)."""
+    try:
+        from rerun.chunk import RrdReader
+    except ImportError:
+        return None
+    reader = RrdReader(str(path))
+    if not hasattr(reader, 'blueprints'):
+        return None
+    stores = reader.blueprints()
+    return {ch.entity_path for store in stores for ch in reader.stream(store=store)}
 
 
 # ---------------------------------------------------------------------------- fixtures
@@ -272,6 +285,34 @@ def test_size_cap_rotates_files_and_keeps_the_newest(tmp_path: Path) -> None:
     # A rotated file starts with its own copy of the static entities.
     entities, _, _ = read_recording(on_disk[-1])
     assert '/orbit/clearance' in entities
+
+
+def _threads() -> int:
+    return len(os.listdir('/proc/self/task'))
+
+
+@pytest.mark.skipif(not os.path.isdir('/proc/self/task'), reason='needs Linux /proc')
+def test_rotation_releases_every_closed_stream(tmp_path: Path) -> None:
+    """Rotating many times leaves no SDK stream behind (each one held threads and memory)."""
+    logger = RerunLogger('save', path=str(tmp_path / 'rot.rrd'), max_file_mb=0.1,
+                         max_files=2, view_rate_hz=0.0)
+    log_run(logger, EPOCH, blocks=16)  # the first rotations start the SDK's own threads
+    first, threads = logger._file_index, _threads()
+    log_run(logger, EPOCH + 10.0, blocks=160)
+    rotations = logger._file_index - first
+    logger.close()
+    assert rotations >= 10
+    # rerun-sdk 0.41 kept two threads per dropped stream until a sweep of orphans.
+    assert _threads() <= threads + 1, f'{_threads() - threads} threads more after ' \
+                                      f'{rotations} rotations'
+    bp_sizes = set()
+    for f in logger.files:
+        verify(Path(f))
+        ents = blueprint_entities(Path(f))
+        if ents is not None:  # every file carries the whole monitoring layout
+            assert '/viewport' in ents
+            bp_sizes.add(len(ents))
+    assert len(bp_sizes) <= 1
 
 
 def test_off_mode_writes_nothing(tmp_path: Path) -> None:
