@@ -99,8 +99,8 @@ detector:
     # log every n-th probe sample and every 2n-th V_rel sample (display decimation; the analysis
     # uses all) [samples]; range [1, 100000]
     rerun_trace_stride: 5
-    # highest wall-clock rate of the orbit, spectrum and cascade views and of sending queued series
-    # (0: every window) [Hz]; range [0, 1000]
+    # highest wall-clock rate of the orbit, spectrum and cascade views and, live, of sending queued
+    # series (0: every window; mode save sends every 2 s) [Hz]; range [0, 1000]
     rerun_view_rate_hz: 5.0
     # newest samples of a window drawn as the unfiltered orbit [samples]; range [16, 1048576]
     rerun_orbit_points: 1024

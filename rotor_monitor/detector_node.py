@@ -144,7 +144,8 @@ PARAMS: Tuple[ParamSpec, ...] = (
     _P('rerun_trace_stride', 5, 'samples', 'log every n-th probe sample and every 2n-th V_rel '
        'sample (display decimation; the analysis uses all)', 1, 100000),
     _P('rerun_view_rate_hz', 5.0, 'Hz', 'highest wall-clock rate of the orbit, spectrum and '
-       'cascade views and of sending queued series (0: every window)', 0.0, 1000.0),
+       'cascade views and, live, of sending queued series (0: every window; mode save '
+       'sends every 2 s)', 0.0, 1000.0),
     _P('rerun_orbit_points', 1024, 'samples', 'newest samples of a window drawn as the '
        'unfiltered orbit', 16, 1 << 20),
 )
