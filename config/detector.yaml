@@ -87,9 +87,9 @@ detector:
     rerun_grpc_port: 0
     # size cap of one recording file; logging goes on in the next file (name.0001.rrd, ...); 0: no
     # cap [MiB]; range [0, 1e+06]
-    rerun_max_file_mb: 256.0
+    rerun_max_file_mb: 64.0
     # recording files kept when rotating (oldest deleted) [files]; range [1, 100000]
-    rerun_max_files: 4
+    rerun_max_files: 16
     # frequency span ±f of the spectrum and cascade views [Hz]; range [1, 1e+07]
     rerun_spectrum_max_hz: 500.0
     # spectra kept in the cascade image [windows]; range [2, 4096]

@@ -132,9 +132,9 @@ PARAMS: Tuple[ParamSpec, ...] = (
        'default)', 0, 65535),
     _P('rerun_grpc_port', 0, '', "gRPC port of mode 'serve' (0: the SDK default, 9876)",
        0, 65535),
-    _P('rerun_max_file_mb', 256.0, 'MiB', 'size cap of one recording file; logging goes '
+    _P('rerun_max_file_mb', 64.0, 'MiB', 'size cap of one recording file; logging goes '
        'on in the next file (name.0001.rrd, ...); 0: no cap', 0.0, 1.0e6),
-    _P('rerun_max_files', 4, 'files', 'recording files kept when rotating (oldest '
+    _P('rerun_max_files', 16, 'files', 'recording files kept when rotating (oldest '
        'deleted)', 1, 100000),
     _P('rerun_spectrum_max_hz', 500.0, 'Hz', 'frequency span ±f of the spectrum and '
        'cascade views', 1.0, 1.0e7),
@@ -203,8 +203,8 @@ class DetectorConfig(ParamConfig):
     rerun_address: str = DEFAULT_ADDRESS
     rerun_web_port: int = 0
     rerun_grpc_port: int = 0
-    rerun_max_file_mb: float = 256.0
-    rerun_max_files: int = 4
+    rerun_max_file_mb: float = 64.0
+    rerun_max_files: int = 16
     rerun_spectrum_max_hz: float = 500.0
     rerun_cascade_rows: int = 120
     rerun_cascade_every: int = 5
@@ -824,6 +824,12 @@ class DetectorNode(Node):
             f'{cfg.window_overlap:g}) at {cfg.sample_rate_hz:g} Hz; rerun '
             f'{cfg.rerun_mode}' + (f' -> {cfg.rerun_path}' if cfg.rerun_mode == 'save'
                                    else ''))
+        if cfg.rerun_mode == 'save' and cfg.rerun_max_file_mb <= 0.0:
+            # The SDK keeps metadata of every chunk in memory until the file closes.
+            self.get_logger().warn(
+                'rerun_max_file_mb is 0: the recording never rotates, so the file and the '
+                'memory the Rerun SDK keeps for its footer (about 3 MB per minute at real '
+                'time) grow without bound')
 
     @property
     def config(self) -> DetectorConfig:

@@ -146,6 +146,21 @@ def test_main_exits_2_with_a_clear_message(capsys):
 
 
 @pytest.mark.slow
+def test_an_uncapped_recording_is_warned_about(ros_domain_id, tmp_path):
+    """rerun_max_file_mb 0 starts, with a warning that the SDK's footer memory is unbounded."""
+    proc = start_node('detector', ros_domain_id, f'rerun_path:={tmp_path / "rec.rrd"}',
+                      'rerun_max_file_mb:=0.0', cwd=tmp_path)
+    try:
+        lines = read_until(proc, 'grow without bound')
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        kill_if_running(proc)
+    assert any('WARN' in ln and 'rerun_max_file_mb is 0' in ln for ln in lines), lines
+    assert proc.returncode == 0, ''.join(lines) + out
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_signal_gives_a_clean_exit_and_a_complete_recording(ros_domain_id, tmp_path, sig):
     """SIGINT/SIGTERM while analysing: status 0, no traceback, the .rrd verifies."""
