@@ -642,7 +642,8 @@ class RerunLogger:
 
     def _maybe_flush(self) -> None:
         # Batching amortises the SDK's per-call cost when the detector runs faster than
-        # real time; at real time a flush per block keeps the live view current.
+        # real time; live, a flush per view period keeps the view current; a file gets
+        # every SAVE_FLUSH_S (fewer chunks, see SAVE_FLUSH_S).
         if self._buffered >= MAX_BUFFERED or \
                 time.monotonic() - self._last_flush >= self._flush_period_s:
             self.flush_columns()

@@ -302,7 +302,8 @@ def test_rotation_releases_every_closed_stream(tmp_path: Path) -> None:
     rotations = logger._file_index - first
     logger.close()
     assert rotations >= 10
-    # rerun-sdk 0.41 kept two threads per dropped stream until a sweep of orphans.
+    # Each file left threads behind: its dropped stream (0.41, until a sweep of orphans)
+    # and its blueprint stream (0.23.1 and 0.41).
     assert _threads() <= threads + 1, f'{_threads() - threads} threads more after ' \
                                       f'{rotations} rotations'
     bp_sizes = set()
