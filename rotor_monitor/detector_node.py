@@ -46,12 +46,12 @@ from rotor_monitor.dsp import (AnalyzerConfig, ProbePair, SlidingWindows, WINDOW
                                WindowAnalyzer, WindowSpec)
 from rotor_monitor.node_params import ConfigError, ParamConfig, ParamSpec
 from rotor_monitor.node_runner import parse_cli, run_node
-from rotor_monitor.rerun_log import DEFAULT_ADDRESS, MODES, RerunLogger, WindowView
 from rotor_monitor.ros_params import coerce_parameters, declare_config
 # sensor_msgs types via stream (the interface module), as in sim_node.
 from rotor_monitor.stream import (decode_block, decode_rotor_state, FRAME_ID, JointState,
                                   MAX_BLOCK_SIZE, PointCloud2, PointField, ProbeBlock,
                                   StreamError)
+from rotor_monitor.viz import DEFAULT_ADDRESS, MODES, RerunLogger, WindowView
 
 #: Relative deviation of a block's sample spacing from the expected period that counts as
 #: a sample-rate change (or, inside one block, as non-uniform sampling).
@@ -290,7 +290,7 @@ class DetectorConfig(ParamConfig):
             max_file_mb=self.rerun_max_file_mb, max_files=self.rerun_max_files,
             spectrum_max_hz=self.rerun_spectrum_max_hz, cascade_rows=self.rerun_cascade_rows,
             cascade_every=self.rerun_cascade_every, trace_stride=self.rerun_trace_stride,
-            view_rate_hz=self.rerun_view_rate_hz,
+            view_rate_hz=self.rerun_view_rate_hz, window_function=self.window_function,
             web_port=self.rerun_web_port or None, grpc_port=self.rerun_grpc_port or None)
 
 
@@ -692,7 +692,8 @@ class DetectorCore:
         # a tail of the (sorted) window.
         new = slice(int(np.searchsorted(w.t, self._logged_kin_until, side='right')), None)
         self._logged_kin_until = float(w.t[-1])
-        level, _ = self.status.regime_level()
+        level, why = self.status.regime_level()
+        lines = res.lines
         return WindowView(
             stamp=float(w.t[-1]), orbit_x=res.x_m[-k:], orbit_y=res.y_m[-k:],
             freqs_hz=res.spectrum.freqs_hz, amp_m=res.spectrum.amplitude,
@@ -702,7 +703,12 @@ class DetectorCore:
             sticking=kin.stick[new], confidence=s.confidence, tau_rel=s.tau_rel,
             contact_fraction=s.contact_fraction, whirl_hz=s.whirl_hz,
             one_x_hz=s.speed_rpm / 60.0, bf_ratio=s.backward_forward_ratio,
-            speed_rpm=s.speed_rpm, critical_rpm=s.critical_rpm)
+            speed_rpm=s.speed_rpm, critical_rpm=s.critical_rpm, reason=why,
+            omega_ratio=s.omega_ratio, rolling_possible=s.rolling_possible,
+            disagreement=s.disagreement, max_over_clearance=s.max_over_clearance,
+            probe_pkpk_m=(float(np.ptp(w.probe_x)), float(np.ptp(w.probe_y))),
+            backward_line=(lines.backward_hz, lines.backward_amp),
+            forward_line=(lines.forward_hz, lines.forward_amp))
 
     # -- status --------------------------------------------------------------------------
     def current_status(self, now: Optional[float] = None) -> Status:

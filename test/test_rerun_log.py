@@ -1,7 +1,7 @@
 # Copyright 2024 rotor_monitor maintainers
 # Licensed under the Apache License, Version 2.0
 """
-Tests of rotor_monitor.rerun_log: recordings are written, complete and read back.
+Tests of rotor_monitor.viz: recordings are written, complete and read back.
 
 Self-contained and ROS-free, so that it runs against any rerun-sdk version the logger
 supports, e.g. in a separate venv::
@@ -31,9 +31,9 @@ import pytest
 
 rr = pytest.importorskip('rerun')
 
-from rotor_monitor import rerun_log  # noqa: E402 - after the importorskip
-from rotor_monitor.rerun_log import (ellipse_points, RerunLogger, rotated_path,  # noqa: E402
-                                     TIMELINE, validate_settings, viridis, WindowView)
+from rotor_monitor import viz  # noqa: E402 - after the importorskip
+from rotor_monitor.viz import (ellipse_points, RerunLogger, rotated_path,  # noqa: E402
+                               TIMELINE, validate_settings, viridis, WindowView)
 
 EPOCH = 1.7e9  # s, a ROS wall-clock stamp
 FS = 10000.0
@@ -232,7 +232,7 @@ def test_traces_are_logged_as_columns_not_per_sample(tmp_path: Path) -> None:
     """log_block makes a few send_columns calls and no per-sample log calls."""
     logger = RerunLogger('save', path=str(tmp_path / 'cols.rrd'))
     calls = {'log': 0, 'send_columns': 0}
-    rec = logger._rec
+    rec = logger.sink.rec
     orig_log, orig_send = rec.log, rec.send_columns
 
     def count_log(*a, **k):
@@ -297,9 +297,9 @@ def test_rotation_releases_every_closed_stream(tmp_path: Path) -> None:
     logger = RerunLogger('save', path=str(tmp_path / 'rot.rrd'), max_file_mb=0.1,
                          max_files=2, view_rate_hz=0.0)
     log_run(logger, EPOCH, blocks=16)  # the first rotations start the SDK's own threads
-    first, threads = logger._file_index, _threads()
+    first, threads = logger.sink.file_index, _threads()
     log_run(logger, EPOCH + 10.0, blocks=160)
-    rotations = logger._file_index - first
+    rotations = logger.sink.file_index - first
     logger.close()
     assert rotations >= 10
     # Each file left threads behind: its dropped stream (0.41, until a sweep of orphans)
@@ -364,7 +364,7 @@ def test_blueprint_lays_out_the_monitoring_panels() -> None:
     kinds = {origin: kind for kind, origin in views}
     assert kinds['/traces'] == 'TimeSeriesView'
     assert kinds['/orbit'] == 'Spatial2DView'
-    assert kinds['/spectrum'] == 'BarChartView'
+    assert kinds['/spectrum'] == 'Spatial2DView'
     assert kinds['/cascade'] == 'Spatial2DView'
     assert kinds['/kinematics'] == 'TimeSeriesView'
     assert kinds['/regime/stats'] == 'TimeSeriesView'
@@ -402,7 +402,7 @@ def test_viridis_endpoints_and_monotone_lightness() -> None:
 
 def test_version_tuple_parses_release_and_dev_versions() -> None:
     """Version strings compare as numbers, not text (0.9 < 0.23 < 0.41)."""
-    vt = rerun_log.version_tuple
+    vt = viz.version_tuple
     assert vt('0.23.1') == (0, 23, 1)
     assert vt('0.41.0') > vt('0.23.1') > vt('0.9.5')
     assert vt('2.1.0rc1') == (2, 1, 0)

@@ -1,0 +1,154 @@
+"""
+Bode and polar plots of each probe's 1X reading, from the keyphasor-referenced 1X circles.
+
+``bode/*``: 1X amplitude and phase lag against speed; ``polar/*``: the 1X vector.
+
+The history is kept per speed: a new point when the speed moved by more than a 1/500 of
+the axis, otherwise the last point is updated (at steady speed the plot shows the latest
+1X).  Both plots are logged again only when their points changed and at most once per
+:data:`PLOT_PERIOD_S` of wall time.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any, List
+
+import numpy as np
+
+from rotor_monitor.viz import plot2d, sdk, style
+from rotor_monitor.viz.settings import VizSettings
+from rotor_monitor.viz.view import probe_1x, WindowView
+
+UM = 1.0e6
+
+#: Most points per trail; beyond, every other old point is dropped.
+MAX_POINTS = 600
+
+#: Shortest wall-clock interval between two logs of the Bode and polar plots [s].
+PLOT_PERIOD_S = 1.0
+
+#: Radius of the polar plot in scene units.
+POLAR_R = 300.0
+
+_PROBES = (('X', style.PROBE_X), ('Y', style.PROBE_Y))
+
+
+class BodePolarPanel:
+    """Bode and polar plots of the X and Y probes' 1X readings."""
+
+    def __init__(self, settings: VizSettings) -> None:
+        """Start with no history."""
+        self.settings = settings
+        self.unit = f'µm {settings.amplitude}'
+        # Columns: rpm, then amplitude [display µm] and phase lag [deg] of X, then of Y.
+        self._pts = np.zeros((0, 5))
+        self._dirty = False
+        self._last_log = -math.inf
+        self._critical = math.nan
+
+    def reset(self) -> None:
+        """Log everything again with the next window (a new file starts)."""
+        self._dirty = True
+        self._last_log = -math.inf
+
+    def add(self, view: WindowView) -> None:
+        """Take one window's 1X circles and speed."""
+        if view.fwd_1x is None or view.bwd_1x is None or not math.isfinite(view.speed_rpm):
+            return
+        k = self.settings.amplitude_factor * UM
+        row = [float(view.speed_rpm)]
+        for angle in self.settings.probe_angles_rad:
+            amp, lag = probe_1x(view.fwd_1x, view.bwd_1x, angle)
+            row += [amp * k, lag]
+        if math.isfinite(view.critical_rpm):
+            self._critical = float(view.critical_rpm)
+        pts = self._pts
+        span = max(float(np.max(pts[:, 0])) if len(pts) else 0.0, row[0], 1.0)
+        if len(pts) and abs(pts[-1, 0] - row[0]) < span / 500.0:
+            pts[-1] = row
+        else:
+            pts = np.vstack([pts, row])
+            if len(pts) > MAX_POINTS:
+                pts = np.vstack([pts[:-MAX_POINTS // 2:2], pts[-MAX_POINTS // 2:]])
+            self._pts = pts
+        self._dirty = True
+
+    def log(self, rec: Any) -> None:
+        """Log both plots if they changed and the period allows."""
+        now = time.monotonic()
+        if not self._dirty or len(self._pts) == 0 or now - self._last_log < PLOT_PERIOD_S:
+            return
+        self._dirty = False
+        self._last_log = now
+        self._log_bode(rec)
+        self._log_polar(rec)
+
+    def _log_bode(self, rec: Any) -> None:
+        rr = sdk.rr()
+        pts = self._pts
+        top = max(float(np.max(pts[:, 0])), self._critical if math.isfinite(
+            self._critical) else 0.0)
+        rpm_max = plot2d.nice_ceil(1.05 * max(top, 1.0))
+        amp_max = plot2d.nice_ceil(1.1 * max(float(np.max(pts[:, [1, 3]])), 1e-3))
+        h = plot2d.HEIGHT
+        amp = plot2d.Frame(0.0, rpm_max, 0.0, amp_max, top=0.0, height=0.5 * h)
+        phase = plot2d.Frame(0.0, rpm_max, 0.0, 360.0, top=0.62 * h, height=0.38 * h)
+        xt = plot2d.ticks_between(0.0, rpm_max, plot2d.nice_step(rpm_max, 5))
+        plot2d.log_axes(rec, 'bode/axes', [
+            (amp, xt, plot2d.ticks_between(0.0, amp_max, plot2d.nice_step(amp_max, 3)),
+             lambda x: '', lambda y: f'{y:g}'),
+            (phase, xt, [0.0, 90.0, 180.0, 270.0, 360.0], lambda x: f'{x:g}',
+             lambda y: f'{y:.0f}°')],
+            titles=[((0.3 * plot2d.WIDTH, -0.04 * h), f'1X amplitude [{self.unit}]'),
+                    ((0.3 * plot2d.WIDTH, 0.575 * h), '1X phase lag [°]'),
+                    ((0.45 * plot2d.WIDTH, 1.1 * h), 'speed [rpm]')])
+        for i, (name, colour) in enumerate(_PROBES):
+            a = amp.to_scene(pts[:, 0], pts[:, 1 + 2 * i])
+            p = phase.to_scene(pts[:, 0], pts[:, 2 + 2 * i])
+            plot2d.log_curve(rec, f'bode/amplitude/{name}', a, colour, f'{name} probe')
+            rec.log(f'bode/phase/{name}', rr.Points2D(p, colors=[colour], radii=[-1.5],
+                                                      draw_order=2.0))
+        if math.isfinite(self._critical):
+            x = amp.to_scene([self._critical], [0.0])[0, 0]
+            rec.log('bode/critical', rr.LineStrips2D(
+                [[(x, 0.0), (x, h)]], colors=[style.CLEARANCE], radii=[-0.75],
+                labels=[f'Ω_c {self._critical:.0f} rpm'], draw_order=1.0))
+
+    def _log_polar(self, rec: Any) -> None:
+        rr = sdk.rr()
+        pts = self._pts
+        amp_max = plot2d.nice_ceil(1.05 * max(float(np.max(pts[:, [1, 3]])), 1e-3))
+        step = plot2d.nice_step(amp_max, 3)
+        rings = np.arange(1, int(amp_max / step + 1e-9) + 1) * step
+        strips: List[np.ndarray] = []
+        th = np.linspace(0.0, 2.0 * math.pi, 121)
+        for r in rings:
+            s = r / amp_max * POLAR_R
+            strips.append(np.column_stack([s * np.cos(th), s * np.sin(th)]))
+        spokes = np.arange(0, 360, 30)
+        for d in spokes:
+            strips.append(np.array([(0.0, 0.0), self._xy(POLAR_R, d)]))
+        labels = [f'{r:g}' for r in rings] + [f'{d}°' for d in spokes[::3]]
+        pos = [self._xy(r / amp_max * POLAR_R, 45.0) for r in rings] + \
+            [self._xy(1.1 * POLAR_R, float(d)) for d in spokes[::3]]
+        rec.log('polar/grid', rr.LineStrips2D(strips, colors=[style.GRID], radii=[-0.4],
+                                              draw_order=0.1))
+        rec.log('polar/ticks', rr.Points2D(pos, radii=[0.01], colors=[style.GRID],
+                                           labels=labels, draw_order=0.2))
+        for i, (name, colour) in enumerate(_PROBES):
+            xy = np.array([self._xy(a / amp_max * POLAR_R, lag)
+                           for a, lag in pts[:, 1 + 2 * i:3 + 2 * i]])
+            plot2d.log_curve(rec, f'polar/{name}', xy, colour, f'{name} probe 1X')
+            last = pts[-1]
+            rec.log(f'polar/{name}_now', rr.Points2D(
+                [xy[-1]], colors=[colour], radii=[-4.0],
+                labels=[f'{name}: {last[1 + 2 * i]:.0f} {self.unit} ∠{last[2 + 2 * i]:.0f}° '
+                        f'at {last[0]:.0f} rpm'], draw_order=3.0))
+
+    @staticmethod
+    def _xy(r: float, lag_deg: float) -> tuple:
+        # 0° at the top, phase lag clockwise (against the counterclockwise rotation).
+        a = math.radians(90.0 - lag_deg)
+        return (r * math.cos(a), -r * math.sin(a))

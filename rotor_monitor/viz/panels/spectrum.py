@@ -1,0 +1,196 @@
+"""
+Full spectrum (``spectrum/*``) and full-spectrum cascade (``cascade/*``).
+
+The spectrum is drawn as a stem plot with a signed-frequency axis, in the amplitude
+convention of the settings (pk-pk: whirl-circle diameter, or 0-pk), with its dominant
+backward and forward lines labelled at their window-corrected amplitudes (the detector's
+interpolated peaks, free of the scalloping loss of the bins).  The cascade keeps the last
+spectra as an image with rows labelled in rpm and a fixed colour scale in µm.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, List, Optional, Tuple
+
+import numpy as np
+
+from rotor_monitor.viz import plot2d, sdk, style
+from rotor_monitor.viz.settings import VizSettings
+from rotor_monitor.viz.view import WindowView
+
+UM = 1.0e6
+
+#: Fixed colour scale of the cascade: 20 log10(amplitude / 1 µm) from CASCADE_DB[0] to
+#: CASCADE_DB[1] (0.1 µm to 10 mm), so colours compare across windows and runs.
+CASCADE_DB = (-20.0, 80.0)
+
+#: Labelled rows of the cascade (rpm of the window).
+CASCADE_ROW_LABELS = 6
+
+
+def _fmt_hz(f: float) -> str:
+    return '0 Hz' if abs(f) < 1e-9 else f'{f:+.0f}'
+
+
+def line_label(freq_hz: float, amp_um: float, unit: str) -> str:
+    """Text of a labelled spectrum line, e.g. '−52.3 Hz: 7552 µm pk-pk'."""
+    return f'{freq_hz:+.1f} Hz: {amp_um:.0f} {unit}' if amp_um >= 10 else \
+        f'{freq_hz:+.1f} Hz: {amp_um:.2g} {unit}'
+
+
+class SpectrumPanel:
+    """Stem plot of the full spectrum within ±spectrum_max_hz, with labelled lines."""
+
+    def __init__(self, settings: VizSettings) -> None:
+        """Remember the span and amplitude convention."""
+        self.settings = settings
+        self.unit = f'µm {settings.amplitude}'
+        self._axes: Optional[Tuple[float, float]] = None
+
+    def reset(self) -> None:
+        """Forget the logged axes (a new file starts)."""
+        self._axes = None
+
+    def log(self, rec: Any, view: WindowView, f: np.ndarray, a_um: np.ndarray) -> None:
+        """Log the cut spectrum ``f`` [Hz], ``a_um`` [µm, display convention]."""
+        rr = sdk.rr()
+        fmax = float(np.max(np.abs(f)))
+        ymax = plot2d.nice_ceil(1.1 * float(np.max(a_um)) if a_um.size else 1.0)
+        if self._axes != (fmax, ymax):
+            self._axes = (fmax, ymax)
+            self._log_axes(rec, fmax, ymax)
+        frame = plot2d.Frame(-fmax, fmax, 0.0, ymax)
+        for side, sel, colour in (('backward', f < 0, style.BACKWARD),
+                                  ('forward', f >= 0, style.FORWARD)):
+            tops = frame.to_scene(f[sel], a_um[sel])
+            base = frame.to_scene(f[sel], np.zeros(int(sel.sum())))
+            rec.log(f'spectrum/{side}', rr.LineStrips2D(
+                np.stack([base, tops], axis=1), colors=[colour], radii=[-1.0],
+                draw_order=2.0))
+        self._log_lines(rec, view, frame, f, a_um)
+
+    def _log_axes(self, rec: Any, fmax: float, ymax: float) -> None:
+        frame = plot2d.Frame(-fmax, fmax, 0.0, ymax)
+        xt = plot2d.ticks_between(-fmax, fmax, plot2d.nice_step(2.0 * fmax, 6))
+        yt = plot2d.ticks_between(0.0, ymax, plot2d.nice_step(ymax, 4))
+        h = plot2d.HEIGHT
+        plot2d.log_axes(rec, 'spectrum/axes', [(frame, xt, yt, _fmt_hz, lambda y: f'{y:g}')],
+                        titles=[((0.02 * plot2d.WIDTH, -0.05 * h), '← backward whirl'),
+                                ((0.75 * plot2d.WIDTH, -0.05 * h), 'forward whirl →'),
+                                ((0.45 * plot2d.WIDTH, 1.12 * h), 'frequency [Hz]')])
+
+    def _log_lines(self, rec: Any, view: WindowView, frame: plot2d.Frame, f: np.ndarray,
+                   a_um: np.ndarray) -> None:
+        """Labels of the dominant backward and forward lines (window-corrected)."""
+        rr = sdk.rr()
+        k = self.settings.amplitude_factor * UM
+        pts: List[Tuple[float, float]] = []
+        labels: List[str] = []
+        for line, sel in ((view.backward_line, f < 0), (view.forward_line, f > 0)):
+            if line is not None and math.isfinite(line[0]) and math.isfinite(line[1]) \
+                    and abs(line[0]) <= frame.x1:
+                hz, amp = float(line[0]), float(line[1]) * k
+                tag = ''
+            elif sel.any():  # no corrected line given: the tallest bin, marked as such
+                i = int(np.argmax(np.where(sel, a_um, -np.inf)))
+                hz, amp, tag = float(f[i]), float(a_um[i]), ' (bin)'
+            else:
+                continue
+            pts.append(tuple(frame.to_scene([hz], [min(amp, frame.y1)])[0]))
+            labels.append(line_label(hz, amp, self.unit) + tag)
+        rec.log('spectrum/lines', rr.Points2D(pts, radii=[-3.0], colors=[style.KEYPHASOR],
+                                              labels=labels, draw_order=3.0))
+
+
+class CascadePanel:
+    """The last ``cascade_rows`` spectra as an image, newest at the bottom."""
+
+    def __init__(self, settings: VizSettings) -> None:
+        """Start with an empty ring buffer."""
+        self.settings = settings
+        self.rows = settings.cascade_rows
+        self._img: Optional[np.ndarray] = None
+        self._rpm = np.full(self.rows, np.nan)
+        self._freqs = np.zeros(0)
+        self._next = 0
+        self._axis_logged = False
+
+    def reset(self) -> None:
+        """Log the axis again with the next image (a new file starts)."""
+        self._axis_logged = False
+
+    def add(self, f: np.ndarray, a_um: np.ndarray, rpm: float) -> None:
+        """Append one cut spectrum (display convention, µm) and its speed."""
+        cf = self._freqs
+        if self._img is None or cf.size != f.size or cf[0] != f[0] or cf[-1] != f[-1]:
+            self._img = np.full((self.rows, f.size), np.nan)
+            self._rpm = np.full(self.rows, np.nan)
+            self._freqs = f.copy()
+            self._next = 0
+            self._axis_logged = False
+        # Ring buffer: row _next is the oldest; the image is rolled when drawn.
+        self._img[self._next] = a_um
+        self._rpm[self._next] = rpm
+        self._next = (self._next + 1) % self.rows
+
+    def log(self, rec: Any) -> None:
+        """Log the image (JPEG) and its rpm row labels."""
+        if self._img is None:
+            return
+        rr = sdk.rr()
+        if not self._axis_logged:
+            self._log_axis(rec)
+        rows = np.roll(self._img, -self._next, axis=0)  # oldest row first
+        rpm = np.roll(self._rpm, -self._next)
+        lo, hi = CASCADE_DB
+        with np.errstate(divide='ignore', invalid='ignore'):
+            db = 20.0 * np.log10(np.maximum(rows, 1e-12))
+        rgb = style.viridis((db - lo) / (hi - lo))
+        rgb[np.isnan(rows)] = 0
+        # JPEG: the image is the largest item (147 KB raw for 120 x 410), ~10x smaller so.
+        rec.log('cascade/image', rr.Image(rgb).compress(jpeg_quality=85))
+        filled = np.flatnonzero(np.isfinite(rpm))
+        if filled.size:
+            pick = np.unique(np.linspace(filled[0], filled[-1], CASCADE_ROW_LABELS).astype(int))
+            x = -0.02 * self._freqs.size
+            rec.log('cascade/rows', rr.Points2D(
+                [(x, float(i) + 0.5) for i in pick], radii=[0.01], colors=[style.GRID],
+                labels=[f'{rpm[i]:.0f} rpm' for i in pick], draw_order=5.0))
+
+    def _log_axis(self, rec: Any) -> None:
+        """Frequency ticks, the 0 Hz line and the colour legend, in image pixels."""
+        rr = sdk.rr()
+        self._axis_logged = True
+        f = self._freqs
+        span = max(abs(float(f[0])), abs(float(f[-1])))
+        step = plot2d.nice_step(2.0 * span, 6)
+        ticks = plot2d.ticks_between(-span, span, step)
+        col = np.interp(ticks, f, np.arange(f.size)) + 0.5
+        rows = float(self.rows)
+        strips = [[(c, rows), (c, rows + 3.0)] for c in col]
+        zero = float(np.interp(0.0, f, np.arange(f.size))) + 0.5
+        strips.append([(zero, 0.0), (zero, rows)])
+        rec.log('cascade/axis', rr.LineStrips2D(
+            strips, colors=[style.GRID], radii=[0.3], draw_order=5.0), static=True)
+        rec.log('cascade/ticks', rr.Points2D(
+            [(c, rows + 5.0) for c in col], radii=[0.01], colors=[style.GRID],
+            labels=[_fmt_hz(t) + (' Hz' if t else '') for t in ticks], draw_order=5.0),
+            static=True)
+        # Colour legend: a bar of the fixed scale under the axis, labelled in µm.
+        lo, hi = CASCADE_DB
+        n = 40
+        x0, x1 = 0.15 * f.size, 0.85 * f.size
+        xs = np.linspace(x0, x1, n + 1)
+        y = rows + 14.0
+        seg = [[(xs[i], y), (xs[i + 1], y)] for i in range(n)]
+        colours = style.viridis((np.arange(n) + 0.5) / n)
+        rec.log('cascade/legend', rr.LineStrips2D(
+            seg, colors=colours, radii=[2.0], draw_order=5.0), static=True)
+        decades = np.arange(math.ceil(lo / 20.0), math.floor(hi / 20.0) + 1) * 20.0
+        rec.log('cascade/legend_ticks', rr.Points2D(
+            [(x0 + (d - lo) / (hi - lo) * (x1 - x0), y + 5.0) for d in decades],
+            radii=[0.01], colors=[style.GRID],
+            labels=[f'{10.0 ** (d / 20.0):g}' for d in decades[:-1]]
+            + [f'{10.0 ** (decades[-1] / 20.0):g} µm {self.settings.amplitude}'],
+            draw_order=5.0), static=True)

@@ -1,0 +1,181 @@
+"""
+Every difference between the supported rerun-sdk versions, in one place.
+
+The project supports rerun-sdk ``>= 0.23.1, < 0.47`` (setup.py, requirements-dev.txt):
+0.23.1 is the newest that runs on the numpy 1.26 of Ubuntu 24.04's apt ROS 2 Jazzy, 0.46
+the newest tested.  The rest of :mod:`rotor_monitor.viz` calls the functions here instead of
+testing versions or attributes itself.  The SDK is imported lazily, so that mode 'off'
+never pays for it.
+"""
+
+from __future__ import annotations
+
+import functools
+import inspect
+import os
+from pathlib import Path
+import sys
+from typing import Any, Dict, Optional, Sequence
+
+import numpy as np
+
+#: Oldest rerun-sdk the package is tested with, and the first version it is not.
+MIN_VERSION = (0, 23, 1)
+MAX_VERSION = (0, 47, 0)
+
+
+def rr() -> Any:
+    """Return the ``rerun`` module (imported on first use)."""
+    import rerun
+    return rerun
+
+
+def rrb() -> Any:
+    """Return the ``rerun.blueprint`` module."""
+    import rerun.blueprint
+    return rerun.blueprint
+
+
+def version_tuple(text: str) -> tuple:
+    """Turn a version string such as '0.23.1' or '2.1.0rc1' into a tuple of three ints."""
+    parts = []
+    for p in (text.split('.') + ['0', '0'])[:3]:
+        digits = ''
+        for ch in p:
+            if not ch.isdigit():
+                break
+            digits += ch
+        parts.append(int(digits) if digits else 0)
+    return tuple(parts)
+
+
+def sdk_version() -> tuple:
+    """Return the installed rerun-sdk version as a tuple of ints, e.g. (0, 46, 1)."""
+    return version_tuple(rr().__version__)
+
+
+#: rerun-sdk 0.23 converts ranges (time ranges, axis ranges, visual bounds) with
+#: np.asarray(copy=...), which numpy < 2 refuses (the blueprint comes out corrupt); with
+#: numpy 1.x those settings are left out and the views auto-fit.
+NUMPY_COPY_OK = version_tuple(np.__version__) >= (2, 0, 0)
+
+
+def _accepts(func: Any, name: str) -> bool:
+    try:
+        return name in inspect.signature(func).parameters
+    except (TypeError, ValueError):
+        return False
+
+
+def batcher_kwargs(flush_s: float) -> Dict[str, Any]:
+    """Return RecordingStream arguments that tick its batcher every ``flush_s`` (0.24+)."""
+    r = rr()
+    if hasattr(r, 'ChunkBatcherConfig'):
+        return {'batcher_config': r.ChunkBatcherConfig(flush_tick=flush_s)}
+    return {}
+
+
+def cleanup_orphaned_streams() -> None:
+    """
+    Free dropped recording streams now.
+
+    rerun-sdk 0.41+ frees a dropped stream (its batcher threads, its file sink's chunk
+    metadata) only in a sweep of orphaned recordings, which ``rr.init()`` does and a bare
+    ``RecordingStream`` never gets: without one, every rotated file leaked them.
+    """
+    cleanup = getattr(getattr(rr(), 'bindings', None),
+                      'flush_and_cleanup_orphaned_recordings', None)
+    if cleanup is not None:
+        cleanup()
+
+
+def has_state_timeline() -> bool:
+    """Whether the SDK has ``StateChange`` and ``StateTimelineView`` (0.24+)."""
+    return hasattr(rr(), 'StateChange') and hasattr(rrb(), 'StateTimelineView')
+
+
+def state_configuration(values: Sequence[str], labels: Sequence[str],
+                        colors: Sequence[Sequence[int]]) -> Optional[Any]:
+    """Return fixed state colours and labels for a state timeline (None before 0.46)."""
+    cls = getattr(rr(), 'StateConfiguration', None)
+    if cls is None:
+        return None
+    return cls(values=list(values), labels=list(labels), colors=[tuple(c) for c in colors])
+
+
+def time_panel(timeline: str) -> Any:
+    """
+    Build the collapsed time panel on ``timeline``, following the newest data where possible.
+
+    0.23 takes neither a timeline nor a play state; 0.24 to 0.4x take both; 0.46 dropped
+    the play state from the blueprint (the viewer's ``set_time(play_state=...)`` has it).
+    """
+    cls = rrb().TimePanel
+    kwargs: Dict[str, Any] = {'state': 'collapsed'}
+    if _accepts(cls.__init__, 'timeline'):
+        kwargs['timeline'] = timeline
+    if _accepts(cls.__init__, 'play_state'):
+        kwargs['play_state'] = 'following'
+    return cls(**kwargs)
+
+
+def save_with_blueprint_stream(holder: Dict[str, Any], rec: Any, target: str,
+                               bp: Any, application_id: str) -> bool:
+    """
+    Start the file ``target`` for ``rec``, with ``bp`` sent through one reused stream.
+
+    ``RecordingStream.save(default_blueprint=...)`` makes a new in-memory blueprint stream
+    per call that rerun-sdk (0.23 to 0.46 at least) never frees: two threads and about
+    1 MB per rotated file.  This does what it does with one stream kept in
+    ``holder['stream']`` and refilled for each file, through the SDK's internals.
+
+    Returns
+    -------
+    bool
+        False (nothing done) where the internals differ; then call ``rec.save``.
+
+    """
+    r = rr()
+    bindings = getattr(r, 'bindings', None)
+    try:
+        if holder.get('stream') is None:
+            holder['stream'] = r.RecordingStream._from_native(bindings.new_blueprint(
+                application_id=application_id, make_default=False,
+                make_thread_default=False, default_enabled=True))
+        stream = holder['stream']
+        stream.set_time('blueprint', sequence=0)
+        bp.to_blueprint()._log_to_stream(stream)
+        storage = stream.memory_recording().storage
+        bindings.save(path=str(target), default_blueprint=storage, recording=rec.to_native())
+    except (AttributeError, TypeError):
+        return False
+    return True
+
+
+def cli_binary() -> str:
+    """
+    Path of the ``rerun`` executable that ships with the installed SDK.
+
+    The native binary of the ``rerun_cli`` package, not its Python launcher: a server
+    started from it is one process, which a parent can stop (and which dies with it).
+    """
+    try:
+        import rerun_cli
+        exe = Path(rerun_cli.__file__).with_name('rerun')
+        if exe.is_file() and os.access(exe, os.X_OK):
+            return str(exe)
+    except ImportError:
+        pass
+    return str(Path(sys.executable).with_name('rerun'))
+
+
+@functools.lru_cache(maxsize=None)
+def cli_supports_bind() -> bool:
+    """Whether the shipped ``rerun`` executable has ``--bind`` (0.23 and 0.46 have it)."""
+    import subprocess
+    try:
+        out = subprocess.run([cli_binary(), '--help'], capture_output=True, text=True,
+                             timeout=30, stdin=subprocess.DEVNULL)
+    except (OSError, subprocess.SubprocessError):
+        return False
+    return '--bind' in out.stdout
