@@ -461,9 +461,6 @@ def test_connect_mode_streams_to_a_running_viewer_server(tmp_path: Path) -> None
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(tuple(int(v) for v in rr.__version__.split('.')[:2]) < (0, 24),
-                    reason="rerun-sdk 0.23's serve_web hangs at start in about half the runs "
-                           '(inside rerun, ignoring SIGINT); serve mode is tested on newer SDKs')
 def test_serve_mode_hosts_the_web_viewer(tmp_path: Path) -> None:
     """'serve' starts a web viewer (HTTP) and a gRPC server on the requested ports."""
     web, grpc = free_port(), free_port()

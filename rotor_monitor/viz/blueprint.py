@@ -61,8 +61,7 @@ def build_blueprint(settings: VizSettings) -> Any:
         rrb.Spatial2DView(origin='/orbit', name='Orbit [µm] (frame, y up), rings, 1X'),
         rrb.Spatial2DView(origin='/spectrum', name=f'Full spectrum [µm {amp}]',
                           visual_bounds=plot2d.bounds(rrb) if sdk.NUMPY_COPY_OK else None),
-        rrb.Spatial2DView(origin='/cascade', name=f'Full-spectrum cascade (rows: rpm, '
-                                                  f'newest at bottom; colour: µm {amp})'),
+        rrb.Spatial2DView(origin='/cascade', name=f'Cascade [µm {amp}], rows: rpm'),
         column_shares=[1, 1, 1, 1])
     row2 = rrb.Horizontal(
         rrb.Vertical(

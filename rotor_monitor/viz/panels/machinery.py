@@ -99,21 +99,27 @@ class BodePolarPanel:
         plot2d.log_axes(rec, 'bode/axes', [
             (amp, xt, plot2d.ticks_between(0.0, amp_max, plot2d.nice_step(amp_max, 3)),
              lambda x: '', lambda y: f'{y:g}'),
-            (phase, xt, [0.0, 90.0, 180.0, 270.0, 360.0], lambda x: f'{x:g}',
-             lambda y: f'{y:.0f}°')],
-            titles=[((0.3 * plot2d.WIDTH, -0.04 * h), f'1X amplitude [{self.unit}]'),
-                    ((0.3 * plot2d.WIDTH, 0.575 * h), '1X phase lag [°]'),
-                    ((0.45 * plot2d.WIDTH, 1.1 * h), 'speed [rpm]')])
+            (phase, xt, [0.0, 180.0, 360.0], lambda x: f'{x:g}', lambda y: f'{y:.0f}°')],
+            titles=[((0.1 * plot2d.WIDTH, -0.07 * h), f'1X amplitude [{self.unit}]'),
+                    ((0.1 * plot2d.WIDTH, 0.565 * h), '1X phase lag [°]'),
+                    ((0.45 * plot2d.WIDTH, 1.12 * h), 'speed [rpm]')])
         for i, (name, colour) in enumerate(_PROBES):
             a = amp.to_scene(pts[:, 0], pts[:, 1 + 2 * i])
             p = phase.to_scene(pts[:, 0], pts[:, 2 + 2 * i])
-            plot2d.log_curve(rec, f'bode/amplitude/{name}', a, colour, f'{name} probe')
+            plot2d.log_curve(rec, f'bode/amplitude/{name}', a, colour)
             rec.log(f'bode/phase/{name}', rr.Points2D(p, colors=[colour], radii=[-1.5],
                                                       draw_order=2.0))
+        rec.log('bode/legend', rr.Points2D(
+            [(0.72 * plot2d.WIDTH, -0.07 * h), (0.88 * plot2d.WIDTH, -0.07 * h)],
+            colors=[c for _, c in _PROBES], radii=[-3.0],
+            labels=[f'{n} probe' for n, _ in _PROBES], draw_order=3.0))
         if math.isfinite(self._critical):
             x = amp.to_scene([self._critical], [0.0])[0, 0]
             rec.log('bode/critical', rr.LineStrips2D(
                 [[(x, 0.0), (x, h)]], colors=[style.CLEARANCE], radii=[-0.75],
+                draw_order=1.0))
+            rec.log('bode/critical_label', rr.Points2D(
+                [(x, 0.04 * h)], colors=[style.CLEARANCE], radii=[-2.0],
                 labels=[f'Ω_c {self._critical:.0f} rpm'], draw_order=1.0))
 
     def _log_polar(self, rec: Any) -> None:
@@ -140,12 +146,16 @@ class BodePolarPanel:
         for i, (name, colour) in enumerate(_PROBES):
             xy = np.array([self._xy(a / amp_max * POLAR_R, lag)
                            for a, lag in pts[:, 1 + 2 * i:3 + 2 * i]])
-            plot2d.log_curve(rec, f'polar/{name}', xy, colour, f'{name} probe 1X')
+            plot2d.log_curve(rec, f'polar/{name}', xy, colour)
             last = pts[-1]
             rec.log(f'polar/{name}_now', rr.Points2D(
-                [xy[-1]], colors=[colour], radii=[-4.0],
-                labels=[f'{name}: {last[1 + 2 * i]:.0f} {self.unit} ∠{last[2 + 2 * i]:.0f}° '
-                        f'at {last[0]:.0f} rpm'], draw_order=3.0))
+                [xy[-1]], colors=[colour], radii=[-4.0], draw_order=3.0))
+            # The reading, in a corner: at the point it would cover the plot.
+            rec.log(f'polar/{name}_reading', rr.Points2D(
+                [(-1.25 * POLAR_R, (-1.2 + 0.12 * i) * POLAR_R)], colors=[colour],
+                radii=[-3.0], labels=[f'{name}: {last[1 + 2 * i]:.0f} {self.unit}, lag '
+                                      f'{last[2 + 2 * i]:.0f}°, {last[0]:.0f} rpm'],
+                draw_order=3.0))
 
     @staticmethod
     def _xy(r: float, lag_deg: float) -> tuple:

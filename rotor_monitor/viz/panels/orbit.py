@@ -40,7 +40,7 @@ def log_clearance(rec: Any, path: str, clearance_m: float) -> None:
         [circle(r)], colors=[style.CLEARANCE], radii=[-1.5], draw_order=1.0), static=True)
     # A strip's label sits at its centre; a point on the circle carries it instead.
     rec.log(f'{path}/clearance_label', rr.Points2D(
-        [(0.0, -r)], colors=[style.CLEARANCE], radii=[-2.0],
+        [(r * 0.7071, r * 0.7071)], colors=[style.CLEARANCE], radii=[-2.0],
         labels=[f'clearance r0 = {r:.0f} µm'], draw_order=1.0), static=True)
 
 

@@ -78,7 +78,7 @@ class SpectrumPanel:
         plot2d.log_axes(rec, 'spectrum/axes', [(frame, xt, yt, _fmt_hz, lambda y: f'{y:g}')],
                         titles=[((0.02 * plot2d.WIDTH, -0.05 * h), '← backward whirl'),
                                 ((0.75 * plot2d.WIDTH, -0.05 * h), 'forward whirl →'),
-                                ((0.45 * plot2d.WIDTH, 1.12 * h), 'frequency [Hz]')])
+                                ((0.42 * plot2d.WIDTH, 1.16 * h), 'frequency [Hz]')])
 
     def _log_lines(self, rec: Any, view: WindowView, frame: plot2d.Frame, f: np.ndarray,
                    a_um: np.ndarray) -> None:
@@ -134,6 +134,11 @@ class CascadePanel:
         self._rpm[self._next] = rpm
         self._next = (self._next + 1) % self.rows
 
+    @property
+    def stretch(self) -> int:
+        """Image pixels per spectrum row: the image is drawn about 2:3 (height:width)."""
+        return max(1, int(round(0.65 * self._freqs.size / self.rows)))
+
     def log(self, rec: Any) -> None:
         """Log the image (JPEG) and its rpm row labels."""
         if self._img is None:
@@ -148,14 +153,17 @@ class CascadePanel:
             db = 20.0 * np.log10(np.maximum(rows, 1e-12))
         rgb = style.viridis((db - lo) / (hi - lo))
         rgb[np.isnan(rows)] = 0
+        k = self.stretch
         # JPEG: the image is the largest item (147 KB raw for 120 x 410), ~10x smaller so.
-        rec.log('cascade/image', rr.Image(rgb).compress(jpeg_quality=85))
-        filled = np.flatnonzero(np.isfinite(rpm))
-        if filled.size:
-            pick = np.unique(np.linspace(filled[0], filled[-1], CASCADE_ROW_LABELS).astype(int))
+        rec.log('cascade/image', rr.Image(np.repeat(rgb, k, axis=0)).compress(
+            jpeg_quality=85))
+        # Row labels from the newest row up, evenly spaced over the image's height.
+        gap = max(1, self.rows // CASCADE_ROW_LABELS)
+        pick = [i for i in range(self.rows - 1, -1, -gap) if math.isfinite(rpm[i])]
+        if pick:
             x = -0.02 * self._freqs.size
             rec.log('cascade/rows', rr.Points2D(
-                [(x, float(i) + 0.5) for i in pick], radii=[0.01], colors=[style.GRID],
+                [(x, (i + 0.5) * k) for i in pick], radii=[0.01], colors=[style.GRID],
                 labels=[f'{rpm[i]:.0f} rpm' for i in pick], draw_order=5.0))
 
     def _log_axis(self, rec: Any) -> None:
@@ -164,33 +172,32 @@ class CascadePanel:
         self._axis_logged = True
         f = self._freqs
         span = max(abs(float(f[0])), abs(float(f[-1])))
-        step = plot2d.nice_step(2.0 * span, 6)
-        ticks = plot2d.ticks_between(-span, span, step)
+        ticks = plot2d.ticks_between(-span, span, plot2d.nice_step(2.0 * span, 4))
         col = np.interp(ticks, f, np.arange(f.size)) + 0.5
-        rows = float(self.rows)
-        strips = [[(c, rows), (c, rows + 3.0)] for c in col]
+        h = float(self.rows * self.stretch)
+        u = 0.01 * f.size  # one hundredth of the width: spacing of the labels below
+        strips = [[(c, h), (c, h + u)] for c in col]
         zero = float(np.interp(0.0, f, np.arange(f.size))) + 0.5
-        strips.append([(zero, 0.0), (zero, rows)])
+        strips.append([(zero, 0.0), (zero, h)])
         rec.log('cascade/axis', rr.LineStrips2D(
             strips, colors=[style.GRID], radii=[0.3], draw_order=5.0), static=True)
         rec.log('cascade/ticks', rr.Points2D(
-            [(c, rows + 5.0) for c in col], radii=[0.01], colors=[style.GRID],
+            [(c, h + 3 * u) for c in col], radii=[0.01], colors=[style.GRID],
             labels=[_fmt_hz(t) + (' Hz' if t else '') for t in ticks], draw_order=5.0),
             static=True)
         # Colour legend: a bar of the fixed scale under the axis, labelled in µm.
         lo, hi = CASCADE_DB
         n = 40
-        x0, x1 = 0.15 * f.size, 0.85 * f.size
+        x0, x1 = 0.1 * f.size, 0.9 * f.size
         xs = np.linspace(x0, x1, n + 1)
-        y = rows + 14.0
+        y = h + 9 * u
         seg = [[(xs[i], y), (xs[i + 1], y)] for i in range(n)]
         colours = style.viridis((np.arange(n) + 0.5) / n)
         rec.log('cascade/legend', rr.LineStrips2D(
-            seg, colors=colours, radii=[2.0], draw_order=5.0), static=True)
-        decades = np.arange(math.ceil(lo / 20.0), math.floor(hi / 20.0) + 1) * 20.0
+            seg, colors=colours, radii=[1.2 * u], draw_order=5.0), static=True)
+        decades = np.arange(math.ceil(lo / 40.0), math.floor(hi / 40.0) + 1) * 40.0
         rec.log('cascade/legend_ticks', rr.Points2D(
-            [(x0 + (d - lo) / (hi - lo) * (x1 - x0), y + 5.0) for d in decades],
+            [(x0 + (d - lo) / (hi - lo) * (x1 - x0), y + 3.5 * u) for d in decades],
             radii=[0.01], colors=[style.GRID],
-            labels=[f'{10.0 ** (d / 20.0):g}' for d in decades[:-1]]
-            + [f'{10.0 ** (decades[-1] / 20.0):g} µm {self.settings.amplitude}'],
-            draw_order=5.0), static=True)
+            labels=[f'{10.0 ** (d / 20.0):g} µm' for d in decades], draw_order=5.0),
+            static=True)
