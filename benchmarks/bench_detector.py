@@ -20,7 +20,7 @@ queue) as fast as it takes them; the detector's CPU time is read from /proc.  Pr
 its real-time factor with Rerun off and saving.
 
 Targets (issue 4): DSP ≤ 0.5 ms median per window of 4096; the detector keeps up with at
-least 100× real time at 10 kHz; Rerun adds at most 25 % CPU time.
+least 100× real time at 10 kHz; Rerun adds at most 20 % CPU time (issue 12).
 
 Run from the repository root:  .venv/bin/python benchmarks/bench_detector.py
 """
@@ -248,9 +248,9 @@ def main() -> int:
     rtf_save = signal_s / statistics.median(x['cpu'] for x in res['save'])
     size = sum(f.stat().st_size for f in Path(tmp).glob('core_*.rrd')) / max(1, args.rounds)
     print(f'Rerun save adds {100 * over:.1f} % CPU time (per-round ratios '
-          f'{", ".join(f"{x:.3f}" for x in ratios)}; target <= 25 %); recording '
+          f'{", ".join(f"{x:.3f}" for x in ratios)}; target <= 20 %); recording '
           f'{size / 1e6:.1f} MB per {signal_s:.0f} s')
-    ok &= over <= 0.25 and rtf_off >= 100.0 and rtf_save >= 100.0
+    ok &= over <= 0.20 and rtf_off >= 100.0 and rtf_save >= 100.0
 
     if not args.no_dds:
         from rotor_monitor.processes import reserve_domain_id

@@ -207,12 +207,12 @@ def test_saved_recording_is_complete_and_reads_back(tmp_path: Path) -> None:
     for ent in ('/traces/probes', '/traces/keyphasor',
                 '/orbit/unfiltered', '/orbit/ellipse_1x', '/orbit/keyphasor',
                 '/cascade/image', '/kinematics/vrel', '/kinematics/sticking',
-                '/regime/stats/tau_rel', '/regime/state', '/speed/rotor', '/speed/critical',
-                '/whirl/freq/whirl', '/whirl/ratio/backward_forward', '/events'):
+                '/regime/stats', '/regime/state', '/speed/rotor', '/speed/critical',
+                '/whirl/freq', '/whirl/ratio', '/status/level/WARN', '/margin/ratio',
+                '/clearance/trend', '/events'):
         assert ent in on_stamp, f'{ent} has no data on the stamp timeline'
     assert '/orbit/clearance' in entities
-    spectra = {'/spectrum/forward', '/spectrum/backward'} & on_stamp
-    assert spectra or '/spectrum/full' in on_stamp
+    assert '/spectrum/stems' in on_stamp
     # The X and Y traces: every sample, in µm, at its own stamp (not wall time).
     st, sv = scalars['/traces/probes']
     assert st.size == t.size

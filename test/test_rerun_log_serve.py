@@ -27,7 +27,7 @@ pytestmark = [pytest.mark.slow,
 
 REPO = Path(__file__).resolve().parents[1]
 
-CHILD = r'''
+CHILD = r"""
 import math, sys, numpy as np
 from rotor_monitor.viz import RerunLogger, WindowView
 kw = dict(web_port=int(sys.argv[1]), grpc_port=int(sys.argv[2]))
@@ -44,7 +44,7 @@ print('ready', lg.url, flush=True)
 sys.stdin.readline()
 lg.close()
 print('closed', flush=True)
-'''
+"""
 
 
 def free_port() -> int:
@@ -55,7 +55,7 @@ def free_port() -> int:
 
 
 def process_tree(root: int) -> Set[int]:
-    """The pid ``root`` and all its descendants (from /proc/<pid>/stat)."""
+    """Return the pid ``root`` and all its descendants (from /proc/<pid>/stat)."""
     parent: Dict[int, int] = {}
     for entry in os.listdir('/proc'):
         if entry.isdigit():

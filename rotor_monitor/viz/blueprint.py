@@ -58,7 +58,8 @@ def build_blueprint(settings: VizSettings) -> Any:
            time_ranges=_last(settings.trace_seconds)),
         # Auto-fitted bounds: in rolling the stator yields and the orbit is several
         # clearances wide, so a fixed frame around the clearance would cut it off.
-        rrb.Spatial2DView(origin='/orbit', name='Orbit [µm] (frame, y up), rings, 1X'),
+        rrb.Spatial2DView(origin='/orbit',
+                          name='Orbit [µm] (y up), 1X ellipse, clearance r0 (red)'),
         rrb.Spatial2DView(origin='/spectrum', name=f'Full spectrum [µm {amp}]',
                           visual_bounds=plot2d.bounds(rrb) if sdk.NUMPY_COPY_OK else None),
         rrb.Spatial2DView(origin='/cascade', name=f'Cascade [µm {amp}], rows: rpm'),

@@ -7,7 +7,7 @@ per-call cost is then paid once per flush, not once per sample or window.
 
 from __future__ import annotations
 
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -22,6 +22,10 @@ RPM_TIMELINE = 'rpm'
 
 #: Stamps at or above this many seconds are taken for epoch time (2001-09-09).
 EPOCH_THRESHOLD_S = 1.0e9
+
+#: Raw samples of one entity after which its queue is decimated (and kept until the
+#: flush): bounds the memory of raw samples, about 1.5 MB per entity.
+COMPACT_ROWS = 1 << 16
 
 
 class StampTimeline:
@@ -57,56 +61,186 @@ class StampTimeline:
             rec.set_time(TIMELINE, duration=np.timedelta64(ns, 'ns'))
 
 
+def decimation_mask(t: np.ndarray, columns: Sequence[np.ndarray], bucket_s: float
+                    ) -> Optional[np.ndarray]:
+    """
+    Rows that keep the minimum and maximum of each column in every ``bucket_s`` bucket.
+
+    A line through the kept rows covers the same vertical extent per bucket as one
+    through every row.  None (keep every row) if a bucket holds fewer than three samples.
+    """
+    n = len(t)
+    if n < 3 or bucket_s <= 0:
+        return None
+    dt = (t[-1] - t[0]) / (n - 1)
+    per = int(bucket_s / dt) if dt > 0 else 0
+    if per < 3:
+        return None
+    m = (n // per) * per
+    keep = np.zeros(n, dtype=bool)
+    starts = np.arange(0, m, per)
+    for col in columns:
+        blocks = col[:m].reshape(-1, per)
+        keep[starts + np.argmin(blocks, axis=1)] = True
+        keep[starts + np.argmax(blocks, axis=1)] = True
+    keep[m:] = True  # the tail shorter than a bucket is kept whole
+    return keep
+
+
+def min_max_decimate(t: np.ndarray, v: np.ndarray, bucket_s: float
+                     ) -> Tuple[np.ndarray, np.ndarray]:
+    """
+    Keep the minimum and maximum of each ``bucket_s`` bucket, in time order.
+
+    ``v`` is (n,) or (n, k) for k series sharing the time column; see
+    :func:`decimation_mask`.
+    """
+    vv = v.reshape(len(t), -1)
+    keep = decimation_mask(t, [vv[:, c] for c in range(vv.shape[1])], bucket_s)
+    return (t, v) if keep is None else (t[keep], v[keep])
+
+
 class ColumnQueue:
     """
     Queued samples of scalar series, sent as columns by :meth:`flush`.
 
-    ``add`` takes blocks of samples (traces); ``point`` takes one value per window, which
-    also goes on the :data:`RPM_TIMELINE` when the window's speed is known.
+    ``add`` takes blocks of samples (traces), kept as they come and decimated at the
+    flush, once for everything queued; ``point`` takes one row of values per window,
+    which also goes on the :data:`RPM_TIMELINE` when the window's speed is known.
     """
 
     def __init__(self) -> None:
         """Start empty."""
-        self._blocks: Dict[str, List[Tuple[np.ndarray, np.ndarray]]] = {}
-        self._points: Dict[str, List[Tuple[float, float, float]]] = {}
-        self.queued = 0  #: values queued since the last flush
+        self._blocks: Dict[str, List[Tuple[np.ndarray, Tuple[np.ndarray, ...]]]] = {}
+        self._raw: Dict[str, int] = {}  # raw samples per entity since its last compaction
+        self._ready: Dict[str, List[Tuple[np.ndarray, np.ndarray]]] = {}
+        self._how: Dict[str, Tuple[float, float]] = {}
+        self._points: Dict[str, List[tuple]] = {}
+        self.queued = 0  #: values that will be sent at the next flush (estimate)
 
-    def add(self, path: str, t_s: np.ndarray, values: np.ndarray) -> None:
-        """Queue samples (values of shape (n,) or (n, k): k series in one entity)."""
+    def add(self, path: str, t_s: np.ndarray, columns: Sequence[np.ndarray],
+            bucket_s: float = 0.0, keep_fraction: float = 1.0, scale: float = 1.0) -> None:
+        """
+        Queue samples of one or more series that share their times.
+
+        Parameters
+        ----------
+        path : str
+            Entity.
+        t_s : numpy.ndarray
+            Sample times [s].
+        columns : sequence of numpy.ndarray
+            One array per series, each as long as ``t_s`` (not modified afterwards).
+        bucket_s : float
+            Min/max decimation bucket applied at the flush (0: every sample is sent).
+        keep_fraction : float
+            Fraction of the samples the decimation keeps (for the flush threshold).
+        scale : float
+            Factor applied to the values when sent (e.g. metres to µm).
+
+        """
         if len(t_s):
-            self._blocks.setdefault(path, []).append((t_s, values))
-            self.queued += len(t_s)
+            self._blocks.setdefault(path, []).append((t_s, tuple(columns)))
+            self._how[path] = (bucket_s, scale)
+            self.queued += int(len(t_s) * keep_fraction) + 1
+            self._raw[path] = self._raw.get(path, 0) + len(t_s)
+            if self._raw[path] >= COMPACT_ROWS:
+                self._compact(path)
 
-    def point(self, path: str, stamp: float, value: float, rpm: float) -> None:
-        """Queue one per-window value at ``stamp`` [s] and speed ``rpm`` (NaN: unknown)."""
-        self._points.setdefault(path, []).append((stamp, value, rpm))
+    def _compact(self, path: str) -> None:
+        """Decimate the raw samples of ``path`` into one block ready to send."""
+        parts = self._blocks.pop(path, [])
+        self._raw[path] = 0
+        if not parts:
+            return
+        t = np.concatenate([p[0] for p in parts])
+        cols = [np.concatenate([p[1][c] for p in parts]) for c in range(len(parts[0][1]))]
+        bucket, scale = self._how[path]
+        keep = decimation_mask(t, cols, bucket)
+        if keep is not None:
+            t = t[keep]
+            cols = [c[keep] for c in cols]
+        v = (np.column_stack(cols) if len(cols) > 1 else cols[0]).astype(np.float64)
+        if scale != 1.0:
+            v *= scale
+        self._ready.setdefault(path, []).append((t, v))
+
+    def point(self, path: str, stamp: float, values: tuple, rpm: float) -> None:
+        """Queue one per-window row at ``stamp`` [s], speed ``rpm`` (NaN: unknown)."""
+        self._points.setdefault(path, []).append((stamp, rpm) + tuple(values))
         self.queued += 1
 
     def flush(self, rec: Any, timeline: StampTimeline) -> None:
         """Send everything queued, one ``send_columns`` call per entity."""
-        scalars = sdk.rr().Scalars
-        for path, parts in self._blocks.items():
-            t = np.concatenate([p[0] for p in parts])
-            v = np.concatenate([p[1] for p in parts])
-            rec.send_columns(path, indexes=[timeline.column(t)],
-                             columns=scalars.columns(scalars=np.asarray(v, np.float64)))
         rr = sdk.rr()
+        scalars = rr.Scalars
+        for path in list(self._blocks):
+            self._compact(path)
+        for path, ready in self._ready.items():
+            t = np.concatenate([r[0] for r in ready])
+            v = np.concatenate([r[1] for r in ready])
+            rec.send_columns(path, indexes=[timeline.column(t)],
+                             columns=scalars.columns(scalars=v))
         for path, pts in self._points.items():
-            tv = np.array(pts, dtype=float)
-            known = np.isfinite(tv[:, 2])
-            for sel, with_rpm in ((known, True), (~known, False)):
-                if not sel.any():
-                    continue
-                indexes = [timeline.column(tv[sel, 0])]
-                if with_rpm:
-                    indexes.append(rr.TimeColumn(
-                        RPM_TIMELINE, sequence=np.round(tv[sel, 2]).astype(np.int64)))
-                rec.send_columns(path, indexes=indexes,
-                                 columns=scalars.columns(scalars=tv[sel, 1]))
+            self._send_rows(rec, timeline, path, np.array(pts, dtype=float))
         self.clear()
+
+    @staticmethod
+    def _send_rows(rec: Any, timeline: StampTimeline, path: str, tv: np.ndarray) -> None:
+        """Send rows (stamp, rpm, values...) on the stamp and, where known, rpm timelines."""
+        rr = sdk.rr()
+        known = np.isfinite(tv[:, 1])
+        values = tv[:, 2:] if tv.shape[1] > 3 else tv[:, 2]
+        for sel, with_rpm in ((known, True), (~known, False)):
+            if not sel.any():
+                continue
+            indexes = [timeline.column(tv[sel, 0])]
+            if with_rpm:
+                indexes.append(rr.TimeColumn(
+                    RPM_TIMELINE, sequence=np.round(tv[sel, 1]).astype(np.int64)))
+            rec.send_columns(path, indexes=indexes,
+                             columns=rr.Scalars.columns(scalars=values[sel]))
 
     def clear(self) -> None:
         """Drop everything queued."""
         self._blocks = {}
+        self._ready = {}
+        self._raw = {}
         self._points = {}
         self.queued = 0
+
+
+class WindowTable:
+    """
+    One row per window of every per-window series, split into entities at the flush.
+
+    Parameters
+    ----------
+    layout : sequence of (path, width)
+        Entities and how many value columns each takes, in row order.
+
+    """
+
+    def __init__(self, layout: Sequence[Tuple[str, int]]) -> None:
+        """Start empty."""
+        self.layout = list(layout)
+        self.rows: List[tuple] = []
+
+    def add(self, stamp: float, rpm: float, values: tuple) -> None:
+        """Queue one window: its stamp [s], speed [rpm] and all values, in layout order."""
+        self.rows.append((stamp, rpm) + values)
+
+    def flush(self, rec: Any, timeline: StampTimeline) -> None:
+        """Send each entity's rows (rows whose values are all NaN are left out)."""
+        if not self.rows:
+            return
+        tbl = np.array(self.rows, dtype=float)
+        self.rows = []
+        col = 2
+        for path, width in self.layout:
+            vals = tbl[:, col:col + width]
+            col += width
+            sel = np.isfinite(vals).any(axis=1)
+            if sel.any():
+                ColumnQueue._send_rows(rec, timeline, path,
+                                       np.column_stack([tbl[sel, :2], vals[sel]]))

@@ -21,14 +21,15 @@ from rotor_monitor.viz.panels.machinery import BodePolarPanel
 from rotor_monitor.viz.panels.orbit import OrbitPanel, ShaftPositionPanel, UM
 from rotor_monitor.viz.panels.spectrum import CascadePanel, SpectrumPanel
 from rotor_monitor.viz.panels.status import StatusPanel
-from rotor_monitor.viz.panels.trends import TrendPanel
+from rotor_monitor.viz.panels.trends import one_x_readings, TrendPanel
 from rotor_monitor.viz.settings import VizSettings
 from rotor_monitor.viz.sink import SAVE_FLUSH_S, Sink
 from rotor_monitor.viz.view import WindowView
 
-#: Queued values that force a flush of the columns: bounds the memory of the queue and
-#: of the SDK's conversion when the detector runs much faster than real time.
-MAX_BUFFERED = 50_000
+#: Queued values (after decimation) that force a flush of the columns: bounds the memory
+#: of the queue and of the SDK's conversion when the detector runs much faster than real
+#: time (about 5 MB); raw samples are decimated in batches before (columns.COMPACT_ROWS).
+MAX_BUFFERED = 200_000
 
 
 class RerunLogger:
@@ -76,6 +77,8 @@ class RerunLogger:
         self._last_view = -math.inf
         self._last_flush = time.monotonic()
         self._blueprint: Any = None
+        self._cut_key: Optional[tuple] = None
+        self._cut: tuple = (0, 0, np.zeros(0))
         self.sink = Sink(s, self.blueprint() if s.mode != 'off' else None, self.recording_id)
         if self.sink.rec is not None:
             self._log_static()
@@ -126,6 +129,7 @@ class RerunLogger:
             return
         self.status.flush_pending(self.sink.rec, self._timeline)
         self._queue.flush(self.sink.rec, self._timeline)
+        self.trends.table.flush(self.sink.rec, self._timeline)
         self._last_flush = time.monotonic()
 
     def _maybe_flush(self) -> None:
@@ -157,9 +161,10 @@ class RerunLogger:
         # Files rotate only here, before a block: each file starts with probe data.
         if self.sink.due_for_rotation(self._queue.queued):
             self._rotate()
-        self.trends.block(self._queue, np.asarray(t_s, dtype=float),
-                          np.asarray(probe_x_m, dtype=float),
-                          np.asarray(probe_y_m, dtype=float), phase_rad)
+        # Copies: the queue keeps the samples until the flush, the caller may reuse them.
+        self.trends.block(self._queue, np.array(t_s, dtype=float),
+                          np.array(probe_x_m, dtype=float),
+                          np.array(probe_y_m, dtype=float), phase_rad)
         self._maybe_flush()
 
     def log_window(self, view: WindowView) -> None:
@@ -179,9 +184,10 @@ class RerunLogger:
         if rec is None:
             return
         rpm = float(view.speed_rpm)
-        self.trends.window(self._queue, view)
+        readings = one_x_readings(view, self.settings)
+        self.trends.window(self._queue, view, readings)
         self.status.window(rec, self._timeline, self._queue, view, rpm)
-        self.machinery.add(view)
+        self.machinery.add(view, readings)
         cut = self._cut_spectrum(view)
         if cut is not None:
             self.cascade.add(cut[0], cut[1], rpm)  # the cascade keeps every window
@@ -199,10 +205,16 @@ class RerunLogger:
         a = np.asarray(view.amp_m, dtype=float)
         if f.size == 0 or f.shape != a.shape:
             return None
-        keep = np.abs(f) <= self.settings.spectrum_max_hz
-        if not keep.any():
+        key = (f.size, f[0], f[-1])
+        if self._cut_key != key:  # the bins are the same window after window
+            lim = self.settings.spectrum_max_hz
+            lo = int(np.searchsorted(f, -lim, side='left'))
+            hi = int(np.searchsorted(f, lim, side='right'))
+            self._cut_key, self._cut = key, (lo, hi, f[lo:hi].copy())
+        lo, hi, fc = self._cut
+        if hi <= lo:
             return None
-        return f[keep], a[keep] * (UM * self.settings.amplitude_factor)
+        return fc, a[lo:hi] * (UM * self.settings.amplitude_factor)
 
     def _log_views(self, rec: Any, view: WindowView, cut: Optional[tuple]) -> None:
         self.orbit.log(rec, view)

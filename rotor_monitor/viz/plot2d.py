@@ -152,4 +152,4 @@ def bounds(rr_blueprint: Any, margin: float = 0.12, width: float = WIDTH,
     """Visual bounds of a 2D view that shows a ``width`` × ``height`` plot and its labels."""
     return rr_blueprint.VisualBounds2D(
         x_range=[-margin * width - 40.0, width * (1.0 + margin / 3.0)],
-        y_range=[-margin * height / 2.0, height * (1.0 + margin)])
+        y_range=[-margin * height / 2.0, height * (1.0 + 1.7 * margin)])

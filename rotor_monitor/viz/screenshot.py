@@ -1,4 +1,4 @@
-"""
+r"""
 Screenshots of a recording at chosen moments, through the SDK's Viewer API.
 
 ::
@@ -134,30 +134,46 @@ def take(recording: Path, moments: Sequence[float], out: Path, absolute: bool = 
         stamp = _wait_loaded(viewer, LOAD_TIMEOUT_S)
         time.sleep(TOAST_S)  # the viewer's start-up notice covers a corner until then
         for i, at in enumerate(moments):
-            ns = int(round(float(at) * 1e9)) + (0 if absolute else int(stamp.start))
-            ns = min(max(ns, int(stamp.start)), int(stamp.end))
-            if stamp.time_type == 'timestamp':
-                viewer.set_time(TIMELINE, timestamp=np.datetime64(ns, 'ns'), play_state='paused')
-            else:
-                viewer.set_time(TIMELINE, duration=np.timedelta64(ns, 'ns'), play_state='paused')
+            _seek(viewer, stamp, at, absolute)
             time.sleep(settle_s)
             path = numbered(out, i, len(moments))
             viewer.save_screenshot(str(path))
-            saved: Dict[str, Path] = {}
-            if views_dir is not None:
-                for view in viewer.get_state().views:
-                    if not view.visible:
-                        continue
-                    vp = views_dir / f'{path.stem}-{_slug(view.name)}.png'
-                    try:
-                        viewer.save_screenshot(str(vp), view_id=view.view_id)
-                    except ConnectionError:
-                        continue  # a view on a tab that is not shown has no picture
-                    saved[view.name] = vp
-            shots.append(Shot(float(at), path, saved))
+            shots.append(Shot(float(at), path, {}))
+        if views_dir is not None:
+            # After the whole screens: a refused view (on a tab not shown) makes the
+            # viewer post a notice that would cover a corner of the next screen.
+            _save_views(viewer, stamp, shots, views_dir, absolute, settle_s)
     finally:
         viewer.quit()
     return shots
+
+
+def _save_views(viewer: Any, stamp: Any, shots: List[Shot], views_dir: Path,
+                absolute: bool, settle_s: float) -> None:
+    refused: set = set()
+    for shot in shots:
+        _seek(viewer, stamp, shot.at_s, absolute)
+        time.sleep(settle_s)
+        for view in viewer.get_state().views:
+            if not view.visible or view.view_id in refused:
+                continue
+            vp = views_dir / f'{shot.path.stem}-{_slug(view.name)}.png'
+            try:
+                viewer.save_screenshot(str(vp), view_id=view.view_id)
+            except ConnectionError:
+                refused.add(view.view_id)  # on a tab that is not shown: no picture
+                continue
+            shot.views[view.name] = vp
+
+
+def _seek(viewer: Any, stamp: Any, at_s: float, absolute: bool) -> None:
+    """Put the paused time cursor at ``at_s`` (clamped to the recording)."""
+    ns = int(round(float(at_s) * 1e9)) + (0 if absolute else int(stamp.start))
+    ns = min(max(ns, int(stamp.start)), int(stamp.end))
+    if stamp.time_type == 'timestamp':
+        viewer.set_time(TIMELINE, timestamp=np.datetime64(ns, 'ns'), play_state='paused')
+    else:
+        viewer.set_time(TIMELINE, duration=np.timedelta64(ns, 'ns'), play_state='paused')
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

@@ -71,8 +71,15 @@ def viridis(u: np.ndarray) -> np.ndarray:
 
     """
     u = np.nan_to_num(np.clip(np.asarray(u, dtype=float), 0.0, 1.0))
+    return _VIRIDIS_LUT[np.rint(u * (len(_VIRIDIS_LUT) - 1)).astype(np.intp)]
+
+
+def _interpolate(u: np.ndarray) -> np.ndarray:
     pos = u * (len(_VIRIDIS) - 1)
     i = np.minimum(pos.astype(int), len(_VIRIDIS) - 2)
     f = (pos - i)[..., None]
-    rgb = _VIRIDIS[i] * (1.0 - f) + _VIRIDIS[i + 1] * f
-    return rgb.astype(np.uint8)
+    return (_VIRIDIS[i] * (1.0 - f) + _VIRIDIS[i + 1] * f).astype(np.uint8)
+
+
+# 1024 entries: a lookup costs a tenth of the interpolation, steps of 0.1 % are invisible.
+_VIRIDIS_LUT = _interpolate(np.linspace(0.0, 1.0, 1024))

@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, List
+from typing import Any, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from rotor_monitor.viz import plot2d, sdk, style
 from rotor_monitor.viz.settings import VizSettings
-from rotor_monitor.viz.view import probe_1x, WindowView
+from rotor_monitor.viz.view import WindowView
 
 UM = 1.0e6
 
@@ -42,44 +42,49 @@ class BodePolarPanel:
         """Start with no history."""
         self.settings = settings
         self.unit = f'µm {settings.amplitude}'
-        # Columns: rpm, then amplitude [display µm] and phase lag [deg] of X, then of Y.
-        self._pts = np.zeros((0, 5))
+        # Rows: rpm, then amplitude [display µm] and phase lag [deg] of X, then of Y.
+        self._rows: List[List[float]] = []
+        self._rpm_top = 1.0
         self._dirty = False
         self._last_log = -math.inf
         self._critical = math.nan
+        self.reset()
+        self._dirty = False
 
     def reset(self) -> None:
         """Log everything again with the next window (a new file starts)."""
         self._dirty = True
         self._last_log = -math.inf
+        self._bode_axes: Optional[tuple] = None
+        self._polar_scale: Optional[float] = None
 
-    def add(self, view: WindowView) -> None:
-        """Take one window's 1X circles and speed."""
-        if view.fwd_1x is None or view.bwd_1x is None or not math.isfinite(view.speed_rpm):
+    def add(self, view: WindowView, readings: Optional[Sequence[Tuple[float, float]]]
+            ) -> None:
+        """Take one window's speed and the probes' 1X readings (0-pk [m], lag [deg])."""
+        if readings is None or not math.isfinite(view.speed_rpm):
             return
         k = self.settings.amplitude_factor * UM
         row = [float(view.speed_rpm)]
-        for angle in self.settings.probe_angles_rad:
-            amp, lag = probe_1x(view.fwd_1x, view.bwd_1x, angle)
+        for amp, lag in readings:
             row += [amp * k, lag]
         if math.isfinite(view.critical_rpm):
             self._critical = float(view.critical_rpm)
-        pts = self._pts
-        span = max(float(np.max(pts[:, 0])) if len(pts) else 0.0, row[0], 1.0)
-        if len(pts) and abs(pts[-1, 0] - row[0]) < span / 500.0:
-            pts[-1] = row
+        self._rpm_top = max(self._rpm_top, row[0])
+        rows = self._rows
+        if rows and abs(rows[-1][0] - row[0]) < self._rpm_top / 500.0:
+            rows[-1] = row
         else:
-            pts = np.vstack([pts, row])
-            if len(pts) > MAX_POINTS:
-                pts = np.vstack([pts[:-MAX_POINTS // 2:2], pts[-MAX_POINTS // 2:]])
-            self._pts = pts
+            rows.append(row)
+            if len(rows) > MAX_POINTS:
+                self._rows = rows[:-MAX_POINTS // 2:2] + rows[-MAX_POINTS // 2:]
         self._dirty = True
 
     def log(self, rec: Any) -> None:
         """Log both plots if they changed and the period allows."""
         now = time.monotonic()
-        if not self._dirty or len(self._pts) == 0 or now - self._last_log < PLOT_PERIOD_S:
+        if not self._dirty or not self._rows or now - self._last_log < PLOT_PERIOD_S:
             return
+        self._pts = np.array(self._rows, dtype=float)
         self._dirty = False
         self._last_log = now
         self._log_bode(rec)
@@ -95,37 +100,68 @@ class BodePolarPanel:
         h = plot2d.HEIGHT
         amp = plot2d.Frame(0.0, rpm_max, 0.0, amp_max, top=0.0, height=0.5 * h)
         phase = plot2d.Frame(0.0, rpm_max, 0.0, 360.0, top=0.62 * h, height=0.38 * h)
-        xt = plot2d.ticks_between(0.0, rpm_max, plot2d.nice_step(rpm_max, 5))
+        if self._bode_axes != (rpm_max, amp_max, self._critical):
+            self._bode_axes = (rpm_max, amp_max, self._critical)
+            self._log_bode_axes(rec, amp, phase)
+        strips = [amp.to_scene(pts[:, 0], pts[:, 1 + 2 * i]) for i in range(2)]
+        rec.log('bode/amplitude', rr.LineStrips2D(
+            strips, colors=[c for _, c in _PROBES], radii=[-0.75], draw_order=2.0))
+        xy = np.concatenate([phase.to_scene(pts[:, 0], pts[:, 2 + 2 * i]) for i in range(2)])
+        colours = np.repeat(np.array([c for _, c in _PROBES], dtype=np.uint8), len(pts), axis=0)
+        rec.log('bode/phase', rr.Points2D(xy, colors=colours, radii=[-1.5], draw_order=2.0))
+
+    def _log_bode_axes(self, rec: Any, amp: plot2d.Frame, phase: plot2d.Frame) -> None:
+        """Axes, legend and the Ω_c line: logged again only when a range changes."""
+        rr = sdk.rr()
+        h = plot2d.HEIGHT
+        xt = plot2d.ticks_between(0.0, amp.x1, plot2d.nice_step(amp.x1, 5))
         plot2d.log_axes(rec, 'bode/axes', [
-            (amp, xt, plot2d.ticks_between(0.0, amp_max, plot2d.nice_step(amp_max, 3)),
+            (amp, xt, plot2d.ticks_between(0.0, amp.y1, plot2d.nice_step(amp.y1, 3)),
              lambda x: '', lambda y: f'{y:g}'),
             (phase, xt, [0.0, 180.0, 360.0], lambda x: f'{x:g}', lambda y: f'{y:.0f}°')],
             titles=[((0.1 * plot2d.WIDTH, -0.07 * h), f'1X amplitude [{self.unit}]'),
                     ((0.1 * plot2d.WIDTH, 0.565 * h), '1X phase lag [°]'),
                     ((0.45 * plot2d.WIDTH, 1.12 * h), 'speed [rpm]')])
-        for i, (name, colour) in enumerate(_PROBES):
-            a = amp.to_scene(pts[:, 0], pts[:, 1 + 2 * i])
-            p = phase.to_scene(pts[:, 0], pts[:, 2 + 2 * i])
-            plot2d.log_curve(rec, f'bode/amplitude/{name}', a, colour)
-            rec.log(f'bode/phase/{name}', rr.Points2D(p, colors=[colour], radii=[-1.5],
-                                                      draw_order=2.0))
-        rec.log('bode/legend', rr.Points2D(
-            [(0.72 * plot2d.WIDTH, -0.07 * h), (0.88 * plot2d.WIDTH, -0.07 * h)],
-            colors=[c for _, c in _PROBES], radii=[-3.0],
-            labels=[f'{n} probe' for n, _ in _PROBES], draw_order=3.0))
+        marks = [(0.72 * plot2d.WIDTH, -0.07 * h), (0.88 * plot2d.WIDTH, -0.07 * h)]
+        labels = [f'{n} probe' for n, _ in _PROBES]
+        colours = [c for _, c in _PROBES]
+        strips = []
         if math.isfinite(self._critical):
             x = amp.to_scene([self._critical], [0.0])[0, 0]
-            rec.log('bode/critical', rr.LineStrips2D(
-                [[(x, 0.0), (x, h)]], colors=[style.CLEARANCE], radii=[-0.75],
-                draw_order=1.0))
-            rec.log('bode/critical_label', rr.Points2D(
-                [(x, 0.04 * h)], colors=[style.CLEARANCE], radii=[-2.0],
-                labels=[f'Ω_c {self._critical:.0f} rpm'], draw_order=1.0))
+            strips = [[(x, 0.0), (x, h)]]
+            marks.append((x, 0.25 * h))
+            labels.append(f'Ω_c {self._critical:.0f} rpm')
+            colours.append(style.CLEARANCE)
+        rec.log('bode/critical', rr.LineStrips2D(strips, colors=[style.CLEARANCE],
+                                                 radii=[-0.75], draw_order=1.0))
+        rec.log('bode/legend', rr.Points2D(marks, colors=colours, radii=[-3.0], labels=labels,
+                                           draw_order=3.0))
 
     def _log_polar(self, rec: Any) -> None:
         rr = sdk.rr()
         pts = self._pts
         amp_max = plot2d.nice_ceil(1.05 * max(float(np.max(pts[:, [1, 3]])), 1e-3))
+        if self._polar_scale != amp_max:
+            self._polar_scale = amp_max
+            self._log_polar_grid(rec, amp_max)
+        curves = [self._xy_many(pts[:, 1 + 2 * i] / amp_max * POLAR_R, pts[:, 2 + 2 * i])
+                  for i in range(2)]
+        colours = [c for _, c in _PROBES]
+        rec.log('polar/curves', rr.LineStrips2D(curves, colors=colours, radii=[-0.75],
+                                                draw_order=2.0))
+        rec.log('polar/now', rr.Points2D([c[-1] for c in curves], colors=colours,
+                                         radii=[-4.0], draw_order=3.0))
+        last = pts[-1]
+        # The readings in text under the plot: at the points they would cover it.
+        rec.log('polar/readings', rr.Points2D(
+            [(0.0, (1.28 + 0.13 * i) * POLAR_R) for i in range(2)], colors=colours,
+            radii=[-3.0], labels=[f'{name}: {last[1 + 2 * i]:.0f} {self.unit}, lag '
+                                  f'{last[2 + 2 * i]:.0f}°, {last[0]:.0f} rpm'
+                                  for i, (name, _) in enumerate(_PROBES)], draw_order=3.0))
+
+    def _log_polar_grid(self, rec: Any, amp_max: float) -> None:
+        """Amplitude rings and phase spokes: logged again only when the scale changes."""
+        rr = sdk.rr()
         step = plot2d.nice_step(amp_max, 3)
         rings = np.arange(1, int(amp_max / step + 1e-9) + 1) * step
         strips: List[np.ndarray] = []
@@ -143,19 +179,11 @@ class BodePolarPanel:
                                               draw_order=0.1))
         rec.log('polar/ticks', rr.Points2D(pos, radii=[0.01], colors=[style.GRID],
                                            labels=labels, draw_order=0.2))
-        for i, (name, colour) in enumerate(_PROBES):
-            xy = np.array([self._xy(a / amp_max * POLAR_R, lag)
-                           for a, lag in pts[:, 1 + 2 * i:3 + 2 * i]])
-            plot2d.log_curve(rec, f'polar/{name}', xy, colour)
-            last = pts[-1]
-            rec.log(f'polar/{name}_now', rr.Points2D(
-                [xy[-1]], colors=[colour], radii=[-4.0], draw_order=3.0))
-            # The reading, in a corner: at the point it would cover the plot.
-            rec.log(f'polar/{name}_reading', rr.Points2D(
-                [(-1.25 * POLAR_R, (-1.2 + 0.12 * i) * POLAR_R)], colors=[colour],
-                radii=[-3.0], labels=[f'{name}: {last[1 + 2 * i]:.0f} {self.unit}, lag '
-                                      f'{last[2 + 2 * i]:.0f}°, {last[0]:.0f} rpm'],
-                draw_order=3.0))
+
+    @staticmethod
+    def _xy_many(r: np.ndarray, lag_deg: np.ndarray) -> np.ndarray:
+        a = np.radians(90.0 - lag_deg)
+        return np.column_stack([r * np.cos(a), -r * np.sin(a)])
 
     @staticmethod
     def _xy(r: float, lag_deg: float) -> tuple:

@@ -30,14 +30,16 @@ def circle(r: float, n: int = 181, centre: Tuple[float, float] = (0.0, 0.0)) -> 
     return np.column_stack([centre[0] + r * np.cos(th), -(centre[1] + r * np.sin(th))])
 
 
-def log_clearance(rec: Any, path: str, clearance_m: float) -> None:
-    """Log the clearance circle with its label, static (no-op without a clearance)."""
+def log_clearance(rec: Any, path: str, clearance_m: float, label: bool = True) -> None:
+    """Log the clearance circle (and its label), static (no-op without a clearance)."""
     if not (math.isfinite(clearance_m) and clearance_m > 0):
         return
     rr = sdk.rr()
     r = clearance_m * UM
     rec.log(f'{path}/clearance', rr.LineStrips2D(
         [circle(r)], colors=[style.CLEARANCE], radii=[-1.5], draw_order=1.0), static=True)
+    if not label:
+        return
     # A strip's label sits at its centre; a point on the circle carries it instead.
     rec.log(f'{path}/clearance_label', rr.Points2D(
         [(r * 0.7071, r * 0.7071)], colors=[style.CLEARANCE], radii=[-2.0],
@@ -58,7 +60,9 @@ class OrbitPanel:
 
     def log_static(self, rec: Any) -> None:
         """Log the clearance circle."""
-        log_clearance(rec, 'orbit', self.settings.clearance_m)
+        # Unlabelled: a rolling orbit is many clearances wide, the label would sit on the
+        # 1X marker at the centre; the shaft-position panel names r0.
+        log_clearance(rec, 'orbit', self.settings.clearance_m, label=False)
 
     def log(self, rec: Any, view: WindowView) -> None:
         """Log one window's orbit (at the stream's current time)."""

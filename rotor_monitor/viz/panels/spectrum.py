@@ -47,6 +47,7 @@ class SpectrumPanel:
         self.settings = settings
         self.unit = f'µm {settings.amplitude}'
         self._axes: Optional[Tuple[float, float]] = None
+        self._colours: Optional[np.ndarray] = None
 
     def reset(self) -> None:
         """Forget the logged axes (a new file starts)."""
@@ -61,13 +62,16 @@ class SpectrumPanel:
             self._axes = (fmax, ymax)
             self._log_axes(rec, fmax, ymax)
         frame = plot2d.Frame(-fmax, fmax, 0.0, ymax)
-        for side, sel, colour in (('backward', f < 0, style.BACKWARD),
-                                  ('forward', f >= 0, style.FORWARD)):
-            tops = frame.to_scene(f[sel], a_um[sel])
-            base = frame.to_scene(f[sel], np.zeros(int(sel.sum())))
-            rec.log(f'spectrum/{side}', rr.LineStrips2D(
-                np.stack([base, tops], axis=1), colors=[colour], radii=[-1.0],
-                draw_order=2.0))
+        tops = frame.to_scene(f, a_um)
+        base = tops.copy()
+        base[:, 1] = frame.top + frame.height
+        # One stem per bin, red backward and blue forward: one entity, one call.
+        if self._colours is None or len(self._colours) != f.size:
+            self._colours = np.where((f < 0)[:, None], np.array(style.BACKWARD, np.uint8),
+                                     np.array(style.FORWARD, np.uint8)).astype(np.uint8)
+        rec.log('spectrum/stems', rr.LineStrips2D(
+            np.stack([base, tops], axis=1), colors=self._colours, radii=[-1.0],
+            draw_order=2.0))
         self._log_lines(rec, view, frame, f, a_um)
 
     def _log_axes(self, rec: Any, fmax: float, ymax: float) -> None:
@@ -100,7 +104,12 @@ class SpectrumPanel:
             pts.append(tuple(frame.to_scene([hz], [min(amp, frame.y1)])[0]))
             labels.append(line_label(hz, amp, self.unit) + tag)
         rec.log('spectrum/lines', rr.Points2D(pts, radii=[-3.0], colors=[style.KEYPHASOR],
-                                              labels=labels, draw_order=3.0))
+                                              draw_order=3.0))
+        # The texts above the marked tops, never over the frequency axis.
+        above = [(x, max(min(y - 0.07 * plot2d.HEIGHT, 0.85 * plot2d.HEIGHT),
+                         0.03 * plot2d.HEIGHT)) for x, y in pts]
+        rec.log('spectrum/line_labels', rr.Points2D(
+            above, radii=[0.01], colors=[style.KEYPHASOR], labels=labels, draw_order=3.0))
 
 
 class CascadePanel:
@@ -161,7 +170,9 @@ class CascadePanel:
         gap = max(1, self.rows // CASCADE_ROW_LABELS)
         pick = [i for i in range(self.rows - 1, -1, -gap) if math.isfinite(rpm[i])]
         if pick:
-            x = -0.02 * self._freqs.size
+            # Inside the image's left edge (the far backward band, usually empty): outside,
+            # the auto-fitted view would cut the labels off.
+            x = 0.07 * self._freqs.size
             rec.log('cascade/rows', rr.Points2D(
                 [(x, (i + 0.5) * k) for i in pick], radii=[0.01], colors=[style.GRID],
                 labels=[f'{rpm[i]:.0f} rpm' for i in pick], draw_order=5.0))

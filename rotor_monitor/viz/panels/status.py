@@ -70,7 +70,7 @@ class StatusPanel:
 
     def _level_point(self, queue: ColumnQueue, stamp: float, level: str, rpm: float) -> None:
         name = level if level in style.LEVELS else 'STALE'
-        queue.point(f'status/level/{name}', float(stamp), float(level_value(name)), rpm)
+        queue.point(f'status/level/{name}', float(stamp), (float(level_value(name)),), rpm)
 
     def _log_regime(self, rec: Any, regime: str) -> None:
         rr = sdk.rr()

@@ -11,123 +11,109 @@ sample would at the panel's width while sending a fraction of the values.
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, List, Optional, Tuple
+from typing import Any, Callable, Optional, Sequence, Tuple
 
 import numpy as np
 
 from rotor_monitor.viz import sdk, style
-from rotor_monitor.viz.columns import ColumnQueue
+from rotor_monitor.viz.columns import ColumnQueue, WindowTable
 from rotor_monitor.viz.settings import VizSettings
 from rotor_monitor.viz.view import probe_1x, WindowView
 
 UM = 1.0e6
 
-#: Width of a strip-chart panel on the documented 1600-px screen [px], and the min/max
-#: pairs sent per pixel column (one pair draws the column's vertical extent).
-PANEL_PX = 400
-PAIRS_PER_PX = 1.0
+#: Width of a strip-chart panel on the documented 1600-px screen [px] (a quarter of it,
+#: less the axis), and the min/max pairs sent per pixel column: a pair every three
+#: columns draws the envelope of every sample, and a line the eye cannot tell from one
+#: through every sample at that width (a 100 Hz whirl: 14 px per cycle at 0.25 s).
+PANEL_PX = 350
+PAIRS_PER_PX = 1.0 / 3.0
 
-Series = Tuple[str, Callable[[WindowView, VizSettings], float], style.RGB, str, bool]
+#: One 1X reading per probe: (0-pk amplitude [m], phase lag [deg]), or None.
+Readings = Optional[Sequence[Tuple[float, float]]]
+Getter = Callable[[WindowView, VizSettings, Readings], Tuple[float, ...]]
+Group = Tuple[str, bool, Tuple[Tuple[str, style.RGB], ...], Getter]
 
 
 def _bool(v: Optional[bool]) -> float:
     return math.nan if v is None else float(bool(v))
 
 
-def _pkpk(i: int) -> Callable[[WindowView, VizSettings], float]:
-    return lambda v, s: v.probe_pkpk_m[i] * UM if v.probe_pkpk_m is not None else math.nan
+def _amplitudes(v: WindowView, s: VizSettings, one_x: Readings) -> Tuple[float, ...]:
+    direct = tuple(x * UM for x in v.probe_pkpk_m) if v.probe_pkpk_m else (math.nan,) * 2
+    k = UM * s.amplitude_factor
+    per_probe = tuple(r[0] * k for r in one_x) if one_x else (math.nan,) * 2
+    return direct + per_probe
 
 
-def _one_x(i: int) -> Callable[[WindowView, VizSettings], float]:
-    def get(v: WindowView, s: VizSettings) -> float:
-        if v.fwd_1x is None or v.bwd_1x is None:
-            return math.nan
-        return probe_1x(v.fwd_1x, v.bwd_1x, s.probe_angles_rad[i])[0] * UM * \
-            s.amplitude_factor
-    return get
+def one_x_readings(view: WindowView, settings: VizSettings) -> Readings:
+    """Return the 1X amplitude and phase lag of each probe (None without 1X circles)."""
+    if view.fwd_1x is None or view.bwd_1x is None:
+        return None
+    return [probe_1x(view.fwd_1x, view.bwd_1x, a) for a in settings.probe_angles_rad]
 
 
-#: (entity, value of a window, colour, legend name, drawn as points)
-SERIES: Tuple[Series, ...] = (
-    ('regime/stats/tau_rel', lambda v, s: v.tau_rel, (214, 39, 40), 'τ_rel', False),
-    ('regime/stats/contact_fraction', lambda v, s: v.contact_fraction, (230, 160, 0),
-     'contact fraction', False),
-    ('regime/stats/confidence', lambda v, s: v.confidence, style.GRID, 'confidence', False),
-    ('speed/rotor', lambda v, s: v.speed_rpm, style.PROBE_X, 'rotor speed [rpm]', False),
-    ('speed/critical', lambda v, s: v.critical_rpm, style.CLEARANCE,
-     'Ω_c [rpm] (rolling possible above)', False),
-    ('whirl/freq/whirl', lambda v, s: v.whirl_hz, (214, 39, 40), 'dominant whirl [Hz]', False),
-    ('whirl/freq/one_x', lambda v, s: v.one_x_hz, style.PROBE_X, '1X [Hz]', False),
-    ('whirl/ratio/backward_forward', lambda v, s: v.bf_ratio, style.PROBE_Y,
-     'backward / forward 1X', False),
-    ('margin/omega_ratio', lambda v, s: v.omega_ratio, style.PROBE_X, 'Ω/Ω_c', False),
-    ('margin/limit', lambda v, s: 1.0, style.CLEARANCE, 'Ω = Ω_c (rolling possible)', False),
-    ('margin/disagreement', lambda v, s: _bool(v.disagreement), style.KEYPHASOR,
-     'model disagrees (1)', True),
-    ('clearance/ratio', lambda v, s: v.max_over_clearance, style.ORBIT,
-     'orbit max / clearance', False),
-    ('clearance/alert', lambda v, s: s.alert_ratio, style.ALERT, 'Alert', False),
-    ('clearance/danger', lambda v, s: s.danger_ratio, style.DANGER, 'Danger', False),
-    ('probes/direct/X', _pkpk(0), style.PROBE_X, 'X direct [µm pk-pk]', False),
-    ('probes/direct/Y', _pkpk(1), style.PROBE_Y, 'Y direct [µm pk-pk]', False),
-    ('probes/one_x/X', _one_x(0), (90, 170, 230), 'X 1X', False),
-    ('probes/one_x/Y', _one_x(1), (240, 170, 90), 'Y 1X', False),
-)
-
-
-def min_max_decimate(t: np.ndarray, v: np.ndarray, bucket_s: float
-                     ) -> Tuple[np.ndarray, np.ndarray]:
+def groups(settings: VizSettings) -> Tuple[Group, ...]:
     """
-    Keep the minimum and maximum of each ``bucket_s`` bucket, in time order.
+    Return the per-window series: (entity, as points, (name, colour) per column, values).
 
-    ``v`` may have several columns (series sharing the time column); each column's
-    extremes are kept, the bucket's rows are those holding any of them.
-
-    Returns
-    -------
-    (t, v)
-        The kept rows; all rows if a bucket holds fewer than three samples.
-
+    Series of one panel share an entity (one scalar column each): one time column and
+    one ``send_columns`` call for all of them.
     """
-    n = len(t)
-    if n < 3:
-        return t, v
-    dt = (t[-1] - t[0]) / (n - 1) if n > 1 else 0.0
-    per = int(bucket_s / dt) if dt > 0 else 0
-    if per < 3:
-        return t, v
-    m = (n // per) * per
-    vv = v.reshape(n, -1)
-    keep = np.zeros(n, dtype=bool)
-    rows = np.arange(0, m, per)
-    for c in range(vv.shape[1]):
-        blocks = vv[:m, c].reshape(-1, per)
-        keep[rows + np.argmin(blocks, axis=1)] = True
-        keep[rows + np.argmax(blocks, axis=1)] = True
-    keep[m:] = True  # the tail shorter than a bucket is kept whole
-    return t[keep], v[keep]
+    amp = settings.amplitude
+    return (
+        ('regime/stats', False, (('τ_rel', (214, 39, 40)), ('contact fraction', style.ALERT),
+                                 ('confidence', style.GRID)),
+         lambda v, s, x: (v.tau_rel, v.contact_fraction, v.confidence)),
+        ('speed/rotor', False, (('rotor speed [rpm]', style.PROBE_X),),
+         lambda v, s, x: (v.speed_rpm,)),
+        ('speed/critical', False, (('Ω_c [rpm] (rolling possible above)', style.CLEARANCE),),
+         lambda v, s, x: (v.critical_rpm,)),
+        ('whirl/freq', False, (('dominant whirl [Hz]', (214, 39, 40)),
+                               ('1X [Hz]', style.PROBE_X)),
+         lambda v, s, x: (v.whirl_hz, v.one_x_hz)),
+        ('whirl/ratio', False, (('backward / forward 1X', style.PROBE_Y),),
+         lambda v, s, x: (v.bf_ratio,)),
+        ('margin/ratio', False, (('Ω/Ω_c', style.PROBE_X),
+                                 ('Ω = Ω_c (rolling possible above)', style.CLEARANCE)),
+         lambda v, s, x: (v.omega_ratio, 1.0)),
+        ('margin/disagreement', True, (('model disagrees (1)', style.KEYPHASOR),),
+         lambda v, s, x: (_bool(v.disagreement),)),
+        ('clearance/trend', False, (('orbit max / clearance', style.ORBIT),
+                                    ('Alert', style.ALERT), ('Danger', style.DANGER)),
+         lambda v, s, x: (v.max_over_clearance, s.alert_ratio, s.danger_ratio)),
+        ('probes/amplitude', False, (('X direct [µm pk-pk]', style.PROBE_X),
+                                     ('Y direct [µm pk-pk]', style.PROBE_Y),
+                                     (f'X 1X [µm {amp}]', (90, 170, 230)),
+                                     (f'Y 1X [µm {amp}]', (240, 170, 90))), _amplitudes),
+    )
 
 
 class TrendPanel:
-    """The per-window series of :data:`SERIES` and the two strip charts."""
+    """The per-window series of :func:`groups` and the two strip charts."""
 
     def __init__(self, settings: VizSettings) -> None:
-        """Bucket widths from the settings."""
+        """Series and bucket widths from the settings."""
         self.settings = settings
-        # One min/max pair per pixel column of the visible history (trace_stride sets
-        # a floor: a bucket holds at least 2 * trace_stride samples).
+        self.groups = groups(settings)
+        self.table = WindowTable([(path, len(cols)) for path, _, cols, _ in self.groups])
+        # A min/max pair per two pixel columns of the visible history; trace_stride sets
+        # a floor (a bucket holds at least 2 trace_stride samples), 1 sends every sample.
         self.trace_bucket_s = settings.trace_seconds / (PANEL_PX * PAIRS_PER_PX)
         self.kin_bucket_s = settings.kinematics_seconds / (PANEL_PX * PAIRS_PER_PX)
 
     def log_static(self, rec: Any) -> None:
-        """Series styles: fixed colours and names (legends show names, not paths)."""
+        """Log the series styles: fixed colours and names (legends show names, not paths)."""
         rr = sdk.rr()
-        for path, _, colour, name, points in SERIES:
+        for path, points, columns, _ in self.groups:
+            names = [n for n, _ in columns]
+            colours = [c for _, c in columns]
             if points:
-                style_ = rr.SeriesPoints(colors=[colour], names=[name], marker_sizes=[3.0])
+                kind = rr.SeriesPoints(colors=colours, names=names,
+                                       marker_sizes=[3.0] * len(names))
             else:
-                style_ = rr.SeriesLines(colors=[colour], names=[name], widths=[1.5])
-            rec.log(path, style_, static=True)
+                kind = rr.SeriesLines(colors=colours, names=names, widths=[1.5] * len(names))
+            rec.log(path, kind, static=True)
         rec.log('traces/probes', rr.SeriesLines(
             colors=[style.PROBE_X, style.PROBE_Y], names=['X probe [µm]', 'Y probe [µm]'],
             widths=[1.5, 1.5]), static=True)
@@ -138,48 +124,48 @@ class TrendPanel:
         rec.log('kinematics/sticking', rr.SeriesPoints(
             colors=[style.CLEARANCE], names=['sticking'], marker_sizes=[1.5]), static=True)
 
-    def window(self, queue: ColumnQueue, view: WindowView) -> None:
-        """Queue one window's values (NaN values are skipped) and its new V_rel samples."""
-        stamp = float(view.stamp)
-        rpm = float(view.speed_rpm)
-        for path, get, _, _, _ in SERIES:
-            value = get(view, self.settings)
-            if value is not None and math.isfinite(value):
-                queue.point(path, stamp, float(value), rpm)
-        if view.t_kin is not None and view.vrel_m_s is not None and len(view.t_kin):
-            t = np.asarray(view.t_kin, dtype=float)
-            v = np.asarray(view.vrel_m_s, dtype=float)
-            td, vd = min_max_decimate(t, v, max(self.kin_bucket_s,
-                                                2.0 * self.settings.trace_stride / _rate(t)))
-            queue.add('kinematics/vrel', td, vd)
-            if view.sticking is not None:
-                stick = np.asarray(view.sticking, dtype=bool)
-                # Markers of the stick intervals at a quarter of the V_rel density: they
-                # draw a band, which needs no more.
-                idx = np.flatnonzero(stick)
-                step = max(1, int(4 * len(t) / max(len(td), 1)))
-                idx = idx[::step]
-                queue.add('kinematics/sticking', t[idx], v[idx])
+    def _bucket(self, t: np.ndarray, floor_s: float) -> Tuple[float, float]:
+        """Return the decimation bucket [s] and the fraction of samples it keeps."""
+        if self.settings.trace_stride <= 1:
+            return 0.0, 1.0
+        rate = _rate(t)
+        bucket = max(floor_s, 2.0 * self.settings.trace_stride / rate)
+        per = bucket * rate
+        return bucket, (min(1.0, 2.0 / per) if per >= 3 else 1.0)
+
+    def window(self, queue: ColumnQueue, view: WindowView, one_x: Readings) -> None:
+        """Queue one window's values and its new V_rel samples."""
+        s = self.settings
+        values: tuple = ()
+        for _, _, _, get in self.groups:
+            values += tuple(get(view, s, one_x))
+        self.table.add(float(view.stamp), float(view.speed_rpm), values)
+        queue.queued += 1
+        if view.t_kin is None or view.vrel_m_s is None or not len(view.t_kin):
+            return
+        t = np.asarray(view.t_kin, dtype=float)
+        v = np.asarray(view.vrel_m_s, dtype=float)
+        bucket, keep = self._bucket(t, self.kin_bucket_s)
+        queue.add('kinematics/vrel', t, [v], bucket, keep)
+        if view.sticking is not None:
+            # Markers of the stick intervals at about the V_rel density: they draw a band.
+            idx = np.flatnonzero(np.asarray(view.sticking, dtype=bool))
+            idx = idx[::max(1, int(round(1.0 / keep)))]
+            if idx.size:
+                queue.add('kinematics/sticking', t[idx], [v[idx]])
 
     def block(self, queue: ColumnQueue, t: np.ndarray, px_m: np.ndarray, py_m: np.ndarray,
               phase: Optional[np.ndarray]) -> None:
-        """Queue one block of probe samples (decimated) and its keyphasor marks."""
-        v = np.column_stack([px_m, py_m]) * UM
-        bucket = max(self.trace_bucket_s, 2.0 * self.settings.trace_stride / _rate(t))
-        td, vd = min_max_decimate(t, v, bucket) if self.settings.trace_stride > 1 else (t, v)
-        queue.add('traces/probes', td, vd)
+        """Queue one block of probe samples (decimated at the flush), keyphasor marks."""
+        bucket, keep = self._bucket(t, self.trace_bucket_s)
+        queue.add('traces/probes', t, [px_m, py_m], bucket, keep, scale=UM)
         if phase is not None and len(phase) > 1:
             wraps = np.flatnonzero(np.diff(np.asarray(phase, dtype=float)) < -math.pi) + 1
             if wraps.size:
-                queue.add('traces/keyphasor', t[wraps], px_m[wraps] * UM)
+                queue.add('traces/keyphasor', t[wraps], [px_m[wraps]], scale=UM)
 
 
 def _rate(t: np.ndarray) -> float:
     if len(t) < 2 or not t[-1] > t[0]:
         return math.inf
     return (len(t) - 1) / float(t[-1] - t[0])
-
-
-def series_paths() -> List[str]:
-    """Entity paths of the per-window series."""
-    return [s[0] for s in SERIES]

@@ -1,0 +1,236 @@
+# Copyright 2024 rotor_monitor maintainers
+# Licensed under the Apache License, Version 2.0
+"""
+The monitoring screen of rotor_monitor.viz (issue 12), read back from recordings.
+
+ROS-free; runs with rerun-sdk 0.23.1 and 0.46 (scripts/test).  Truths: the probe geometry
+(d = x cos a + y sin a), brute-force bucket extremes, and the values the test logged.
+"""
+
+import math
+from pathlib import Path
+import subprocess
+import sys
+from typing import Dict, List, Tuple
+import warnings
+
+import numpy as np
+import pytest
+
+rr = pytest.importorskip('rerun')
+
+from rotor_monitor.viz import (probe_1x, RerunLogger, RPM_TIMELINE, TIMELINE,  # noqa: E402
+                               VizSettings, WindowView)
+from rotor_monitor.viz.columns import min_max_decimate  # noqa: E402
+
+EPOCH = 1.7e9
+REPO = Path(__file__).resolve().parents[1]
+
+
+# ---------------------------------------------------------------------------- reading back
+
+SUFFIXES = {'scalars': ('scalars', ':Scalar'), 'labels': ('labels', ':Text'),
+            'text': ('text', ':Text'), 'positions': ('positions', ':Position2D'),
+            '': ('',)}
+
+
+def rows(path: Path, entity: str, suffix: str) -> List[Tuple[int, list]]:
+    """Return (stamp ns, values) of the column of ``entity`` named like ``suffix``."""
+    ends = SUFFIXES[suffix]
+    out: List[Tuple[int, list]] = []
+    if hasattr(rr, 'dataframe') and hasattr(rr.dataframe, 'load_recording'):
+        rec = rr.dataframe.load_recording(str(path))
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore')
+            tbl = rec.view(index=TIMELINE, contents=entity).select().read_all()
+        cols = [n for n in tbl.schema.names if n.startswith(entity + ':')
+                and n.endswith(ends)]
+        if not cols or tbl.num_rows == 0:
+            return out
+        t = tbl.column(TIMELINE).to_numpy().astype('int64')
+        for ti, v in zip(t, tbl.column(cols[0]).to_pylist()):
+            if v is not None:
+                out.append((int(ti), v))
+        return out
+    from rerun.chunk import RrdReader
+    for ch in RrdReader(str(path)).stream():
+        if ch.entity_path != entity or ch.is_static or TIMELINE not in ch.timeline_names:
+            continue
+        rb = ch.to_record_batch()
+        cols = [n for n in rb.schema.names if n.endswith(ends) and ':' in n]
+        if not cols:
+            continue
+        t = rb.column(TIMELINE).to_numpy().astype('int64')
+        out += [(int(ti), v) for ti, v in zip(t, rb.column(cols[0]).to_pylist())
+                if v is not None]
+    return sorted(out, key=lambda r: r[0])
+
+
+def timelines_of(path: Path, entity: str) -> set:
+    """Return the timelines that hold data of ``entity`` (None: the SDK cannot tell)."""
+    try:
+        from rerun.chunk import RrdReader
+    except ImportError:
+        return None
+    names = set()
+    for ch in RrdReader(str(path)).stream():
+        if ch.entity_path == entity and not ch.is_static:
+            names |= set(ch.timeline_names)
+    return names
+
+
+def view(stamp: float, level: str = 'WARN', regime: str = 'stick_slip', rpm: float = 2400.0,
+         reason: str = '', fwd: complex = 300e-6, bwd: complex = 50e-6j,
+         ratio: float = 1.3) -> WindowView:
+    """A window with a known orbit (1X ellipse), spectrum and status."""
+    n = 512
+    t = stamp - (n - 1 - np.arange(n)) / 1e4
+    th = 2 * math.pi * rpm / 60.0 * t
+    z = fwd * np.exp(1j * th) + bwd * np.exp(-1j * th)
+    f = np.linspace(-600.0, 600.0, 241)
+    amp = 1e-7 + 300e-6 * np.exp(-((f - rpm / 60.0) / 3.0) ** 2)
+    return WindowView(
+        stamp=stamp, orbit_x=z.real, orbit_y=z.imag, freqs_hz=f, amp_m=amp, regime=regime,
+        level=level, fwd_1x=fwd, bwd_1x=bwd, speed_rpm=rpm, critical_rpm=771.0,
+        reason=reason or regime, omega_ratio=rpm / 771.0, rolling_possible=True,
+        disagreement=False, max_over_clearance=ratio, probe_pkpk_m=(6e-4, 5e-4),
+        backward_line=(-180.0, 120e-6), forward_line=(rpm / 60.0, 310e-6))
+
+
+# ---------------------------------------------------------------------------- geometry
+
+@pytest.mark.parametrize('angle_deg', [45.0, 135.0, 0.0, 90.0, 200.0, 321.0])
+def test_probe_1x_matches_the_projected_orbit(angle_deg: float) -> None:
+    """A probe at angle a reads x cos a + y sin a: amplitude and lag of its 1X cosine."""
+    rng = np.random.default_rng(int(angle_deg))
+    fwd = complex(*rng.normal(size=2)) * 1e-4
+    bwd = complex(*rng.normal(size=2)) * 4e-5
+    a = math.radians(angle_deg)
+    th = np.linspace(0.0, 2 * math.pi, 360 * 40, endpoint=False)
+    z = fwd * np.exp(1j * th) + bwd * np.exp(-1j * th)
+    d = z.real * math.cos(a) + z.imag * math.sin(a)
+    amp, lag = probe_1x(fwd, bwd, a)
+    assert amp == pytest.approx(np.max(np.abs(d)), rel=1e-6)
+    peak_deg = math.degrees(th[int(np.argmax(d))])
+    assert (lag - peak_deg + 180.0) % 360.0 - 180.0 == pytest.approx(0.0, abs=0.02)
+
+
+def test_min_max_decimation_keeps_every_bucket_extreme() -> None:
+    """Each bucket's minimum and maximum survive (both columns), in time order."""
+    rng = np.random.default_rng(3)
+    t = np.arange(10_003) / 1e4
+    v = np.column_stack([rng.normal(size=t.size), np.sin(40 * t) + rng.normal(size=t.size)])
+    td, vd = min_max_decimate(t, v, 12 / 1e4)
+    assert np.all(np.diff(td) > 0)
+    assert len(td) < 0.4 * len(t)
+    kept = set(np.round(td * 1e4).astype(int))
+    for k in range(0, (t.size // 12) * 12, 12):
+        for c in range(2):
+            blk = v[k:k + 12, c]
+            assert k + int(np.argmin(blk)) in kept and k + int(np.argmax(blk)) in kept
+    assert {t.size - 1, t.size - 2, t.size - 3} <= kept  # the short tail is kept whole
+
+
+# ---------------------------------------------------------------------------- recordings
+
+def test_status_level_series_and_one_event_per_level_change(tmp_path: Path) -> None:
+    """OK → WARN → ERROR: three level points series, one event line per change."""
+    path = tmp_path / 'status.rrd'
+    lg = RerunLogger('save', path=str(path), view_rate_hz=0.0)
+    seq = [('OK', 'no_contact'), ('WARN', 'stick_slip'), ('WARN', 'pure_rolling'),
+           ('ERROR', 'pure_rolling'), ('ERROR', 'pure_rolling')]
+    for k, (level, regime) in enumerate(seq):
+        stamp = EPOCH + 0.2 * (k + 1)
+        lg.log_window(view(stamp, level, regime, reason=f'why {k}'))
+        if k in (1, 2):  # the detector reports regime changes itself, same stamp
+            lg.log_event(stamp, f'{level}: detector says {regime}', level)
+    lg.log_event(EPOCH + 2.0, 'probe stream stale: no block for 2.1 s', 'STALE')
+    lg.close()
+    got = {lv: rows(path, f'/status/level/{lv}', 'scalars') for lv in
+           ('OK', 'WARN', 'ERROR', 'STALE')}
+    assert [v for _, v in got['OK']] == [[0.0]]
+    assert [v for _, v in got['WARN']] == [[1.0], [1.0]]
+    assert [v for _, v in got['ERROR']] == [[2.0], [2.0]]
+    assert [v for _, v in got['STALE']] == [[3.0]]
+    texts = [v[0] if isinstance(v, list) else v for _, v in rows(path, '/events', 'text')]
+    # START -> OK, OK -> WARN (merged with the detector's line), the regime change at
+    # the same level (the detector's line), WARN -> ERROR (the window's reason), STALE.
+    assert texts == ['START -> OK: why 0', 'OK -> WARN: detector says stick_slip',
+                     'WARN: detector says pure_rolling', 'WARN -> ERROR: why 3',
+                     'ERROR -> STALE: probe stream stale: no block for 2.1 s']
+
+
+def test_standard_plots_setpoints_and_rpm_rows_are_recorded(tmp_path: Path) -> None:
+    """Bode, polar, setpoints, per-probe trends, rpm timeline, cascade rows in rpm."""
+    path = tmp_path / 'plots.rrd'
+    s = VizSettings(mode='save', path=str(path), clearance_m=0.21e-3, view_rate_hz=0.0,
+                    alert_ratio=0.7, danger_ratio=1.1)
+    lg = RerunLogger(settings=s)
+    speeds = np.linspace(600.0, 3000.0, 12)
+    for k, rpm in enumerate(speeds):
+        lg.machinery._last_log = -math.inf  # every window's plots, not once a second
+        lg.log_window(view(EPOCH + 0.2 * (k + 1), rpm=float(rpm)))
+    lg.close()
+    # Orbit size / clearance with the Alert and Danger setpoints, every window.
+    trend = rows(path, '/clearance/trend', 'scalars')
+    assert [v for _, v in trend] == [[1.3, 0.7, 1.1]] * 12
+    # Direct pk-pk per probe as given; 1X per probe from the ellipse, pk-pk = 2 × 0-pk.
+    amp = rows(path, '/probes/amplitude', 'scalars')[0][1]
+    assert amp[:2] == [pytest.approx(600.0), pytest.approx(500.0)]
+    for i, angle in enumerate((math.pi / 4, 3 * math.pi / 4)):
+        assert amp[2 + i] == pytest.approx(2e6 * probe_1x(300e-6, 50e-6j, angle)[0])
+    for ent in ('/bode/amplitude', '/bode/phase', '/polar/curves', '/polar/now',
+                '/shaft/position', '/spectrum/stems'):
+        assert rows(path, ent, '') or rows(path, ent, 'positions'), f'{ent} is empty'
+    # The window-corrected lines are the labels, in pk-pk (2 × the 0-pk amplitude).
+    labels = rows(path, '/spectrum/line_labels', 'labels')[-1][1]
+    assert labels == ['-180.0 Hz: 240 µm pk-pk', '+50.0 Hz: 620 µm pk-pk']
+    # Cascade rows are labelled with the speeds of their windows, newest at the bottom.
+    row_labels = rows(path, '/cascade/rows', 'labels')[-1][1]
+    assert row_labels[0] == '3000 rpm'
+    assert all(lab.endswith(' rpm') and float(lab.split()[0]) in np.round(speeds)
+               for lab in row_labels)
+    # The per-window trends are on the rpm timeline as well (where the SDK can tell).
+    tl = timelines_of(path, '/margin/ratio')
+    if tl is not None:
+        assert {TIMELINE, RPM_TIMELINE} <= tl
+
+
+def test_zero_to_peak_convention_halves_the_displays(tmp_path: Path) -> None:
+    """amplitude='0-pk' labels the lines with their whirl-circle radius."""
+    path = tmp_path / 'zpk.rrd'
+    lg = RerunLogger('save', path=str(path), view_rate_hz=0.0, amplitude='0-pk')
+    lg.log_window(view(EPOCH + 1.0))
+    lg.close()
+    assert rows(path, '/spectrum/line_labels', 'labels')[-1][1] == [
+        '-180.0 Hz: 120 µm 0-pk', '+40.0 Hz: 310 µm 0-pk']
+
+
+@pytest.mark.parametrize('kwargs, name', [
+    ({'bind': 'example.com'}, 'rerun_bind'),
+    ({'amplitude': 'rms'}, 'rerun_amplitude'),
+    ({'alert_ratio': 1.2, 'danger_ratio': 1.0}, 'rerun_danger_ratio'),
+    ({'web_port': 70000}, 'rerun_web_port'),
+    ({'trace_seconds': 0.0}, 'rerun_trace_seconds'),
+])
+def test_new_settings_are_refused_by_name(kwargs: Dict, name: str) -> None:
+    """Each bad setting raises ValueError naming its parameter."""
+    with pytest.raises(ValueError, match=name):
+        VizSettings(mode='off', **kwargs)
+
+
+def test_viz_imports_without_ros() -> None:
+    """rotor_monitor.viz imports with rclpy and every *_msgs package blocked."""
+    code = (
+        'import sys\n'
+        'class Block:\n'
+        '    def find_spec(self, name, path=None, target=None):\n'
+        "        if name.split('.')[0] == 'rclpy' or name.split('.')[0].endswith('_msgs'):\n"
+        "            raise ImportError('blocked: ' + name)\n"
+        'sys.meta_path.insert(0, Block())\n'
+        'import rotor_monitor.viz, rotor_monitor.viz.screenshot\n'
+        "print('ok')\n")
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         cwd=str(REPO), timeout=120,
+                         env={'PYTHONPATH': str(REPO), 'PATH': '/usr/bin:/bin'})
+    assert out.stdout.strip() == 'ok', out.stderr[-2000:]
