@@ -82,7 +82,7 @@ def timelines_of(path: Path, entity: str) -> set:
 def view(stamp: float, level: str = 'WARN', regime: str = 'stick_slip', rpm: float = 2400.0,
          reason: str = '', fwd: complex = 300e-6, bwd: complex = 50e-6j,
          ratio: float = 1.3) -> WindowView:
-    """A window with a known orbit (1X ellipse), spectrum and status."""
+    """Build a window with a known orbit (1X ellipse), spectrum and status."""
     n = 512
     t = stamp - (n - 1 - np.arange(n)) / 1e4
     th = 2 * math.pi * rpm / 60.0 * t

@@ -78,6 +78,7 @@ class RerunLogger:
         self._last_flush = time.monotonic()
         self._blueprint: Any = None
         self._cut_key: Optional[tuple] = None
+        self._last_stamp: Optional[float] = None
         self._cut: tuple = (0, 0, np.zeros(0))
         self.sink = Sink(s, self.blueprint() if s.mode != 'off' else None, self.recording_id)
         if self.sink.rec is not None:
@@ -184,6 +185,7 @@ class RerunLogger:
         if rec is None:
             return
         rpm = float(view.speed_rpm)
+        self._last_stamp = float(view.stamp)
         readings = one_x_readings(view, self.settings)
         self.trends.window(self._queue, view, readings)
         self.status.window(rec, self._timeline, self._queue, view, rpm)
@@ -273,6 +275,7 @@ class RerunLogger:
 
     # -- size cap and shutdown -----------------------------------------------------------
     def _rotate(self) -> None:
+        self._final_views()
         self.flush_columns()
         self.sink.rotate()
         for panel in self._panels:
@@ -282,8 +285,16 @@ class RerunLogger:
     def close(self) -> None:
         """Flush everything and close the sink (the .rrd file is complete afterwards)."""
         if self.sink.rec is not None:
+            self._final_views()
             self.flush_columns()
         self.sink.close()
+
+    def _final_views(self) -> None:
+        # The rate-limited plots (Bode, polar) end with the last window's state, at its
+        # stamp: a file written faster than real time would otherwise end stale.
+        if self._last_stamp is not None:
+            self._timeline.set_time(self.sink.rec, self._last_stamp)
+            self.machinery.log(self.sink.rec, force=True)
 
     def __enter__(self) -> 'RerunLogger':
         """Return self (use as a context manager to close on exit)."""

@@ -79,10 +79,11 @@ class BodePolarPanel:
                 self._rows = rows[:-MAX_POINTS // 2:2] + rows[-MAX_POINTS // 2:]
         self._dirty = True
 
-    def log(self, rec: Any) -> None:
-        """Log both plots if they changed and the period allows."""
+    def log(self, rec: Any, force: bool = False) -> None:
+        """Log both plots if they changed and the period allows (``force``: it does)."""
         now = time.monotonic()
-        if not self._dirty or not self._rows or now - self._last_log < PLOT_PERIOD_S:
+        if not self._dirty or not self._rows or (
+                not force and now - self._last_log < PLOT_PERIOD_S):
             return
         self._pts = np.array(self._rows, dtype=float)
         self._dirty = False
@@ -144,6 +145,10 @@ class BodePolarPanel:
         if self._polar_scale != amp_max:
             self._polar_scale = amp_max
             self._log_polar_grid(rec, amp_max)
+            # Invisible corners: the auto-fitted view then leaves room for the texts.
+            rec.log('polar/bounds', rr.Points2D(
+                [(-1.5 * POLAR_R, -1.25 * POLAR_R), (1.5 * POLAR_R, 1.55 * POLAR_R)],
+                radii=[0.0], colors=[(0, 0, 0, 0)]))
         curves = [self._xy_many(pts[:, 1 + 2 * i] / amp_max * POLAR_R, pts[:, 2 + 2 * i])
                   for i in range(2)]
         colours = [c for _, c in _PROBES]

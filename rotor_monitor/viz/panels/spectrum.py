@@ -192,6 +192,10 @@ class CascadePanel:
         strips.append([(zero, 0.0), (zero, h)])
         rec.log('cascade/axis', rr.LineStrips2D(
             strips, colors=[style.GRID], radii=[0.3], draw_order=5.0), static=True)
+        # Invisible corners: the auto-fitted view leaves room for the row labels.
+        rec.log('cascade/bounds', rr.Points2D(
+            [(-0.12 * f.size, 0.0), (1.02 * f.size, h)], radii=[0.0], colors=[(0, 0, 0, 0)]),
+            static=True)
         rec.log('cascade/ticks', rr.Points2D(
             [(c, h + 3 * u) for c in col], radii=[0.01], colors=[style.GRID],
             labels=[_fmt_hz(t) + (' Hz' if t else '') for t in ticks], draw_order=5.0),
