@@ -19,6 +19,7 @@ from typing import Any, List, Optional
 
 from rotor_monitor.viz import plot2d, sdk
 from rotor_monitor.viz.columns import TIMELINE
+from rotor_monitor.viz.panels.machinery import polar_bounds
 from rotor_monitor.viz.settings import VizSettings
 
 
@@ -87,7 +88,8 @@ def build_blueprint(settings: VizSettings) -> Any:
         trends,
         rrb.Spatial2DView(origin='/bode', name=f'Bode: 1X [µm {amp}] and phase vs rpm',
                           visual_bounds=plot2d.bounds(rrb) if sdk.NUMPY_COPY_OK else None),
-        rrb.Spatial2DView(origin='/polar', name='Polar: 1X vector (lag clockwise)'),
+        rrb.Spatial2DView(origin='/polar', name='Polar: 1X vector (lag clockwise)',
+                          visual_bounds=polar_bounds(rrb) if sdk.NUMPY_COPY_OK else None),
         rrb.TextLogView(origin='/events', name='Events'),
         column_shares=[1, 1, 1, 1])
     return rrb.Blueprint(

@@ -32,6 +32,13 @@ PLOT_PERIOD_S = 1.0
 #: Radius of the polar plot in scene units.
 POLAR_R = 300.0
 
+
+def polar_bounds(rrb: Any) -> Any:
+    """Return the bounds of the polar view: the plot, its labels and the readings."""
+    return rrb.VisualBounds2D(x_range=[-1.3 * POLAR_R, 1.3 * POLAR_R],
+                              y_range=[-1.2 * POLAR_R, 1.9 * POLAR_R])
+
+
 _PROBES = (('X', style.PROBE_X), ('Y', style.PROBE_Y))
 
 
@@ -130,7 +137,7 @@ class BodePolarPanel:
         if math.isfinite(self._critical):
             x = amp.to_scene([self._critical], [0.0])[0, 0]
             strips = [[(x, 0.0), (x, h)]]
-            marks.append((x, 0.25 * h))
+            marks.append((x + 0.12 * plot2d.WIDTH, 0.4 * h))
             labels.append(f'Ω_c {self._critical:.0f} rpm')
             colours.append(style.CLEARANCE)
         rec.log('bode/critical', rr.LineStrips2D(strips, colors=[style.CLEARANCE],
@@ -145,10 +152,7 @@ class BodePolarPanel:
         if self._polar_scale != amp_max:
             self._polar_scale = amp_max
             self._log_polar_grid(rec, amp_max)
-            # Invisible corners: the auto-fitted view then leaves room for the texts.
-            rec.log('polar/bounds', rr.Points2D(
-                [(-1.5 * POLAR_R, -1.25 * POLAR_R), (1.5 * POLAR_R, 1.55 * POLAR_R)],
-                radii=[0.0], colors=[(0, 0, 0, 0)]))
+
         curves = [self._xy_many(pts[:, 1 + 2 * i] / amp_max * POLAR_R, pts[:, 2 + 2 * i])
                   for i in range(2)]
         colours = [c for _, c in _PROBES]
@@ -159,10 +163,11 @@ class BodePolarPanel:
         last = pts[-1]
         # The readings in text under the plot: at the points they would cover it.
         rec.log('polar/readings', rr.Points2D(
-            [(0.0, (1.28 + 0.13 * i) * POLAR_R) for i in range(2)], colors=colours,
-            radii=[-3.0], labels=[f'{name}: {last[1 + 2 * i]:.0f} {self.unit}, lag '
-                                  f'{last[2 + 2 * i]:.0f}°, {last[0]:.0f} rpm'
-                                  for i, (name, _) in enumerate(_PROBES)], draw_order=3.0))
+            [(0.0, 1.25 * POLAR_R), (0.0, 1.47 * POLAR_R), (0.0, 1.69 * POLAR_R)],
+            colors=colours + [style.GRID], radii=[-3.0, -3.0, 0.01],
+            labels=[f'{name}: {last[1 + 2 * i]:.0f} µm, {last[2 + 2 * i]:.0f}°'
+                    for i, (name, _) in enumerate(_PROBES)]
+            + [f'{self.unit}, lag at {last[0]:.0f} rpm'], draw_order=3.0))
 
     def _log_polar_grid(self, rec: Any, amp_max: float) -> None:
         """Amplitude rings and phase spokes: logged again only when the scale changes."""

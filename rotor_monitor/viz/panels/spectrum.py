@@ -25,6 +25,9 @@ UM = 1.0e6
 #: CASCADE_DB[1] (0.1 µm to 10 mm), so colours compare across windows and runs.
 CASCADE_DB = (-20.0, 80.0)
 
+#: Lines below this fraction of the spectrum's axis are not labelled.
+LINE_FLOOR = 0.01
+
 #: Labelled rows of the cascade (rpm of the window).
 CASCADE_ROW_LABELS = 6
 
@@ -101,6 +104,8 @@ class SpectrumPanel:
                 hz, amp, tag = float(f[i]), float(a_um[i]), ' (bin)'
             else:
                 continue
+            if amp < LINE_FLOOR * frame.y1:
+                continue  # a line in the noise floor: no label to read as a finding
             pts.append(tuple(frame.to_scene([hz], [min(amp, frame.y1)])[0]))
             labels.append(line_label(hz, amp, self.unit) + tag)
         rec.log('spectrum/lines', rr.Points2D(pts, radii=[-3.0], colors=[style.KEYPHASOR],
@@ -172,7 +177,7 @@ class CascadePanel:
         if pick:
             # Inside the image's left edge (the far backward band, usually empty): outside,
             # the auto-fitted view would cut the labels off.
-            x = 0.07 * self._freqs.size
+            x = 0.12 * self._freqs.size
             rec.log('cascade/rows', rr.Points2D(
                 [(x, (i + 0.5) * k) for i in pick], radii=[0.01], colors=[style.GRID],
                 labels=[f'{rpm[i]:.0f} rpm' for i in pick], draw_order=5.0))
@@ -192,10 +197,6 @@ class CascadePanel:
         strips.append([(zero, 0.0), (zero, h)])
         rec.log('cascade/axis', rr.LineStrips2D(
             strips, colors=[style.GRID], radii=[0.3], draw_order=5.0), static=True)
-        # Invisible corners: the auto-fitted view leaves room for the row labels.
-        rec.log('cascade/bounds', rr.Points2D(
-            [(-0.12 * f.size, 0.0), (1.02 * f.size, h)], radii=[0.0], colors=[(0, 0, 0, 0)]),
-            static=True)
         rec.log('cascade/ticks', rr.Points2D(
             [(c, h + 3 * u) for c in col], radii=[0.01], colors=[style.GRID],
             labels=[_fmt_hz(t) + (' Hz' if t else '') for t in ticks], draw_order=5.0),
