@@ -18,8 +18,8 @@ from rotor_monitor.core.analytic import critical_speed
 from rotor_monitor.detector_node import (decode_spectrum, DetectorConfig, DetectorCore,
                                          DiagnosticArray, DiagnosticStatus)
 from rotor_monitor.diagnostics import ERROR, OK, STALE, WARN
-from rotor_monitor.rerun_log import RerunLogger
 from rotor_monitor.stream import JointState, PointCloud2, PointField
+from rotor_monitor.viz import RerunLogger
 from test_detector_signals import (  # noqa: I100, I201 - the test helper module beside this
     E, FN, FS, pack, R0, rolling_orbit, stream, synchronous_orbit)
 

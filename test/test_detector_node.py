@@ -19,8 +19,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rotor_monitor.demo import verify_recording
 from rotor_monitor.detector_node import (ConfigError, DetectorNode, DiagnosticArray,
                                          DiagnosticStatus, main)
-from rotor_monitor.rerun_log import RerunLogger
 from rotor_monitor.stream import PointCloud2
+from rotor_monitor.viz import RerunLogger
 from node_harness import (  # noqa: I100, I201 - the test helper modules beside this
     kill_if_running, read_until, spin_until, start_node)
 from test_detector_signals import rolling_orbit, stream

@@ -40,6 +40,7 @@ ROSDEP_KEYS: Dict[str, 'str | None'] = {
     'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis',
     'ament_flake8': 'ament_flake8', 'ament_pep257': 'ament_pep257',
     'rerun': None,
+    'rerun_cli': None,  # the rerun executable, shipped in the rerun-sdk wheel
 }
 # Declared without an import: `ros2 launch` itself, for the installed launch file, and
 # std_msgs, whose Header every stamped message of the interface carries.
@@ -169,9 +170,10 @@ def test_test_dependencies_are_declared():
 
 
 def test_pip_only_dependencies_are_in_setup_py():
-    """rerun-sdk has no rosdep key: setup.py and requirements-dev.txt carry it."""
+    """rerun-sdk has no rosdep key: setup.py and requirements-dev.txt pin the same range."""
     setup_py = (REPO / 'setup.py').read_text()
     requirements = (REPO / 'requirements-dev.txt').read_text().split()
-    assert "'rerun-sdk'" in setup_py
-    assert 'rerun-sdk' in requirements
+    pins = [r for r in requirements if r.startswith('rerun-sdk')]
+    assert len(pins) == 1 and '>=' in pins[0] and '<' in pins[0].split('>=')[1], pins
+    assert f"'{pins[0]}'" in setup_py
     assert 'rerun-sdk' in (REPO / 'package.xml').read_text()

@@ -34,8 +34,7 @@ BASE = {'beta': 0.04, 'zeta': 0.05, 'gamma': 0.05, 'r0': 1.05, 'rd': 21.0}
 RPM_PER_OMEGA = 6000.0
 STALE_LEVEL = 3  # diagnostic_msgs/DiagnosticStatus.STALE
 # Entities (or entity trees, ending in '/') of the detector's recording that must hold
-# data on the stamp timeline (rotor_monitor/rerun_log.py; the spectrum's entities depend
-# on the rerun-sdk version).
+# data on the stamp timeline (rotor_monitor/viz/).
 ENTITIES = ('/traces/probes', '/cascade/image', '/orbit/unfiltered', '/spectrum/',
             '/cascade/', '/kinematics/vrel', '/regime/state', '/speed/rotor',
             '/speed/critical')
