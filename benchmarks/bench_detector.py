@@ -6,7 +6,7 @@ Input: the simulator's probe stream (the paper's Fig. 6 machine, Ω = 0.4, μ = 
 slip backward whirl, 1 µm probe noise, probes at 45°/135°, 10 kHz, blocks of 2048),
 encoded once as the PointCloud2 messages the sim publishes.
 
-Part 1, in process: the messages go through :class:`rotor_monitor.detector_node.DetectorCore`
+Part 1, in process: the messages go through :class:`rotor_monitor.detector.core.DetectorCore`
 (decode, stream checks, sliding windows of 4096 with 50 % overlap, the DSP pipeline,
 status, spectrum and whirl messages), alternately with Rerun off and with Rerun saving to
 a file, in interleaved rounds so that the load of the shared machine hits both alike.
@@ -43,10 +43,12 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from rotor_monitor.core.simulate import Simulator  # noqa: E402
-from rotor_monitor.detector_node import DetectorConfig, DetectorCore  # noqa: E402
-from rotor_monitor.sim_config import SimConfig  # noqa: E402
-from rotor_monitor.sim_signals import keyphasor_phase, ProbeModel  # noqa: E402
-from rotor_monitor.stream import encode_block  # noqa: E402
+sys.path.insert(0, str(REPO / 'test'))
+from rotor_monitor.detector.core import DetectorCore  # noqa: E402
+from rotor_monitor.detector.params import DetectorConfig  # noqa: E402
+from rotor_monitor.interface.messages import encode_block  # noqa: E402
+from rotor_monitor.sim.params import SimConfig  # noqa: E402
+from rotor_monitor.sim.probes import keyphasor_phase, ProbeModel  # noqa: E402
 
 BLOCK = 2048
 FS = 10000.0
@@ -107,7 +109,7 @@ def run_core(msgs: List[Any], rerun: str, path: str) -> Dict[str, float]:
 def dsp_median(msgs: List[Any], windows: int = 200) -> float:
     """Median wall time of WindowAnalyzer.analyze on the stream's windows [s]."""
     from rotor_monitor.dsp import SlidingWindows, WindowAnalyzer
-    from rotor_monitor.stream import decode_block
+    from rotor_monitor.interface.probe_stream import decode_block
 
     cfg = DetectorConfig(rerun_mode='off')
     an = WindowAnalyzer(cfg.analyzer_config())
@@ -140,9 +142,8 @@ def run_dds(msgs: List[Any], rerun: str, path: str, domain_id: int) -> Dict[str,
     from rclpy.context import Context
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    from rotor_monitor.detector_node import DiagnosticArray
-    from rotor_monitor.processes import child_env, status_values
-    from rotor_monitor.stream import PointCloud2
+    from rotor_monitor.demo.processes import child_env, status_values
+    from rotor_monitor.interface.messages import DiagnosticArray, PointCloud2
 
     env = child_env(domain_id)
     env['PYTHONPATH'] = os.pathsep.join([str(REPO), env.get('PYTHONPATH', '')])
@@ -253,7 +254,7 @@ def main() -> int:
     ok &= over <= 0.25 and rtf_off >= 100.0 and rtf_save >= 100.0
 
     if not args.no_dds:
-        from rotor_monitor.processes import reserve_domain_id
+        from support.domains import reserve_domain_id
         dds: Dict[str, List[Dict[str, float]]] = {'off': [], 'save': []}
         with reserve_domain_id() as domain_id:
             for r in range(max(1, args.rounds // 2)):

@@ -32,17 +32,20 @@ import sys
 import time
 
 REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
+for _path in (REPO, REPO / 'test'):  # the sources, and the tests' helpers
+    if str(_path) not in sys.path:
+        sys.path.insert(0, str(_path))
 
-from rotor_monitor.processes import child_env, reserve_domain_id  # noqa: E402
+from rotor_monitor.demo.processes import child_env  # noqa: E402
+from support.domains import reserve_domain_id  # noqa: E402, I100
 
 _SUBSCRIBER = r"""
 import signal, sys, time
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import qos_profile_sensor_data
-from rotor_monitor.stream import decode_block, PointCloud2
+from rotor_monitor.interface.messages import PointCloud2
+from rotor_monitor.interface.probe_stream import decode_block
 rclpy.init()
 node = rclpy.create_node('bench_probe_listener')
 got = {'n': 0, 'samples': 0, 'last': None, 'gaps': 0}
@@ -128,7 +131,7 @@ def _run(args: argparse.Namespace, sub) -> int:
     from rclpy.parameter import Parameter
 
     from rotor_monitor.core.simulate import Simulator
-    from rotor_monitor.sim_node import SimNode
+    from rotor_monitor.sim.node import SimNode
 
     rclpy.init()
     overrides = [Parameter('rate_factor', value=0.0)] + _parse_overrides(args.params)

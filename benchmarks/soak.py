@@ -36,13 +36,15 @@ import time
 from typing import Dict, List, Optional, Tuple
 
 REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
+for _path in (REPO, REPO / 'test'):  # the sources, and the tests' helpers
+    if str(_path) not in sys.path:
+        sys.path.insert(0, str(_path))
 
 from rotor_monitor.demo import (report_source, ros_args, STALE_LEVEL,  # noqa: E402
                                 verify_recording)
-from rotor_monitor.processes import (child_env, DiagnosticsListener, NodeProcess,  # noqa: E402
-                                     reserve_domain_id, resolve_executable)
+from rotor_monitor.demo.processes import (child_env, DiagnosticsListener,  # noqa: E402
+                                          NodeProcess, resolve_executable)
+from support.domains import reserve_domain_id  # noqa: E402, I100
 
 MACHINE = 'soak_rotor'
 # The detector's analysis windows (its defaults, set explicitly: the hop of the window count).

@@ -1,36 +1,14 @@
-# Parameters of the detector node (rub and backward-whirl monitor), see docs/detector.md.
-# ros2 run rotor_monitor detector --ros-args --params-file <share>/config/detector.yaml
-# The machine block must describe the monitored machine with the sim's names and units
-# (defaults: the paper's base set on f_n = 100 Hz, e = 0.2 mm, as config/sim.yaml);
-# (run time) marks the parameters that `ros2 param set` may change while the node runs
-# (the analysis window restarts), the others are read at start-up only.
+# Parameters of the detector node (rub and backward-whirl monitor), see
+# docs/detector.md; the machine is in machine.yaml:
+#   ros2 run rotor_monitor detector --ros-args \
+#       --params-file <share>/config/machine.yaml \
+#       --params-file <share>/config/detector.yaml
+# (run time) marks the parameters that `ros2 param set` may change while it runs (the
+# analysis window restarts); the others are read at start-up only.
+# Generated from rotor_monitor.detector.params.DetectorConfig:
+#   python -m rotor_monitor.params.files
 detector:
   ros__parameters:
-    # hardware_id of the status on /diagnostics
-    machine_name: 'rotor_sim'
-    # f_n = ω2/2π, natural frequency of the rotor on the stator at zero clearance [Hz]; range [0.1,
-    # 100000] (run time)
-    natural_frequency_hz: 100.0
-    # mass eccentricity e; R = r/e [m]; range [1e-09, 1] (run time)
-    eccentricity_m: 0.0002
-    # radial clearance r0 (R0 = r0/e) [m]; range [1e-09, 1] (run time)
-    clearance_m: 0.00021
-    # disk radius at the contact r_d (Rd = r_d/e), > clearance_m [m]; range [1e-09, 10] (run time)
-    disk_radius_m: 0.0042
-    # shaft/contact stiffness ratio β = k_s/k_b; range [0, 100] (run time)
-    beta: 0.04
-    # damping ratio ζ; range [0, 10] (run time)
-    zeta: 0.05
-    # cross-coupling stiffness ratio γ = Q_s/k_b; range [0, 10] (run time)
-    gamma: 0.05
-    # Coulomb friction coefficient μ at the rub; range [0, 10] (run time)
-    mu: 0.2
-    # X probe axis, counterclockwise from +x of rotor_probe_plane [deg]; range [-360, 360] (run
-    # time)
-    probe_x_angle_deg: 45.0
-    # Y probe axis, counterclockwise from +x (not parallel to the X probe) [deg]; range [-360, 360]
-    # (run time)
-    probe_y_angle_deg: 135.0
     # expected probe sample rate; a stream at another rate is reported (sample_rate_change) and
     # analysed at its own rate [Hz]; range [1, 1e+07] (run time)
     sample_rate_hz: 10000.0

@@ -17,7 +17,7 @@ if sys.prefix not in _prefixes:
 
 import pytest  # noqa: E402
 
-from rotor_monitor.processes import reserve_domain_id  # noqa: E402
+from support.domains import reserve_domain_id  # noqa: E402, I100 - the tests' helpers
 
 
 @pytest.fixture

@@ -17,7 +17,7 @@ import sys
 
 import pytest
 
-from rotor_monitor.processes import child_env, install_layout_problems
+from rotor_monitor.demo.processes import child_env, install_layout_problems
 
 REPO = Path(__file__).resolve().parents[1]
 COLCON = Path(sys.prefix) / 'bin' / 'colcon'

@@ -3,8 +3,10 @@
 """
 DetectorCore without a ROS graph: known signals in, regimes, levels and faults out.
 
-Streams come from test_detector_signals (exact dry whip, synchronous circles), packed by
-hand from the wire format; the clock is a fake, so staleness and throttling are exact.
+Streams come from test/support/signals.py (exact dry whip, synchronous circles), packed
+by hand from the wire format; the clock is a fake, so staleness and throttling are exact.
+The core publishes plain data; the harness turns it into messages as the node does
+(rotor_monitor.interface.messages.to_message), so the assertions read the wire format.
 """
 
 import math
@@ -15,12 +17,14 @@ import numpy as np
 import pytest
 
 from rotor_monitor.core.analytic import critical_speed
-from rotor_monitor.detector_node import (decode_spectrum, DetectorConfig, DetectorCore,
-                                         DiagnosticArray, DiagnosticStatus)
-from rotor_monitor.diagnostics import ERROR, OK, STALE, WARN
+from rotor_monitor.detector.core import DetectorCore
+from rotor_monitor.detector.params import DetectorConfig
+from rotor_monitor.interface.diagnostics import ERROR, OK, STALE, WARN
+from rotor_monitor.interface.messages import (DiagnosticArray, DiagnosticStatus, JointState,
+                                              PointCloud2, PointField, to_message)
+from rotor_monitor.interface.spectrum import decode_spectrum
 from rotor_monitor.rerun_log import RerunLogger
-from rotor_monitor.stream import JointState, PointCloud2, PointField
-from test_detector_signals import (  # noqa: I100, I201 - the test helper module beside this
+from support.signals import (  # noqa: I100, I201 - the tests' helpers
     E, FN, FS, pack, R0, rolling_orbit, stream, synchronous_orbit)
 
 
@@ -46,7 +50,7 @@ class Harness:
         self.clock = FakeClock()
         self.out: List[Tuple[str, Any]] = []
         self.logs: List[Tuple[int, str]] = []
-        self.core = DetectorCore(self.cfg, lambda t, m: self.out.append((t, m)),
+        self.core = DetectorCore(self.cfg, lambda t, m: self.out.append((t, to_message(m))),
                                  lambda lvl, txt: self.logs.append((lvl, txt)),
                                  rerun=RerunLogger('off'), clock=self.clock)
 

@@ -17,13 +17,13 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from rotor_monitor.demo import verify_recording
-from rotor_monitor.detector_node import (ConfigError, DetectorNode, DiagnosticArray,
+from rotor_monitor.detector.node import (ConfigError, DetectorNode, DiagnosticArray,
                                          DiagnosticStatus, main)
+from rotor_monitor.interface.messages import PointCloud2
 from rotor_monitor.rerun_log import RerunLogger
-from rotor_monitor.stream import PointCloud2
-from node_harness import (  # noqa: I100, I201 - the test helper modules beside this
+from support.node_harness import (  # noqa: I100, I201 - the tests' helpers
     kill_if_running, read_until, spin_until, start_node)
-from test_detector_signals import rolling_orbit, stream
+from support.signals import rolling_orbit, stream
 
 
 def make_detector(context, executor, **params):

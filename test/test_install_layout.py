@@ -19,7 +19,8 @@ from typing import Dict, Set
 from catkin_pkg.package import parse_package
 import pytest
 
-from rotor_monitor.processes import child_env, install_layout_problems, resolve_executable
+from rotor_monitor.demo.processes import (child_env, install_layout_problems,
+                                          resolve_executable)
 
 REPO = Path(__file__).resolve().parents[1]
 PREFIX = Path(sys.prefix)
@@ -60,8 +61,11 @@ def _imported_modules(paths) -> Set[str]:
                     'importorskip', 'import_module') and node.args
                     and isinstance(node.args[0], ast.Constant)):
                 found.add(str(node.args[0].value).split('.')[0])
-    # Modules beside the importing file (test helpers) belong to the package's sources.
-    local = {p.stem for path in paths for p in Path(path).parent.glob('*.py')}
+    # Modules and packages beside the importing file (test helpers such as test/support)
+    # belong to the sources.
+    local = {p.stem for path in paths for p in Path(path).parent.glob('*.py')} | {
+        p.name for path in paths for p in Path(path).parent.iterdir()
+        if (p / '__init__.py').is_file()}
     return {m for m in found if m not in sys.stdlib_module_names and m != PACKAGE
             and m not in local}
 
@@ -161,7 +165,7 @@ def test_run_dependencies_are_what_the_code_imports():
 
 def test_test_dependencies_are_declared():
     """Modules the tests import are exec or test dependencies."""
-    tests = list((REPO / 'test').glob('*.py'))
+    tests = list((REPO / 'test').rglob('*.py'))
     needed = _rosdep_keys(_imported_modules(tests))
     pkg = _package()
     declared = {d.name for d in pkg.exec_depends} | {d.name for d in pkg.test_depends}

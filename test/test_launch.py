@@ -38,6 +38,12 @@ def test_launch_file_starts_sim_and_detector_with_their_config():
         params = yaml.safe_load(config.read_text())
         assert list(params) == [name] and 'ros__parameters' in params[name], config
         assert f"'{name}.yaml'" in LAUNCH_FILE.read_text()
+        # Both nodes get the one machine description first, then their own file.
+        first = call['parameters'].elts[0]
+        assert ast.literal_eval(first.args[0]) == 'machine_params'
+    machine = yaml.safe_load((REPO / 'config' / 'machine.yaml').read_text())
+    assert list(machine) == ['/**'] and 'ros__parameters' in machine['/**']
+    assert "'machine.yaml'" in LAUNCH_FILE.read_text()
 
 
 def test_launch_description_where_launch_is_installed(monkeypatch: pytest.MonkeyPatch):
@@ -60,5 +66,5 @@ def test_launch_description_where_launch_is_installed(monkeypatch: pytest.Monkey
     for entity in description.entities:
         if isinstance(entity, launch.actions.DeclareLaunchArgument):
             entity.visit(context)
-    for arg in ('sim_params', 'detector_params'):
+    for arg in ('machine_params', 'sim_params', 'detector_params'):
         assert Path(context.launch_configurations[arg]).is_file()

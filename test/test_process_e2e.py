@@ -9,12 +9,8 @@ test; the test listens on /diagnostics in-process. The regime the detector must 
 is the one the core integrator predicts for the same machine, run here independently.
 """
 
-import math
-import os
 from pathlib import Path
 import signal
-import subprocess
-import sys
 import time
 from typing import Any, Dict, List
 
@@ -23,10 +19,11 @@ import pytest
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.core.regimes import Regime, regime_from_stats
 from rotor_monitor.core.simulate import Simulator
-from rotor_monitor.demo import (agreement, recording_contents, regime_segments, Report,
-                                report_source, ros_args, split_reports, verify_recording)
-from rotor_monitor.processes import (child_env, DiagnosticsListener, NodeProcess,
-                                     reserve_domain_id, resolve_executable)
+from rotor_monitor.demo import (recording_contents, regime_segments, report_source, ros_args,
+                                split_reports, verify_recording)
+from rotor_monitor.demo.processes import (child_env, DiagnosticsListener, NodeProcess,
+                                          resolve_executable)
+from support.domains import reserve_domain_id  # noqa: I100 - the tests' helpers
 
 MACHINE = 'e2e_rotor'
 # The paper's base set (MODEL.md) on f_n = 100 Hz: Ω = 1 is 6000 rpm.
@@ -48,95 +45,6 @@ def core_regime(omega: float, mu: float) -> Regime:
     p = sim.last_period
     return regime_from_stats(p.contact_fraction[-1], p.tau_rel[-1], int(p.crossings[-1]),
                              p.vrel_mean[-1])
-
-
-# -- ROS-free helpers of the demo ------------------------------------------------------
-
-def test_ros_args_are_parsed_back_by_rclpy():
-    """The demo's --ros-args round-trip through rcl's own parser with their types."""
-    from rclpy.context import Context
-    import rclpy
-
-    args = ros_args({'mu': 0.3, 'reliable': True, 'profile': 'ramp', 'block_size': 1024})
-    assert args[0] == '--ros-args'
-    context = Context()
-    rclpy.init(args=['prog', *args], context=context,
-               domain_id=int(os.environ['ROS_DOMAIN_ID']))
-    try:
-        node = rclpy.create_node('args_probe', context=context,
-                                 automatically_declare_parameters_from_overrides=True)
-        got = {n: node.get_parameter(n).value for n in ('mu', 'reliable', 'profile',
-                                                        'block_size')}
-        node.destroy_node()
-    finally:
-        context.try_shutdown()
-    assert got == {'mu': 0.3, 'reliable': True, 'profile': 'ramp', 'block_size': 1024}
-    assert ros_args({}) == []
-
-
-def test_regime_segments_merge_runs_and_keep_speeds():
-    """Consecutive equal regimes form one segment: times, speeds, the τ_rel span."""
-    reports = [Report(0.0, 'a', 100.0, 0.5), Report(1.0, 'a', 110.0, 0.7),
-               Report(2.0, 'b', 120.0), Report(3.0, 'a', 130.0, 1.0),
-               Report(4.0, 'a', math.nan, math.nan)]
-    segs = regime_segments(reports)
-    assert [(s.start, s.end, s.regime, s.reports) for s in segs] == [
-        (0.0, 1.0, 'a', 2), (2.0, 2.0, 'b', 1), (3.0, 4.0, 'a', 2)]
-    assert segs[0].speed_rpm == (100.0, 110.0) and segs[0].tau_rel == (0.5, 0.7)
-    assert all(math.isnan(v) for v in segs[1].tau_rel)
-    assert segs[2].tau_rel == (1.0, 1.0) and math.isnan(segs[2].speed_rpm[1])
-    assert regime_segments([]) == []
-
-
-def test_agreement_compares_with_latest_truth_and_skips_stale():
-    """Each report is scored against the truth in force at its time."""
-    truth = [Report(0.0, 'x', 0.0), Report(2.0, 'y', 0.0)]
-    detector = [Report(-1.0, 'x', 0.0), Report(0.5, 'x', 0.0), Report(1.5, 'y', 0.0),
-                Report(2.5, 'y', 0.0), Report(3.0, 'stale', 0.0),
-                Report(3.5, 'no_window_yet', 0.0)]
-    assert agreement(detector, truth) == pytest.approx(2 / 3)
-    assert agreement([Report(1.0, 'stale', 0.0)], truth) is None
-
-
-def test_split_reports_sorts_detector_truth_and_other_machines():
-    """Detector vs ground truth by topic/name; STALE level means 'stale'; others dropped."""
-    def rec(topic, name, hw, level, values, wall):
-        return {'topic': topic, 'name': name, 'hardware_id': hw, 'level': level,
-                'values': values, 'wall': wall, 'message': '', 'stamp': None}
-
-    records = [
-        rec('sim/ground_truth', 'sim: ground truth', MACHINE, 0,
-            {'regime': 'pure_rolling', 'speed_rpm': '4800.0', 'stick_fraction': '1.0'}, 10.0),
-        rec('/diagnostics', 'sim: ground truth', MACHINE, 0, {'regime': 'pure_rolling'}, 10.1),
-        rec('/diagnostics', 'sim: driver', MACHINE, 0, {'speed_rpm': '4800.0'}, 10.1),
-        rec('/diagnostics', 'detector: e2e_rotor', MACHINE, 2,
-            {'regime': 'pure_rolling', 'tau_rel': '0.98'}, 10.5),
-        rec('/diagnostics', 'detector: e2e_rotor', MACHINE, STALE_LEVEL, {'regime': ''}, 11.0),
-        rec('/diagnostics', 'detector: whirl', MACHINE, 0, {'whirl_hz': '-95.0'}, 11.0),
-        rec('/diagnostics', 'detector: e2e_rotor', MACHINE, 0, {'regime': ''}, 11.5),
-        rec('/diagnostics', 'detector: other', 'other_machine', 0, {'regime': 'x'}, 11.0),
-    ]
-    detector, truth = split_reports(records, 10.0, MACHINE)
-    assert truth == [Report(0.0, 'pure_rolling', 4800.0, 1.0)]
-    assert detector[0] == Report(0.5, 'pure_rolling', 4800.0, 0.98)
-    assert detector[1][:3] == (1.0, 'stale', 4800.0)
-    assert detector[2][:3] == (1.5, 'no_window_yet', 4800.0) and len(detector) == 3
-
-
-def test_domain_reservation_excludes_other_processes():
-    """A reserved domain id is refused to another process until it is released."""
-    probe = ('import sys; sys.path.insert(0, sys.argv[1]); '
-             'from rotor_monitor.processes import reserve_domain_id as r\n'
-             'with r([int(sys.argv[2])]) as d: print(d)')
-    repo = str(Path(__file__).resolve().parents[1])
-    with reserve_domain_id() as first, reserve_domain_id() as second:
-        assert first != second
-        other = subprocess.run([sys.executable, '-c', probe, repo, str(first)],
-                               capture_output=True, text=True, timeout=60)
-        assert other.returncode != 0 and 'in use' in other.stderr
-    again = subprocess.run([sys.executable, '-c', probe, repo, str(first)],
-                           capture_output=True, text=True, timeout=60)
-    assert again.returncode == 0 and again.stdout.strip() == str(first)
 
 
 # -- sim and detector as processes ------------------------------------------------------

@@ -14,13 +14,14 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from rotor_monitor.core.analytic import rolling_radius, rolling_whirl_speed
 from rotor_monitor.core.simulate import Simulator
-from rotor_monitor.processes import status_values
-from rotor_monitor.sim_config import SimConfig
+from rotor_monitor.demo.processes import status_values
 # Message types through rotor_monitor modules: one import order for both lint configs.
-from rotor_monitor.sim_node import ClockMsg, DiagnosticArray, DiagnosticStatus, main, SimNode
-from rotor_monitor.stream import (decode_block, decode_rotor_state, FRAME_ID, JointState,
-                                  PointCloud2)
-from node_harness import (  # noqa: I100, I201 - the test helper module beside this
+from rotor_monitor.interface.messages import (Clock, DiagnosticArray, DiagnosticStatus,
+                                              JointState, PointCloud2)
+from rotor_monitor.interface.probe_stream import decode_block, decode_rotor_state, FRAME_ID
+from rotor_monitor.sim.node import main, SimNode
+from rotor_monitor.sim.params import PARAMS, SimConfig
+from support.node_harness import (  # noqa: I100, I201 - the tests' helpers
     kill_if_running, read_until, spin_until, start_node)
 
 REPO = Path(__file__).resolve().parents[1]
@@ -42,7 +43,7 @@ class Collector:
         self.node.create_subscription(DiagnosticStatus, 'sim/ground_truth',
                                       self.truth.append, qos)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self.diag.append, qos)
-        self.node.create_subscription(ClockMsg, '/clock', self.clock.append,
+        self.node.create_subscription(Clock, '/clock', self.clock.append,
                                       QoSProfile(depth=1000,
                                                  reliability=ReliabilityPolicy.BEST_EFFORT))
         executor.add_node(self.node)
@@ -348,7 +349,6 @@ def test_coast_down_through_the_critical_speed_changes_the_regime_live(ctx):
 
 def test_every_parameter_has_a_descriptor_with_range_and_read_only_flag(ctx):
     """Descriptors carry the unit in the description, the range and read_only."""
-    from rotor_monitor.sim_config import PARAMS
     context, executor = ctx
     sim = make_sim(context, executor)
     for spec, d in zip(PARAMS, sim.describe_parameters([p.name for p in PARAMS])):
@@ -367,15 +367,21 @@ def test_every_parameter_has_a_descriptor_with_range_and_read_only_flag(ctx):
 
 
 def test_config_yaml_holds_every_parameter_at_its_default(ctx):
-    """config/sim.yaml (sim: ros__parameters:) gives exactly the built-in defaults."""
-    path = REPO / 'config' / 'sim.yaml'
+    """config/machine.yaml (/**) + sim.yaml (sim:) give exactly the built-in defaults."""
+    import yaml  # here: ament's import order would want it after rotor_monitor
+
+    files = [REPO / 'config' / 'machine.yaml', REPO / 'config' / 'sim.yaml']
+    given = {}
+    for path, key in zip(files, ('/**', 'sim')):
+        given.update(yaml.safe_load(path.read_text())[key]['ros__parameters'])
+    assert set(given) == set(SimConfig().as_dict())
     context = Context()
-    rclpy.init(context=context, args=['--ros-args', '--params-file', str(path)])
+    args = ['--ros-args'] + [a for f in files for a in ('--params-file', str(f))]
+    rclpy.init(context=context, args=args)
     try:
         node = SimNode(context=context)
         assert node.config == SimConfig()
-        overrides = set(node._parameter_overrides)
-        assert overrides == set(SimConfig().as_dict())
+        assert {n: node.get_parameter(n).value for n in given} == SimConfig().as_dict()
         node.destroy_node()
     finally:
         context.try_shutdown()
@@ -387,7 +393,7 @@ def test_config_yaml_holds_every_parameter_at_its_default(ctx):
     ('profile:=zigzag', 'profile'),
     ('block_size:=0', 'block_size'),
     ('block_size:=1024.5', 'block_size'),
-    ('probe_y_angle_deg:=100.0', 'orthogonal'),
+    ('probe_y_angle_deg:=225.0', 'parallel'),
     ('sample_rate_hz:=200.0', 'sample_rate_hz'),
 ])
 def test_startup_with_invalid_parameters_exits_2_with_one_line(arg, needle, capsys):

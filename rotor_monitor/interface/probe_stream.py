@@ -22,13 +22,15 @@ The interface (topic ``probes``) is fixed so that a real probe driver can publis
 
 The companion topic ``rotor_state`` (sensor_msgs/JointState, one per block, same stamp)
 carries the joint ``rotor`` with position = keyphasor phase at the stamp [rad] and
-velocity = rotor speed [rad/s]; see :func:`make_rotor_state` and
-:func:`decode_rotor_state`.
+velocity = rotor speed [rad/s]; see :func:`decode_rotor_state` (and
+:func:`rotor_monitor.interface.messages.make_rotor_state`).
 
 :func:`decode_block` validates everything a consumer relies on and raises
 :class:`StreamError` whose ``kind`` is a short stable string (see :data:`ERROR_KINDS`), so
-that a node can report each kind of fault once and keep running.  This module does not
-import rclpy; it only needs the message classes of sensor_msgs.
+that a node can report each kind of fault once and keep running.  This module imports
+neither rclpy nor a message package: it reads the messages' fields by name, so the
+detector's core runs without ROS; :func:`check_rows` and :func:`rows_to_bytes` are the
+producer's side, and :mod:`rotor_monitor.interface.messages` builds the messages.
 """
 
 from __future__ import annotations
@@ -39,8 +41,6 @@ import math
 from typing import Any, Optional
 
 import numpy as np
-from numpy.typing import ArrayLike
-from sensor_msgs.msg import JointState, PointCloud2, PointField
 
 #: Frame of the probe readings (stator-fixed probe plane).
 FRAME_ID = 'rotor_probe_plane'
@@ -49,6 +49,13 @@ FIELD_NAMES = ('t_offset', 'x', 'y', 'phase')
 FIELD_OFFSETS = (0, 8, 16, 24)
 #: Bytes per sample.
 POINT_STEP = 32
+#: sensor_msgs/PointField.FLOAT64, the datatype of every field (fixed by the message
+#: definition; test_interface_probe_stream checks it against the message class).
+FLOAT64 = 8
+#: Attributes a sensor_msgs/PointCloud2 and a sensor_msgs/JointState have.
+CLOUD_ATTRS = ('header', 'height', 'width', 'fields', 'is_bigendian', 'point_step',
+               'row_step', 'data')
+JOINT_ATTRS = ('header', 'name', 'position', 'velocity')
 #: Default upper limit of the samples in one block (2 MiB of data).
 MAX_BLOCK_SIZE = 65536
 #: Upper end of the phase range (phase may equal it only by round-off; see decode_block).
@@ -58,7 +65,7 @@ TWO_PI = 2.0 * math.pi
 SAMPLE_DTYPE = np.dtype({'names': list(FIELD_NAMES), 'formats': ['<f8'] * 4,
                          'offsets': list(FIELD_OFFSETS), 'itemsize': POINT_STEP})
 
-#: Every ``StreamError.kind`` that :func:`decode_block` or :func:`encode_block` raises.
+#: Every ``StreamError.kind`` that :func:`decode_block` or :func:`check_rows` raises.
 ERROR_KINDS = (
     'type',          # not a PointCloud2
     'empty',         # no samples (width or height 0, or no data)
@@ -158,7 +165,19 @@ class ProbeBlock:
         return self.stamp_ns + int(round((float(self.t_offset[-1]) + period) * 1e9))
 
 
-def _stamp_to_ns(stamp: Any) -> int:
+def require_type(msg: Any, attrs: tuple, type_name: str) -> None:
+    """
+    Raise StreamError 'type' unless ``msg`` has the attributes of a message type.
+
+    The codec reads messages by field name; this keeps it free of the message packages
+    while refusing anything that is not shaped like the expected message.
+    """
+    if not all(hasattr(msg, a) for a in attrs):
+        raise StreamError('type', f'expected {type_name}, got {type(msg).__name__}')
+
+
+def stamp_to_ns(stamp: Any) -> int:
+    """Return a builtin_interfaces/Time as ns; StreamError 'stamp' if it is invalid."""
     sec, nsec = int(stamp.sec), int(stamp.nanosec)
     if sec < 0 or not 0 <= nsec < 1_000_000_000:
         raise StreamError('stamp', f'header.stamp must have sec >= 0 and nanosec in '
@@ -183,9 +202,9 @@ def _check_fields(fields: Any) -> None:
                                     f'exactly {", ".join(FIELD_NAMES)}')
     for name, offset in zip(FIELD_NAMES, FIELD_OFFSETS):
         f = seen[name]
-        if f.datatype != PointField.FLOAT64:
+        if f.datatype != FLOAT64:
             raise StreamError('fields', f'field {name!r} has datatype {f.datatype}, expected '
-                                        f'FLOAT64 ({PointField.FLOAT64})')
+                                        f'FLOAT64 ({FLOAT64})')
         if f.count != 1:
             raise StreamError('fields', f'field {name!r} has count {f.count}, expected 1')
         if f.offset != offset:
@@ -213,7 +232,8 @@ def decode_block(msg: Any, max_block_size: int = MAX_BLOCK_SIZE,
     Parameters
     ----------
     msg : sensor_msgs.msg.PointCloud2
-        The message, as received or built by :func:`encode_block`.
+        The message, as received or built by
+        :func:`rotor_monitor.interface.messages.encode_block`.
     max_block_size : int
         Largest accepted number of samples (width); larger blocks raise 'too_large'.
     expected_frame_id : str, optional
@@ -230,9 +250,7 @@ def decode_block(msg: Any, max_block_size: int = MAX_BLOCK_SIZE,
         On any violation of the interface; ``kind`` names the check (:data:`ERROR_KINDS`).
 
     """
-    if not isinstance(msg, PointCloud2):
-        raise StreamError('type', f'expected sensor_msgs/PointCloud2, got '
-                                  f'{type(msg).__name__}')
+    require_type(msg, CLOUD_ATTRS, 'sensor_msgs/PointCloud2')
     height, width = int(msg.height), int(msg.width)
     if width == 0 or height == 0:
         raise StreamError('empty', f'block has no samples (height={height}, width={width})')
@@ -258,7 +276,7 @@ def decode_block(msg: Any, max_block_size: int = MAX_BLOCK_SIZE,
     if expected_frame_id is not None and frame_id != expected_frame_id:
         raise StreamError('frame_id', f'frame_id is {frame_id!r}, expected '
                                       f'{expected_frame_id!r}')
-    stamp_ns = _stamp_to_ns(msg.header.stamp)
+    stamp_ns = stamp_to_ns(msg.header.stamp)
 
     rec = np.frombuffer(view, dtype=SAMPLE_DTYPE, count=width)
     # One contiguous (4, N) copy: the finiteness test and the per-field arrays use it.
@@ -286,175 +304,6 @@ def decode_block(msg: Any, max_block_size: int = MAX_BLOCK_SIZE,
                       frame_id=frame_id)
 
 
-def make_fields() -> list:
-    """Return the PointField list of the probe stream (a fresh list of new objects)."""
-    return [PointField(name=n, offset=o, datatype=PointField.FLOAT64, count=1)
-            for n, o in zip(FIELD_NAMES, FIELD_OFFSETS)]
-
-
-def encode_block(stamp_ns: int, t_offset: ArrayLike, x: ArrayLike, y: ArrayLike,
-                 phase: ArrayLike, frame_id: str = FRAME_ID,
-                 max_block_size: int = MAX_BLOCK_SIZE,
-                 out: Optional[PointCloud2] = None) -> PointCloud2:
-    """
-    Pack one block of probe samples into a PointCloud2 of the stream interface.
-
-    Parameters
-    ----------
-    stamp_ns : int
-        Time of the first sample [ns] (``header.stamp``), ≥ 0.
-    t_offset : array_like
-        Sample times after ``stamp_ns`` [s], strictly increasing.
-    x, y : array_like
-        Probe readings [m].
-    phase : array_like
-        Rotor angle from the keyphasor mark [rad], in [0, 2π].
-    frame_id : str
-        ``header.frame_id``.
-    max_block_size : int
-        Largest allowed number of samples.
-    out : sensor_msgs.msg.PointCloud2, optional
-        A message to fill in place (saves rebuilding the field list per block).
-
-    Returns
-    -------
-    sensor_msgs.msg.PointCloud2
-        The message; decoding it with :func:`decode_block` returns the same values.
-
-    Raises
-    ------
-    StreamError
-        If the arrays differ in length ('size_mismatch'), are empty or too large, or hold
-        values that :func:`decode_block` would refuse.
-
-    """
-    cols = [np.asarray(v, dtype=np.float64).reshape(-1) for v in (t_offset, x, y, phase)]
-    n = cols[0].shape[0]
-    if any(c.shape[0] != n for c in cols):
-        raise StreamError('size_mismatch', 't_offset, x, y and phase must have the same '
-                                           f'length, got {[c.shape[0] for c in cols]}')
-    rows = np.empty((n, 4), dtype=np.float64)
-    for i, c in enumerate(cols):
-        rows[:, i] = c
-    return encode_rows(stamp_ns, rows, frame_id, max_block_size, out)
-
-
-def encode_rows(stamp_ns: int, rows: np.ndarray, frame_id: str = FRAME_ID,
-                max_block_size: int = MAX_BLOCK_SIZE,
-                out: Optional[PointCloud2] = None, check_values: bool = True
-                ) -> PointCloud2:
-    """
-    Pack samples already laid out as (n × 4) rows of t_offset, x, y, phase.
-
-    The fast path of :func:`encode_block` for a producer that fills the rows itself; the
-    same checks apply, except that a producer which guarantees finite values, increasing
-    t_offset and wrapped phases itself may skip the value checks.
-
-    Parameters
-    ----------
-    stamp_ns : int
-        Time of the first sample [ns], ≥ 0.
-    rows : numpy.ndarray
-        C-contiguous float64 array of shape (n, 4).
-    frame_id, max_block_size, out
-        As for :func:`encode_block`.
-    check_values : bool
-        Check finiteness, t_offset order and phase range (shape, size and stamp are
-        always checked).
-
-    Returns
-    -------
-    sensor_msgs.msg.PointCloud2
-        The message.
-
-    Raises
-    ------
-    StreamError
-        As :func:`encode_block`.
-
-    """
-    rows = np.ascontiguousarray(rows, dtype='<f8')
-    if rows.ndim != 2 or rows.shape[1] != 4:
-        raise StreamError('size_mismatch', f'rows must have shape (n, 4), got {rows.shape}')
-    n = rows.shape[0]
-    if n == 0:
-        raise StreamError('empty', 'cannot encode a block without samples')
-    if n > max_block_size:
-        raise StreamError('too_large', f'{n} samples exceed the maximum block size '
-                                       f'{max_block_size}')
-    stamp_ns = int(stamp_ns)
-    if stamp_ns < 0:
-        raise StreamError('stamp', f'stamp_ns must be >= 0, got {stamp_ns}')
-    if check_values:
-        # The checks of decode_block: a publisher never emits a block it would refuse.
-        if not np.isfinite(rows).all():
-            raise StreamError('non_finite', 'cannot encode non-finite samples')
-        t = rows[:, 0]
-        if n > 1 and not (t[1:] > t[:-1]).all():
-            raise StreamError('t_offset', 't_offset must be strictly increasing')
-        phase = rows[:, 3]
-        if phase.min() < 0.0 or phase.max() > TWO_PI:
-            raise StreamError('phase_range', 'phase must be in [0, 2π]')
-
-    msg = out if out is not None else PointCloud2()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-    msg.header.frame_id = frame_id
-    msg.height = 1
-    msg.width = n
-    if len(msg.fields) != len(FIELD_NAMES):
-        msg.fields = make_fields()
-    msg.is_bigendian = False
-    msg.point_step = POINT_STEP
-    msg.row_step = POINT_STEP * n
-    nbytes = POINT_STEP * n
-    data = msg.data
-    if isinstance(data, array.array) and len(data) == nbytes:
-        # Reused message of the same size: overwrite its buffer, no allocation.
-        memoryview(data).cast('B')[:] = memoryview(rows).cast('B')
-    else:
-        data = array.array('B')
-        data.frombytes(memoryview(rows).cast('B'))
-        msg.data = data
-    msg.is_dense = True
-    return msg
-
-
-def make_rotor_state(stamp_ns: int, phase: float, speed_rad_s: float,
-                     out: Optional[JointState] = None) -> JointState:
-    """
-    Build the ``rotor_state`` message of a block.
-
-    Parameters
-    ----------
-    stamp_ns : int
-        Stamp of the block [ns] (the probe block's ``header.stamp``).
-    phase : float
-        Keyphasor phase at the stamp [rad].
-    speed_rad_s : float
-        Rotor speed [rad/s] (positive: counterclockwise about +z).
-    out : sensor_msgs.msg.JointState, optional
-        A message to fill in place.
-
-    Returns
-    -------
-    sensor_msgs.msg.JointState
-        Joint ``rotor`` with one position and one velocity.
-
-    """
-    msg = out if out is not None else JointState()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
-    if out is not None and len(msg.position) == 1 and len(msg.velocity) == 1 and \
-            msg.name == [ROTOR_JOINT]:
-        msg.position[0] = float(phase)  # in place: no new arrays per block
-        msg.velocity[0] = float(speed_rad_s)
-        return msg
-    msg.header.frame_id = FRAME_ID
-    msg.name = [ROTOR_JOINT]
-    msg.position = [float(phase)]
-    msg.velocity = [float(speed_rad_s)]
-    return msg
-
-
 def decode_rotor_state(msg: Any) -> tuple:
     """
     Unpack a ``rotor_state`` message.
@@ -470,9 +319,7 @@ def decode_rotor_state(msg: Any) -> tuple:
         'type', 'joint', 'non_finite' or 'stamp' for a message that does not fit.
 
     """
-    if not isinstance(msg, JointState):
-        raise StreamError('type', f'expected sensor_msgs/JointState, got '
-                                  f'{type(msg).__name__}')
+    require_type(msg, JOINT_ATTRS, 'sensor_msgs/JointState')
     if list(msg.name) != [ROTOR_JOINT] or len(msg.position) != 1 or len(msg.velocity) != 1:
         raise StreamError('joint', f'expected one joint {ROTOR_JOINT!r} with a position and a '
                                    f'velocity, got names {list(msg.name)}, '
@@ -481,4 +328,84 @@ def decode_rotor_state(msg: Any) -> tuple:
     phase, speed = float(msg.position[0]), float(msg.velocity[0])
     if not (math.isfinite(phase) and math.isfinite(speed)):
         raise StreamError('non_finite', f'rotor_state phase {phase!r}, speed {speed!r}')
-    return _stamp_to_ns(msg.header.stamp), phase, speed
+    return stamp_to_ns(msg.header.stamp), phase, speed
+
+
+def check_rows(rows: np.ndarray, stamp_ns: int, max_block_size: int = MAX_BLOCK_SIZE,
+               check_values: bool = True) -> np.ndarray:
+    """
+    Check samples laid out as (n × 4) rows of t_offset, x, y, phase before they are sent.
+
+    The checks of :func:`decode_block`: a publisher never emits a block it would refuse.
+
+    Parameters
+    ----------
+    rows : numpy.ndarray
+        Float64 array of shape (n, 4).
+    stamp_ns : int
+        Time of the first sample [ns], ≥ 0.
+    max_block_size : int
+        Largest allowed number of samples.
+    check_values : bool
+        Check finiteness, t_offset order and phase range (shape, size and stamp are
+        always checked); a producer that guarantees them itself may skip these.
+
+    Returns
+    -------
+    numpy.ndarray
+        The rows as a C-contiguous little-endian float64 array.
+
+    Raises
+    ------
+    StreamError
+        'size_mismatch', 'empty', 'too_large', 'stamp', 'non_finite', 't_offset' or
+        'phase_range'.
+
+    """
+    rows = np.ascontiguousarray(rows, dtype='<f8')
+    if rows.ndim != 2 or rows.shape[1] != 4:
+        raise StreamError('size_mismatch', f'rows must have shape (n, 4), got {rows.shape}')
+    n = rows.shape[0]
+    if n == 0:
+        raise StreamError('empty', 'cannot encode a block without samples')
+    if n > max_block_size:
+        raise StreamError('too_large', f'{n} samples exceed the maximum block size '
+                                       f'{max_block_size}')
+    if int(stamp_ns) < 0:
+        raise StreamError('stamp', f'stamp_ns must be >= 0, got {int(stamp_ns)}')
+    if check_values:
+        if not np.isfinite(rows).all():
+            raise StreamError('non_finite', 'cannot encode non-finite samples')
+        t = rows[:, 0]
+        if n > 1 and not (t[1:] > t[:-1]).all():
+            raise StreamError('t_offset', 't_offset must be strictly increasing')
+        phase = rows[:, 3]
+        if phase.min() < 0.0 or phase.max() > TWO_PI:
+            raise StreamError('phase_range', 'phase must be in [0, 2π]')
+    return rows
+
+
+def rows_to_bytes(rows: np.ndarray, data: Any = None) -> array.array:
+    """
+    Return the message data of checked rows, reusing ``data`` if it has the right size.
+
+    Parameters
+    ----------
+    rows : numpy.ndarray
+        The output of :func:`check_rows`.
+    data : array.array, optional
+        The ``data`` of a message to reuse (overwritten in place, no allocation).
+
+    Returns
+    -------
+    array.array
+        Bytes of the rows (typecode 'B'), what rclpy holds in ``PointCloud2.data``.
+
+    """
+    src = memoryview(rows).cast('B')
+    if isinstance(data, array.array) and len(data) == src.nbytes:
+        memoryview(data).cast('B')[:] = src
+        return data
+    out = array.array('B')
+    out.frombytes(src)
+    return out

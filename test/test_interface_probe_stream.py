@@ -1,4 +1,4 @@
-"""Tests of the probe-stream codec (rotor_monitor.stream)."""
+"""Tests of the probe-stream codec (rotor_monitor.interface.probe_stream and .messages)."""
 
 import array
 import math
@@ -10,12 +10,18 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
-# PointCloud2 and PointField come through rotor_monitor.stream so that this file's import
-# order is the same for ament_flake8's default config and for the project's
-# --application-import-names rotor_monitor (sensor_msgs would sort after rotor_monitor).
-from rotor_monitor.stream import (decode_block, encode_block, ERROR_KINDS, FRAME_ID,
-                                  make_fields, MAX_BLOCK_SIZE, PointCloud2, PointField,
-                                  ProbeBlock, StreamError)
+# PointCloud2 and PointField come through rotor_monitor.interface.messages so that this
+# file's import order is the same for ament_flake8's default config and for the
+# project's --application-import-names rotor_monitor (sensor_msgs would sort after it).
+from rotor_monitor.interface.messages import encode_block, make_fields, PointCloud2, PointField
+from rotor_monitor.interface.probe_stream import (decode_block, ERROR_KINDS, FLOAT64,
+                                                  FRAME_ID, MAX_BLOCK_SIZE, ProbeBlock,
+                                                  StreamError)
+
+
+def test_the_field_datatype_is_the_message_constant():
+    """The ROS-free codec's FLOAT64 is sensor_msgs/PointField.FLOAT64."""
+    assert FLOAT64 == PointField.FLOAT64
 
 
 def _block(n=16, fs=10_000.0, seed=1):

@@ -12,7 +12,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
-from rotor_monitor.node_params import ParamSpec
+from rotor_monitor.params.spec import ParamSpec
+from rotor_monitor.params.tables import help_lines
 
 
 def parse_cli(argv: Sequence[str], prog: str, description: str,
@@ -29,7 +30,7 @@ def parse_cli(argv: Sequence[str], prog: str, description: str,
     description : str
         What the node does, for ``--help``.
     params : iterable of ParamSpec
-        The node's parameters, listed with default, unit and description in ``--help``.
+        The node's parameters, listed with default, unit, range and description.
 
     Raises
     ------
@@ -37,16 +38,13 @@ def parse_cli(argv: Sequence[str], prog: str, description: str,
         After ``--help`` (status 0) or on an unknown argument (status 2).
 
     """
-    lines = []
-    for p in params:
-        unit = f' [{p.unit}]' if p.unit else ''
-        rt = ' (run time)' if p.runtime else ''
-        lines.append(f'  {p.name} = {p.default!r}{unit}{rt}: {p.description}')
+    lines = help_lines(params)
     parser = argparse.ArgumentParser(
         prog=prog, formatter_class=argparse.RawDescriptionHelpFormatter,
         description=description,
-        epilog='ROS parameters (--ros-args -p name:=value or --params-file '
-               f'share/rotor_monitor/config/{prog}.yaml):\n' + '\n'.join(lines))
+        epilog='ROS parameters (--ros-args -p name:=value, or --params-file '
+               'share/rotor_monitor/config/machine.yaml for the machine and --params-file '
+               f'share/rotor_monitor/config/{prog}.yaml for the rest):\n' + '\n'.join(lines))
     parser.parse_args(list(argv))
 
 

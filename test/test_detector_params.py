@@ -1,10 +1,10 @@
 # Copyright 2024 rotor_monitor maintainers
 # Licensed under the Apache License, Version 2.0
 """
-Detector parameters and status rules.
+Detector parameters (rotor_monitor.detector.params).
 
-Every parameter refuses wrong types and ranges, combinations are checked,
-config/detector.yaml matches the table, and the status helpers follow their rules.
+Every parameter refuses wrong types and ranges, combinations are checked, and the
+parameter files give the table's defaults.
 """
 
 import math
@@ -12,11 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from rotor_monitor.core.regimes import Regime
-from rotor_monitor.detector_node import (ConfigError, DetectorConfig, PARAM_BY_NAME, PARAMS,
-                                         RUNTIME_PARAMS)
-from rotor_monitor.diagnostics import (ERROR, FaultTracker, make_diagnostic_array, OK,
-                                       STALE, StatusBuilder, WARN, WindowSummary)
+from rotor_monitor.detector.params import (ConfigError, DetectorConfig, PARAM_BY_NAME,
+                                           PARAMS, RUNTIME_PARAMS)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -99,11 +96,12 @@ def test_valid_non_default_values_are_kept_and_replace_validates():
 
 
 def test_yaml_file_lists_every_parameter_with_its_default():
-    """config/detector.yaml: the node's key, every parameter, the table's defaults."""
+    """config/machine.yaml + detector.yaml: every parameter, the table's defaults."""
     import yaml  # here: ament's import order would want it after rotor_monitor
 
     doc = yaml.safe_load((REPO / 'config' / 'detector.yaml').read_text())
-    params = doc['detector']['ros__parameters']
+    machine = yaml.safe_load((REPO / 'config' / 'machine.yaml').read_text())
+    params = dict(machine['/**']['ros__parameters'], **doc['detector']['ros__parameters'])
     assert set(params) == set(PARAM_BY_NAME)
     for name, value in params.items():
         assert value == PARAM_BY_NAME[name].default, name
@@ -118,82 +116,3 @@ def test_runtime_parameters_exclude_the_start_up_ones():
         assert name not in RUNTIME_PARAMS
     for name in ('mu', 'gamma', 'clearance_m', 'window_length', 'dry_whip_windows'):
         assert name in RUNTIME_PARAMS
-
-
-# ------------------------------------------------------------------ status helpers
-
-def _summary(regime: Regime, **kw) -> WindowSummary:
-    return WindowSummary(stamp_s=1.0, regime=regime, **kw)
-
-
-def test_fault_tracker_logs_once_per_episode_then_throttles():
-    """First occurrence logs; repeats within the throttle count silently; hold ends it."""
-    ft = FaultTracker(hold_s=5.0, log_throttle_s=10.0)
-    assert ft.report('stamp_gap', 'a', 0.0) == 'input fault stamp_gap: a'
-    assert ft.report('stamp_gap', 'b', 1.0) is None
-    assert ft.report('stamp_gap', 'c', 2.0) is None
-    assert [r.kind for r in ft.active(3.0)] == ['stamp_gap']
-    line = ft.report('stamp_gap', 'd', 10.5)  # still the same episode, throttle over
-    assert line == 'input fault stamp_gap: d (2 more since the last report)'
-    assert ft.active(15.4) and not ft.active(15.6)
-    assert ft.report('stamp_gap', 'e', 30.0) == 'input fault stamp_gap: e'  # new episode
-    assert ft.records['stamp_gap'].count == 5 and ft.records['stamp_gap'].episode_count == 1
-    assert ft.report('malformed_fields', 'x', 30.0) is not None  # kinds are independent
-    act = ft.active(30.0)
-    assert [r.kind for r in act] == ['malformed_fields', 'stamp_gap']  # ERROR first
-    assert act[0].level == ERROR and act[1].level == WARN
-    assert ft.total() == 6
-
-
-@pytest.mark.parametrize('regime, want', [
-    (Regime.NO_CONTACT, OK), (Regime.INTERMITTENT_RUB, WARN), (Regime.FORWARD_RUB, WARN),
-    (Regime.BACKWARD_SLIP, WARN), (Regime.CONTINUOUS_CROSSING, WARN),
-    (Regime.STICK_SLIP, WARN), (Regime.UNDETERMINED, WARN)])
-def test_regime_levels(regime, want):
-    """OK without contact, WARN for rub and stick–slip (and undetermined)."""
-    sb = StatusBuilder('m', 'detector: m')
-    sb.update(_summary(regime, tau_rel=0.4))
-    st = sb.status(10.0, 9.9)
-    assert st.level == want and st.value('regime') == regime.value
-
-
-def test_dry_whip_turns_error_after_n_consecutive_windows():
-    """Pure rolling is WARN for n − 1 windows, ERROR from the n-th; any other resets it."""
-    sb = StatusBuilder('m', 'detector: m', dry_whip_windows=3)
-    levels = []
-    for regime in (Regime.PURE_ROLLING,) * 4 + (Regime.STICK_SLIP, Regime.PURE_ROLLING):
-        sb.update(_summary(regime, whirl_hz=-95.9))
-        levels.append(sb.status(10.0, 9.99).level)
-    assert levels == [WARN, WARN, ERROR, ERROR, WARN, WARN]
-    sb.update(_summary(Regime.PURE_ROLLING, whirl_hz=-95.9))
-    sb.update(_summary(Regime.PURE_ROLLING, whirl_hz=-95.9))
-    st = sb.status(10.0, 9.99)
-    assert st.level == ERROR and 'sustained dry whip' in st.message and '-95.9 Hz' in st.message
-
-
-def test_stale_and_faults_in_the_status():
-    """STALE after the timeout (before data too); an active fault raises and is named."""
-    sb = StatusBuilder('m', 'detector: m', stale_timeout_s=2.0)
-    assert sb.status(0.0, None).level == STALE
-    sb.update(_summary(Regime.NO_CONTACT))
-    assert sb.status(10.0, 9.0).level == OK
-    st = sb.status(10.0, 7.5)
-    assert st.level == STALE and 'no block for 2.5 s' in st.message
-    ft = FaultTracker()
-    ft.report('malformed_non_finite', 'x[3] is nan', 10.0)
-    st = sb.status(10.0, 9.5, ft.active(10.0))
-    assert st.level == ERROR and 'malformed_non_finite: x[3] is nan' in st.message
-    assert st.value('fault_malformed_non_finite') == '1x: x[3] is nan'
-
-
-def test_diagnostic_array_assembly():
-    """make_diagnostic_array: stamp, bytes levels from the message constants, key/values."""
-    from rotor_monitor.detector_node import DiagnosticStatus
-
-    sb = StatusBuilder('pump', 'detector: pump')
-    sb.update(_summary(Regime.STICK_SLIP, tau_rel=0.62))
-    arr = make_diagnostic_array(1_500_000_123, [sb.status(1.0, 0.9)])
-    assert arr.header.stamp.sec == 1 and arr.header.stamp.nanosec == 500_000_123
-    s = arr.status[0]
-    assert s.level == DiagnosticStatus.WARN and s.hardware_id == 'pump'
-    assert {kv.key: kv.value for kv in s.values}['tau_rel'] == '0.62'

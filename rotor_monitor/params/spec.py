@@ -1,24 +1,29 @@
 """
-Parameter tables of the nodes and the configurations validated against them, without ROS.
+Node parameters declared once, as dataclass fields that carry their spec (no ROS).
 
-Each node lists its parameters once, as a tuple of :class:`ParamSpec` (default, unit,
-range, whether it may change at run time); the node declares its ROS parameters from it
-(:mod:`rotor_monitor.ros_params`), and its frozen configuration dataclass derives from
-:class:`ParamConfig`, which checks every field against the table and builds, copies and
-lists configurations by parameter name.  An invalid value raises :class:`ConfigError`,
-whose message starts with the parameter's name.
+A node's configuration is a frozen dataclass derived from :class:`ParamConfig`; each
+field is declared with :func:`param` (default, unit, range, run-time flag, description),
+or is a field of :class:`rotor_monitor.core.machine.Machine`, whose metadata holds the
+unit, range and meaning of the machine parameters that both nodes share.
+:meth:`ParamConfig.specs` turns the fields into :class:`ParamSpec` rows, from which the
+ROS descriptors (:mod:`rotor_monitor.ros.params`), ``--help``, the YAML files in config/
+and the docs' tables (:mod:`rotor_monitor.params.tables`) are made.  An invalid value
+raises :class:`ConfigError`, whose message starts with the parameter's name.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, replace
 import math
-from typing import Any, ClassVar, Dict, Iterable, Mapping, Optional, Tuple, Type, TypeVar
+from typing import (Any, ClassVar, Dict, FrozenSet, Iterable, Mapping, Optional, Tuple,
+                    Type, TypeVar)
 
 import numpy as np
 
+from rotor_monitor.core.machine import MachineError
 
-class ConfigError(ValueError):
+
+class ConfigError(MachineError):
     """
     An invalid parameter value or combination; the message starts with the name.
 
@@ -30,12 +35,6 @@ class ConfigError(ValueError):
         Why the value is refused.
 
     """
-
-    def __init__(self, name: str, reason: str) -> None:
-        """Build the message ``'<name>: <reason>'``."""
-        super().__init__(f'{name}: {reason}')
-        self.name = name
-        self.reason = reason
 
 
 @dataclass(frozen=True)
@@ -70,6 +69,30 @@ class ParamSpec:
     hi: Optional[float] = None
     runtime: bool = False
     choices: Optional[Tuple[str, ...]] = None
+
+
+def param(default: Any, unit: str = '', description: str = '', lo: Optional[float] = None,
+          hi: Optional[float] = None, runtime: bool = False,
+          choices: Optional[Tuple[str, ...]] = None) -> Any:
+    """
+    Declare a node parameter as a dataclass field that carries its spec.
+
+    Parameters
+    ----------
+    default : bool, int, float or str
+        Default value; its Python type is the parameter type.
+    unit, description, lo, hi, runtime, choices
+        As the attributes of :class:`ParamSpec`.
+
+    Returns
+    -------
+    dataclasses.Field
+        The field, with the spec in its metadata.
+
+    """
+    return field(default=default, metadata={
+        'unit': unit, 'description': description, 'lo': lo, 'hi': hi, 'runtime': runtime,
+        'choices': choices})
 
 
 #: Accepted types of (integer, floating-point) values: Python only, or also NumPy scalars.
@@ -153,20 +176,54 @@ class ParamConfig:
     """
     Base of a frozen configuration dataclass whose fields are the parameters of a table.
 
-    A subclass sets ``_params`` to its name → :class:`ParamSpec` table (and
-    ``_numpy_scalars`` to accept NumPy scalars, see :func:`check_value`), and calls
-    :meth:`_check_fields` first in its ``__post_init__``.
+    Every field is a parameter, declared with :func:`param` or inherited from
+    :class:`~rotor_monitor.core.machine.Machine`.  A subclass may set
+    ``_runtime_machine`` to the machine fields it can change at run time (the machine's
+    own metadata has no run-time flag: that depends on the node), and
+    ``_numpy_scalars`` to accept NumPy scalars (see :func:`check_value`); its
+    ``__post_init__`` calls :meth:`_check_fields` first.
     """
 
-    _params: ClassVar[Mapping[str, ParamSpec]] = {}
+    _runtime_machine: ClassVar[FrozenSet[str]] = frozenset()
     _numpy_scalars: ClassVar[bool] = False
+
+    @classmethod
+    def specs(cls) -> Tuple[ParamSpec, ...]:
+        """Return the parameters of this configuration, in field order."""
+        cache = cls.__dict__.get('_specs_cache')
+        if cache is None:
+            cache = tuple(
+                ParamSpec(name=f.name, default=f.default, unit=f.metadata['unit'],
+                          description=f.metadata['description'], lo=f.metadata['lo'],
+                          hi=f.metadata['hi'],
+                          runtime=f.metadata.get('runtime', f.name in cls._runtime_machine),
+                          choices=f.metadata.get('choices'))
+                for f in fields(cls))
+            setattr(cls, '_specs_cache', cache)
+        return cache
+
+    @classmethod
+    def spec_by_name(cls) -> Dict[str, ParamSpec]:
+        """Return the parameters by name."""
+        return {s.name: s for s in cls.specs()}
+
+    @classmethod
+    def runtime_names(cls) -> Tuple[str, ...]:
+        """Return the names of the parameters ``ros2 param set`` may change."""
+        return tuple(s.name for s in cls.specs() if s.runtime)
 
     def _check_fields(self) -> None:
         """Check every field against its parameter, in field order; store the results."""
-        for f in fields(self):
-            value = check_value(self._params[f.name], getattr(self, f.name),
-                                self._numpy_scalars)
-            object.__setattr__(self, f.name, value)
+        for spec in self.specs():
+            value = check_value(spec, getattr(self, spec.name), self._numpy_scalars)
+            object.__setattr__(self, spec.name, value)
+
+    def _check_machine_rules(self) -> None:
+        """Check the machine's rules (a subclass of Machine), as a :class:`ConfigError`."""
+        try:
+            self.check_machine()  # type: ignore[attr-defined]
+        except MachineError as exc:
+            raise ConfigError(exc.name, exc.reason) from exc
 
     @classmethod
     def from_mapping(cls: Type[ConfigT], values: Mapping[str, Any]) -> ConfigT:
@@ -179,12 +236,12 @@ class ParamConfig:
             For unknown names or invalid values.
 
         """
-        refuse_unknown(values, cls._params)
+        refuse_unknown(values, cls.spec_by_name())
         return cls(**dict(values))
 
     def replace(self: ConfigT, **changes: Any) -> ConfigT:
         """Return a validated copy with some values changed."""
-        refuse_unknown(changes, self._params)
+        refuse_unknown(changes, self.spec_by_name())
         return replace(self, **changes)
 
     def as_dict(self) -> Dict[str, Any]:

@@ -22,20 +22,21 @@ must exit 0, and the recording is checked with ``rerun rrd verify``.
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
-import math
 from pathlib import Path
-import shutil
 import signal
 import subprocess
 import sys
 import time
-from typing import Any, Dict, List, Mapping, NamedTuple, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
-from rotor_monitor.processes import (child_env, DEMO_DOMAIN_ID, DiagnosticsListener,
-                                     NodeProcess, resolve_executable)
+from rotor_monitor.core.machine import Machine
+from rotor_monitor.demo.processes import (child_env, DEMO_DOMAIN_ID, DiagnosticsListener,
+                                          NodeProcess, resolve_executable)
+from rotor_monitor.demo.recording import verify_recording
+from rotor_monitor.demo.summary import (agreement, format_segments, regime_segments,
+                                        split_reports)
 
-#: Sim parameters of the scenarios (names of config/sim.yaml).
+#: Parameters of the scenarios (names of config/machine.yaml and config/sim.yaml).
 SCENARIOS: Dict[str, Dict[str, Any]] = {
     'runup': {
         'machine_name': 'demo_rotor',
@@ -61,11 +62,6 @@ SCENARIOS: Dict[str, Dict[str, Any]] = {
 SCENARIO = SCENARIOS['runup']
 DURATION_S = 20.0
 RECORDING = Path('recordings') / 'rotor_monitor.rrd'
-STALE = 'stale'
-#: What the summary calls a status before the detector's first analysed window.
-NO_WINDOW = 'no_window_yet'
-#: diagnostic_msgs/DiagnosticStatus.STALE as an int (the message constant is bytes).
-STALE_LEVEL = 3
 
 
 def ros_args(params: Mapping[str, Any]) -> List[str]:
@@ -95,296 +91,9 @@ def ros_args(params: Mapping[str, Any]) -> List[str]:
     return ['--ros-args', *out] if out else []
 
 
-class Report(NamedTuple):
-    """
-    One regime report of the detector or of the sim's ground truth.
-
-    Attributes
-    ----------
-    t : float
-        Receive time [s since the sim's first block].
-    regime : str
-        ``Regime`` value, or ``'stale'``.
-    speed_rpm : float
-        Rotor speed [rpm] (NaN where unknown).
-    tau_rel : float
-        Sticking fraction: the detector's τ_rel estimate, or the exact fraction on Σs of
-        the sim's block (NaN where not given).
-
-    """
-
-    t: float
-    regime: str
-    speed_rpm: float
-    tau_rel: float = math.nan
-
-
-@dataclass
-class Segment:
-    """
-    A stretch of time over which a reporter named one regime.
-
-    Attributes
-    ----------
-    start, end : float
-        Time of the first and the last report [s since the start of the run].
-    regime : str
-        The regime (``Regime`` value, or ``'stale'``).
-    reports : int
-        Number of reports in the stretch.
-    speed_rpm : tuple of float
-        Rotor speed at the first and the last report (NaN where unknown).
-    tau_rel : tuple of float
-        Smallest and largest τ_rel reported in the stretch (NaN where none).
-
-    """
-
-    start: float
-    end: float
-    regime: str
-    reports: int
-    speed_rpm: Tuple[float, float]
-    tau_rel: Tuple[float, float] = (math.nan, math.nan)
-
-
-def _span(span: Tuple[float, float], value: float) -> Tuple[float, float]:
-    """Widen a (min, max) span by a value, ignoring NaN."""
-    if math.isnan(value):
-        return span
-    lo, hi = span
-    return (value if math.isnan(lo) else min(lo, value),
-            value if math.isnan(hi) else max(hi, value))
-
-
-def regime_segments(reports: Sequence[Report]) -> List[Segment]:
-    """
-    Merge time-ordered regime reports into segments of one regime.
-
-    Parameters
-    ----------
-    reports : sequence of Report
-        Reports in time order.
-
-    Returns
-    -------
-    list of Segment
-        One segment per run of equal consecutive regimes.
-
-    """
-    segments: List[Segment] = []
-    for rep in reports:
-        last = segments[-1] if segments else None
-        if last is not None and last.regime == rep.regime:
-            last.end, last.reports = rep.t, last.reports + 1
-            last.speed_rpm = (last.speed_rpm[0], rep.speed_rpm)
-        else:
-            last = Segment(rep.t, rep.t, rep.regime, 1, (rep.speed_rpm, rep.speed_rpm))
-            segments.append(last)
-        last.tau_rel = _span(last.tau_rel, rep.tau_rel)
-    return segments
-
-
-def agreement(detector: Sequence[Report], truth: Sequence[Report]) -> Optional[float]:
-    """
-    Fraction of detector reports that name the regime the sim's ground truth had then.
-
-    Each detector report is compared with the latest ground-truth report at or before
-    it; stale reports, reports before the first analysed window and reports before the
-    first ground truth do not count.
-
-    Parameters
-    ----------
-    detector, truth : sequence of Report
-        Time-ordered reports.
-
-    Returns
-    -------
-    float or None
-        The fraction, or None if no report could be compared.
-
-    """
-    hits = total = 0
-    j = -1
-    for rep in detector:
-        while j + 1 < len(truth) and truth[j + 1].t <= rep.t:
-            j += 1
-        if j < 0 or rep.regime in (STALE, NO_WINDOW):
-            continue
-        total += 1
-        hits += rep.regime == truth[j].regime
-    return hits / total if total else None
-
-
-def _speed_rpm(values: Mapping[str, str]) -> float:
-    """Return the rotor speed [rpm] a status carries, NaN if none."""
-    for key in ('speed_rpm', 'rotor_speed_rpm'):
-        if key in values:
-            return _float(values[key])
-    return math.nan
-
-
-def _float(text: str) -> float:
-    try:
-        return float(text)
-    except (TypeError, ValueError):
-        return math.nan
-
-
-def report_source(record: Mapping[str, Any]) -> str:
-    """
-    Tell who sent a listener record.
-
-    Parameters
-    ----------
-    record : mapping
-        One of :attr:`DiagnosticsListener.records`.
-
-    Returns
-    -------
-    str
-        ``'truth'`` for the sim's ground truth (on ``sim/ground_truth``, or its copy on
-        /diagnostics), ``'sim'`` for the sim's driver status, ``'detector'`` otherwise.
-
-    """
-    name = record['name'].lower()
-    if record['topic'] == 'sim/ground_truth' or name.endswith('ground truth'):
-        return 'truth'
-    if name.endswith(': driver'):
-        return 'sim'
-    return 'detector'
-
-
-def split_reports(records: Sequence[Dict[str, Any]], t0: float,
-                  machine: str) -> Tuple[List[Report], List[Report]]:
-    """
-    Sort listener records into the detector's and the sim's regime reports.
-
-    Parameters
-    ----------
-    records : sequence of dict
-        :attr:`DiagnosticsListener.records`.
-    t0 : float
-        Monotonic time of the start of the run.
-    machine : str
-        hardware_id of the monitored machine.
-
-    Returns
-    -------
-    (detector, truth) : two lists of Report
-        The detector's regime statuses on /diagnostics (those with a ``regime`` key;
-        ``'stale'`` for a STALE level, ``'no_window_yet'`` for an empty regime) and the
-        sim's ground truth from ``sim/ground_truth``; the speed is the latest the sim
-        reported where a status does not carry its own.
-
-    """
-    detector, truth = [], []
-    last_rpm = math.nan
-    for rec in records:
-        source = report_source(rec)
-        if rec['hardware_id'] != machine or source == 'sim':
-            continue
-        values = rec['values']
-        rpm = _speed_rpm(values)
-        t = rec['wall'] - t0
-        if source == 'truth':
-            if rec['topic'] == 'sim/ground_truth':
-                last_rpm = rpm if not math.isnan(rpm) else last_rpm
-                truth.append(Report(t, values.get('regime', ''), last_rpm,
-                                    _float(values.get('stick_fraction', 'nan'))))
-            continue
-        if 'regime' not in values:
-            continue  # the detector's other statuses (e.g. its whirl summary)
-        regime = STALE if rec['level'] == STALE_LEVEL else (values['regime'] or NO_WINDOW)
-        detector.append(Report(t, regime, rpm if not math.isnan(rpm) else last_rpm,
-                               _float(values.get('tau_rel', 'nan'))))
-    return detector, truth
-
-
-def format_segments(title: str, segments: Sequence[Segment]) -> List[str]:
-    """Lay out segments as aligned lines under a title."""
-    lines = [title]
-    if not segments:
-        return lines + ['    (no reports)']
-    for s in segments:
-        a, b = (f'{v:.0f}' if math.isfinite(v) else '?' for v in s.speed_rpm)
-        lo, hi = s.tau_rel
-        tau = '' if math.isnan(lo) else f'  tau_rel {lo:.3f}' + (
-            f'-{hi:.3f}' if f'{hi:.3f}' != f'{lo:.3f}' else '')
-        lines.append(f'    {s.start:5.1f} s - {s.end:5.1f} s  {s.regime:<20} '
-                     f'{s.reports:4d} reports  {a:>5} -> {b:>5} rpm{tau}')
-    return lines
-
-
-def verify_recording(path: Path, rerun: Optional[str] = None) -> Tuple[bool, str]:
-    """
-    Check an .rrd file with ``rerun rrd verify``.
-
-    Parameters
-    ----------
-    path : pathlib.Path
-        The recording.
-    rerun : str, optional
-        The rerun program (default: the one beside this interpreter, else on PATH).
-
-    Returns
-    -------
-    (ok, output) : (bool, str)
-        Whether it verified, and what rerun printed.
-
-    """
-    rerun = rerun or str(Path(sys.executable).with_name('rerun'))
-    if not Path(rerun).is_file():
-        rerun = shutil.which('rerun') or 'rerun'
-    proc = subprocess.run([rerun, 'rrd', 'verify', str(path)], capture_output=True,
-                          text=True, timeout=120, stdin=subprocess.DEVNULL)
-    return proc.returncode == 0, (proc.stdout + proc.stderr).strip()
-
-
-def recording_contents(path: Path) -> Dict[str, Dict[str, int]]:
-    """
-    Read an .rrd file back with rerun's own API: what each entity holds on each timeline.
-
-    Works with rerun-sdk 0.23 (``rerun.dataframe``) and with the releases that replaced
-    it by ``rerun.chunk`` (0.41).
-
-    Parameters
-    ----------
-    path : pathlib.Path
-        The recording.
-
-    Returns
-    -------
-    dict
-        Entity path -> {timeline name: rows on it}; static data counts under 'static'.
-        With ``rerun.dataframe`` the rows are the distinct index values.
-
-    """
-    out: Dict[str, Dict[str, int]] = {}
-    try:
-        from rerun.chunk import RrdReader
-    except ImportError:
-        RrdReader = None  # noqa: N806 - the class, when this rerun has it
-    if RrdReader is not None:
-        for chunk in RrdReader(str(path)).stream().to_chunks():
-            counts = out.setdefault(chunk.entity_path, {})
-            for timeline in (['static'] if chunk.is_static else chunk.timeline_names):
-                counts[timeline] = counts.get(timeline, 0) + chunk.num_rows
-        return out
-    import rerun.dataframe as rdf
-
-    recording = rdf.load_recording(str(path))
-    schema = recording.schema()
-    timelines = [c.name for c in schema.index_columns()]
-    for column in schema.component_columns():
-        counts = out.setdefault(column.entity_path, {})
-        if column.is_static:
-            counts['static'] = max(counts.get('static', 0), 1)
-            continue
-        for timeline in timelines:
-            table = recording.view(index=timeline, contents=column.entity_path
-                                   ).select().read_all()
-            counts[timeline] = max(counts.get(timeline, 0), table.num_rows)
-    return out
+def scenario_machine(params: Mapping[str, Any]) -> Machine:
+    """Return the machine of a scenario: its machine parameters, defaults elsewhere."""
+    return Machine(**{n: params[n] for n in Machine.field_names() if n in params})
 
 
 def critical_speed_rpm(params: Mapping[str, Any]) -> Tuple[float, float]:
@@ -394,7 +103,8 @@ def critical_speed_rpm(params: Mapping[str, Any]) -> Tuple[float, float]:
     Parameters
     ----------
     params : mapping
-        Sim parameters; missing ones take the sim's defaults (config/sim.yaml).
+        Scenario parameters; missing machine parameters take the defaults
+        (config/machine.yaml).
 
     Returns
     -------
@@ -402,18 +112,9 @@ def critical_speed_rpm(params: Mapping[str, Any]) -> Tuple[float, float]:
         NaN where μ ≤ μ_lim (no pure rolling at any speed).
 
     """
-    from rotor_monitor.core.analytic import critical_speed
-    from rotor_monitor.core.params import MachineScale
-    from rotor_monitor.sim_config import PARAM_BY_NAME
-
-    def get(name: str) -> Any:
-        return params.get(name, PARAM_BY_NAME[name].default)
-
-    e = get('eccentricity_m')
-    omega_c = float(critical_speed(get('mu'), get('beta'), get('zeta'), get('gamma'),
-                                   get('clearance_m') / e, get('disk_radius_m') / e))
-    scale = MachineScale(get('natural_frequency_hz'), e)
-    return omega_c, scale.speed_rpm(omega_c)
+    machine = scenario_machine(params)
+    omega_c = machine.critical_speed()
+    return omega_c, machine.rpm(omega_c)
 
 
 def warm_up() -> None:
@@ -497,8 +198,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
           f"gamma = {scenario['gamma']}; Omega_c = {omega_c:.4f} ({rpm_c:.0f} rpm)")
 
     listener = DiagnosticsListener(args.domain_id, 'rotor_monitor_demo')
-    det_params = {'machine_name': machine, 'mu': scenario['mu'], 'gamma': scenario['gamma'],
-                  'rerun_mode': 'save', 'rerun_path': str(recording)}
+    # One machine for both nodes, as config/machine.yaml gives it to both.
+    machine_params = {n: v for n, v in scenario.items() if n in Machine.field_names()}
+    det_params = dict(machine_params, rerun_mode='save', rerun_path=str(recording))
     sim_params = dict(scenario, duration_s=0.0)
     procs: Dict[str, NodeProcess] = {}
     codes: Dict[str, int] = {}

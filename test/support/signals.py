@@ -3,21 +3,21 @@
 """
 Known-answer probe streams for the detector tests, packed by hand from the wire format.
 
-Imported by the other test_detector_* modules; its own tests check the generators.
+Imported by the detector tests; test_support_signals checks the generators.
 
-The messages are built from the interface description (README / rotor_monitor.stream
-docstring), not with the codec under test: point_step 32, four little-endian FLOAT64
-fields t_offset, x, y, phase at offsets 0, 8, 16, 24.
+The messages are built from the interface description (README /
+rotor_monitor.interface.probe_stream docstring), not with the codec under test:
+point_step 32, four little-endian FLOAT64 fields t_offset, x, y, phase at offsets 0, 8,
+16, 24.
 """
 
 import math
 from typing import Callable, List, Optional, Sequence
 
 import numpy as np
-import pytest
 
 from rotor_monitor.core.analytic import rolling_radius
-from rotor_monitor.stream import PointCloud2, PointField
+from rotor_monitor.interface.messages import PointCloud2, PointField
 
 FS = 10000.0          # Hz
 FN = 100.0            # Hz, natural frequency
@@ -116,47 +116,3 @@ def synchronous_orbit(omega: float, radius: float, backward: float = 0.0):
         return E * (radius * np.exp(1j * (w * t + 0.5)) + backward * np.exp(-1j * w * t))
 
     return orbit
-
-
-# ---------------------------------------------------------------- checks of the generators
-
-def test_packed_blocks_decode_to_the_same_samples():
-    """The hand-packed wire format is the one the stream codec reads."""
-    from rotor_monitor.stream import decode_block
-
-    orbit, _, _ = rolling_orbit(0.4)
-    msg = stream(orbit, 0.4, 0.2048, block=2048, t0_ns=5_000_000_000)[0]
-    blk = decode_block(msg)
-    t = np.arange(2048) / FS
-    z = orbit(t)
-    px, py = probe_readings(z.real, z.imag)
-    assert blk.stamp_ns == 5_000_000_000
-    np.testing.assert_array_equal(blk.x, px)
-    np.testing.assert_array_equal(blk.y, py)
-    np.testing.assert_allclose(blk.t_offset, t, rtol=0, atol=1e-15)
-
-
-def test_rolling_orbit_has_zero_slip_speed():
-    """V_rel = Ω Rd + φ' R vanishes on the generated dry-whip orbit (analytic derivative)."""
-    omega = 0.8
-    orbit, whirl_hz, radius = rolling_orbit(omega)
-    t = np.linspace(0.0, 0.1, 1001)
-    z = orbit(t) / E
-    dz = np.gradient(z, t * OMEGA2)  # d/dτ
-    dphi = np.imag(dz / z)
-    vrel = omega * RD + dphi * np.abs(z)
-    assert np.max(np.abs(vrel[5:-5])) < 1e-3 * omega * RD
-    assert whirl_hz == pytest.approx(-omega * RD / radius * FN)
-    assert radius > R0
-
-
-def test_probe_readings_invert_for_both_mountings():
-    """Readings of probes at 0°/90° are X, Y; at 45°/135° they mix both, invertibly."""
-    x, y = np.array([1.0, 0.0, 2.0]), np.array([0.0, 1.0, -1.0])
-    dx, dy = probe_readings(x, y, (0.0, 90.0))
-    np.testing.assert_allclose(dx, x, atol=1e-15)
-    np.testing.assert_allclose(dy, y, atol=1e-15)
-    dx, dy = probe_readings(x, y)
-    s = math.sqrt(0.5)
-    np.testing.assert_allclose(dx, s * (x + y))
-    np.testing.assert_allclose(dy, s * (y - x))

@@ -13,9 +13,9 @@ import subprocess
 import sys
 import time
 
-from rotor_monitor.processes import child_env
+from rotor_monitor.demo.processes import child_env
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def spin_until(executor, cond, timeout=10.0):

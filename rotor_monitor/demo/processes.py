@@ -9,7 +9,6 @@ rclpy lazily, so the rest works in a ROS-free interpreter.
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import os
 from pathlib import Path
 import signal
@@ -17,15 +16,12 @@ import subprocess
 import sys
 import threading
 import time
-from typing import Any, Dict, IO, Iterator, List, Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence
 
 PACKAGE = 'rotor_monitor'
-# DDS domains the process-level tests and the soak script reserve for themselves; the
-# in-process tests use 100..199 (test/conftest.py) and the demo DEMO_DOMAIN_ID. These two
-# lie below Linux's ephemeral port range (domain ids up to 101 are safe there).
-TEST_DOMAIN_IDS = range(50, 100)
+#: DDS domain of the demo (the tests reserve theirs, see test/support/domains.py).
 DEMO_DOMAIN_ID = 42
-_LOCK_DIR = Path(os.environ.get('TMPDIR', '/tmp'))
+_LOG_ROOT = Path(os.environ.get('TMPDIR', '/tmp'))
 
 
 def resolve_executable(executable: str, package: str = PACKAGE) -> Path:
@@ -106,51 +102,8 @@ def child_env(domain_id: int, prefix: Optional[str] = None,
     env['PATH'] = os.pathsep.join([os.path.join(prefix, 'bin')] + path)
     env['PYTHONUNBUFFERED'] = '1'
     # Node logs go to the process's stderr, not to ~/.ros/log.
-    env.setdefault('ROS_LOG_DIR', os.path.join(_LOCK_DIR, 'rotor_monitor_ros_log'))
+    env.setdefault('ROS_LOG_DIR', os.path.join(_LOG_ROOT, 'rotor_monitor_ros_log'))
     return env
-
-
-@contextlib.contextmanager
-def reserve_domain_id(candidates: Sequence[int] = TEST_DOMAIN_IDS) -> Iterator[int]:
-    """
-    Reserve a DDS domain id that no other process using this function holds.
-
-    Several engineers and CI run the suite on one machine at the same time; an exclusive
-    ``flock`` on a per-domain file keeps their process-level tests apart. The lock is
-    released when the context ends (or the process dies).
-
-    Parameters
-    ----------
-    candidates : sequence of int
-        Domain ids to try, in order.
-
-    Yields
-    ------
-    int
-        The reserved domain id.
-
-    Raises
-    ------
-    RuntimeError
-        If every candidate is held.
-
-    """
-    start = os.getpid() % len(candidates)
-    order = list(candidates[start:]) + list(candidates[:start])
-    for domain_id in order:
-        handle: IO[str] = open(_LOCK_DIR / f'rotor_monitor_domain_{domain_id}.lock', 'w')
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            handle.close()
-            continue
-        try:
-            yield domain_id
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-            handle.close()
-        return
-    raise RuntimeError(f'all DDS domain ids in {candidates} are in use')
 
 
 class NodeProcess:

@@ -1,0 +1,81 @@
+"""Checks of the detector's recording: ``rerun rrd verify``, and what it holds, read back."""
+
+from __future__ import annotations
+
+from pathlib import Path
+import shutil
+import subprocess
+import sys
+from typing import Dict, Optional, Tuple
+
+
+def verify_recording(path: Path, rerun: Optional[str] = None) -> Tuple[bool, str]:
+    """
+    Check an .rrd file with ``rerun rrd verify``.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The recording.
+    rerun : str, optional
+        The rerun program (default: the one beside this interpreter, else on PATH).
+
+    Returns
+    -------
+    (ok, output) : (bool, str)
+        Whether it verified, and what rerun printed.
+
+    """
+    rerun = rerun or str(Path(sys.executable).with_name('rerun'))
+    if not Path(rerun).is_file():
+        rerun = shutil.which('rerun') or 'rerun'
+    proc = subprocess.run([rerun, 'rrd', 'verify', str(path)], capture_output=True,
+                          text=True, timeout=120, stdin=subprocess.DEVNULL)
+    return proc.returncode == 0, (proc.stdout + proc.stderr).strip()
+
+
+def recording_contents(path: Path) -> Dict[str, Dict[str, int]]:
+    """
+    Read an .rrd file back with rerun's own API: what each entity holds on each timeline.
+
+    Works with rerun-sdk 0.23 (``rerun.dataframe``) and with the releases that replaced
+    it by ``rerun.chunk`` (0.41).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The recording.
+
+    Returns
+    -------
+    dict
+        Entity path -> {timeline name: rows on it}; static data counts under 'static'.
+        With ``rerun.dataframe`` the rows are the distinct index values.
+
+    """
+    out: Dict[str, Dict[str, int]] = {}
+    try:
+        from rerun.chunk import RrdReader
+    except ImportError:
+        RrdReader = None  # noqa: N806 - the class, when this rerun has it
+    if RrdReader is not None:
+        for chunk in RrdReader(str(path)).stream().to_chunks():
+            counts = out.setdefault(chunk.entity_path, {})
+            for timeline in (['static'] if chunk.is_static else chunk.timeline_names):
+                counts[timeline] = counts.get(timeline, 0) + chunk.num_rows
+        return out
+    import rerun.dataframe as rdf
+
+    recording = rdf.load_recording(str(path))
+    schema = recording.schema()
+    timelines = [c.name for c in schema.index_columns()]
+    for column in schema.component_columns():
+        counts = out.setdefault(column.entity_path, {})
+        if column.is_static:
+            counts['static'] = max(counts.get('static', 0), 1)
+            continue
+        for timeline in timelines:
+            table = recording.view(index=timeline, contents=column.entity_path
+                                   ).select().read_all()
+            counts[timeline] = max(counts.get(timeline, 0), table.num_rows)
+    return out

@@ -1,0 +1,182 @@
+"""
+``ros2 run rotor_monitor detector``: rub and backward-whirl monitor on the probe stream.
+
+The node subscribes to ``probes`` and ``rotor_state`` (the sim's, or any driver that
+speaks :mod:`rotor_monitor.interface.probe_stream`), hands them to
+:class:`rotor_monitor.detector.core.DetectorCore` and publishes what it returns:
+
+* ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): one status per monitored machine,
+  see :mod:`rotor_monitor.detector.status` for levels and key/values;
+* ``full_spectrum`` (sensor_msgs/PointCloud2): per window, see
+  :mod:`rotor_monitor.interface.spectrum`;
+* ``whirl`` (diagnostic_msgs/DiagnosticStatus): per window, the orbit and whirl summary;
+* a Rerun recording or live view (:mod:`rotor_monitor.rerun_log`).
+
+Here are only the subscriptions, publishers and parameter callbacks; the parameters are
+:class:`rotor_monitor.detector.params.DetectorConfig` (docs/detector.md).
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any, List, Optional, Sequence
+
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from rotor_monitor.detector.core import DetectorCore
+from rotor_monitor.detector.params import ConfigError, DetectorConfig, PARAM_BY_NAME, PARAMS
+from rotor_monitor.interface.diagnostics import ERROR, WARN
+from rotor_monitor.interface.messages import (DiagnosticArray, DiagnosticStatus, JointState,
+                                              PointCloud2, to_message)
+from rotor_monitor.rerun_log import RerunLogger
+from rotor_monitor.ros.params import (candidate, changed_text, coerce_parameters,
+                                      declare_config, NODE_OPTIONS, refusal)
+from rotor_monitor.ros.qos import OUTPUT_DEPTH, stream_qos
+from rotor_monitor.ros.runner import parse_cli, run_node
+
+__all__ = ['DetectorNode', 'DiagnosticArray', 'DiagnosticStatus', 'main']
+
+
+class DetectorNode(Node):
+    """
+    The detector node: subscriptions, publishers and parameters around DetectorCore.
+
+    Parameters
+    ----------
+    node_name : str
+        Node name (default ``detector``, the key of config/detector.yaml).
+    rerun : RerunLogger, optional
+        Override the Rerun logger (tests).
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``parameter_overrides``, ``context``).
+
+    Raises
+    ------
+    ConfigError
+        If a parameter value or combination is invalid; the message names it.
+
+    """
+
+    def __init__(self, node_name: str = 'detector', rerun: Optional[RerunLogger] = None,
+                 **kwargs: Any) -> None:
+        """Validate the parameters, declare them, create publishers and subscriptions."""
+        super().__init__(node_name, **NODE_OPTIONS, **kwargs)
+        cfg = declare_config(self, DetectorConfig)
+        self.add_pre_set_parameters_callback(self._coerce_parameters)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        qos = stream_qos(cfg.reliable, cfg.qos_depth)
+        self._pubs = {
+            'diagnostics': self.create_publisher(DiagnosticArray, '/diagnostics',
+                                                 OUTPUT_DEPTH),
+            'full_spectrum': self.create_publisher(PointCloud2, 'full_spectrum', OUTPUT_DEPTH)
+            if cfg.publish_spectrum else None,
+            'whirl': self.create_publisher(DiagnosticStatus, 'whirl', OUTPUT_DEPTH)
+            if cfg.publish_whirl else None,
+        }
+        self.core = DetectorCore(cfg, self._publish, self._log, self.get_name(),
+                                 rerun=rerun, wants=self._wanted,
+                                 stamp_clock=lambda: self.get_clock().now().nanoseconds)
+        self.create_subscription(PointCloud2, 'probes', self.core.on_probes, qos)
+        self.create_subscription(JointState, 'rotor_state', self.core.on_rotor_state,
+                                 qos)
+        # Staleness is judged on the wall clock: simulated time stops with the stream.
+        self._timer = self.create_timer(
+            min(0.1, max(cfg.diagnostics_period_s, 0.01)), self.core.tick,
+            clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(
+            f'monitoring {cfg.machine_name}: f_n {cfg.natural_frequency_hz:g} Hz, '
+            f'e {cfg.eccentricity_m:g} m, r0 {cfg.clearance_m:g} m, r_d '
+            f'{cfg.disk_radius_m:g} m, mu {cfg.mu:g}, gamma {cfg.gamma:g}; windows of '
+            f'{cfg.window_length} samples ({cfg.window_function}, overlap '
+            f'{cfg.window_overlap:g}) at {cfg.sample_rate_hz:g} Hz; rerun '
+            f'{cfg.rerun_mode}' + (f' -> {cfg.rerun_path}' if cfg.rerun_mode == 'save'
+                                   else ''))
+        if cfg.rerun_mode == 'save' and cfg.rerun_max_file_mb <= 0.0:
+            # The SDK keeps metadata of every chunk in memory until the file closes.
+            self.get_logger().warn(
+                'rerun_max_file_mb is 0: the recording never rotates, so the file and the '
+                'memory the Rerun SDK keeps for its footer (about 3 MB per minute at real '
+                'time) grow without bound')
+
+    @property
+    def config(self) -> DetectorConfig:
+        """Return the configuration in force."""
+        return self.core.cfg
+
+    def _wanted(self, topic: str) -> bool:
+        # Per-window topics are built only for subscribers (a spectrum is 64 KiB).
+        pub = self._pubs.get(topic)
+        return pub is not None and pub.get_subscription_count() > 0
+
+    def _publish(self, topic: str, payload: Any) -> None:
+        pub = self._pubs.get(topic)
+        if pub is not None:
+            pub.publish(to_message(payload))
+
+    def _log(self, level: int, text: str) -> None:
+        logger = self.get_logger()
+        if level >= ERROR:
+            logger.error(text)
+        elif level == WARN:
+            logger.warn(text)
+        else:
+            logger.info(text)
+
+    def _coerce_parameters(self, params: List[Parameter]) -> List[Parameter]:
+        return coerce_parameters(params, PARAM_BY_NAME)
+
+    def _validate_parameters(self, params: List[Parameter]) -> SetParametersResult:
+        problem = refusal(params, self.core.cfg)
+        if problem is not None:
+            self.get_logger().warn(f'refused parameter change: {problem}')
+            return SetParametersResult(successful=False, reason=problem)
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, params: List[Parameter]) -> None:
+        if not any(p.name in PARAM_BY_NAME for p in params):
+            return
+        self.core.reconfigure(candidate(params, self.core.cfg))
+        self.get_logger().info('parameters changed (window restarted): '
+                               + changed_text(params, PARAM_BY_NAME))
+
+    def destroy_node(self) -> None:
+        """Close the recording, then destroy the node."""
+        self.core.close()
+        super().destroy_node()
+
+
+def _parse_cli(argv: Sequence[str]) -> None:
+    parse_cli(argv, 'detector', 'Rub and backward-whirl monitor: subscribes to probes and '
+              'rotor_state, publishes /diagnostics, full_spectrum and whirl, logs to Rerun.',
+              PARAMS)
+
+
+def _spin(node: Node, executor: SingleThreadedExecutor) -> None:
+    executor.spin()
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    """
+    Run the detector node until SIGINT/SIGTERM.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        Command line (default ``sys.argv``); ROS arguments follow ``--ros-args``.
+
+    Returns
+    -------
+    int
+        0 on a normal or signalled exit, 2 for invalid parameters or arguments.
+
+    """
+    return run_node('detector', args, _parse_cli, DetectorNode, _spin, (ConfigError,))
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,175 @@
+"""
+Parameters of the detector node, validated without ROS.
+
+The machine it monitors (:class:`rotor_monitor.core.machine.Machine`) is the one the sim
+simulates, given to both nodes by config/machine.yaml, with the same rules; the detector
+may change all of it at run time (the analysis is rebuilt).  :class:`DetectorConfig`
+adds the stream, window, status, topic and Rerun parameters, each declared once with its
+spec.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar, Dict, FrozenSet, Optional, Tuple
+
+from rotor_monitor.core.machine import Machine
+from rotor_monitor.core.params import RotorParams
+from rotor_monitor.dsp import AnalyzerConfig, ProbePair, WINDOW_NAMES, WindowSpec
+from rotor_monitor.interface.probe_stream import MAX_BLOCK_SIZE
+from rotor_monitor.params.spec import ConfigError, param, ParamConfig, ParamSpec
+from rotor_monitor.rerun_log import DEFAULT_ADDRESS, MODES, RerunLogger
+
+#: Minimum samples per period of the natural frequency f_n (the whirl lines lie near it).
+MIN_SAMPLES_PER_FN = 4.0
+
+
+@dataclass(frozen=True)
+class DetectorConfig(Machine, ParamConfig):
+    """
+    Validated configuration of the detector: the machine plus the monitor's parameters.
+
+    Raises
+    ------
+    ConfigError
+        On construction, if a value has the wrong type or range, or a combination is
+        invalid (the machine's rules, a block larger than the window, an even
+        Savitzky–Golay window, a rate too low for f_n, ...).
+
+    """
+
+    #: A monitor's model of the machine can be corrected while it runs (not its name).
+    _runtime_machine: ClassVar[FrozenSet[str]] = frozenset(Machine.field_names()) - {
+        'machine_name'}
+    _numpy_scalars: ClassVar[bool] = True
+
+    sample_rate_hz: float = param(10000.0, 'Hz', 'expected probe sample rate; a stream at '
+                                  'another rate is reported (sample_rate_change) and analysed at '
+                                  'its own rate', 1.0, 1.0e7, runtime=True)
+    max_block_size: int = param(4096, 'samples', 'largest accepted block (larger ones are '
+                                'refused as malformed_too_large); at most window_length',
+                                1, MAX_BLOCK_SIZE, runtime=True)
+    window_length: int = param(4096, 'samples', 'samples per analysis window',
+                               16, 1 << 20, runtime=True)
+    window_overlap: float = param(0.5, '', 'fraction of a window shared with the next one',
+                                  0.0, 0.95, runtime=True)
+    window_function: str = param('hann', '', 'window function of the spectrum and 1X fit',
+                                 choices=WINDOW_NAMES, runtime=True)
+    max_gap_samples: float = param(0.5, 'samples', 'stamp deviation from the expected next '
+                                   'sample time tolerated before a gap (or a step back) resets '
+                                   'the window', 0.01, 1000.0, runtime=True)
+    sg_window: int = param(7, 'samples', 'Savitzky–Golay window of the kinematics (odd)',
+                           5, 1001, runtime=True)
+    sg_order: int = param(3, '', 'Savitzky–Golay polynomial order (< sg_window − 1)',
+                          1, 10, runtime=True)
+    dry_whip_windows: int = param(3, 'windows', 'consecutive pure-rolling windows that raise the '
+                                  'status to ERROR (sustained dry whip)', 1, 100000, runtime=True)
+    stale_timeout_s: float = param(2.0, 's', 'wall time without a probe block after which the '
+                                   'status is STALE', 0.05, 3600.0, runtime=True)
+    fault_hold_s: float = param(5.0, 's', 'wall time an input fault keeps the status raised '
+                                'after its last occurrence', 0.0, 3600.0, runtime=True)
+    log_throttle_s: float = param(10.0, 's', 'shortest wall-time interval between two log lines '
+                                  'of one fault kind', 0.0, 3600.0, runtime=True)
+    diagnostics_period_s: float = param(0.5, 's', 'wall-time interval of /diagnostics (level and '
+                                        'regime changes are published at once; 0: after every '
+                                        'window)', 0.0, 60.0, runtime=True)
+    publish_spectrum: bool = param(True, '', 'publish the full spectrum of every window on '
+                                   'full_spectrum')
+    publish_whirl: bool = param(True, '', 'publish the whirl/orbit summary of every window on '
+                                'whirl')
+    reliable: bool = param(False, '', 'reliable QoS for probes and rotor_state instead of '
+                           'sensor-data (best effort)')
+    qos_depth: int = param(50, 'messages', 'history depth of the probes and rotor_state '
+                           'subscriptions', 1, 10000)
+    rerun_mode: str = param('save', '', "Rerun output: 'save' (rerun_path), 'spawn' a viewer, "
+                            "'connect' (rerun_address), 'serve' the web viewer, or 'off'",
+                            choices=MODES)
+    rerun_path: str = param('recordings/rotor_monitor.rrd', '', "recording file of mode 'save'")
+    rerun_address: str = param(DEFAULT_ADDRESS, '', "viewer address of mode 'connect'")
+    rerun_web_port: int = param(0, '', "web viewer (HTTP) port of mode 'serve' (0: the SDK "
+                                'default)', 0, 65535)
+    rerun_grpc_port: int = param(0, '', "gRPC port of mode 'serve' (0: the SDK default, 9876)",
+                                 0, 65535)
+    rerun_max_file_mb: float = param(64.0, 'MiB', 'size cap of one recording file; logging goes '
+                                     'on in the next file (name.0001.rrd, ...); 0: no cap',
+                                     0.0, 1.0e6)
+    rerun_max_files: int = param(16, 'files', 'recording files kept when rotating (oldest '
+                                 'deleted)', 1, 100000)
+    rerun_spectrum_max_hz: float = param(500.0, 'Hz', 'frequency span ±f of the spectrum and '
+                                         'cascade views', 1.0, 1.0e7)
+    rerun_cascade_rows: int = param(120, 'windows', 'spectra kept in the cascade image', 2, 4096)
+    rerun_cascade_every: int = param(5, 'views', 'log the cascade image with every n-th view',
+                                     1, 100000)
+    rerun_trace_stride: int = param(5, 'samples', 'log every n-th probe sample and every 2n-th '
+                                    'V_rel sample (display decimation; the analysis uses all)',
+                                    1, 100000)
+    rerun_view_rate_hz: float = param(5.0, 'Hz', 'highest wall-clock rate of the orbit, spectrum '
+                                      'and cascade views and, live, of sending queued series (0: '
+                                      'every window; mode save sends every 2 s)', 0.0, 1000.0)
+    rerun_orbit_points: int = param(1024, 'samples', 'newest samples of a window drawn as the '
+                                    'unfiltered orbit', 16, 1 << 20)
+
+    def __post_init__(self) -> None:
+        """Check types and ranges, the machine's rules, then the monitor's combinations."""
+        self._check_fields()
+        self._check_machine_rules()
+        if self.max_block_size > self.window_length:
+            raise ConfigError('max_block_size', f'{self.max_block_size} samples is larger '
+                                                f'than window_length {self.window_length}')
+        if self.sg_window % 2 == 0:
+            raise ConfigError('sg_window', f'must be odd, got {self.sg_window}')
+        if self.sg_order >= self.sg_window - 1:
+            raise ConfigError('sg_order', f'{self.sg_order} must be below sg_window − 1 = '
+                                          f'{self.sg_window - 1}')
+        if self.sg_window > self.window_length:
+            raise ConfigError('sg_window', f'{self.sg_window} samples is longer than '
+                                           f'window_length {self.window_length}')
+        if self.sample_rate_hz < MIN_SAMPLES_PER_FN * self.natural_frequency_hz:
+            raise ConfigError('sample_rate_hz', f'{self.sample_rate_hz:g} Hz is below '
+                                                f'{MIN_SAMPLES_PER_FN:g} samples per period '
+                                                f'of natural_frequency_hz '
+                                                f'{self.natural_frequency_hz:g} Hz')
+        if self.rerun_mode == 'save' and not self.rerun_path.strip():
+            raise ConfigError('rerun_path', "must name a file when rerun_mode is 'save'")
+        if self.rerun_mode == 'connect' and not self.rerun_address.strip():
+            raise ConfigError('rerun_address', "must be set when rerun_mode is 'connect'")
+
+    @property
+    def probes(self) -> ProbePair:
+        """Probe mounting angles."""
+        return ProbePair(*self.probe_angles_rad)
+
+    @property
+    def model(self) -> RotorParams:
+        """Nondimensional model parameters (Ω is measured, so ``omega`` is 0 here)."""
+        return self.rotor_params(0.0)
+
+    @property
+    def window(self) -> WindowSpec:
+        """Window length, overlap and function."""
+        return WindowSpec(self.window_length, self.window_overlap, self.window_function)
+
+    def analyzer_config(self, sample_rate_hz: Optional[float] = None) -> AnalyzerConfig:
+        """Return the DSP configuration, at ``sample_rate_hz`` if given (a measured rate)."""
+        return AnalyzerConfig(
+            sample_rate_hz=float(sample_rate_hz or self.sample_rate_hz), window=self.window,
+            probes=self.probes, scale=self.scale, machine=self.model,
+            sg_window=self.sg_window, sg_order=self.sg_order)
+
+    def rerun_logger(self) -> RerunLogger:
+        """Create the Rerun logger of this configuration (mode 'off': a no-op logger)."""
+        return RerunLogger(
+            mode=self.rerun_mode, path=self.rerun_path, address=self.rerun_address,
+            machine=self.machine_name, clearance_m=self.clearance_m,
+            probe_angles_rad=self.probe_angles_rad,
+            max_file_mb=self.rerun_max_file_mb, max_files=self.rerun_max_files,
+            spectrum_max_hz=self.rerun_spectrum_max_hz, cascade_rows=self.rerun_cascade_rows,
+            cascade_every=self.rerun_cascade_every, trace_stride=self.rerun_trace_stride,
+            view_rate_hz=self.rerun_view_rate_hz,
+            web_port=self.rerun_web_port or None, grpc_port=self.rerun_grpc_port or None)
+
+
+#: Every parameter of the detector node, by name, and the ones it can change at run time.
+PARAMS: Tuple[ParamSpec, ...] = DetectorConfig.specs()
+PARAM_BY_NAME: Dict[str, ParamSpec] = DetectorConfig.spec_by_name()
+RUNTIME_PARAMS: Tuple[str, ...] = DetectorConfig.runtime_names()

@@ -1,0 +1,216 @@
+"""
+The detector's status per machine: level, message and key/values (ROS-free).
+
+:class:`StatusBuilder` turns window reports (:mod:`rotor_monitor.detector.report`),
+active input faults (:mod:`rotor_monitor.detector.faults`) and the stream's age into a
+:class:`rotor_monitor.interface.diagnostics.Status`.
+
+Levels of the regimes
+---------------------
+========================================  ====================================================
+regime                                    level
+========================================  ====================================================
+no_contact                                OK
+intermittent_rub, forward_rub,            WARN (rub)
+backward_slip, continuous_crossing
+stick_slip                                WARN (stick–slip)
+pure_rolling                              WARN, then ERROR ("sustained dry whip") once it
+                                          lasts ``dry_whip_windows`` consecutive windows
+undetermined                              WARN (the reason is in the message)
+========================================  ====================================================
+
+Input faults (:class:`FaultTracker`) raise the level to their own (WARN for stream timing,
+ERROR for unusable data) for ``hold_s`` after their last occurrence; a stream without
+blocks for ``stale_timeout_s`` is STALE.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Dict, List, Optional, Sequence, Tuple
+
+from rotor_monitor.core.regimes import Regime
+from rotor_monitor.detector.faults import FaultRecord
+from rotor_monitor.detector.report import WindowReport
+from rotor_monitor.interface.diagnostics import ERROR, fmt, OK, STALE, Status, WARN
+
+#: Level of each regime before the dry-whip persistence rule.
+REGIME_LEVELS: Dict[Regime, int] = {
+    Regime.NO_CONTACT: OK,
+    Regime.INTERMITTENT_RUB: WARN,
+    Regime.FORWARD_RUB: WARN,
+    Regime.BACKWARD_SLIP: WARN,
+    Regime.CONTINUOUS_CROSSING: WARN,
+    Regime.STICK_SLIP: WARN,
+    Regime.PURE_ROLLING: WARN,
+    Regime.UNDETERMINED: WARN,
+}
+
+_REGIME_TEXT = {
+    Regime.NO_CONTACT: 'no contact',
+    Regime.INTERMITTENT_RUB: 'intermittent rub',
+    Regime.FORWARD_RUB: 'full-contact forward rub',
+    Regime.BACKWARD_SLIP: 'full-contact backward slip',
+    Regime.CONTINUOUS_CROSSING: 'rub with continuous slip crossing',
+    Regime.STICK_SLIP: 'stick-slip rub',
+    Regime.PURE_ROLLING: 'pure rolling (dry whip, backward whirl)',
+    Regime.UNDETERMINED: 'regime undetermined',
+}
+
+
+class StatusBuilder:
+    """
+    Turn window reports, input faults and the stream's age into the machine's status.
+
+    Parameters
+    ----------
+    machine : str
+        Machine name (hardware_id).
+    name : str
+        Status name, e.g. ``'detector: rotor_sim'``.
+    dry_whip_windows : int
+        Consecutive pure-rolling windows after which the level is ERROR.
+    stale_timeout_s : float
+        Time without probe blocks after which the status is STALE [s].
+
+    """
+
+    def __init__(self, machine: str, name: str, dry_whip_windows: int = 3,
+                 stale_timeout_s: float = 2.0) -> None:
+        """Start before the first window."""
+        if int(dry_whip_windows) != dry_whip_windows or dry_whip_windows < 1:
+            raise ValueError(f'dry_whip_windows must be an integer >= 1, got '
+                             f'{dry_whip_windows!r}')
+        if not (math.isfinite(stale_timeout_s) and stale_timeout_s > 0):
+            raise ValueError(f'stale_timeout_s must be finite and > 0, got '
+                             f'{stale_timeout_s!r}')
+        self.machine = machine
+        self.name = name
+        self.dry_whip_windows = int(dry_whip_windows)
+        self.stale_timeout_s = float(stale_timeout_s)
+        self.last: Optional[WindowReport] = None
+        self.rolling_run = 0  #: consecutive pure-rolling windows
+        self.windows = 0  #: windows analysed since the start
+        self.regime_counts: Dict[str, int] = {}
+
+    def update(self, report: WindowReport) -> None:
+        """Take the report of a new window."""
+        self.last = report
+        self.windows += 1
+        key = report.regime.value
+        self.regime_counts[key] = self.regime_counts.get(key, 0) + 1
+        if report.regime == Regime.PURE_ROLLING:
+            self.rolling_run += 1
+        else:
+            self.rolling_run = 0
+
+    def reset(self) -> None:
+        """Forget the current regime (after a gap or a stale stream: no stale verdict)."""
+        self.last = None
+        self.rolling_run = 0
+
+    def regime_level(self) -> Tuple[int, str]:
+        """Level and text of the current regime alone (OK before the first window)."""
+        s = self.last
+        if s is None:
+            return OK, 'waiting for the first complete window'
+        level = REGIME_LEVELS[s.regime]
+        text = _REGIME_TEXT[s.regime]
+        if s.regime == Regime.PURE_ROLLING:
+            whirl = f'{s.whirl_hz:+.1f} Hz' if math.isfinite(s.whirl_hz) else 'n/a'
+            if self.rolling_run >= self.dry_whip_windows:
+                level = ERROR
+                text = (f'sustained dry whip: pure rolling backward whirl at {whirl} for '
+                        f'{self.rolling_run} windows')
+            else:
+                text = f'{text} at {whirl} ({self.rolling_run}/{self.dry_whip_windows} ' \
+                       f'windows)'
+        elif s.regime == Regime.STICK_SLIP:
+            text = f'{text}, tau_rel {s.tau_rel:.2f}'
+        elif s.regime == Regime.UNDETERMINED:
+            text = f'{text}: {s.reason}'
+        return level, text
+
+    def status(self, now: float, last_block: Optional[float],
+               faults: Sequence[FaultRecord] = (), extra: Sequence[Tuple[str, str]] = ()
+               ) -> Status:
+        """
+        Build the status at time ``now``.
+
+        Parameters
+        ----------
+        now : float
+            Current monotonic time [s].
+        last_block : float or None
+            Monotonic time the last good probe block arrived (None: none yet).
+        faults : sequence of FaultRecord
+            Active input faults (:meth:`FaultTracker.active`).
+        extra : sequence of (str, str)
+            More key/values to append (counters of the node).
+
+        Returns
+        -------
+        Status
+
+        """
+        level, text = self.regime_level()
+        age = math.inf if last_block is None else now - last_block
+        stale = age > self.stale_timeout_s
+        if stale:
+            level = STALE
+            text = ('no probe data received yet' if last_block is None else
+                    f'probe stream stale: no block for {age:.1f} s')
+        for f in faults:
+            level = max(level, f.level) if level != STALE else level
+        if faults:
+            f = faults[0]
+            text += f'; input fault {f.kind}: {f.detail}'
+            if len(faults) > 1:
+                text += f' (+{len(faults) - 1} more kind(s))'
+        values = self.key_values(stale, age)
+        for f in faults:
+            values.append((f'fault_{f.kind}', f'{f.episode_count}x: {f.detail}'))
+        values.extend(extra)
+        return Status(level, self.name, text, self.machine, values)
+
+    def key_values(self, stale: bool, age: float) -> List[Tuple[str, str]]:
+        """Key/values of the current window (empty strings before the first one)."""
+        s = self.last
+        kv: List[Tuple[str, str]] = [
+            ('stream', 'stale' if stale else 'ok'),
+            ('last_block_age_s', fmt(float(age))),
+            ('windows', str(self.windows)),
+            ('dry_whip_windows', str(self.rolling_run)),
+        ]
+        if s is None:
+            return [('regime', '')] + kv
+        kv = [
+            ('regime', s.regime.value),
+            ('confidence', fmt(s.confidence)),
+            ('regime_reason', s.reason),
+            ('tau_rel', fmt(s.tau_rel)),
+            ('contact_fraction', fmt(s.contact_fraction)),
+            ('crossings', str(s.crossings)),
+            ('whirl_frequency_hz', fmt(s.whirl_hz)),
+            ('whirl_direction', s.whirl_direction),
+            ('backward_forward_ratio', fmt(s.backward_forward_ratio)),
+            ('backward_line_hz', fmt(s.backward_hz)),
+            ('backward_line_m', fmt(s.backward_amp_m)),
+            ('forward_1x_m', fmt(s.forward_1x_m)),
+            ('backward_1x_m', fmt(s.backward_1x_m)),
+            ('precession_1x', s.precession),
+            ('speed_rpm', fmt(s.speed_rpm)),
+            ('omega', fmt(s.omega)),
+            ('omega_c', fmt(s.omega_c)),
+            ('omega_over_omega_c', fmt(s.omega_ratio)),
+            ('critical_speed_rpm', fmt(s.critical_rpm)),
+            ('mu_lim', fmt(s.mu_lim)),
+            ('rolling_possible', fmt(s.rolling_possible)),
+            ('rolling_observed', fmt(s.rolling_observed)),
+            ('disagreement', fmt(s.disagreement)),
+            ('analytic', s.analytic_note),
+            ('orbit_radius_max_m', fmt(s.radius_max_m)),
+            ('orbit_max_over_clearance', fmt(s.max_over_clearance)),
+            ('window_stamp_s', fmt(s.stamp_s)),
+        ] + kv
+        return kv

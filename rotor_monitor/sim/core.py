@@ -1,0 +1,243 @@
+"""
+The simulated probe driver without ROS: configuration in, one block of samples at a time.
+
+:class:`SimCore` runs :class:`rotor_monitor.core.simulate.Simulator` continuously, block
+by block, and returns what a pair of proximity probes and a keyphasor measure (the rows
+of the probe stream), the rotor speed, and the model's exact ground truth of the block.
+The speed follows the profile continuously: within each block it changes linearly from
+the profile's value at the block's first sample to its value one block later, and the
+integrator follows that ramp exactly (Ω is one of its states, with the unbalance's
+tangential inertia), so a run-up does not knock a rolling rotor off the stick surface at
+block boundaries (docs/model.md). Only a commanded step (:meth:`SimCore.reconfigure`)
+changes the speed at once. An integration fault stops the blocks until the next
+reconfiguration, which restarts the simulation from the initial state; time goes on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+import time
+from typing import Callable, Collection, List, Optional
+
+import numpy as np
+
+from rotor_monitor.core.modes import Mode
+from rotor_monitor.core.regimes import Regime
+from rotor_monitor.core.simulate import Simulator
+from rotor_monitor.interface.diagnostics import ERROR, OK, Status, WARN
+from rotor_monitor.sim.params import PROFILE_PARAMS, SimConfig
+from rotor_monitor.sim.probes import ProbeModel
+from rotor_monitor.sim.speed import SpeedProfile
+from rotor_monitor.sim.truth import ground_truth
+
+#: How long a refused parameter change keeps the driver status at WARN [s of wall time].
+REJECTION_WARN_S = 5.0
+
+
+@dataclass
+class Block:
+    """
+    One simulated block, ready to publish.
+
+    Attributes
+    ----------
+    stamp_ns : int
+        Stamp of the first sample [ns].
+    end_ns : int
+        Stamp of the next block's first sample [ns].
+    rows : numpy.ndarray
+        (n × 4) rows of the probe stream: t_offset, X and Y readings, keyphasor phase;
+        finite, phases wrapped.  A buffer the core reuses: valid until the next block.
+    speed_rpm : float
+        Rotor speed at the first sample [rpm].
+    speed_rad_s : float
+        The same in rad/s (``rotor_state.velocity``).
+    regime : Regime
+        Exact regime of the block interval.
+    truth : list of str
+        Ground-truth values in :data:`rotor_monitor.sim.truth.TRUTH_KEYS` order.
+    sequence : int
+        Index of the block since the start.
+
+    """
+
+    stamp_ns: int
+    end_ns: int
+    rows: np.ndarray
+    speed_rpm: float
+    speed_rad_s: float
+    regime: Regime
+    truth: List[str]
+    sequence: int
+
+
+class SimCore:
+    """
+    The sim's state and logic: profile, integrator, probes, truth, faults.
+
+    Parameters
+    ----------
+    cfg : SimConfig
+        Validated configuration.
+    epoch_ns : int
+        Stamp of the first sample [ns] (the system time at real time, else 0).
+    log : callable, optional
+        ``log(level, text)`` with a diagnostics level int (OK = info).
+    clock : callable
+        Monotonic wall clock [s] for the driver status (default ``time.monotonic``).
+
+    """
+
+    def __init__(self, cfg: SimConfig, epoch_ns: int = 0,
+                 log: Optional[Callable[[int, str], None]] = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        """Start the simulation at the profile's first speed from the initial state."""
+        self.cfg = cfg
+        self.epoch_ns = int(epoch_ns)
+        self.log = log or (lambda level, text: None)
+        self.clock = clock
+        self.sample_index = 0
+        self.sequence = 0
+        self.done = False
+        self.fault: Optional[str] = None
+        self._restart = False
+        self._t_offset = np.arange(cfg.block_size) * cfg.dt_s
+        self._rows: Optional[np.ndarray] = None
+        self.probes = ProbeModel(cfg)
+        self.profile = SpeedProfile(cfg, 0.0)
+        self.speed_rpm = self.profile.rpm_at(0.0)
+        self.sim = Simulator(cfg.rotor_params(self.speed_rpm), start=cfg.initial_whirl)
+        self._params_rpm: Optional[float] = None
+        self._params_cfg: Optional[SimConfig] = None
+        self._omega_c = cfg.critical_speed()
+        self.rejected: Optional[str] = None
+        self._rejected_wall = -math.inf
+        self.refusals = 0
+        self.lag_events = 0
+        self._wall0 = clock()
+
+    # -- time ---------------------------------------------------------------------------
+    @property
+    def sim_time_s(self) -> float:
+        """Return the simulated time of the next sample since the start [s]."""
+        return self.sample_index * self.cfg.dt_s
+
+    def stamp_ns(self, sample_index: int) -> int:
+        """Stamp of a sample [ns]."""
+        return self.epoch_ns + int(round(sample_index * 1e9 / self.cfg.sample_rate_hz))
+
+    # -- configuration ------------------------------------------------------------------
+    def reconfigure(self, cfg: SimConfig, names: Optional[Collection[str]] = None) -> None:
+        """
+        Apply a validated run-time change from the next block; the state continues.
+
+        Parameters
+        ----------
+        cfg : SimConfig
+            The new configuration; its start-up-only values equal the current ones.
+        names : collection of str, optional
+            The parameters the change set (default: those whose value differs).  Setting
+            one of the speed profile's restarts the profile at the current time.
+
+        """
+        if names is None:
+            names = {n for n, v in cfg.as_dict().items() if getattr(self.cfg, n) != v}
+        self.cfg = cfg
+        self._omega_c = cfg.critical_speed()
+        if set(names) & PROFILE_PARAMS:
+            self.profile = SpeedProfile(cfg, self.sim_time_s)
+        if self.fault is not None:
+            self._restart = True
+
+    def note_refusal(self, reason: str) -> None:
+        """Record a refused change: the driver status is WARN for a while and counts it."""
+        self.rejected = reason
+        self._rejected_wall = self.clock()
+        self.refusals += 1
+
+    # -- blocks -------------------------------------------------------------------------
+    def next_block(self) -> Optional[Block]:
+        """
+        Simulate the next block.
+
+        Returns
+        -------
+        Block or None
+            None once ``duration_s`` is over, or while the integrator is stopped by a
+            fault (:attr:`fault`); the first None of a fault logs it.
+
+        """
+        cfg = self.cfg
+        if self.done:
+            return None
+        if self.fault is not None:
+            if not self._restart:
+                return None
+            self.fault, self._restart = None, False
+            rpm = self.profile.rpm_at(self.sim_time_s)
+            self.sim = Simulator(cfg.rotor_params(rpm), start=cfg.initial_whirl)
+            self.log(OK, 'simulation restarted from the initial state')
+        n = cfg.block_size
+        rpm = self.profile.rpm_at(self.sim_time_s)
+        rpm_end = self.profile.rpm_at(self.sim_time_s + n * cfg.dt_s)
+        try:
+            if rpm != self._params_rpm or cfg is not self._params_cfg:
+                params = cfg.rotor_params(rpm)
+                cur = self.sim.params
+                # The previous block ended on this speed up to round-off: no step then.
+                same_speed = abs(params.omega - cur.omega) <= 1e-12 * max(1.0, cur.omega)
+                if params.replace(omega=cur.omega) != cur or not same_speed:
+                    self.sim.set_params(params)
+                self._params_rpm, self._params_cfg = rpm, cfg
+            omega_end = cfg.rotor_params(rpm_end).omega if rpm_end != rpm else None
+            traj = self.sim.advance(n, cfg.dt_tau, omega_end=omega_end)
+            self._params_rpm = rpm_end
+            rows = self.probes.pack(traj.x, traj.y, traj.theta, self._t_offset, self._rows)
+        except (ValueError, RuntimeError) as exc:
+            # FilippovError is a RuntimeError; the driver stays up and reports it.
+            self.fault = f'integration failed at t = {self.sim_time_s:.6g} s: {exc}'
+            self.log(ERROR, self.fault + ' (a parameter change restarts it)')
+            self._params_cfg = None
+            return None
+        self._rows = rows
+        self.speed_rpm = rpm
+        stamp = self.stamp_ns(self.sample_index)
+        regime, truth = ground_truth(cfg, traj, self.sim.tau, rpm,
+                                     self.sim.tau_rel_last_period, stamp, self.sequence,
+                                     omega_c=self._omega_c)
+        block = Block(stamp_ns=stamp, end_ns=self.stamp_ns(self.sample_index + n), rows=rows,
+                      speed_rpm=rpm, speed_rad_s=rpm * 2.0 * math.pi / 60.0, regime=regime,
+                      truth=truth, sequence=self.sequence)
+        self.sample_index += n
+        self.sequence += 1
+        if cfg.duration_s > 0 and self.sim_time_s >= cfg.duration_s - 0.5 * cfg.dt_s:
+            self.done = True
+        return block
+
+    # -- status -------------------------------------------------------------------------
+    def driver_status(self, name: str) -> Status:
+        """Return the driver's own status: OK, WARN (refused change) or ERROR (a fault)."""
+        cfg = self.cfg
+        now = self.clock()
+        wall = now - self._wall0
+        level, message = OK, 'simulating'
+        if self.fault is not None:
+            level, message = ERROR, self.fault
+        elif now - self._rejected_wall < REJECTION_WARN_S:
+            level, message = WARN, f'refused parameter change: {self.rejected}'
+        values = [
+            ('blocks', str(self.sequence)),
+            ('sim_time_s', repr(self.sim_time_s)),
+            ('speed_rpm', repr(self.speed_rpm)),
+            ('profile', cfg.profile),
+            ('rate_factor', repr(cfg.rate_factor)),
+            ('achieved_rate_factor', repr(self.sim_time_s / wall) if wall > 0 else 'nan'),
+            ('lag_events', str(self.lag_events)),
+            ('refused_changes', str(self.refusals)),
+            ('last_refusal', self.rejected or ''),
+            ('sample_rate_hz', repr(cfg.sample_rate_hz)),
+            ('block_size', str(cfg.block_size)),
+            ('mode', Mode(self.sim.mode).name.lower()),
+        ]
+        return Status(level, name, message, cfg.machine_name, values)

@@ -1,0 +1,370 @@
+"""
+``ros2 run rotor_monitor sim``: a simulated proximity-probe driver on the Filippov core.
+
+The node publishes what :class:`rotor_monitor.sim.core.SimCore` simulates, block by
+block:
+
+* ``probes`` (sensor_msgs/PointCloud2): blocks of samples, see
+  :mod:`rotor_monitor.interface.probe_stream`;
+* ``rotor_state`` (sensor_msgs/JointState): joint ``rotor``, position = keyphasor phase at
+  the block stamp [rad], velocity = rotor speed [rad/s], one per block;
+* ``sim/ground_truth`` (diagnostic_msgs/DiagnosticStatus): the model's truth per block;
+* ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): the ground truth and the driver's own
+  status, at most every 0.1 s of wall time;
+* ``/clock`` (rosgraph_msgs/Clock): simulated time, only when ``rate_factor`` is not 1.
+
+Here are only the publishers, the pacing and the parameter callbacks; the parameters are
+:class:`rotor_monitor.sim.params.SimConfig` (docs/sim.md).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from typing import Any, List, Optional, Sequence
+
+from rcl_interfaces.msg import SetParametersResult
+import rclpy
+from rclpy.clock import Clock as RosClock, ClockType
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from rotor_monitor.interface.diagnostics import ERROR, Status, WARN
+from rotor_monitor.interface.messages import (Clock, DiagnosticArray, DiagnosticStatus,
+                                              encode_rows, JointState, KeyValue, make_clock,
+                                              make_rotor_state, PointCloud2, status_message)
+from rotor_monitor.ros.params import (candidate, changed_text, coerce_parameters,
+                                      declare_config, NODE_OPTIONS, refusal)
+from rotor_monitor.ros.qos import clock_qos, OUTPUT_DEPTH, stream_qos, TRUTH_DEPTH
+from rotor_monitor.ros.runner import parse_cli, run_node
+from rotor_monitor.sim.core import SimCore
+from rotor_monitor.sim.params import ConfigError, PARAM_BY_NAME, PARAMS, SimConfig
+from rotor_monitor.sim.truth import TRUTH_KEYS
+
+__all__ = ['Clock', 'DiagnosticArray', 'DiagnosticStatus', 'SimNode', 'main']
+
+#: Wall-time interval between /diagnostics messages [s].
+DIAGNOSTICS_PERIOD_S = 0.1
+#: Shortest wall-time interval between /clock messages [s].
+CLOCK_PERIOD_S = 0.01
+#: Blocks the paced mode publishes at once to catch up before it gives up the schedule.
+MAX_CATCH_UP_BLOCKS = 8
+
+
+class SimNode(Node):
+    """
+    The simulated probe driver.
+
+    Parameters
+    ----------
+    node_name : str
+        Node name (default ``sim``, the key of config/sim.yaml).
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (e.g. ``parameter_overrides``, ``context``).
+
+    Raises
+    ------
+    ConfigError
+        If a parameter value or combination is invalid; the message names it.
+
+    """
+
+    def __init__(self, node_name: str = 'sim', **kwargs: Any) -> None:
+        """Validate the parameters, declare them and create the publishers."""
+        super().__init__(node_name, **NODE_OPTIONS, **kwargs)
+        cfg = declare_config(self, SimConfig)
+        self.add_pre_set_parameters_callback(self._coerce_parameters)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        qos = stream_qos(cfg.reliable, cfg.qos_depth)
+        self._probe_pub = self.create_publisher(PointCloud2, 'probes', qos)
+        self._state_pub = self.create_publisher(JointState, 'rotor_state', qos)
+        self._truth_pub = self.create_publisher(DiagnosticStatus, 'sim/ground_truth',
+                                                TRUTH_DEPTH)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', OUTPUT_DEPTH)
+        self.paced = cfg.rate_factor > 0.0
+        self.real_time = cfg.rate_factor == 1.0
+        self._clock_pub = None if self.real_time else self.create_publisher(
+            Clock, '/clock', clock_qos())
+        # Real time: stamps on the system clock from now; otherwise simulated time from 0,
+        # announced on /clock so that use_sim_time subscribers follow it.
+        epoch_ns = RosClock(clock_type=ClockType.SYSTEM_TIME).now().nanoseconds \
+            if self.real_time else 0
+        self.core = SimCore(cfg, epoch_ns, log=self._log)
+        # Messages reused per block: building a PointCloud2, a JointState and 25 KeyValues
+        # anew costs more than integrating a few hundred samples.
+        self._cloud = PointCloud2()
+        self._joint = make_rotor_state(0, 0.0, 0.0)
+        self._truth_values = [KeyValue(key=k) for k in TRUTH_KEYS]
+        self._truth = DiagnosticStatus(level=DiagnosticStatus.OK,
+                                       name=f'{self.get_name()}: ground truth',
+                                       hardware_id=cfg.machine_name,
+                                       values=self._truth_values)
+        self._last_truth: Optional[DiagnosticStatus] = None
+        self._last_diag_wall = -math.inf
+        self._sched_wall0 = time.monotonic()
+        self._sched_index0 = 0
+        self._next_spin = 0.0
+        self._clock_msg = Clock()
+        self._last_clock_wall = -math.inf
+        self._clock_pending: Optional[int] = None
+        self._publish_clock(self.epoch_ns)
+        steady = RosClock(clock_type=ClockType.STEADY_TIME)
+        if self.paced:
+            period = cfg.block_period_s / cfg.rate_factor
+            self._timer = self.create_timer(min(period, 0.05), self._on_timer, clock=steady)
+        if self._clock_pub is not None:
+            # Publishes the last block's end if the throttle held it back.
+            self._clock_timer = self.create_timer(2 * CLOCK_PERIOD_S, self._flush_clock,
+                                                  clock=steady)
+        self.get_logger().info(
+            f'simulating {cfg.machine_name}: f_n {cfg.natural_frequency_hz:g} Hz, '
+            f'e {cfg.eccentricity_m:g} m, R0 {cfg.r0:g}, Rd {cfg.rd:g}, mu {cfg.mu:g}, '
+            f'gamma {cfg.gamma:g}, {cfg.profile} profile from {self.speed_rpm:g} rpm; '
+            f'{cfg.sample_rate_hz:g} Hz in blocks of {cfg.block_size}, '
+            + ('as fast as possible' if not self.paced else f'{cfg.rate_factor:g}x real time'))
+
+    # ---------------------------------------------------------------- the core's state
+
+    @property
+    def config(self) -> SimConfig:
+        """Return the configuration in force."""
+        return self.core.cfg
+
+    @property
+    def speed_rpm(self) -> float:
+        """Return the speed of the last block [rpm]."""
+        return self.core.speed_rpm
+
+    @property
+    def sim(self) -> Any:
+        """Return the core's integrator (:class:`rotor_monitor.core.simulate.Simulator`)."""
+        return self.core.sim
+
+    @property
+    def done(self) -> bool:
+        """Whether ``duration_s`` is over."""
+        return self.core.done
+
+    @property
+    def epoch_ns(self) -> int:
+        """Stamp of the first sample [ns]."""
+        return self.core.epoch_ns
+
+    @property
+    def sample_index(self) -> int:
+        """Index of the next sample since the start."""
+        return self.core.sample_index
+
+    def _log(self, level: int, text: str) -> None:
+        logger = self.get_logger()
+        if level >= ERROR:
+            logger.error(text)
+        elif level == WARN:
+            logger.warn(text)
+        else:
+            logger.info(text)
+
+    # ---------------------------------------------------------------- parameters
+
+    def _coerce_parameters(self, params: List[Parameter]) -> List[Parameter]:
+        """
+        Pre-set: accept ints for doubles; log and report a change that will be refused.
+
+        rclpy checks read-only flags and descriptor ranges after this callback and before
+        the on-set one, so this is the one place that sees every refused change.
+        """
+        out = coerce_parameters(params, PARAM_BY_NAME)
+        problem = refusal(out, self.core.cfg)
+        if problem is not None:
+            self.core.note_refusal(problem)
+            self.get_logger().warn(f'refused parameter change: {problem}')
+        return out
+
+    def _validate_parameters(self, params: List[Parameter]) -> SetParametersResult:
+        problem = refusal(params, self.core.cfg)
+        if problem is not None:
+            return SetParametersResult(successful=False, reason=problem)
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, params: List[Parameter]) -> None:
+        names = {p.name for p in params if p.name in PARAM_BY_NAME}
+        if not names:
+            return
+        self.core.reconfigure(candidate(params, self.core.cfg), names)
+        self.get_logger().info('parameters changed: ' + changed_text(params, PARAM_BY_NAME))
+
+    # ---------------------------------------------------------------- publishing
+
+    def step(self) -> bool:
+        """
+        Simulate and publish the next block.
+
+        Returns
+        -------
+        bool
+            True if a block was published, False while the integrator is in a fault or
+            the configured duration is over.
+
+        """
+        had_fault = self.core.fault is not None
+        blk = self.core.next_block()
+        if blk is None:
+            if self.core.fault is not None:
+                self._publish_diagnostics(force=not had_fault)
+            return False
+        # The core's rows are finite with wrapped phases and a fixed t_offset.
+        self._probe_pub.publish(encode_rows(blk.stamp_ns, blk.rows, out=self._cloud,
+                                            check_values=False))
+        self._state_pub.publish(make_rotor_state(blk.stamp_ns, blk.rows[0, 3],
+                                                 blk.speed_rad_s, out=self._joint))
+        truth = self._truth
+        truth.message = blk.regime.value
+        truth.hardware_id = self.core.cfg.machine_name
+        for kv, v in zip(self._truth_values, blk.truth):
+            kv.value = v
+        self._truth_pub.publish(truth)
+        self._last_truth = truth
+        self._publish_clock(blk.end_ns, force=False)
+        self._publish_diagnostics(force=False)
+        return True
+
+    def _publish_clock(self, stamp_ns: int, force: bool = True) -> None:
+        # After each block, but at most every CLOCK_PERIOD_S of wall time: as fast as
+        # possible that is ~100 Hz instead of ~1 kHz, and the value is always the end of
+        # the last published block, so use_sim_time subscribers never run ahead of data.
+        if self._clock_pub is None:
+            return
+        now = time.monotonic()
+        if not force and now - self._last_clock_wall < CLOCK_PERIOD_S:
+            self._clock_pending = stamp_ns
+            return
+        self._last_clock_wall = now
+        self._clock_pending = None
+        self._clock_pub.publish(make_clock(stamp_ns, out=self._clock_msg))
+
+    def _flush_clock(self) -> None:
+        if self._clock_pending is not None:
+            self._publish_clock(self._clock_pending)
+
+    def driver_status(self) -> DiagnosticStatus:
+        """Return the node's own status: OK, WARN (refused change, lagging) or ERROR."""
+        return status_message(self._driver_status())
+
+    def _driver_status(self) -> Status:
+        return self.core.driver_status(f'{self.get_name()}: driver')
+
+    def _publish_diagnostics(self, force: bool) -> None:
+        now = time.monotonic()
+        if not force and now - self._last_diag_wall < DIAGNOSTICS_PERIOD_S:
+            return
+        self._last_diag_wall = now
+        arr = DiagnosticArray()
+        arr.header.stamp.sec, arr.header.stamp.nanosec = divmod(
+            self.core.stamp_ns(self.core.sample_index), 1_000_000_000)
+        arr.status = [self.driver_status()]
+        if self._last_truth is not None:
+            arr.status.append(self._last_truth)
+        self._diag_pub.publish(arr)
+
+    def _on_timer(self) -> None:
+        cfg = self.core.cfg
+        elapsed = time.monotonic() - self._sched_wall0
+        # A block is due once its last sample's time has passed (as a real driver would).
+        due = self._sched_index0 + int(elapsed * cfg.rate_factor * cfg.sample_rate_hz)
+        blocks = 0
+        while self.core.sample_index + cfg.block_size <= due and not self.done:
+            if blocks >= MAX_CATCH_UP_BLOCKS:
+                # Cannot keep up: keep the stream continuous and restart the schedule.
+                self.core.lag_events += 1
+                self.get_logger().warn(
+                    f'cannot keep {cfg.rate_factor:g}x real time; continuing slower',
+                    throttle_duration_sec=10.0)
+                self._sched_wall0 = time.monotonic()
+                self._sched_index0 = self.core.sample_index
+                break
+            if not self.step():
+                break
+            blocks += 1
+        if self.core.fault is not None:
+            # Time keeps running while the integrator is stopped: resume on schedule.
+            self._sched_wall0 = time.monotonic()
+            self._sched_index0 = self.core.sample_index
+            self._publish_diagnostics(force=False)
+
+    def run_fast(self, executor: Any, max_blocks: Optional[int] = None,
+                 spin_period_s: float = 0.1) -> int:
+        """
+        Publish blocks as fast as possible, serving callbacks every ``spin_period_s``.
+
+        Parameters
+        ----------
+        executor : rclpy.executors.Executor
+            Executor this node is added to (parameter services, other nodes).
+        max_blocks : int, optional
+            Stop after this many blocks (for benchmarks); None: until done or shutdown.
+        spin_period_s : float
+            Wall time between executor passes: a pass costs ~0.2-1 ms, a 2048-sample
+            block ~1.5 ms, so serving after every block would cost much of the throughput;
+            parameter changes are still applied between two blocks.
+
+        Returns
+        -------
+        int
+            Number of blocks published.
+
+        """
+        published = 0
+        context = self.context
+        while context.ok() and not self.done and (
+                max_blocks is None or published < max_blocks):
+            if self.step():
+                published += 1
+            elif self.core.fault is not None:
+                time.sleep(0.01)
+            now = time.monotonic()
+            if now >= self._next_spin:
+                for _ in range(2):
+                    executor.spin_once(timeout_sec=0.0)
+                self._next_spin = now + spin_period_s
+        return published
+
+
+def _parse_cli(argv: Sequence[str]) -> None:
+    parse_cli(argv, 'sim', 'Simulated proximity-probe driver of a rotor rubbing on its '
+              'stator (Filippov model). Publishes probes, rotor_state, sim/ground_truth, '
+              '/diagnostics and, unless rate_factor is 1, /clock.', PARAMS)
+
+
+def _spin(node: 'SimNode', executor: SingleThreadedExecutor) -> None:
+    # Paced: timers publish the blocks; as fast as possible: the node drives the loop.
+    if node.paced:
+        while rclpy.ok() and not node.done:
+            executor.spin_once(timeout_sec=0.1)
+    else:
+        node.run_fast(executor)
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    """
+    Run the sim node until SIGINT/SIGTERM or ``duration_s``.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        Command line (default ``sys.argv``); ROS arguments follow ``--ros-args``.
+
+    Returns
+    -------
+    int
+        0 on a normal or signalled exit, 2 for invalid parameters or arguments.
+
+    """
+    return run_node('sim', args, _parse_cli, SimNode, _spin, (ConfigError,))
+
+
+if __name__ == '__main__':
+    sys.exit(main())
