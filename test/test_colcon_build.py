@@ -83,7 +83,7 @@ def test_sourced_workspace_resolves_package_and_imports_install_space(workspace:
 @pytest.mark.parametrize('exe', EXECUTABLES)
 def test_sourced_workspace_runs_executable_with_help(workspace: Path, exe: str):
     """Resolve `<prefix>/lib/rotor_monitor/<exe>` as ros2run does and run --help."""
-    resolve = ('from rotor_monitor.processes import resolve_executable as r; '
+    resolve = ('from rotor_monitor.demo.processes import resolve_executable as r; '
                f'print(r("{exe}"))')
     script = (f'exe=$({shlex.quote(sys.executable)} -c {shlex.quote(resolve)}); '
               'echo "resolved $exe"; "$exe" --help')
