@@ -1,20 +1,22 @@
 #!/usr/bin/env python3
 """
-Sustained sample throughput of the sim node with pacing off, against the core alone.
+Sustained sample throughput of the sim node with pacing off, against its core.
 
-Both run in this process, on one CPU, in alternating rounds of the same number of
-blocks, so that the load of the machine affects them alike:
+Three sides run in this process, on one CPU, in alternating chunks of the same number
+of blocks, so that the load of the machine affects them alike:
 
-* core: ``Simulator.advance(block_size, dt)`` with the parameters of the node;
-* node: ``SimNode.run_fast`` (the code path of ``rate_factor: 0``): integration, probe
-  model with noise, packing, publishing probes, rotor_state, sim/ground_truth, /clock
-  and (throttled) /diagnostics, serving the executor every 10 ms.
+* integrator: ``Simulator.advance(block_size, dt)`` with the parameters of the node;
+* simcore: ``SimCore.next_block()``, the sim without ROS: integration, speed profile,
+  probe model with noise, the stream rows and the ground truth of each block;
+* node: ``SimNode.run_fast`` (the code path of ``rate_factor: 0``): the core, then the
+  messages and publishing of probes, rotor_state, sim/ground_truth, /clock and
+  (throttled) /diagnostics, serving the executor every 0.1 s.
 
 By default a subscriber in a second process receives the probe stream (so DDS really
-delivers it) and reports how many blocks it got.  The figures printed are throughput in
-samples/s and in multiples of real time, and the node's overhead over the core
-``(t_node − t_core) / t_core`` per round (median and best).  Targets (issue 3): overhead
-≤ 30 % and ≥ 100× real time at the default settings.
+delivers it) and reports how many blocks it got.  The figures printed are the multiple
+of real time of each side and the node's overhead ``(t_node − t_side) / t_side`` over
+the sim core (what ROS adds: target ≤ 20 %, issue 10) and over the bare integrator
+(formerly the measure, target ≤ 30 %, issue 3), and ≥ 100× real time.
 
     .venv/bin/python benchmarks/bench_sim_node.py [--rounds 5] [--blocks 40]
         [--block-size N] [--no-subscriber] [-p name:=value ...]
@@ -125,12 +127,35 @@ def main() -> int:
                 sub.wait(10)
 
 
+class SliceClock:
+    """A monotonic clock that runs only between resume() and pause()."""
+
+    def __init__(self) -> None:
+        """Start paused at the current monotonic time."""
+        self._t = time.monotonic()
+        self._since = None
+
+    def resume(self) -> None:
+        """Let the clock run."""
+        self._since = time.monotonic()
+
+    def pause(self) -> None:
+        """Stop the clock."""
+        self._t = self()
+        self._since = None
+
+    def __call__(self) -> float:
+        """Return the time [s]."""
+        return self._t if self._since is None else self._t + time.monotonic() - self._since
+
+
 def _run(args: argparse.Namespace, sub) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
     from rotor_monitor.core.simulate import Simulator
+    from rotor_monitor.sim.core import SimCore
     from rotor_monitor.sim.node import SimNode
 
     rclpy.init()
@@ -141,64 +166,90 @@ def _run(args: argparse.Namespace, sub) -> int:
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     cfg = node.config
-    core = Simulator(cfg.rotor_params(node.speed_rpm), start=cfg.initial_whirl)
+    integrator = Simulator(cfg.rotor_params(node.speed_rpm), start=cfg.initial_whirl)
+    simcore = SimCore(cfg)
     n, dt = cfg.block_size, cfg.dt_tau
     if sub is not None:  # let discovery match the subscriber before timing
         deadline = time.monotonic() + 10.0
         while node.count_subscribers('probes') == 0 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-    # Warm-up: numba dispatch, first DDS writes.
+    # Warm-up: numba dispatch, first DDS writes; the three sides stay on the same orbit.
     node.run_fast(executor, max_blocks=3)
     for _ in range(3):
-        core.advance(n, dt)
+        integrator.advance(n, dt)
+        simcore.next_block()
 
-    # Alternate short chunks so that both sides see the same machine load; time them by
+    def run_integrator(k: int) -> None:
+        for _ in range(k):
+            integrator.advance(n, dt)
+
+    def run_simcore(k: int) -> None:
+        for _ in range(k):
+            simcore.next_block()
+
+    published = [0]
+    # The node's throttled work (/clock at most every 10 ms, /diagnostics every 0.1 s, an
+    # executor pass every 0.1 s) is paced by the wall clock.  Here the node runs a third
+    # of the time, which would triple that work per block against a node that runs
+    # alone; its clock therefore stands still while the other sides run.
+    node_clock = SliceClock()
+    node.wall_clock = node_clock
+
+    def run_node(k: int) -> None:
+        node_clock.resume()
+        published[0] += node.run_fast(executor, max_blocks=k)
+        node_clock.pause()
+
+    sides = {'integrator': run_integrator, 'simcore': run_simcore, 'node': run_node}
+    # Alternate short chunks so that the sides see the same machine load; time them by
     # the CPU time of this process (all its threads, DDS included) and by the wall clock.
     chunk = max(1, min(args.chunk, args.blocks))
-    cpu = {'core': 0.0, 'node': 0.0}
-    wall = {'core': 0.0, 'node': 0.0}
-    rounds_cpu = []
-    published = 0
+    cpu = dict.fromkeys(sides, 0.0)
+    wall = dict.fromkeys(sides, 0.0)
+    rounds = []
     for _ in range(args.rounds):
-        rc = {'core': 0.0, 'node': 0.0}
+        rc = dict.fromkeys(sides, 0.0)
         done = 0
         while done < args.blocks:
             k = min(chunk, args.blocks - done)
-            c0, w0 = time.process_time(), time.perf_counter()
-            for _ in range(k):
-                core.advance(n, dt)
-            c1, w1 = time.process_time(), time.perf_counter()
-            published += node.run_fast(executor, max_blocks=k)
-            c2, w2 = time.process_time(), time.perf_counter()
-            rc['core'] += c1 - c0
-            rc['node'] += c2 - c1
-            wall['core'] += w1 - w0
-            wall['node'] += w2 - w1
+            for side, run in sides.items():
+                c0, w0 = time.process_time(), time.perf_counter()
+                run(k)
+                rc[side] += time.process_time() - c0
+                wall[side] += time.perf_counter() - w0
             done += k
         for side in rc:
             cpu[side] += rc[side]
-        rounds_cpu.append((rc['node'] - rc['core']) / rc['core'])
+        rounds.append(rc)
     samples = args.rounds * args.blocks * n
     sim_s = samples / cfg.sample_rate_hz
-    over_cpu = (cpu['node'] - cpu['core']) / cpu['core']
-    over_wall = (wall['node'] - wall['core']) / wall['core']
-    med = statistics.median(rounds_cpu)
+
+    def over(t: dict, base: str) -> float:
+        return (t['node'] - t[base]) / t[base]
+
     print(f'settings: {cfg.sample_rate_hz:g} Hz, block {n}, profile {cfg.profile} '
           f'{node.speed_rpm:g} rpm, mu {cfg.mu:g}, noise {cfg.noise_m_rms:g} m, '
           f'cpu {sorted(os.sched_getaffinity(0))}; {args.rounds} rounds x {args.blocks} '
           f'blocks per side, alternating in chunks of {chunk} ({sim_s:g} s simulated per '
           'side)')
     for label, t in (('CPU time', cpu), ('wall time', wall)):
-        rc, rn = samples / t['core'], samples / t['node']
-        print(f'{label:9s}: core alone {rc:10.0f} samples/s = {rc / cfg.sample_rate_hz:6.1f}x '
-              f'real time; sim node {rn:10.0f} samples/s = {rn / cfg.sample_rate_hz:6.1f}x '
-              'real time')
-    print('overhead (node - core) / core, CPU time per round: '
-          + ', '.join(f'{100 * o:.1f}%' for o in rounds_cpu))
-    print(f'overhead: CPU time {100 * over_cpu:.1f}% (median of rounds {100 * med:.1f}%), '
-          f'wall time {100 * over_wall:.1f}%   target <= 30%')
+        rates = ', '.join(f'{side} {samples / t[side] / cfg.sample_rate_hz:6.1f}x'
+                          for side in sides)
+        print(f'{label:9s}: real-time multiple: {rates}')
+    per_block = {side: cpu[side] / (args.rounds * args.blocks) * 1e6 for side in sides}
+    print('CPU per block: ' + ', '.join(f'{side} {us:.0f} us' for side, us in
+                                        per_block.items()))
+    for base, target in (('simcore', 0.20), ('integrator', None)):
+        per_round = [over(rc, base) for rc in rounds]
+        tgt = f'   target <= {100 * target:.0f}%' if target else ''
+        print(f'node over {base}: CPU time {100 * over(cpu, base):.1f}% (median of rounds '
+              f'{100 * statistics.median(per_round):.1f}%; rounds '
+              + ', '.join(f'{100 * o:.1f}%' for o in per_round)
+              + f'), wall time {100 * over(wall, base):.1f}%{tgt}')
+    over_cpu = over(cpu, 'simcore')
+    published = published[0]
     node_rate = samples / cpu['node']
-    ok = over_cpu <= 0.30 and node_rate / cfg.sample_rate_hz >= 100.0
+    ok = over_cpu <= 0.20 and node_rate / cfg.sample_rate_hz >= 100.0
     node.destroy_node()
     rclpy.try_shutdown()
     if sub is not None:

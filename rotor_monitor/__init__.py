@@ -2,9 +2,12 @@
 rotor_monitor: friction-induced backward whirl monitoring for rotating machinery.
 
 The ROS-free core lives in :mod:`rotor_monitor.core` (model, Filippov integrator, analytic
-formulas, steady-state classification, figures, command line) and the signal processing in
-:mod:`rotor_monitor.dsp`.  The ROS 2 nodes (``sim_node``, ``detector_node``) are thin
-wrappers around them and are the only modules that import rclpy.
+formulas, the machine in SI, steady-state classification, figures, command line), the
+signal processing in :mod:`rotor_monitor.dsp`, the wire formats in
+:mod:`rotor_monitor.interface` and the node parameters in :mod:`rotor_monitor.params`.
+:mod:`rotor_monitor.sim` and :mod:`rotor_monitor.detector` each hold a ROS-free core and a
+thin node; those two ``node.py`` and :mod:`rotor_monitor.ros` are the only modules that
+import rclpy.  The model: docs/model.md.
 """
 
 __version__ = '0.1.0'

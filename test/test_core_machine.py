@@ -27,8 +27,8 @@ def test_conversions_follow_the_scale_of_the_model():
     assert m.whirl_hz(-0.5) == pytest.approx(-18.5, rel=1e-15)
     assert m.scale == MachineScale(37.0, 0.05e-3)
     p = m.rotor_params(1000.0, unbalance=False)
-    assert (p.r0, p.rd, p.omega, p.unbalance) == pytest.approx((4.0, 40.0, m.omega(1000.0),
-                                                                 False))
+    assert (p.r0, p.rd, p.omega) == pytest.approx((4.0, 40.0, m.omega(1000.0)))
+    assert p.unbalance is False
     assert m.critical_speed() == pytest.approx(float(critical_speed(0.2, 0.04, 0.05, 0.05,
                                                                     4.0, 40.0)), rel=1e-15)
 

@@ -16,7 +16,7 @@ TWO_PI = 2.0 * math.pi
 
 
 def _offline(cfg, blocks, rng):
-    """The core integrator and the documented probe formula, independently of SimCore."""
+    """Run the core integrator and the documented probe formula, without SimCore."""
     ref = Simulator(cfg.rotor_params(cfg.speed_rpm), start=cfg.initial_whirl)
     a = np.radians([cfg.probe_x_angle_deg, cfg.probe_y_angle_deg])
     e = cfg.eccentricity_m

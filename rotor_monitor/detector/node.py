@@ -29,14 +29,13 @@ from rclpy.parameter import Parameter
 
 from rotor_monitor.detector.core import DetectorCore
 from rotor_monitor.detector.params import ConfigError, DetectorConfig, PARAM_BY_NAME, PARAMS
-from rotor_monitor.interface.diagnostics import ERROR, WARN
 from rotor_monitor.interface.messages import (DiagnosticArray, DiagnosticStatus, JointState,
                                               PointCloud2, to_message)
 from rotor_monitor.rerun_log import RerunLogger
 from rotor_monitor.ros.params import (candidate, changed_text, coerce_parameters,
                                       declare_config, NODE_OPTIONS, refusal)
 from rotor_monitor.ros.qos import OUTPUT_DEPTH, stream_qos
-from rotor_monitor.ros.runner import parse_cli, run_node
+from rotor_monitor.ros.runner import log_at, parse_cli, run_node
 
 __all__ = ['DetectorNode', 'DiagnosticArray', 'DiagnosticStatus', 'main']
 
@@ -119,13 +118,7 @@ class DetectorNode(Node):
             pub.publish(to_message(payload))
 
     def _log(self, level: int, text: str) -> None:
-        logger = self.get_logger()
-        if level >= ERROR:
-            logger.error(text)
-        elif level == WARN:
-            logger.warn(text)
-        else:
-            logger.info(text)
+        log_at(self.get_logger(), level, text)
 
     def _coerce_parameters(self, params: List[Parameter]) -> List[Parameter]:
         return coerce_parameters(params, PARAM_BY_NAME)

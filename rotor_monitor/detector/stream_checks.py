@@ -28,7 +28,7 @@ class StreamFault:
     Attributes
     ----------
     kind : str
-        Fault kind (see :data:`rotor_monitor.diagnostics.FAULT_LEVELS`).
+        Fault kind (see :data:`rotor_monitor.detector.faults.FAULT_LEVELS`).
     detail : str
         What exactly was wrong.
     drop : bool

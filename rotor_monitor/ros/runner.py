@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Callable, Iterable, List, Optional, Sequence, Tuple, Type
+from typing import Any, Callable, Iterable, List, Optional, Sequence, Tuple, Type
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -12,8 +12,19 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
+from rotor_monitor.interface.diagnostics import ERROR, WARN
 from rotor_monitor.params.spec import ParamSpec
 from rotor_monitor.params.tables import help_lines
+
+
+def log_at(logger: Any, level: int, text: str) -> None:
+    """Log a line at a diagnostics level (OK is info) with an rclpy logger."""
+    if level >= ERROR:
+        logger.error(text)
+    elif level == WARN:
+        logger.warn(text)
+    else:
+        logger.info(text)
 
 
 def parse_cli(argv: Sequence[str], prog: str, description: str,

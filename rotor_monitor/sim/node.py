@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from typing import Any, List, Optional, Sequence
+from typing import Any, Callable, List, Optional, Sequence
 
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
@@ -31,14 +31,14 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from rotor_monitor.interface.diagnostics import ERROR, Status, WARN
+from rotor_monitor.interface.diagnostics import Status
 from rotor_monitor.interface.messages import (Clock, DiagnosticArray, DiagnosticStatus,
                                               encode_rows, JointState, KeyValue, make_clock,
                                               make_rotor_state, PointCloud2, status_message)
 from rotor_monitor.ros.params import (candidate, changed_text, coerce_parameters,
                                       declare_config, NODE_OPTIONS, refusal)
 from rotor_monitor.ros.qos import clock_qos, OUTPUT_DEPTH, stream_qos, TRUTH_DEPTH
-from rotor_monitor.ros.runner import parse_cli, run_node
+from rotor_monitor.ros.runner import log_at, parse_cli, run_node
 from rotor_monitor.sim.core import SimCore
 from rotor_monitor.sim.params import ConfigError, PARAM_BY_NAME, PARAMS, SimConfig
 from rotor_monitor.sim.truth import TRUTH_KEYS
@@ -70,6 +70,11 @@ class SimNode(Node):
         If a parameter value or combination is invalid; the message names it.
 
     """
+
+    #: Monotonic wall clock [s] of the pacing and of the throttles of /clock, /diagnostics
+    #: and the executor passes (a benchmark that runs the node in slices replaces it by
+    #: one that stops between the slices, so the throttled work keeps its rate).
+    wall_clock: Callable[[], float] = staticmethod(time.monotonic)
 
     def __init__(self, node_name: str = 'sim', **kwargs: Any) -> None:
         """Validate the parameters, declare them and create the publishers."""
@@ -105,7 +110,7 @@ class SimNode(Node):
                                        values=self._truth_values)
         self._last_truth: Optional[DiagnosticStatus] = None
         self._last_diag_wall = -math.inf
-        self._sched_wall0 = time.monotonic()
+        self._sched_wall0 = self.wall_clock()
         self._sched_index0 = 0
         self._next_spin = 0.0
         self._clock_msg = Clock()
@@ -160,13 +165,7 @@ class SimNode(Node):
         return self.core.sample_index
 
     def _log(self, level: int, text: str) -> None:
-        logger = self.get_logger()
-        if level >= ERROR:
-            logger.error(text)
-        elif level == WARN:
-            logger.warn(text)
-        else:
-            logger.info(text)
+        log_at(self.get_logger(), level, text)
 
     # ---------------------------------------------------------------- parameters
 
@@ -238,7 +237,7 @@ class SimNode(Node):
         # the last published block, so use_sim_time subscribers never run ahead of data.
         if self._clock_pub is None:
             return
-        now = time.monotonic()
+        now = self.wall_clock()
         if not force and now - self._last_clock_wall < CLOCK_PERIOD_S:
             self._clock_pending = stamp_ns
             return
@@ -258,7 +257,7 @@ class SimNode(Node):
         return self.core.driver_status(f'{self.get_name()}: driver')
 
     def _publish_diagnostics(self, force: bool) -> None:
-        now = time.monotonic()
+        now = self.wall_clock()
         if not force and now - self._last_diag_wall < DIAGNOSTICS_PERIOD_S:
             return
         self._last_diag_wall = now
@@ -272,7 +271,7 @@ class SimNode(Node):
 
     def _on_timer(self) -> None:
         cfg = self.core.cfg
-        elapsed = time.monotonic() - self._sched_wall0
+        elapsed = self.wall_clock() - self._sched_wall0
         # A block is due once its last sample's time has passed (as a real driver would).
         due = self._sched_index0 + int(elapsed * cfg.rate_factor * cfg.sample_rate_hz)
         blocks = 0
@@ -283,7 +282,7 @@ class SimNode(Node):
                 self.get_logger().warn(
                     f'cannot keep {cfg.rate_factor:g}x real time; continuing slower',
                     throttle_duration_sec=10.0)
-                self._sched_wall0 = time.monotonic()
+                self._sched_wall0 = self.wall_clock()
                 self._sched_index0 = self.core.sample_index
                 break
             if not self.step():
@@ -291,7 +290,7 @@ class SimNode(Node):
             blocks += 1
         if self.core.fault is not None:
             # Time keeps running while the integrator is stopped: resume on schedule.
-            self._sched_wall0 = time.monotonic()
+            self._sched_wall0 = self.wall_clock()
             self._sched_index0 = self.core.sample_index
             self._publish_diagnostics(force=False)
 
@@ -325,7 +324,7 @@ class SimNode(Node):
                 published += 1
             elif self.core.fault is not None:
                 time.sleep(0.01)
-            now = time.monotonic()
+            now = self.wall_clock()
             if now >= self._next_spin:
                 for _ in range(2):
                     executor.spin_once(timeout_sec=0.0)
