@@ -39,7 +39,7 @@ from rotor_monitor.ros.params import (candidate, changed_text, coerce_parameters
                                       declare_config, NODE_OPTIONS, refusal)
 from rotor_monitor.ros.qos import clock_qos, OUTPUT_DEPTH, stream_qos, TRUTH_DEPTH
 from rotor_monitor.ros.runner import log_at, parse_cli, run_node
-from rotor_monitor.sim.core import SimCore
+from rotor_monitor.sim.core import Block, SimCore
 from rotor_monitor.sim.params import ConfigError, PARAM_BY_NAME, PARAMS, SimConfig
 from rotor_monitor.sim.truth import TRUTH_KEYS
 
@@ -108,7 +108,8 @@ class SimNode(Node):
                                        name=f'{self.get_name()}: ground truth',
                                        hardware_id=cfg.machine_name,
                                        values=self._truth_values)
-        self._last_truth: Optional[DiagnosticStatus] = None
+        self._last_block: Optional[Block] = None
+        self._truth_of: Optional[Block] = None
         self._last_diag_wall = -math.inf
         self._sched_wall0 = self.wall_clock()
         self._sched_index0 = 0
@@ -215,18 +216,19 @@ class SimNode(Node):
             if self.core.fault is not None:
                 self._publish_diagnostics(force=not had_fault)
             return False
-        # The core's rows are finite with wrapped phases and a fixed t_offset.
-        self._probe_pub.publish(encode_rows(blk.stamp_ns, blk.rows, out=self._cloud,
-                                            check_values=False))
-        self._state_pub.publish(make_rotor_state(blk.stamp_ns, blk.rows[0, 3],
-                                                 blk.speed_rad_s, out=self._joint))
-        truth = self._truth
-        truth.message = blk.regime.value
-        truth.hardware_id = self.core.cfg.machine_name
-        for kv, v in zip(self._truth_values, blk.truth):
-            kv.value = v
-        self._truth_pub.publish(truth)
-        self._last_truth = truth
+        # The topics are volatile: a sample published while no reader is matched reaches
+        # nobody, so messages nobody receives are neither built nor published (a driver
+        # without a scorer never pays for the ground truth).  The core's rows are finite
+        # with wrapped phases and a fixed t_offset.
+        if self._probe_pub.get_subscription_count():
+            self._probe_pub.publish(encode_rows(blk.stamp_ns, blk.rows, out=self._cloud,
+                                                check_values=False))
+        if self._state_pub.get_subscription_count():
+            self._state_pub.publish(make_rotor_state(blk.stamp_ns, blk.rows[0, 3],
+                                                     blk.speed_rad_s, out=self._joint))
+        self._last_block = blk
+        if self._truth_pub.get_subscription_count():
+            self._truth_pub.publish(self._truth_message())
         self._publish_clock(blk.end_ns, force=False)
         self._publish_diagnostics(force=False)
         return True
@@ -243,7 +245,19 @@ class SimNode(Node):
             return
         self._last_clock_wall = now
         self._clock_pending = None
-        self._clock_pub.publish(make_clock(stamp_ns, out=self._clock_msg))
+        if self._clock_pub.get_subscription_count():  # volatile: unread samples are lost
+            self._clock_pub.publish(make_clock(stamp_ns, out=self._clock_msg))
+
+    def _truth_message(self) -> DiagnosticStatus:
+        # The one status, refilled with the last block's truth.
+        blk, truth = self._last_block, self._truth
+        if self._truth_of is not blk:
+            truth.message = blk.regime.value
+            truth.hardware_id = self.core.cfg.machine_name
+            for kv, v in zip(self._truth_values, blk.truth):
+                kv.value = v
+            self._truth_of = blk
+        return truth
 
     def _flush_clock(self) -> None:
         if self._clock_pending is not None:
@@ -261,12 +275,14 @@ class SimNode(Node):
         if not force and now - self._last_diag_wall < DIAGNOSTICS_PERIOD_S:
             return
         self._last_diag_wall = now
+        if not self._diag_pub.get_subscription_count():
+            return  # volatile: a status nobody reads now is read by nobody
         arr = DiagnosticArray()
         arr.header.stamp.sec, arr.header.stamp.nanosec = divmod(
             self.core.stamp_ns(self.core.sample_index), 1_000_000_000)
         arr.status = [self.driver_status()]
-        if self._last_truth is not None:
-            arr.status.append(self._last_truth)
+        if self._last_block is not None:
+            arr.status.append(self._truth_message())
         self._diag_pub.publish(arr)
 
     def _on_timer(self) -> None:
