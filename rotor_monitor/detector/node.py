@@ -154,20 +154,7 @@ def _spin(node: Node, executor: SingleThreadedExecutor) -> None:
 
 
 def main(args: Optional[List[str]] = None) -> int:
-    """
-    Run the detector node until SIGINT/SIGTERM.
-
-    Parameters
-    ----------
-    args : list of str, optional
-        Command line (default ``sys.argv``); ROS arguments follow ``--ros-args``.
-
-    Returns
-    -------
-    int
-        0 on a normal or signalled exit, 2 for invalid parameters or arguments.
-
-    """
+    """Run the detector node until SIGINT/SIGTERM; return the exit status (see run_node)."""
     return run_node('detector', args, _parse_cli, DetectorNode, _spin, (ConfigError,))
 
 

@@ -364,20 +364,7 @@ def _spin(node: 'SimNode', executor: SingleThreadedExecutor) -> None:
 
 
 def main(args: Optional[List[str]] = None) -> int:
-    """
-    Run the sim node until SIGINT/SIGTERM or ``duration_s``.
-
-    Parameters
-    ----------
-    args : list of str, optional
-        Command line (default ``sys.argv``); ROS arguments follow ``--ros-args``.
-
-    Returns
-    -------
-    int
-        0 on a normal or signalled exit, 2 for invalid parameters or arguments.
-
-    """
+    """Run the sim node until SIGINT/SIGTERM or ``duration_s``; return the exit status."""
     return run_node('sim', args, _parse_cli, SimNode, _spin, (ConfigError,))
 
 
