@@ -436,3 +436,16 @@ def test_duration_ends_a_batch_run_with_status_0(ros_domain_id):
     out, _ = proc.communicate(timeout=90)
     assert proc.returncode == 0, out
     assert 'Traceback' not in out, out
+
+
+def test_overrides_are_read_through_the_public_api(ctx):
+    """Overrides of the table are declared typed; unknown ones are dropped; ROS's stay."""
+    context, executor = ctx
+    sim = make_sim(context, executor, speed_rpm=3000, not_a_parameter=1.5,
+                   use_sim_time=False)
+    assert sim.get_parameter('speed_rpm').value == 3000.0  # an int override, as a double
+    assert sim.get_parameter('speed_rpm').type_ == Parameter.Type.DOUBLE
+    assert not sim.has_parameter('not_a_parameter')
+    assert sim.has_parameter('use_sim_time') and sim.config.speed_rpm == 3000.0
+    described = sim.describe_parameters(['speed_rpm'])[0]
+    assert described.floating_point_range[0].to_value == 1.0e6
