@@ -26,7 +26,7 @@ from rotor_monitor.demo.processes import (child_env, DiagnosticsListener, NodePr
 from support.domains import reserve_domain_id  # noqa: I100 - the tests' helpers
 
 MACHINE = 'e2e_rotor'
-# The paper's base set (MODEL.md) on f_n = 100 Hz: Ω = 1 is 6000 rpm.
+# The paper's base set (docs/model.md) on f_n = 100 Hz: Ω = 1 is 6000 rpm.
 BASE = {'beta': 0.04, 'zeta': 0.05, 'gamma': 0.05, 'r0': 1.05, 'rd': 21.0}
 RPM_PER_OMEGA = 6000.0
 STALE_LEVEL = 3  # diagnostic_msgs/DiagnosticStatus.STALE
