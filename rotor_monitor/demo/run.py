@@ -1,0 +1,283 @@
+"""
+``scripts/demo``: the sim and the detector as two processes over DDS, and a summary.
+
+Two scenarios on the paper's base machine (β 0.04, ζ 0.05, γ 0.05, R0 1.05, Rd 21 on
+f_n = 100 Hz, e = 0.2 mm):
+
+* ``runup`` (default): μ = 0.3, a run-up from 100 to 5200 rpm at 255 rpm/s from a small
+  forward orbit, through Ω_c (Eq. 19: 0.0528, 317 rpm).  Above Ω_c dry whip is possible
+  but the machine first rubs forward (intermittent, then full forward rub: the detector
+  flags "rolling possible, not observed"); near 3300 rpm (Ω ≈ 0.55) the forward rub
+  gives way to friction-driven backward whirl, pure rolling, which the detector raises to
+  ERROR as sustained dry whip.  Ω_c is necessary for dry whip, not sufficient.
+* ``coastdown``: μ = 0.2 (Ω_c = 0.129, 771 rpm), from backward whirl at 2400 rpm (the
+  stick–slip case of the paper's Fig. 6) down to 300 rpm at 120 rpm/s: stick–slip, pure
+  rolling, the loss of rolling at Ω_c, and forward rub.
+
+The nodes are started through ``<prefix>/lib/rotor_monitor/<exe>`` as ``ros2 run`` does,
+the detector saves ``recordings/rotor_monitor.rrd``, both are stopped with SIGINT and
+must exit 0, and the recording is checked with ``rerun rrd verify``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+
+from rotor_monitor.core.machine import Machine
+from rotor_monitor.demo.processes import (child_env, DEMO_DOMAIN_ID, DiagnosticsListener,
+                                          NodeProcess, resolve_executable)
+from rotor_monitor.demo.recording import verify_recording
+from rotor_monitor.demo.summary import (agreement, format_segments, regime_segments,
+                                        split_reports)
+
+#: Parameters of the scenarios (names of config/machine.yaml and config/sim.yaml).
+SCENARIOS: Dict[str, Dict[str, Any]] = {
+    'runup': {
+        'machine_name': 'demo_rotor',
+        'profile': 'ramp',
+        'initial_whirl': 'forward',
+        'ramp_start_rpm': 100.0,
+        'ramp_end_rpm': 5200.0,
+        'ramp_rate_rpm_per_s': 255.0,
+        'mu': 0.3,
+        'gamma': 0.05,
+    },
+    'coastdown': {
+        'machine_name': 'demo_rotor',
+        'profile': 'ramp',
+        'initial_whirl': 'backward',
+        'ramp_start_rpm': 2400.0,
+        'ramp_end_rpm': 300.0,
+        'ramp_rate_rpm_per_s': 120.0,
+        'mu': 0.2,
+        'gamma': 0.05,
+    },
+}
+SCENARIO = SCENARIOS['runup']
+DURATION_S = 20.0
+RECORDING = Path('recordings') / 'rotor_monitor.rrd'
+
+
+def ros_args(params: Mapping[str, Any]) -> List[str]:
+    """
+    Turn parameters into ``--ros-args -p name:=value`` command-line arguments.
+
+    Parameters
+    ----------
+    params : mapping
+        Parameter names and values (bool, int, float or str).
+
+    Returns
+    -------
+    list of str
+        The arguments, empty for no parameters.
+
+    """
+    out: List[str] = []
+    for name, value in params.items():
+        if isinstance(value, bool):
+            text = 'true' if value else 'false'
+        elif isinstance(value, float):
+            text = repr(value)
+        else:
+            text = str(value)
+        out += ['-p', f'{name}:={text}']
+    return ['--ros-args', *out] if out else []
+
+
+def scenario_machine(params: Mapping[str, Any]) -> Machine:
+    """Return the machine of a scenario: its machine parameters, defaults elsewhere."""
+    return Machine(**{n: params[n] for n in Machine.field_names() if n in params})
+
+
+def critical_speed_rpm(params: Mapping[str, Any]) -> Tuple[float, float]:
+    """
+    Ω_c (Eq. 19) of the scenario's machine, nondimensional and in rpm.
+
+    Parameters
+    ----------
+    params : mapping
+        Scenario parameters; missing machine parameters take the defaults
+        (config/machine.yaml).
+
+    Returns
+    -------
+    (omega_c, rpm) : (float, float)
+        NaN where μ ≤ μ_lim (no pure rolling at any speed).
+
+    """
+    machine = scenario_machine(params)
+    omega_c = machine.critical_speed()
+    return omega_c, machine.rpm(omega_c)
+
+
+def warm_up() -> None:
+    """
+    Compile, or load from numba's cache, the JIT code the nodes run.
+
+    Run once in a child process of the installed package before the nodes start, so that
+    a fresh install's first compile does not stall the detector behind a real-time sim.
+    """
+    import numpy as np
+
+    from rotor_monitor.core.params import MachineScale, RotorParams
+    from rotor_monitor.core.simulate import Simulator
+    from rotor_monitor.dsp.analyzer import AnalyzerConfig, WindowAnalyzer
+    from rotor_monitor.dsp.geometry import ProbePair
+
+    cfg = AnalyzerConfig()
+    scale = MachineScale()
+    sim = Simulator(RotorParams())
+    n = cfg.window.length
+    tr = sim.advance(n, scale.omega2 / cfg.sample_rate_hz, omega_end=0.401)
+    px, py = ProbePair().to_probes(scale.eccentricity_m * tr.x, scale.eccentricity_m * tr.y)
+    WindowAnalyzer(cfg).analyze(np.arange(n) / cfg.sample_rate_hz, px, py, tr.theta)
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """
+    Run the demo; see the module docstring.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Command-line arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 if both nodes ran, exited 0 on SIGINT and the recording verified.
+
+    """
+    parser = argparse.ArgumentParser(
+        prog='scripts/demo', description='Run sim and detector as two processes over DDS '
+        'on localhost through a speed ramp across the critical speed, then summarize.')
+    parser.add_argument('--scenario', choices=sorted(SCENARIOS), default='runup',
+                        help='run-up through Ω_c into dry whip (default) or coast-down '
+                             'from backward whirl through Ω_c')
+    parser.add_argument('--duration', type=float, default=DURATION_S,
+                        help='seconds of sim time to run (default %(default)s)')
+    parser.add_argument('--domain-id', type=int, default=DEMO_DOMAIN_ID,
+                        help='ROS_DOMAIN_ID of the demo (default %(default)s)')
+    parser.add_argument('--recording', type=Path, default=RECORDING,
+                        help='where the detector saves the Rerun recording')
+    parser.add_argument('--log-dir', type=Path, default=Path('recordings') / 'logs',
+                        help='where the node outputs are written')
+    args = parser.parse_args(argv)
+    scenario = SCENARIOS[args.scenario]
+
+    recording = args.recording.resolve()
+    recording.parent.mkdir(parents=True, exist_ok=True)
+    if recording.exists():
+        recording.unlink()
+    env = child_env(args.domain_id)
+    print('demo: compiling (or loading the cached) JIT code of the nodes ...', flush=True)
+    t_warm = time.monotonic()
+    # The installed package, as the nodes import it: run from outside the source tree.
+    try:
+        subprocess.run([sys.executable, '-c',
+                        'from rotor_monitor.demo import warm_up; warm_up()'],
+                       env=env, cwd='/', check=True, timeout=600)
+    except (subprocess.CalledProcessError, subprocess.TimeoutExpired) as exc:
+        print(f'demo: the warm-up of the installed package failed: {exc}', file=sys.stderr)
+        return 1
+    print(f'demo: ready after {time.monotonic() - t_warm:.1f} s', flush=True)
+    sim_exe, det_exe = resolve_executable('sim'), resolve_executable('detector')
+    machine = scenario['machine_name']
+    omega_c, rpm_c = critical_speed_rpm(scenario)
+    print(f'demo: sim {sim_exe}\n      detector {det_exe}\n'
+          f'      ROS_DOMAIN_ID={args.domain_id}, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST')
+    print(f"demo: ramp {scenario['ramp_start_rpm']:.0f} -> {scenario['ramp_end_rpm']:.0f} rpm "
+          f"at {scenario['ramp_rate_rpm_per_s']:.0f} rpm/s, mu = {scenario['mu']}, "
+          f"gamma = {scenario['gamma']}; Omega_c = {omega_c:.4f} ({rpm_c:.0f} rpm)")
+
+    listener = DiagnosticsListener(args.domain_id, 'rotor_monitor_demo')
+    # One machine for both nodes, as config/machine.yaml gives it to both.
+    machine_params = {n: v for n, v in scenario.items() if n in Machine.field_names()}
+    det_params = dict(machine_params, rerun_mode='save', rerun_path=str(recording))
+    sim_params = dict(scenario, duration_s=0.0)
+    procs: Dict[str, NodeProcess] = {}
+    codes: Dict[str, int] = {}
+    try:
+        procs['detector'] = NodeProcess(det_exe, ros_args(det_params), env,
+                                        args.log_dir / 'detector.log')
+        # The detector subscribes before the ramp starts, so it sees the whole ramp.
+        first = listener.wait_for(lambda r: r['hardware_id'] == machine, 30.0)
+        if first is None and not procs['detector'].running():
+            raise RuntimeError('detector exited at start-up:\n' + procs['detector'].output())
+        procs['sim'] = NodeProcess(sim_exe, ros_args(sim_params), env,
+                                   args.log_dir / 'sim.log')
+        # The run starts at the sim's first block (its start-up may compile the core).
+        first = None
+        while first is None:
+            first = listener.wait_for(lambda r: r['topic'] == 'sim/ground_truth', 1.0)
+            if first is None and not procs['sim'].running():
+                raise RuntimeError('sim exited at start-up:\n' + procs['sim'].output())
+        t0 = first['wall']
+        shown = ''
+        while time.monotonic() - t0 < args.duration:
+            for name, proc in procs.items():
+                if not proc.running():
+                    raise RuntimeError(f'{name} exited early:\n{proc.output()}')
+            detector, truth = split_reports(listener.snapshot(), t0, machine)
+            if detector and detector[-1].regime != shown:
+                t, shown, rpm, _ = detector[-1]
+                print(f'demo: {t:5.1f} s  {rpm:5.0f} rpm  detector: {shown}'
+                      f"  (sim: {truth[-1].regime if truth else '?'})", flush=True)
+            time.sleep(0.2)
+    except KeyboardInterrupt:
+        print('demo: interrupted', file=sys.stderr)
+    except (RuntimeError, LookupError) as exc:
+        print(f'demo: {exc}', file=sys.stderr)
+        codes['error'] = 1
+    finally:
+        # The sim first: the detector sees the stream end, then gets its own SIGINT.
+        for name in ('sim', 'detector'):
+            if name in procs:
+                codes[name] = procs[name].stop(signal.SIGINT, timeout=20.0)
+        records = listener.snapshot()
+        listener.close()
+
+    t0_wall = records[0]['wall'] if records else 0.0
+    start = min((r['wall'] for r in records if r['topic'] == 'sim/ground_truth'),
+                default=t0_wall)
+    detector, truth = split_reports(records, start, machine)
+    # Before the sim's first block the detector can only say that it waits for data.
+    detector = [r for r in detector if r.t >= 0.0]
+    ok, verify_out = verify_recording(recording) if recording.exists() else (False, 'missing')
+    size_mb = recording.stat().st_size / 1e6 if recording.exists() else 0.0
+    share = agreement(detector, truth)
+    lines = ['', f'rotor_monitor demo: {args.duration:.0f} s, '
+             f"{scenario['ramp_start_rpm']:.0f} -> {scenario['ramp_end_rpm']:.0f} rpm, "
+             f"mu = {scenario['mu']}, gamma = {scenario['gamma']}",
+             f'Omega_c (Eq. 19) = {omega_c:.4f}  = {rpm_c:.0f} rpm: pure rolling (dry whip) '
+             'is possible above it']
+    lines += format_segments('Regimes reported by the detector (/diagnostics):',
+                             regime_segments(detector))
+    lines += format_segments('Ground truth of the sim (sim/ground_truth):',
+                             regime_segments(truth))
+    if share is not None:
+        lines.append(f'Detector agrees with the ground truth in {100 * share:.0f}% of its '
+                     f'{len(detector)} reports')
+    lines.append('Exit status after SIGINT: ' + ', '.join(
+        f'{n} {codes[n]}' for n in ('sim', 'detector') if n in codes))
+    verdict = 'ok' if ok else 'FAILED'
+    lines.append(f'Recording: {recording} ({size_mb:.1f} MB, rerun rrd verify: {verdict})')
+    lines.append(f'Open it:   .venv/bin/rerun {args.recording}')
+    lines.append(f'Node logs: {args.log_dir}/sim.log, {args.log_dir}/detector.log')
+    print('\n'.join(lines))
+    if not ok:
+        print(verify_out, file=sys.stderr)
+    good = (not codes.get('error') and codes.get('sim') == 0 and codes.get('detector') == 0
+            and ok and bool(detector))
+    return 0 if good else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
