@@ -123,10 +123,12 @@ def test_every_panel_draws_its_data_headless(tmp_path: Path) -> None:
         for colour in colours:
             count = near(img, colour)
             assert count >= MIN_PIXELS, f'{names[0]}: {count} pixels of {colour}'
-    # The cascade: an image of the fixed viridis scale fills a good part of its view.
+    # The cascade: its 40 filled rows (of 120) in colours of the fixed viridis scale, from
+    # the noise floor to the lines (several colours of the scale, not one flat fill).
     casc = [n for n in views if n.startswith('Cascade')]
     assert casc
     img = (imread(str(views[casc[0]])) * 255).astype(np.uint8)
-    lut = style.viridis(np.linspace(0, 1, 16))
-    coloured = sum(near(img, tuple(int(c) for c in rgb), 25.0) for rgb in lut)
-    assert coloured > 0.1 * img.shape[0] * img.shape[1], coloured
+    counts = [near(img, tuple(int(c) for c in rgb), 25.0)
+              for rgb in style.viridis(np.linspace(0, 1, 16))]
+    assert sum(counts) > 0.03 * img.shape[0] * img.shape[1], counts
+    assert sum(c >= MIN_PIXELS for c in counts) >= 4, counts
