@@ -79,7 +79,17 @@ class AnalyzerConfig:
         β, ζ, γ, μ, R0, Rd of the machine (its ``omega`` is not used: the speed is
         measured from the keyphasor).
     sg_window, sg_order : int
-        Savitzky–Golay window (odd, samples) and order for the kinematics.
+        Deprecated and ignored (the former fixed Savitzky–Golay window of the
+        kinematics); the slope fit of the whirl angle now tunes its span per window,
+        see ``span_bins`` and ``derivative_half_span``.
+    span_bins : float
+        Span of the slope fit of φ' in ψ bins of the folded profile at the window's ψ
+        rate (1: one bin; the span in samples follows the samples per natural period).
+    derivative_half_span : int or None
+        Fixed half-span k [samples] of the slope fit (2k + 1 samples) instead of the
+        adaptive one; None (default) adapts it per window.
+    fold_bins : int
+        ψ bins of the folded sticking estimator.
     k_sigma, rel_floor : float
         Sticking threshold v_stick = max(k_sigma σ_V, rel_floor Ω Rd).
     thresholds : RegimeThresholds
@@ -97,6 +107,9 @@ class AnalyzerConfig:
     machine: RotorParams = field(default_factory=RotorParams)
     sg_window: int = 7
     sg_order: int = 3
+    span_bins: float = 1.0
+    derivative_half_span: Optional[int] = None
+    fold_bins: int = 64
     k_sigma: float = 4.0
     rel_floor: float = 0.002
     thresholds: RegimeThresholds = field(default_factory=RegimeThresholds)
@@ -209,7 +222,9 @@ class WindowAnalyzer:
         self.spectrum = FullSpectrumAnalyzer(n, config.sample_rate_hz, config.window.window)
         self.kinematics = KinematicsEstimator(
             config.sample_rate_hz, config.scale, config.machine.r0, config.machine.rd,
-            config.sg_window, config.sg_order, config.k_sigma, config.rel_floor)
+            (None if config.derivative_half_span is None
+             else 2 * config.derivative_half_span + 1), 3, config.k_sigma,
+            config.rel_floor, fold_bins=config.fold_bins, span_bins=config.span_bins)
         self._inv = config.probes.inverse
         self._dt = 1.0 / config.sample_rate_hz
         self._weights = self.spectrum.window

@@ -46,7 +46,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rotor_monitor.core.params import MachineScale
-from rotor_monitor.dsp.savgol import SavitzkyGolay
+from rotor_monitor.dsp.savgol import SavitzkyGolay  # noqa: F401 - re-exported
 from rotor_monitor.dsp.sticking import _stick_mask, fold_sticking, FoldedSticking
 
 __all__ = ['clean_runs', 'count_crossings', 'Kinematics', 'KinematicsEstimator', 'noise_sigma',
@@ -57,6 +57,9 @@ TWO_PI = 2.0 * math.pi
 #: Factor from the MAD of a 4th difference of white noise to its σ: 1.4826 / sqrt(70).
 _MAD4_TO_SIGMA = 1.482602218505602 / math.sqrt(70.0)
 
+#: Fewest samples of a window the kinematics accept.
+MIN_SAMPLES = 8
+
 # The per-sample arithmetic of a window, compiled into one pass: the same scalar
 # operations in the same order as the numpy expressions they replace (no fast-math, so
 # no reassociation or fused multiply-adds), hence bit-identical results.  Reductions
@@ -66,22 +69,49 @@ _INV_TWO_PI = 1.0 / TWO_PI
 
 
 @_jit
-def _per_sample(xs, ys, xd, yd, th, phi, h, half_inv_h, rd, r0):  # pragma: no cover
+def _angle_steps(th, phi):  # pragma: no cover - compiled
     """
-    Return the per-sample kinematics of one window (compiled).
+    Return the wrapped steps of θ and φ and their sums (compiled).
 
-    Returns (dth, dphi_steps, omega, r, dphi, vrel, psi, contact, n_contact, finite):
-    the wrapped keyphasor and whirl-angle steps, Ω, R, φ', V_rel, ψ = θ − φ, the
-    contact mask R ≥ R0 and its count, and whether Σ R and Σ V_rel are finite.
+    Returns (dth, dphi_steps, Σ dth, Σ dphi_steps).
     """
-    n = xs.size
+    n = th.size
     dth = np.empty(n - 1)
     dps = np.empty(n - 1)
+    s_th = 0.0
+    s_ps = 0.0
     for i in range(n - 1):
         d = th[i + 1] - th[i]
-        dth[i] = d - TWO_PI * np.rint(d * _INV_TWO_PI)
+        d -= TWO_PI * np.rint(d * _INV_TWO_PI)
+        dth[i] = d
+        s_th += d
         d = phi[i + 1] - phi[i]
-        dps[i] = d - TWO_PI * np.rint(d * _INV_TWO_PI)
+        d -= TWO_PI * np.rint(d * _INV_TWO_PI)
+        dps[i] = d
+        s_ps += d
+    return dth, dps, s_th, s_ps
+
+
+@_jit
+def _per_sample_span(xs, ys, dth, dps, th, phi, k, h, rd, r0):  # pragma: no cover
+    """
+    Return the per-sample kinematics of one window with a derivative half-span k.
+
+    φ' is the least-squares slope of the unwrapped whirl angle over the 2k + 1 samples
+    centred on each sample (a first-order Savitzky–Golay derivative of the angle, which
+    is nearly linear in time: no bias from the whirl itself, only from its
+    modulation), R the mean radius over the same samples; the span shrinks
+    symmetrically at the window's ends (one-sided steps at the first and last sample).
+    Returns (omega, r, dphi, vrel, psi, contact, n_contact, finite, mean φ'²).
+    """
+    n = xs.size
+    cum = np.empty(n)
+    cum[0] = 0.0
+    for i in range(n - 1):
+        cum[i + 1] = cum[i] + dps[i]
+    rraw = np.empty(n)
+    for i in range(n):
+        rraw[i] = math.sqrt(xs[i] * xs[i] + ys[i] * ys[i])
     omega = np.empty(n)
     r = np.empty(n)
     dphi = np.empty(n)
@@ -91,32 +121,44 @@ def _per_sample(xs, ys, xd, yd, th, phi, h, half_inv_h, rd, r0):  # pragma: no c
     n_contact = 0
     r_sum = 0.0
     v_sum = 0.0
+    d2 = 0.0
     for i in range(n):
         if i == 0:
             om = dth[0] / h
         elif i == n - 1:
             om = dth[n - 2] / h
         else:
-            om = (dth[i - 1] + dth[i]) * half_inv_h
+            om = (dth[i - 1] + dth[i]) * (0.5 / h)
         omega[i] = om
-        x = xs[i]
-        y = ys[i]
-        r2 = x * x + y * y
-        ri = math.sqrt(r2)
-        cross = x * yd[i] - y * xd[i]
-        # np.maximum(., 1e-300): NaN propagates.
-        dphi[i] = cross / (1e-300 if r2 < 1e-300 else r2)
-        v = cross / (1e-300 if ri < 1e-300 else ri) + om * rd
+        kk = k
+        if i < kk:
+            kk = i
+        if n - 1 - i < kk:
+            kk = n - 1 - i
+        if kk == 0:
+            d = (dps[0] if i == 0 else dps[n - 2]) / h
+            rs = rraw[i]
+        else:
+            num = 0.0
+            rs = rraw[i]
+            for j in range(1, kk + 1):
+                num += j * (cum[i + j] - cum[i - j])
+                rs += rraw[i + j] + rraw[i - j]
+            d = num / (h * (kk * (kk + 1) * (2 * kk + 1) / 3.0))
+            rs /= 2 * kk + 1
+        dphi[i] = d
+        d2 += d * d
+        r[i] = rs
+        v = om * rd + d * rs
         vrel[i] = v
-        r[i] = ri
         psi[i] = th[i] - phi[i]
-        c = ri >= r0
+        c = rs >= r0
         contact[i] = c
         n_contact += c
-        r_sum += ri
+        r_sum += rs
         v_sum += v
     finite = math.isfinite(r_sum) and math.isfinite(v_sum)
-    return dth, dps, omega, r, dphi, vrel, psi, contact, n_contact, finite
+    return omega, r, dphi, vrel, psi, contact, n_contact, finite, d2 / n
 
 
 @_jit
@@ -274,6 +316,12 @@ class Kinematics:
         Turns of the relative angle ψ = θ − φ in the window (relative-angle periods).
     folded : FoldedSticking or None
         The folded-profile details when ``stick_method == 'folded'``.
+    half_span : int
+        Half-span k of the slope fit of φ' (2k + 1 samples), chosen for this window.
+    detection_limit : float
+        Smallest peak V_rel of a slip that this window tells from sticking: 3 T1 of the
+        folded profile (excursions below it join the stick band) or v_stick of the
+        threshold estimator.  A window read as rolling may hide slips below it.
 
     """
 
@@ -298,6 +346,8 @@ class Kinematics:
     stick_method: str = 'threshold'
     psi_turns: float = 0.0
     folded: Optional[FoldedSticking] = None
+    half_span: int = 0
+    detection_limit: float = math.nan
 
 
 class KinematicsEstimator:
@@ -336,36 +386,62 @@ class KinematicsEstimator:
     """
 
     def __init__(self, sample_rate_hz: float, scale: MachineScale = MachineScale(),
-                 r0: float = 1.05, rd: float = 21.0, sg_window: int = 7, sg_order: int = 3,
-                 k_sigma: float = 4.0, rel_floor: float = 0.002, min_stick: int = 8,
-                 min_slip: int = 3, fold_bins: int = 64, min_turns: float = 8.0,
-                 max_fold_residual: float = 3.0) -> None:
+                 r0: float = 1.05, rd: float = 21.0, sg_window: Optional[int] = None,
+                 sg_order: int = 3, k_sigma: float = 4.0, rel_floor: float = 0.002,
+                 min_stick: Optional[int] = None, min_slip: int = 2, fold_bins: int = 64,
+                 min_turns: float = 8.0, max_fold_residual: float = 3.0,
+                 span_bins: float = 1.0, max_half_span: int = 64) -> None:
         for name, v in (('sample_rate_hz', sample_rate_hz), ('r0', r0), ('rd', rd),
                         ('k_sigma', k_sigma), ('min_turns', min_turns),
-                        ('max_fold_residual', max_fold_residual)):
+                        ('max_fold_residual', max_fold_residual), ('span_bins', span_bins)):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
                     math.isfinite(v) and v > 0):
                 raise ValueError(f'{name} must be a finite number > 0, got {v!r}')
         if not (math.isfinite(rel_floor) and rel_floor >= 0):
             raise ValueError(f'rel_floor must be finite and >= 0, got {rel_floor!r}')
-        for name, v, lo in (('min_stick', min_stick, 1), ('min_slip', min_slip, 1),
-                            ('fold_bins', fold_bins, 8)):
+        for name, v, lo in (('min_slip', min_slip, 1), ('fold_bins', fold_bins, 8),
+                            ('max_half_span', max_half_span, 1)):
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
                 raise ValueError(f'{name} must be an integer >= {lo}, got {v!r}')
+        for name, v in (('sg_window', sg_window), ('min_stick', min_stick)):
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, np.integer))
+                                  or v < 1):
+                raise ValueError(f'{name} must be None or an integer >= 1, got {v!r}')
         self.sample_rate_hz = float(sample_rate_hz)
         self.scale = scale
         self.r0 = float(r0)
         self.rd = float(rd)
         self.k_sigma = float(k_sigma)
         self.rel_floor = float(rel_floor)
-        self.min_stick = int(min_stick)
+        self.min_stick = None if min_stick is None else int(min_stick)
         self.min_slip = int(min_slip)
         self.fold_bins = int(fold_bins)
         self.min_turns = float(min_turns)
         self.max_fold_residual = float(max_fold_residual)
+        self.span_bins = float(span_bins)
+        self.max_half_span = int(max_half_span)
+        # A fixed span (the former Savitzky–Golay window) when given; else adaptive.
+        self.fixed_half_span = None if sg_window is None else max(1, int(sg_window) // 2)
+        self.sg_order = int(sg_order)  # kept for compatibility; the slope fit is linear
         self.h = scale.omega2 / self.sample_rate_hz  # sample spacing in τ
-        self.sg = SavitzkyGolay(sg_window, sg_order, delta=self.h)
         self._tau_cache: dict = {}
+
+    def half_span(self, psi_rate: float) -> int:
+        """
+        Return the derivative half-span k [samples] for a mean ψ rate [1/τ].
+
+        The 2k + 1 samples of the slope fit cover ``span_bins`` ψ bins of the folded
+        profile at the window's mean ψ rate (at least the natural period / bins when
+        ψ barely turns): the folding cannot resolve finer detail, and a span of one bin
+        is where the fit's noise stops mattering for the bin means (their noise is set
+        by the window's τ length, see docs/dsp.md), so the span follows the samples
+        per natural period of the machine.
+        """
+        if self.fixed_half_span is not None:
+            return self.fixed_half_span
+        rate = max(abs(psi_rate), 1.0) if math.isfinite(psi_rate) else 1.0
+        k = int(round(self.span_bins * math.pi / (self.fold_bins * rate * self.h)))
+        return min(max(k, 1), self.max_half_span)
 
     def _tau(self, n: int) -> np.ndarray:
         """Return τ of n samples from the window start (cached per length, read-only)."""
@@ -405,9 +481,8 @@ class KinematicsEstimator:
             raise ValueError(f'kinematics: x, y and phase must be 1-D of equal length, got '
                              f'{x.shape}, {y.shape}, {th.shape}')
         n = x.size
-        if n < self.sg.window_length:
-            raise ValueError(f'kinematics: need at least {self.sg.window_length} samples, '
-                             f'got {n}')
+        if n < MIN_SAMPLES:
+            raise ValueError(f'kinematics: need at least {MIN_SAMPLES} samples, got {n}')
         if not (np.isfinite(x).all() and np.isfinite(y).all() and np.isfinite(th).all()):
             raise ValueError('kinematics: x, y or phase contains NaN or inf')
         return self._estimate(x, y, th)
@@ -416,30 +491,27 @@ class KinematicsEstimator:
         """Run :meth:`estimate` on validated 1-D float arrays (finite, equal length)."""
         n = x.size
         inv_e = 1.0 / self.scale.eccentricity_m
+        h = self.h
         with np.errstate(all='ignore'):
             xy = np.empty((2, n))
             np.multiply(x, inv_e, out=xy[0])
             np.multiply(y, inv_e, out=xy[1])
-            sm = self.sg.apply(xy, 0)
-            dv = self.sg.apply(xy, 1)
-            xs, ys = sm[0], sm[1]
+            xs, ys = xy[0], xy[1]
             # float32 atan2 is ~5x cheaper and exact to ~1e-7 rad, far below the noise
             # (σ/R ~ 1e-3 rad); the steps are summed in float64.
             phi = np.arctan2(ys.astype(np.float32), xs.astype(np.float32)).astype(float)
-            # Per sample, in one compiled pass: the wrapped steps of θ and φ; Ω = dθ/dτ
-            # from central differences of the keyphasor steps (exact for a phase that is
-            # quadratic in time, i.e. constant acceleration); R; φ' = (X Y' − Y X') / R²
-            # and V_rel = Ω Rd + (X Y' − Y X') / R, with R² and R floored at 1e-300 so
-            # that φ' = 0 at the centre (R = 0, e.g. a shaft at rest) instead of 0/0;
-            # ψ = θ − φ; the contact mask.
-            dth, dps, omega, r, dphi, vrel, psi, contact, n_contact, finite = _per_sample(
-                xs, ys, dv[0], dv[1], th, phi, self.h, 0.5 / self.h, self.rd, self.r0)
+            dth, dps, s_th, swept = _angle_steps(th, phi)
+            duration = (n - 1) * h
+            # ψ = θ − φ only matters modulo 2π (for the bins); its turns come from the sums
+            # of the wrapped steps, its mean rate sets the derivative span.
+            turns = abs(s_th - swept) / TWO_PI
+            k = self.half_span((s_th - swept) / duration if duration > 0 else math.nan)
+            omega, r, dphi, vrel, psi, contact, n_contact, finite, dphi2 = _per_sample_span(
+                xs, ys, dth, dps, th, phi, k, h, self.rd, self.r0)
             sig2 = (_MAD4_TO_SIGMA * _mad4(xy, max(1, n // 512)) if n >= 5
                     else np.zeros(2))  # as noise_sigma(xy, stride)
             sigma = float(np.sqrt(0.5 * (sig2[0] ** 2 + sig2[1] ** 2)))
-            swept = float(dps.sum())  # net whirl angle of the window
             omega_mean = float(omega.mean())
-            dphi2 = float(np.dot(dphi, dphi)) / n
             # Finite sums of R and V_rel are enough to catch inf/NaN from overflow (a
             # finite sum can only turn infinite if the values are absurdly large anyway).
             if not (finite and math.isfinite(omega_mean) and math.isfinite(dphi2)
@@ -447,11 +519,11 @@ class KinematicsEstimator:
                 raise ValueError('kinematics: values too large or degenerate (non-finite '
                                  'intermediate results); check the units (metres) of the '
                                  'probe signals')
-            vrel_sigma = sigma * math.sqrt(self.sg.derivative_gain ** 2 + 2.0 * dphi2)
+            # σ_V of one sample: the tangential noise σ of the slope fit (Σ j² = k(k+1)(2k+1)/6
+            # over each side) and the radial noise σ / sqrt(2k + 1) of R times φ'.
+            s2 = k * (k + 1) * (2 * k + 1) / 3.0
+            vrel_sigma = sigma * math.sqrt(1.0 / (h * h * s2) + dphi2 / (2 * k + 1))
             thr = max(self.k_sigma * vrel_sigma, self.rel_floor * abs(omega_mean) * self.rd)
-            # ψ = θ − φ only matters modulo 2π (for the bins); its turns come from the sums
-            # of the wrapped steps.
-            turns = abs(float(dth.sum()) - swept) / TWO_PI
             folded = None
             if n_contact == n and turns >= self.min_turns and vrel_sigma > 0:
                 folded = fold_sticking(vrel, psi, vrel_sigma, self.fold_bins, self.k_sigma,
@@ -463,13 +535,17 @@ class KinematicsEstimator:
                 stick = _stick_mask(folded.cover, folded.bin_index)  # cover[b] >= 0.5
                 stick_fraction = folded.tau_rel
                 crossings = int(round(folded.crossings_per_turn * turns))
+                limit = folded.detection_limit
             else:
                 method = 'threshold'
-                stick = clean_runs(contact & (np.abs(vrel) < thr), self.min_stick,
+                # A stick shorter than the slope fit's span cannot be told apart from a
+                # slow crossing, but one that long is kept: nothing shorter is dropped.
+                min_stick = self.min_stick if self.min_stick is not None else max(2, k)
+                stick = clean_runs(contact & (np.abs(vrel) < thr), min_stick,
                                    self.min_slip) & contact
                 stick_fraction = float(np.count_nonzero(stick)) / n
                 crossings = count_crossings(vrel, thr, stick, contact)
-            duration = (n - 1) * self.h
+                limit = thr
         whirl_speed = swept / duration if duration > 0 else math.nan
         if abs(swept) < math.pi:
             direction = 'none'
@@ -484,4 +560,5 @@ class KinematicsEstimator:
             omega_mean=omega_mean, whirl_speed=whirl_speed,
             whirl_hz=whirl_speed * self.scale.natural_frequency_hz, whirl_direction=direction,
             noise_sigma=sigma, vrel_sigma=vrel_sigma, stick_threshold=thr,
-            stick_method=method, psi_turns=turns, folded=folded)
+            stick_method=method, psi_turns=turns, folded=folded, half_span=k,
+            detection_limit=float(limit))

@@ -58,12 +58,15 @@ class FoldedSticking:
     threshold : float
         The band T1 = k_sigma · σ_V / sqrt(mean samples per bin).
     residual_ratio : float
-        RMS of V_rel minus its bin's mean over the expected noise σ_V: ≈ 1 for a
-        periodic (steady) motion, large when the motion is not periodic in ψ.
+        RMS of V_rel minus its bin's mean over the expected spread (σ_V and the
+        profile's own variation inside a bin): ≈ 1 for a periodic (steady) motion,
+        large when the motion is not periodic in ψ.
     turns : float
         ψ turns covered by the window.
     bin_index : numpy.ndarray
         ψ bin of every sample.
+    detection_limit : float
+        hysteresis · T1: an excursion of the profile must reach it to count as a slip.
 
     """
 
@@ -78,6 +81,7 @@ class FoldedSticking:
     residual_ratio: float
     turns: float
     bin_index: np.ndarray
+    detection_limit: float = math.nan
 
 
 def _runs_circular(mask: List[bool]) -> List[Tuple[int, int]]:
@@ -143,27 +147,55 @@ def _edge(prof: List[float], band: List[bool], origin: int, step: int, sign: flo
 @_jit
 def _bin_profile(psi, vrel, bins, base):  # pragma: no cover - compiled
     """
-    Return the ψ bin of every sample, the counts per bin and the sums of V_rel per bin.
+    Return the ψ bin of every sample, the counts and sums of V_rel per bin, and the
+    same counts and sums over the odd ψ turns only.
 
-    Equivalent to ``((psi - base) * (bins / 2π)).astype(intp) % bins`` and
-    ``numpy.bincount`` with and without weights (same sequential sums).
+    The bin is ``((psi - base) * (bins / 2π)).astype(intp) % bins``; the odd-turn sums
+    let the caller compare the profiles of the even and the odd turns (their
+    difference holds the noise of the bin means, whatever its correlation in time).
     """
     n = psi.size
     scale = bins / TWO_PI
-    pow2 = bins & (bins - 1) == 0
     b = np.empty(n, np.intp)
     counts = np.zeros(bins, np.intp)
     sums = np.zeros(bins)
+    counts_odd = np.zeros(bins, np.intp)
+    sums_odd = np.zeros(bins)
     for i in range(n):
-        j = int((psi[i] - base) * scale)
-        if pow2:
-            j &= bins - 1
-        else:
-            j %= bins
+        q = int((psi[i] - base) * scale)
+        j = q % bins
         b[i] = j
         counts[j] += 1
         sums[j] += vrel[i]
-    return b, counts, sums
+        if (q // bins) % 2 == 1:
+            counts_odd[j] += 1
+            sums_odd[j] += vrel[i]
+    return b, counts, sums, counts_odd, sums_odd
+
+
+@_jit
+def _bin_noise(counts, sums, counts_odd, sums_odd):  # pragma: no cover - compiled
+    """
+    Return the noise s of one V_rel sample as seen by the bin means.
+
+    Per bin, d = mean(even turns) − mean(odd turns) has variance s² (1/c_e + 1/c_o)
+    for uncorrelated turns; s² is estimated robustly as the median of
+    d² c_e c_o / (c_e + c_o) over the bins divided by 0.4549 (the median of χ²₁).
+    nan when fewer than 8 bins hold samples of both parities.
+    """
+    bins = counts.size
+    vals = np.empty(bins)
+    m = 0
+    for j in range(bins):
+        co = counts_odd[j]
+        ce = counts[j] - co
+        if ce > 0 and co > 0:
+            d = (sums[j] - sums_odd[j]) / ce - sums_odd[j] / co
+            vals[m] = d * d * ce * co / (ce + co)
+            m += 1
+    if m < 8:
+        return math.nan
+    return math.sqrt(np.median(vals[:m]) / 0.4549364231195724)
 
 
 @_jit
@@ -377,22 +409,35 @@ def fold_sticking(vrel: np.ndarray, psi: np.ndarray, sigma_v: float, bins: int =
 
     """
     psi = np.ascontiguousarray(psi, dtype=float)
+    vrel = np.ascontiguousarray(vrel, dtype=float)
     # Shift by whole turns so that ψ ≥ 0 and truncation is the floor.
     base = TWO_PI * math.floor(float(psi.min()) / TWO_PI)
-    b, counts, sums = _bin_profile(psi, np.ascontiguousarray(vrel, dtype=float), int(bins),
-                                   base)
+    b, counts, sums, counts_odd, sums_odd = _bin_profile(psi, vrel, int(bins), base)
     if counts.min() == 0:
         return None
     prof = sums / counts
     # Σ (v − v̄_bin)² = Σ v² − Σ_bins count · v̄², without gathering v̄ per sample.
     rss = max(0.0, float(np.dot(vrel, vrel)) - float(np.dot(counts, prof * prof)))
-    ratio = math.sqrt(rss / vrel.size) / sigma_v if sigma_v > 0 else math.inf
+    # A steep profile varies inside its own bins: for a locally linear profile that
+    # adds slope² / 12 (bin widths) to the spread about the bin mean, which is no
+    # sign of an unsteady motion.
+    slope = 0.5 * (np.roll(prof, -1) - np.roll(prof, 1))
+    within = float(np.dot(counts, slope * slope)) / (12.0 * vrel.size)
+    expected = sigma_v * sigma_v + within
+    ratio = math.sqrt(rss / vrel.size / expected) if expected > 0 else math.inf
     if turns is None:
         turns = float(abs(psi[-1] - psi[0]) / TWO_PI)
-    t1 = k_sigma * sigma_v * math.sqrt(bins / vrel.size)  # σ_V / sqrt(mean count)
+    # The noise of the bin means, measured from the even/odd-turn profiles: the slope
+    # fit's noise is correlated along a pass through a bin (its mean over a pass only
+    # depends on the angle at the pass's ends), so σ_V / sqrt(count) would overstate
+    # it.  The propagated σ_V is the fallback with too few turns of each parity.
+    s_bin = _bin_noise(counts, sums, counts_odd, sums_odd)
+    if not math.isfinite(s_bin) or s_bin <= 0:
+        s_bin = sigma_v
+    t1 = k_sigma * s_bin * math.sqrt(bins / vrel.size)  # s / sqrt(mean count)
     cover, iv, crossings = _fold_profile(prof, float(t1), float(hysteresis),
                                          float(level_ratio), float(departure_exponent))
     intervals = [(lo, hi) for lo, hi in iv.tolist()]
     tau_rel = float(np.dot(counts, cover) / counts.sum())
     return FoldedSticking(prof, counts, cover, intervals, tau_rel, len(intervals), crossings,
-                          t1, ratio, turns, b)
+                          t1, ratio, turns, b, hysteresis * t1)
