@@ -20,7 +20,8 @@ from rotor_monitor.dsp.geometry import ProbePair
 from rotor_monitor.dsp.kinematics import Kinematics, KinematicsEstimator
 from rotor_monitor.dsp.orbit import _demodulate, Ellipse1X, OrbitStats, radius_stats
 from rotor_monitor.dsp.regime import (analytic_check, AnalyticCheck, classify,
-                                      RegimeEstimate, RegimeThresholds)
+                                      RegimeEstimate, RegimeThresholds, regime_statement)
+from rotor_monitor.dsp.runout import RunoutStatus, SlowRollCompensator
 from rotor_monitor.dsp.spectrum import FullSpectrum, FullSpectrumAnalyzer
 from rotor_monitor.dsp.windows import WindowSpec
 
@@ -97,6 +98,17 @@ class AnalyzerConfig:
     min_line_hz : float
         Lines closer to 0 Hz than this are ignored when looking for the dominant
         backward/forward line (the DC offset of the orbit and its window leakage).
+    slow_roll_min_hz, slow_roll_max_hz : float
+        Rotor speed band [Hz] in which the slow-roll runout waveform is captured
+        (:class:`rotor_monitor.dsp.runout.SlowRollCompensator`); equal values (the
+        default 0, 0) disable the capture.
+    runout_harmonics : int
+        Harmonics 1X ... KX of the runout waveform.
+    slow_roll_revolutions : float
+        Revolutions captured before the compensation becomes active.
+    runout_include_dc : bool
+        Also subtract the slow-roll mean of each probe (normally kept: it is the
+        shaft's static position in the clearance).
 
     """
 
@@ -110,10 +122,18 @@ class AnalyzerConfig:
     span_bins: float = 1.0
     derivative_half_span: Optional[int] = None
     fold_bins: int = 64
+    departure_exponent: float = 1.5
+    smooth_bins: int = 1
+    fold_hysteresis: float = 3.0
     k_sigma: float = 4.0
     rel_floor: float = 0.002
     thresholds: RegimeThresholds = field(default_factory=RegimeThresholds)
     min_line_hz: float = 5.0
+    slow_roll_min_hz: float = 0.0
+    slow_roll_max_hz: float = 0.0
+    runout_harmonics: int = 4
+    slow_roll_revolutions: float = 5.0
+    runout_include_dc: bool = False
 
 
 @dataclass(frozen=True)
@@ -177,6 +197,16 @@ class WindowResult:
         Estimated regime with confidence.
     analytic : AnalyticCheck
         Ω/Ω_c, μ_lim, rolling possible/observed, disagreement.
+    runout : RunoutStatus or None
+        Whether a slow-roll runout vector was subtracted, and the vector.
+    stamp_ns : int or None
+        Time of the window's first sample [ns] when the window came with integer
+        nanosecond stamps (:meth:`WindowAnalyzer.analyze_window`).
+    detection_limit_m_s : float
+        Smallest peak slip speed [m/s] this window tells from sticking (see
+        :attr:`Kinematics.detection_limit`).
+    detection_limit_rel : float
+        The same as a fraction of the rolling speed Ω Rd (ω r_d).
 
     """
 
@@ -191,11 +221,27 @@ class WindowResult:
     kinematics: Kinematics
     regime: RegimeEstimate
     analytic: AnalyticCheck
+    runout: Optional[RunoutStatus] = None
+    stamp_ns: Optional[int] = None
+    detection_limit_m_s: float = math.nan
+    detection_limit_rel: float = math.nan
 
     @property
     def omega(self) -> float:
         """Measured nondimensional rotor speed Ω (window mean)."""
         return self.kinematics.omega_mean
+
+    @property
+    def statement(self) -> str:
+        """
+        The regime in words, with what the data cannot exclude.
+
+        A window read as rolling (or with sticking) says how small a slip could hide
+        in its noise: "pure rolling; slips below 2.4 mm/s (0.3 % of ω r_d) cannot be
+        excluded".
+        """
+        return regime_statement(self.regime.regime, self.detection_limit_m_s,
+                                self.detection_limit_rel)
 
 
 class WindowAnalyzer:
@@ -215,8 +261,14 @@ class WindowAnalyzer:
 
     """
 
-    def __init__(self, config: AnalyzerConfig = AnalyzerConfig()) -> None:
+    def __init__(self, config: AnalyzerConfig = AnalyzerConfig(),
+                 runout: Optional[SlowRollCompensator] = None) -> None:
         self.config = config
+        #: The runout compensation (shared with the caller when given: capture it on
+        #: one analyzer, or load it, and use it on others).
+        self.runout = runout if runout is not None else SlowRollCompensator(
+            (config.slow_roll_min_hz, config.slow_roll_max_hz), config.runout_harmonics,
+            config.slow_roll_revolutions, config.runout_include_dc)
         n = config.window.length
         self.length = n
         self.spectrum = FullSpectrumAnalyzer(n, config.sample_rate_hz, config.window.window)
@@ -224,7 +276,9 @@ class WindowAnalyzer:
             config.sample_rate_hz, config.scale, config.machine.r0, config.machine.rd,
             (None if config.derivative_half_span is None
              else 2 * config.derivative_half_span + 1), 3, config.k_sigma,
-            config.rel_floor, fold_bins=config.fold_bins, span_bins=config.span_bins)
+            config.rel_floor, fold_bins=config.fold_bins, span_bins=config.span_bins,
+            departure_exponent=config.departure_exponent, smooth_bins=config.smooth_bins,
+            hysteresis=config.fold_hysteresis)
         self._inv = config.probes.inverse
         self._dt = 1.0 / config.sample_rate_hz
         self._weights = self.spectrum.window
@@ -281,6 +335,15 @@ class WindowAnalyzer:
                     f'{self.config.sample_rate_hz:g} Hz (intervals {steps.min():.6g} to '
                     f'{steps.max():.6g} s): a gap, a wrong rate or unordered samples')
             stamp = float(t[0])
+        capturing = False
+        comp = self.runout
+        if comp.enabled:
+            steps = np.diff(th)
+            steps -= TWO_PI * np.round(steps * (1.0 / TWO_PI))
+            speed = float(steps.sum()) * self.config.sample_rate_hz / (TWO_PI * max(n - 1, 1))
+            capturing = comp.capture(dx, dy, th, speed)
+        if comp.active:
+            dx, dy = comp.apply(dx, dy, th)
         m = self._inv
         x = m[0, 0] * dx + m[0, 1] * dy
         y = m[1, 0] * dx + m[1, 1] * dy
@@ -300,7 +363,12 @@ class WindowAnalyzer:
         lines = self._lines(spec, speed_hz, ell)
         reg = classify(kin, self.config.thresholds)
         chk = analytic_check(self.config.machine, kin.omega_mean, reg.regime)
-        return WindowResult(stamp, n * self._dt, x, y, spec, lines, ell, ost, kin, reg, chk)
+        v_unit = e * self.config.scale.omega2  # V_rel = 1 in m/s
+        roll = abs(kin.omega_mean) * self.config.machine.rd
+        lim = kin.detection_limit
+        return WindowResult(stamp, n * self._dt, x, y, spec, lines, ell, ost, kin, reg, chk,
+                            comp.status(capturing), None, lim * v_unit,
+                            lim / roll if roll > 0 else math.nan)
 
     def _lines(self, spec: FullSpectrum, speed_hz: float, ell: Ellipse1X) -> SpectrumLines:
         lo = self.config.min_line_hz

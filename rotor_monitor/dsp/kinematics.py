@@ -47,7 +47,8 @@ from numpy.typing import ArrayLike
 
 from rotor_monitor.core.params import MachineScale
 from rotor_monitor.dsp.savgol import SavitzkyGolay  # noqa: F401 - re-exported
-from rotor_monitor.dsp.sticking import _stick_mask, fold_sticking, FoldedSticking
+from rotor_monitor.dsp.sticking import (_stick_mask, fold_sticking, fold_time_sticking,  # noqa: F401
+                                         FoldedSticking)
 
 __all__ = ['clean_runs', 'count_crossings', 'Kinematics', 'KinematicsEstimator', 'noise_sigma',
            'SavitzkyGolay', 'unwrap']
@@ -151,7 +152,8 @@ def _per_sample_span(xs, ys, dth, dps, th, phi, k, h, rd, r0):  # pragma: no cov
         r[i] = rs
         v = om * rd + d * rs
         vrel[i] = v
-        psi[i] = th[i] - phi[i]
+        # ψ = θ − φ, unwrapped (from the wrapped steps of both angles).
+        psi[i] = th[0] - phi[0] if i == 0 else psi[i - 1] + dth[i - 1] - dps[i - 1]
         c = rs >= r0
         contact[i] = c
         n_contact += c
@@ -322,6 +324,8 @@ class Kinematics:
         Smallest peak V_rel of a slip that this window tells from sticking: 3 T1 of the
         folded profile (excursions below it join the stick band) or v_stick of the
         threshold estimator.  A window read as rolling may hide slips below it.
+    psi : numpy.ndarray or None
+        Unwrapped relative angle ψ = θ − φ per sample [rad].
 
     """
 
@@ -348,6 +352,7 @@ class Kinematics:
     folded: Optional[FoldedSticking] = None
     half_span: int = 0
     detection_limit: float = math.nan
+    psi: Optional[np.ndarray] = None
 
 
 class KinematicsEstimator:
@@ -390,7 +395,9 @@ class KinematicsEstimator:
                  sg_order: int = 3, k_sigma: float = 4.0, rel_floor: float = 0.002,
                  min_stick: Optional[int] = None, min_slip: int = 2, fold_bins: int = 64,
                  min_turns: float = 8.0, max_fold_residual: float = 3.0,
-                 span_bins: float = 1.0, max_half_span: int = 64) -> None:
+                 span_bins: float = 1.0, max_half_span: int = 64,
+                 departure_exponent: float = 1.5, smooth_bins: int = 1,
+                 hysteresis: float = 3.0, noise_excess: float = 10.0) -> None:
         for name, v in (('sample_rate_hz', sample_rate_hz), ('r0', r0), ('rd', rd),
                         ('k_sigma', k_sigma), ('min_turns', min_turns),
                         ('max_fold_residual', max_fold_residual), ('span_bins', span_bins)):
@@ -420,6 +427,10 @@ class KinematicsEstimator:
         self.max_fold_residual = float(max_fold_residual)
         self.span_bins = float(span_bins)
         self.max_half_span = int(max_half_span)
+        self.departure_exponent = float(departure_exponent)
+        self.smooth_bins = int(smooth_bins)
+        self.hysteresis = float(hysteresis)
+        self.noise_excess = float(noise_excess)
         # A fixed span (the former Savitzky–Golay window) when given; else adaptive.
         self.fixed_half_span = None if sg_window is None else max(1, int(sg_window) // 2)
         self.sg_order = int(sg_order)  # kept for compatibility; the slope fit is linear
@@ -525,9 +536,12 @@ class KinematicsEstimator:
             vrel_sigma = sigma * math.sqrt(1.0 / (h * h * s2) + dphi2 / (2 * k + 1))
             thr = max(self.k_sigma * vrel_sigma, self.rel_floor * abs(omega_mean) * self.rd)
             folded = None
-            if n_contact == n and turns >= self.min_turns and vrel_sigma > 0:
-                folded = fold_sticking(vrel, psi, vrel_sigma, self.fold_bins, self.k_sigma,
-                                       turns=turns)
+            if n_contact == n and turns >= self.min_turns and sigma > 0:
+                folded = fold_time_sticking(psi, r, h, omega_mean, self.rd, sigma,
+                                            self.fold_bins, self.k_sigma, self.hysteresis,
+                                            departure_exponent=self.departure_exponent,
+                                            smooth_bins=self.smooth_bins,
+                                            noise_excess=self.noise_excess)
                 if folded is not None and folded.residual_ratio > self.max_fold_residual:
                     folded = None
             if folded is not None:
@@ -561,4 +575,4 @@ class KinematicsEstimator:
             whirl_hz=whirl_speed * self.scale.natural_frequency_hz, whirl_direction=direction,
             noise_sigma=sigma, vrel_sigma=vrel_sigma, stick_threshold=thr,
             stick_method=method, psi_turns=turns, folded=folded, half_span=k,
-            detection_limit=float(limit))
+            detection_limit=float(limit), psi=psi)

@@ -266,3 +266,34 @@ def analytic_check(params: RotorParams, omega: float, regime: Regime) -> Analyti
     if disagree:
         note += ' (disagrees with the unbalance-free analysis)'
     return AnalyticCheck(float(omega), oc, ratio, ml, possible, observed, disagree, note)
+
+
+_STICKING = (Regime.PURE_ROLLING, Regime.STICK_SLIP)
+
+
+def regime_statement(regime: Regime, limit_m_s: float, limit_rel: float) -> str:
+    """
+    Name a window's regime in words, with the slips its noise cannot exclude.
+
+    Parameters
+    ----------
+    regime : Regime
+        The window's regime.
+    limit_m_s : float
+        Detection limit: smallest peak slip speed the window tells from sticking [m/s].
+    limit_rel : float
+        The same as a fraction of the rolling speed ω r_d.
+
+    Returns
+    -------
+    str
+        e.g. "pure rolling; slips below 2.4 mm/s (0.30 % of ω r_d) cannot be excluded".
+        Regimes without sticking are named alone.
+
+    """
+    name = regime.value.replace('_', ' ')
+    if regime not in _STICKING or not math.isfinite(limit_m_s):
+        return name
+    rel = f' ({100.0 * limit_rel:.2g} % of ω r_d)' if math.isfinite(limit_rel) else ''
+    what = 'slips' if regime == Regime.PURE_ROLLING else 'further slips'
+    return f'{name}; {what} below {limit_m_s * 1e3:.2g} mm/s{rel} cannot be excluded'

@@ -441,3 +441,210 @@ def fold_sticking(vrel: np.ndarray, psi: np.ndarray, sigma_v: float, bins: int =
     tau_rel = float(np.dot(counts, cover) / counts.sum())
     return FoldedSticking(prof, counts, cover, intervals, tau_rel, len(intervals), crossings,
                           t1, ratio, turns, b, hysteresis * t1)
+
+
+@_jit
+def _fold_time(psi, r, h, bins):  # pragma: no cover - compiled
+    """
+    Fold the sample times and radii over ψ (equivalent-time sampling).
+
+    ψ (unwrapped, increasing) of sample i at τ_i = i h.  τ = a ψ + s(ψ) with a the
+    least-squares slope (1 / mean ψ rate) and s periodic in ψ for a steady motion.
+    Returns (bin of each sample, counts, mean s, mean ψ offset within the turn [rad],
+    mean R per bin, a, the variance of s per sample seen by the bin means from the
+    even/odd-turn difference, the same from the early/late-half difference).
+    """
+    n = psi.size
+    mp = 0.0
+    for i in range(n):
+        mp += psi[i]
+    mp /= n
+    mt = 0.5 * (n - 1) * h
+    cov = 0.0
+    var = 0.0
+    for i in range(n):
+        d = psi[i] - mp
+        cov += d * (i * h - mt)
+        var += d * d
+    a = cov / var
+    base = TWO_PI * math.floor(psi[0] / TWO_PI)
+    for i in range(n):
+        if psi[i] < base:
+            base -= TWO_PI
+    scale = bins / TWO_PI
+    b = np.empty(n, np.intp)
+    cnt = np.zeros(bins, np.intp)
+    ss = np.zeros(bins)
+    sp = np.zeros(bins)
+    sr = np.zeros(bins)
+    for i in range(n):
+        u = psi[i] - base
+        q = int(u * scale)
+        j = q % bins
+        b[i] = j
+        cnt[j] += 1
+        ss[j] += i * h - a * (psi[i] - mp)
+        sp[j] += u - TWO_PI * (q // bins)
+        sr[j] += r[i]
+    for j in range(bins):
+        if cnt[j] > 0:
+            ss[j] /= cnt[j]
+            sp[j] /= cnt[j]
+            sr[j] /= cnt[j]
+    # Local slope of s per bin (central, with the bins' mean positions), then the
+    # residual of every sample about its bin's line: noise (and unsteadiness) only.
+    slope = np.zeros(bins)
+    for j in range(bins):
+        jm = j - 1 if j > 0 else bins - 1
+        jp = j + 1 if j < bins - 1 else 0
+        pm = sp[jm] - (TWO_PI if j == 0 else 0.0)
+        pp = sp[jp] + (TWO_PI if j == bins - 1 else 0.0)
+        if cnt[jm] > 0 and cnt[jp] > 0 and pp > pm:
+            slope[j] = (ss[jp] - ss[jm]) / (pp - pm)
+    # Residual of every sample about its bin's line (the deterministic shape inside a
+    # bin is the same in every turn), summed per bin separately for the odd turns and
+    # for the second half of the window: even − odd measures the noise of the bin
+    # means, early − late (also) any drift of the motion.
+    res_odd = np.zeros(bins)
+    cnt_odd = np.zeros(bins, np.intp)
+    res_late = np.zeros(bins)
+    cnt_late = np.zeros(bins, np.intp)
+    res_all = np.zeros(bins)
+    half = n // 2
+    for i in range(n):
+        j = b[i]
+        u = psi[i] - base
+        turn = math.floor(u / TWO_PI)
+        u -= TWO_PI * turn
+        d = (i * h - a * (psi[i] - mp)) - (ss[j] + slope[j] * (u - sp[j]))
+        res_all[j] += d
+        if int(turn) % 2 == 1:
+            res_odd[j] += d
+            cnt_odd[j] += 1
+        if i >= half:
+            res_late[j] += d
+            cnt_late[j] += 1
+    # A slightly wrong slope a (its least-squares estimate is biased by s itself)
+    # shifts every bin alike between the parities and between the halves: remove the
+    # mean difference, keep what differs from bin to bin.
+    d_eo = np.zeros(bins)
+    w_eo = np.zeros(bins)
+    d_hl = np.zeros(bins)
+    w_hl = np.zeros(bins)
+    for j in range(bins):
+        c = cnt[j]
+        co = cnt_odd[j]
+        ce = c - co
+        if ce > 0 and co > 0:
+            d_eo[j] = (res_all[j] - res_odd[j]) / ce - res_odd[j] / co
+            w_eo[j] = ce * co / c
+        cl = cnt_late[j]
+        cf = c - cl
+        if cf > 0 and cl > 0:
+            d_hl[j] = (res_all[j] - res_late[j]) / cf - res_late[j] / cl
+            w_hl[j] = cf * cl / c
+    noise = np.empty(bins)
+    drift = np.empty(bins)
+    m1 = 0
+    m2 = 0
+    if w_eo.sum() > 0 and w_hl.sum() > 0:
+        off_eo = np.dot(d_eo, w_eo) / w_eo.sum()
+        off_hl = np.dot(d_hl, w_hl) / w_hl.sum()
+        for j in range(bins):
+            if w_eo[j] > 0:
+                d = d_eo[j] - off_eo
+                noise[m1] = d * d * w_eo[j]
+                m1 += 1
+            if w_hl[j] > 0:
+                d = d_hl[j] - off_hl
+                drift[m2] = d * d * w_hl[j]
+                m2 += 1
+    # s² per sample as the bin means see it (median of χ²₁ is 0.4549).
+    s2_noise = np.median(noise[:m1]) / 0.4549364231195724 if m1 >= 8 else math.nan
+    s2_drift = np.median(drift[:m2]) / 0.4549364231195724 if m2 >= 8 else math.nan
+    return b, cnt, ss, sp, sr, a, s2_noise, s2_drift
+
+
+def fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, rd: float,
+                       sigma: float, bins: int = 64, k_sigma: float = 4.0,
+                       hysteresis: float = 3.0, level_ratio: float = 8.0,
+                       departure_exponent: float = 1.5, smooth_bins: int = 1,
+                       noise_excess: float = 10.0) -> Optional[FoldedSticking]:
+    """
+    Sticking of a steady window from the time folded over ψ (no per-sample derivative).
+
+    In a steady (period-1) motion ψ is a periodic function of time plus a drift, so the
+    time of every sample folded over ψ, τ = a ψ + s(ψ), gives dτ/dψ = a + s'(ψ) on a
+    grid far finer than the sample step (the samples of successive turns fall at
+    different ψ: equivalent-time sampling), averaged before it is differentiated.
+    Then ψ' = 1 / (dτ/dψ) and V_rel = Ω Rd + (Ω − ψ') R per bin; the stick intervals
+    come from :func:`_fold_profile` as in :func:`fold_sticking`.
+
+    Parameters
+    ----------
+    psi : numpy.ndarray
+        Unwrapped ψ = θ − φ per sample [rad] (increasing or decreasing).
+    r : numpy.ndarray
+        R per sample.
+    h : float
+        Sample spacing in τ.
+    omega : float
+        Mean rotor speed Ω of the window.
+    rd : float
+        Rd.
+    sigma : float
+        Probe noise σ (nondimensional, per axis): sets the expected spread of ψ.
+    bins, k_sigma, hysteresis, level_ratio, departure_exponent
+        As in :func:`fold_sticking`.
+    smooth_bins : int
+        Half-width [bins] of the central difference of s (1: neighbours).
+    noise_excess : float
+        How many times the spread the probe noise explains the turns may disagree
+        (runout residuals, quantisation) before the window counts as unsteady; the
+        ratio is scaled so that the steadiness limit applies to ``residual_ratio``.
+
+    Returns
+    -------
+    FoldedSticking or None
+        None when a bin is empty or ψ does not turn.  ``residual_ratio`` compares the
+        early and the late half of the window with the noise (≈ 1 when steady).
+
+    """
+    psi = np.ascontiguousarray(psi, dtype=float)
+    sgn = 1.0 if psi[-1] >= psi[0] else -1.0
+    if sgn < 0:
+        psi = -psi
+    n = psi.size
+    if n < 4 * bins or psi[-1] - psi[0] <= 0:
+        return None
+    b, cnt, s, pos, rbin, a, s2, s2_drift = _fold_time(
+        psi, np.ascontiguousarray(r, dtype=float), float(h), int(bins))
+    if cnt.min() == 0 or not (a > 0) or not math.isfinite(s2):
+        return None
+    m = int(smooth_bins)
+    idx = np.arange(bins)
+    jp, jm = (idx + m) % bins, (idx - m) % bins
+    wrap_p = np.where(idx + m >= bins, TWO_PI, 0.0)
+    wrap_m = np.where(idx - m < 0, TWO_PI, 0.0)
+    dp = (pos[jp] + wrap_p) - (pos[jm] - wrap_m)
+    dtau = a + (s[jp] - s[jm]) / dp
+    rate = 1.0 / dtau  # ψ' (of the sign-corrected ψ)
+    prof = omega * rd + (omega - sgn * rate) * rbin
+    # Noise of s measured from the even/odd turns (never below what the probe noise
+    # explains: σ_ψ = σ / R), propagated through the difference.
+    expected2 = (a * sigma / max(float(rbin.mean()), 1e-12)) ** 2
+    sig_s2 = max(s2, expected2)
+    sig_v = rbin * rate * rate * np.sqrt(sig_s2 * (1.0 / cnt[jp] + 1.0 / cnt[jm])) / dp
+    # Steadiness: the early and late halves differ by no more than the noise, and the
+    # turns agree with each other to within a few times what the probe noise explains
+    # (a drifting or non-periodic motion fails one or the other).
+    ratio = max(math.sqrt(s2_drift / sig_s2) if math.isfinite(s2_drift) else math.inf,
+                math.sqrt(sig_s2 / expected2) / noise_excess if expected2 > 0 else math.inf)
+    t1 = k_sigma * float(np.sqrt(np.mean(sig_v * sig_v)))
+    cover, iv, crossings = _fold_profile(prof, t1, float(hysteresis), float(level_ratio),
+                                         float(departure_exponent))
+    intervals = [(lo, hi) for lo, hi in iv.tolist()]
+    tau_rel = float(np.dot(cnt, cover) / cnt.sum())
+    turns = float((psi[-1] - psi[0]) / TWO_PI)
+    return FoldedSticking(prof, cnt, cover, intervals, tau_rel, len(intervals), crossings,
+                          t1, ratio, turns, b, hysteresis * t1)

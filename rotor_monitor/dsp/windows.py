@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import List
+from typing import List, Optional
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -101,11 +101,18 @@ class SampleWindow:
     Attributes
     ----------
     t : numpy.ndarray
-        Sample times [s] (absolute, e.g. header stamp + t_offset).
+        Sample times [s] (absolute, e.g. header stamp + t_offset) as float64: for epoch
+        stamps its resolution is ~0.2 µs, too coarse for a sample step above ~40 kHz;
+        use ``t0_ns`` and ``t_rel``.
     probe_x, probe_y : numpy.ndarray
         Readings of the X and Y probes [m].
     phase : numpy.ndarray
         Keyphasor (rotor) angle [rad], in [0, 2π).
+    t0_ns : int or None
+        Time of the first sample [ns], exact (integer).
+    t_rel : numpy.ndarray or None
+        Sample times after ``t0_ns`` [s] (t_rel[0] ≈ 0; float64 resolves them to
+        ~1e-16 relative, far below any sample step).
 
     """
 
@@ -113,6 +120,8 @@ class SampleWindow:
     probe_x: np.ndarray
     probe_y: np.ndarray
     phase: np.ndarray
+    t0_ns: Optional[int] = None
+    t_rel: Optional[np.ndarray] = None
 
 
 class SlidingWindows:
@@ -132,7 +141,10 @@ class SlidingWindows:
 
     Notes
     -----
-    :meth:`push` returns the windows completed by the new block, oldest first.
+    :meth:`push_block` (integer nanosecond stamp + offsets) and :meth:`push` (float
+    times) return the windows completed by the new block, oldest first.  Times are kept
+    as an integer nanosecond base plus float offsets from it, so the time base stays
+    exact at any sample rate with epoch stamps (~1.75e18 ns).
 
     """
 
@@ -145,7 +157,8 @@ class SlidingWindows:
         self.spec = spec
         self.dt = 1.0 / float(sample_rate_hz)
         self.max_gap = max_gap_factor * self.dt
-        self._buf = np.zeros((4, 0))
+        self._buf = np.zeros((4, 0))  # rows: time after _base_ns [s], x, y, phase
+        self._base_ns = 0
         self.gaps = 0  #: number of gaps (or time reversals) seen so far
 
     @property
@@ -160,12 +173,14 @@ class SlidingWindows:
     def push(self, t: ArrayLike, probe_x: ArrayLike, probe_y: ArrayLike,
              phase: ArrayLike) -> List[SampleWindow]:
         """
-        Append one block of samples and return the windows it completes.
+        Append one block of samples with float times and return the windows it completes.
 
         Parameters
         ----------
         t, probe_x, probe_y, phase : array_like
             1-D arrays of equal length: times [s], probe readings [m], rotor angle [rad].
+            Float epoch seconds cannot resolve steps below ~0.2 µs: prefer
+            :meth:`push_block`.
 
         Returns
         -------
@@ -178,29 +193,72 @@ class SlidingWindows:
             If the arrays are not 1-D of equal length.
 
         """
-        cols = [np.asarray(a, dtype=float) for a in (t, probe_x, probe_y, phase)]
+        t = np.asarray(t, dtype=float)
+        if t.ndim != 1 or t.size == 0 or not math.isfinite(float(t[0])):
+            return self.push_block(0, t, probe_x, probe_y, phase)
+        t0_ns = int(round(float(t[0]) * 1e9))
+        return self.push_block(t0_ns, t - t0_ns * 1e-9, probe_x, probe_y, phase)
+
+    def push_block(self, stamp_ns: int, t_offset: ArrayLike, probe_x: ArrayLike,
+                   probe_y: ArrayLike, phase: ArrayLike) -> List[SampleWindow]:
+        """
+        Append one block stamped in integer nanoseconds; return the windows it completes.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            Time of the block's reference (``header.stamp``) [ns].
+        t_offset : array_like
+            Sample times after ``stamp_ns`` [s], 1-D.
+        probe_x, probe_y, phase : array_like
+            Probe readings [m] and rotor angle [rad], same length as ``t_offset``.
+
+        Returns
+        -------
+        list of SampleWindow
+            Complete windows, oldest first, with exact ``t0_ns`` and ``t_rel``.
+
+        Raises
+        ------
+        ValueError
+            If the arrays are not 1-D of equal length.
+
+        """
+        cols = [np.asarray(a, dtype=float) for a in (t_offset, probe_x, probe_y, phase)]
         n = cols[0].shape
         if any(c.ndim != 1 or c.shape != n for c in cols):
             raise ValueError('t, probe_x, probe_y and phase must be 1-D arrays of equal '
                              f'length; got shapes {[c.shape for c in cols]}')
-        block = np.vstack(cols)
-        if block.shape[1] == 0:
+        if cols[0].shape[0] == 0:
             return []
+        stamp_ns = int(stamp_ns)
         if self._buf.shape[1]:
-            step = block[0, 0] - self._buf[0, -1]
+            cols[0] = cols[0] + (stamp_ns - self._base_ns) * 1e-9
+            step = cols[0][0] - self._buf[0, -1]
             if not (0.0 < step <= self.max_gap):
                 self.gaps += 1
                 self.reset()
+        if not self._buf.shape[1]:
+            self._base_ns = stamp_ns
+            cols[0] = np.asarray(t_offset, dtype=float)
+        block = np.vstack(cols)
         self._buf = np.concatenate([self._buf, block], axis=1)
         out: List[SampleWindow] = []
         length, hop = self.spec.length, self.spec.hop
         start = 0
         while self._buf.shape[1] - start >= length:
             w = self._buf[:, start:start + length].copy()
-            out.append(SampleWindow(w[0], w[1], w[2], w[3]))
+            shift_ns = int(round(float(w[0, 0]) * 1e9))
+            t0_ns = self._base_ns + shift_ns
+            t_rel = w[0] - shift_ns * 1e-9
+            out.append(SampleWindow(t0_ns * 1e-9 + t_rel, w[1], w[2], w[3], t0_ns, t_rel))
             start += hop
         if start:
             self._buf = self._buf[:, min(start, self._buf.shape[1]):]
+            if self._buf.shape[1]:  # re-base: keep the offsets small
+                shift_ns = int(round(float(self._buf[0, 0]) * 1e9))
+                self._base_ns += shift_ns
+                self._buf[0] -= shift_ns * 1e-9
         return out
 
 
