@@ -123,9 +123,11 @@ class AnalyzerConfig:
     derivative_half_span: Optional[int] = None
     fold_bins: int = 64
     departure_exponent: float = 1.5
-    smooth_bins: int = 1
-    fold_hysteresis: float = 3.0
-    k_sigma: float = 4.0
+    smooth_bins: int = 2
+    fold_hysteresis: float = 2.0
+    fold_target_rel: float = 0.005
+    max_smooth_bins: int = 4
+    k_sigma: float = 3.0
     rel_floor: float = 0.002
     thresholds: RegimeThresholds = field(default_factory=RegimeThresholds)
     min_line_hz: float = 5.0
@@ -278,7 +280,8 @@ class WindowAnalyzer:
              else 2 * config.derivative_half_span + 1), 3, config.k_sigma,
             config.rel_floor, fold_bins=config.fold_bins, span_bins=config.span_bins,
             departure_exponent=config.departure_exponent, smooth_bins=config.smooth_bins,
-            hysteresis=config.fold_hysteresis)
+            hysteresis=config.fold_hysteresis, fold_target_rel=config.fold_target_rel,
+            max_smooth_bins=config.max_smooth_bins)
         self._inv = config.probes.inverse
         self._dt = 1.0 / config.sample_rate_hz
         self._weights = self.spectrum.window

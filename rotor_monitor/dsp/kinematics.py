@@ -103,7 +103,7 @@ def _per_sample_span(xs, ys, dth, dps, th, phi, k, h, rd, r0):  # pragma: no cov
     is nearly linear in time: no bias from the whirl itself, only from its
     modulation), R the mean radius over the same samples; the span shrinks
     symmetrically at the window's ends (one-sided steps at the first and last sample).
-    Returns (omega, r, dphi, vrel, psi, contact, n_contact, finite, mean φ'²).
+    Returns (omega, r, dphi, vrel, psi, contact, n_contact, finite, mean φ'², raw R).
     """
     n = xs.size
     cum = np.empty(n)
@@ -160,7 +160,7 @@ def _per_sample_span(xs, ys, dth, dps, th, phi, k, h, rd, r0):  # pragma: no cov
         r_sum += rs
         v_sum += v
     finite = math.isfinite(r_sum) and math.isfinite(v_sum)
-    return omega, r, dphi, vrel, psi, contact, n_contact, finite, d2 / n
+    return omega, r, dphi, vrel, psi, contact, n_contact, finite, d2 / n, rraw
 
 
 @_jit
@@ -392,12 +392,13 @@ class KinematicsEstimator:
 
     def __init__(self, sample_rate_hz: float, scale: MachineScale = MachineScale(),
                  r0: float = 1.05, rd: float = 21.0, sg_window: Optional[int] = None,
-                 sg_order: int = 3, k_sigma: float = 4.0, rel_floor: float = 0.002,
+                 sg_order: int = 3, k_sigma: float = 3.0, rel_floor: float = 0.002,
                  min_stick: Optional[int] = None, min_slip: int = 2, fold_bins: int = 64,
                  min_turns: float = 8.0, max_fold_residual: float = 3.0,
                  span_bins: float = 1.0, max_half_span: int = 64,
-                 departure_exponent: float = 1.5, smooth_bins: int = 1,
-                 hysteresis: float = 3.0, noise_excess: float = 10.0) -> None:
+                 departure_exponent: float = 1.5, smooth_bins: int = 2,
+                 hysteresis: float = 2.0, noise_excess: float = 10.0,
+                 fold_target_rel: float = 0.005, max_smooth_bins: int = 4) -> None:
         for name, v in (('sample_rate_hz', sample_rate_hz), ('r0', r0), ('rd', rd),
                         ('k_sigma', k_sigma), ('min_turns', min_turns),
                         ('max_fold_residual', max_fold_residual), ('span_bins', span_bins)):
@@ -431,6 +432,8 @@ class KinematicsEstimator:
         self.smooth_bins = int(smooth_bins)
         self.hysteresis = float(hysteresis)
         self.noise_excess = float(noise_excess)
+        self.fold_target_rel = float(fold_target_rel)
+        self.max_smooth_bins = int(max_smooth_bins)
         # A fixed span (the former Savitzky–Golay window) when given; else adaptive.
         self.fixed_half_span = None if sg_window is None else max(1, int(sg_window) // 2)
         self.sg_order = int(sg_order)  # kept for compatibility; the slope fit is linear
@@ -517,7 +520,7 @@ class KinematicsEstimator:
             # of the wrapped steps, its mean rate sets the derivative span.
             turns = abs(s_th - swept) / TWO_PI
             k = self.half_span((s_th - swept) / duration if duration > 0 else math.nan)
-            omega, r, dphi, vrel, psi, contact, n_contact, finite, dphi2 = _per_sample_span(
+            omega, r, dphi, vrel, psi, contact, n_contact, finite, dphi2, r_raw = _per_sample_span(
                 xs, ys, dth, dps, th, phi, k, h, self.rd, self.r0)
             sig2 = (_MAD4_TO_SIGMA * _mad4(xy, max(1, n // 512)) if n >= 5
                     else np.zeros(2))  # as noise_sigma(xy, stride)
@@ -537,11 +540,15 @@ class KinematicsEstimator:
             thr = max(self.k_sigma * vrel_sigma, self.rel_floor * abs(omega_mean) * self.rd)
             folded = None
             if n_contact == n and turns >= self.min_turns and sigma > 0:
-                folded = fold_time_sticking(psi, r, h, omega_mean, self.rd, sigma,
+                # The raw radius: the bins average its noise, and smoothing would bias
+                # it where R curves (coarse sampling).
+                folded = fold_time_sticking(psi, r_raw, h, omega_mean, self.rd, sigma,
                                             self.fold_bins, self.k_sigma, self.hysteresis,
                                             departure_exponent=self.departure_exponent,
                                             smooth_bins=self.smooth_bins,
-                                            noise_excess=self.noise_excess)
+                                            noise_excess=self.noise_excess,
+                                            target_rel=self.fold_target_rel,
+                                            max_smooth_bins=self.max_smooth_bins)
                 if folded is not None and folded.residual_ratio > self.max_fold_residual:
                     folded = None
             if folded is not None:

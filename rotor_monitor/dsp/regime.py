@@ -38,6 +38,12 @@ class RegimeThresholds:
     omega_min : float
         Below this nondimensional rotor speed Ω the contact regime is undetermined (no
         slip speed scale Ω Rd to judge sticking against).
+    unsteady_confidence : float
+        Largest confidence of a full-contact regime decided by the per-sample
+        threshold estimator (``stick_method == 'threshold'``: a window that is not
+        steady, e.g. during a run-up or a regime change, or too short to fold): its
+        sticking is read sample by sample against a noise band, which cannot tell a
+        slow slip near zero from a stick.
 
     """
 
@@ -46,6 +52,7 @@ class RegimeThresholds:
     rolling_min: float = 0.97
     stick_min: float = 0.005
     omega_min: float = 1e-3
+    unsteady_confidence: float = 0.4
 
     def __post_init__(self) -> None:
         ok = (0.0 < self.contact_min < self.contact_full <= 1.0
@@ -136,9 +143,11 @@ def classify(kin: Optional[Kinematics],
     m_c = cf - th.contact_full
     c_c = min(1.0, m_c / (1.0 - th.contact_full)) if th.contact_full < 1.0 else 1.0
 
+    cap = th.unsteady_confidence if kin.stick_method == 'threshold' else 1.0
+
     def est(regime: Regime, m: float, scale: float, name: str, reason: str
             ) -> RegimeEstimate:
-        conf = min(1.0, m / scale) if scale > 0 else 1.0
+        conf = min(cap, m / scale) if scale > 0 else cap
         if c_c < conf:
             return RegimeEstimate(regime, c_c, m_c, 'contact_fraction', reason)
         return RegimeEstimate(regime, conf, m, name, reason)
@@ -166,7 +175,7 @@ def classify(kin: Optional[Kinematics],
     res = est(regime, m_s, th.stick_min, 'stick_fraction',
               f'full contact, no sticking, no V_rel crossing, mean V_rel {mv:+.3g}')
     if m_v < res.confidence:
-        return RegimeEstimate(regime, max(0.0, min(1.0, m_v)), abs(mv), 'mean_vrel',
+        return RegimeEstimate(regime, max(0.0, min(cap, m_v)), abs(mv), 'mean_vrel',
                               res.reason)
     return res
 

@@ -568,8 +568,9 @@ def _fold_time(psi, r, h, bins):  # pragma: no cover - compiled
 def fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, rd: float,
                        sigma: float, bins: int = 64, k_sigma: float = 4.0,
                        hysteresis: float = 3.0, level_ratio: float = 8.0,
-                       departure_exponent: float = 1.5, smooth_bins: int = 1,
-                       noise_excess: float = 10.0) -> Optional[FoldedSticking]:
+                       departure_exponent: float = 1.5, smooth_bins: int = 2,
+                       noise_excess: float = 10.0, target_rel: float = 0.005,
+                       max_smooth_bins: int = 4) -> Optional[FoldedSticking]:
     """
     Sticking of a steady window from the time folded over ψ (no per-sample derivative).
 
@@ -597,7 +598,13 @@ def fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, r
     bins, k_sigma, hysteresis, level_ratio, departure_exponent
         As in :func:`fold_sticking`.
     smooth_bins : int
-        Half-width [bins] of the central difference of s (1: neighbours).
+        Half-width [bins] of the central difference of s when ``target_rel`` is 0.
+    target_rel : float
+        The half-width grows from 1 bin up to ``max_smooth_bins`` while the band T1
+        exceeds target_rel · Ω Rd (noise-adaptive resolution); 0 fixes it at
+        ``smooth_bins``.
+    max_smooth_bins : int
+        Largest adaptive half-width [bins].
     noise_excess : float
         How many times the spread the probe noise explains the turns may disagree
         (runout residuals, quantisation) before the window counts as unsteady; the
@@ -619,32 +626,55 @@ def fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, r
         return None
     b, cnt, s, pos, rbin, a, s2, s2_drift = _fold_time(
         psi, np.ascontiguousarray(r, dtype=float), float(h), int(bins))
-    if cnt.min() == 0 or not (a > 0) or not math.isfinite(s2):
+    valid = cnt > 0
+    nv = int(np.count_nonzero(valid))
+    # Nearly commensurate sampling (samples per ψ turn close to a ratio of small
+    # integers) leaves bins empty: the profile is then built on the filled ones (their
+    # mean ψ positions form the grid) and interpolated onto all bins.
+    if nv < max(8, bins // 4) or not (a > 0) or not math.isfinite(s2):
         return None
-    m = int(smooth_bins)
-    idx = np.arange(bins)
-    jp, jm = (idx + m) % bins, (idx - m) % bins
-    wrap_p = np.where(idx + m >= bins, TWO_PI, 0.0)
-    wrap_m = np.where(idx - m < 0, TWO_PI, 0.0)
-    dp = (pos[jp] + wrap_p) - (pos[jm] - wrap_m)
-    dtau = a + (s[jp] - s[jm]) / dp
-    rate = 1.0 / dtau  # ψ' (of the sign-corrected ψ)
-    prof = omega * rd + (omega - sgn * rate) * rbin
+    pv, sv, rv, cv = pos[valid], s[valid], rbin[valid], cnt[valid]
     # Noise of s measured from the even/odd turns (never below what the probe noise
-    # explains: σ_ψ = σ / R), propagated through the difference.
-    expected2 = (a * sigma / max(float(rbin.mean()), 1e-12)) ** 2
+    # explains: σ_ψ = σ / R), propagated through the difference below.
+    expected2 = (a * sigma / max(float(rv.mean()), 1e-12)) ** 2
     sig_s2 = max(s2, expected2)
-    sig_v = rbin * rate * rate * np.sqrt(sig_s2 * (1.0 / cnt[jp] + 1.0 / cnt[jm])) / dp
     # Steadiness: the early and late halves differ by no more than the noise, and the
     # turns agree with each other to within a few times what the probe noise explains
     # (a drifting or non-periodic motion fails one or the other).
     ratio = max(math.sqrt(s2_drift / sig_s2) if math.isfinite(s2_drift) else math.inf,
                 math.sqrt(sig_s2 / expected2) / noise_excess if expected2 > 0 else math.inf)
-    t1 = k_sigma * float(np.sqrt(np.mean(sig_v * sig_v)))
+    # The difference of s spans ±m bins: as few as the noise allows (sharp stick
+    # edges), more while the band T1 would exceed target_rel · Ω Rd (the noise of
+    # the difference falls as 1/m).
+    idx = np.arange(nv)
+    target = target_rel * abs(omega) * rd
+    m = max(1, int(smooth_bins)) if target <= 0 else 1
+    m_max = max(m, int(smooth_bins) if target <= 0 else max_smooth_bins)
+    while True:
+        jp, jm = (idx + m) % nv, (idx - m) % nv
+        dp = (pv[jp] + np.where(idx + m >= nv, TWO_PI, 0.0)) - (
+            pv[jm] - np.where(idx - m < 0, TWO_PI, 0.0))
+        dtau_v = a + (sv[jp] - sv[jm]) / dp
+        if not (dtau_v > 0).all():
+            return None  # ψ does not advance monotonically: not a steady rub
+        rate = 1.0 / dtau_v  # ψ' (of the sign-corrected ψ)
+        sig_v = rv * rate * rate * np.sqrt(sig_s2 * (1.0 / cv[jp] + 1.0 / cv[jm])) / dp
+        t1 = k_sigma * float(np.sqrt(np.mean(sig_v * sig_v)))
+        if t1 <= target or m >= m_max or 2 * (m + 1) + 2 > nv:
+            break
+        m += 1
+    prof_v = omega * rd + (omega - sgn * rate) * rv
+    centres = (np.arange(bins) + 0.5) * (TWO_PI / bins)
+    if nv == bins:
+        prof, dtau = prof_v, dtau_v
+    else:
+        prof = np.interp(centres, pv, prof_v, period=TWO_PI)
+        dtau = np.interp(centres, pv, dtau_v, period=TWO_PI)
     cover, iv, crossings = _fold_profile(prof, t1, float(hysteresis), float(level_ratio),
                                          float(departure_exponent))
     intervals = [(lo, hi) for lo, hi in iv.tolist()]
-    tau_rel = float(np.dot(cnt, cover) / cnt.sum())
+    # Time weight of each bin: dτ/dψ (exact, whatever the sampling pattern).
+    tau_rel = min(1.0, max(0.0, float(np.dot(dtau, cover) / dtau.sum())))
     turns = float((psi[-1] - psi[0]) / TWO_PI)
     return FoldedSticking(prof, cnt, cover, intervals, tau_rel, len(intervals), crossings,
                           t1, ratio, turns, b, hysteresis * t1)
