@@ -12,14 +12,16 @@ from rotor_monitor.dsp.kinematics import Kinematics
 from rotor_monitor.dsp.regime import analytic_check, classify, RegimeThresholds
 
 
-def kin(contact=1.0, stick=0.0, crossings=0, mean_vrel=1.0, omega=0.4, thr=0.1):
+def kin(contact=1.0, stick=0.0, crossings=0, mean_vrel=1.0, omega=0.4, thr=0.1,
+        method='folded'):
     """Kinematics with the given window statistics (the per-sample arrays are not used)."""
     z = np.zeros(4)
     return Kinematics(tau=z, r=z, dphi=z, vrel=z, omega=z, contact=z.astype(bool),
                       stick=z.astype(bool), contact_fraction=contact, stick_fraction=stick,
                       crossings=crossings, mean_vrel=mean_vrel, omega_mean=omega,
                       whirl_speed=-0.9, whirl_hz=-90.0, whirl_direction='backward',
-                      noise_sigma=0.005, vrel_sigma=0.02, stick_threshold=thr)
+                      noise_sigma=0.005, vrel_sigma=0.02, stick_threshold=thr,
+                      stick_method=method)
 
 
 @pytest.mark.parametrize('stats,regime', [
@@ -52,6 +54,25 @@ def test_confidence_falls_to_zero_at_a_threshold():
     weak = classify(kin(mean_vrel=0.15, thr=0.1))  # mean V_rel just above the band
     assert weak.regime == Regime.FORWARD_RUB and weak.confidence == pytest.approx(0.5)
     assert weak.deciding == 'mean_vrel'
+
+
+def test_unsteady_windows_never_claim_high_confidence():
+    """Per-sample (threshold) sticking decides a full-contact regime with capped confidence."""
+    th = RegimeThresholds()
+    for stats in ({'stick': 1.0}, {'stick': 0.6}, {'mean_vrel': 2.0}):
+        est = classify(kin(method='threshold', **stats))
+        assert est.confidence == pytest.approx(th.unsteady_confidence)
+    # Contact-fraction decisions are not capped: the contact is measured sample by sample.
+    assert classify(kin(contact=0.0, method='threshold')).confidence == pytest.approx(1.0)
+
+
+def test_statement_names_the_detection_limit():
+    """Rolling is stated with the slips it cannot exclude; other regimes by name."""
+    from rotor_monitor.dsp.regime import regime_statement
+    text = regime_statement(Regime.PURE_ROLLING, 2.4e-3, 0.003)
+    assert text == 'pure rolling; slips below 2.4 mm/s (0.3 % of ω r_d) cannot be excluded'
+    assert 'cannot be excluded' in regime_statement(Regime.STICK_SLIP, 1e-3, 0.001)
+    assert regime_statement(Regime.FORWARD_RUB, 1e-3, 0.001) == 'forward rub'
 
 
 def test_invalid_statistics_are_undetermined():

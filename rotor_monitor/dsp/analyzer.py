@@ -23,7 +23,8 @@ from rotor_monitor.dsp.regime import (analytic_check, AnalyticCheck, classify,
                                       RegimeEstimate, RegimeThresholds, regime_statement)
 from rotor_monitor.dsp.runout import RunoutStatus, SlowRollCompensator
 from rotor_monitor.dsp.spectrum import FullSpectrum, FullSpectrumAnalyzer
-from rotor_monitor.dsp.windows import WindowSpec
+from rotor_monitor.dsp.timebase import check_uniform, NS_ROUNDING_S, offsets_from_ns
+from rotor_monitor.dsp.windows import SampleWindow, WindowSpec
 
 TWO_PI = 2.0 * math.pi
 
@@ -41,24 +42,6 @@ def _all_finite(a, b, c):  # pragma: no cover - compiled
         if not (math.isfinite(a[i]) and math.isfinite(b[i]) and math.isfinite(c[i])):
             return False
     return True
-
-
-@_jit
-def _step_error(t, dt):  # pragma: no cover - compiled
-    """
-    Check the sample times t (1-D, at least 2 samples).
-
-    Returns (finite, max |t[i+1] − t[i] − dt|); the maximum only when all are finite.
-    """
-    for i in range(t.size):
-        if not math.isfinite(t[i]):
-            return False, math.nan
-    err = abs((t[1] - t[0]) - dt)
-    for i in range(1, t.size - 1):
-        e = abs((t[i + 1] - t[i]) - dt)
-        if e > err:
-            err = e
-    return True, err
 
 
 @dataclass(frozen=True)
@@ -286,20 +269,39 @@ class WindowAnalyzer:
         self._dt = 1.0 / config.sample_rate_hz
         self._weights = self.spectrum.window
 
+    def analyze_window(self, window: SampleWindow) -> WindowResult:
+        """
+        Analyse a window cut by :class:`SlidingWindows` with its exact time base.
+
+        Uses the window's integer nanosecond start ``t0_ns`` and its offsets ``t_rel``
+        (never float epoch seconds), so the sample-time check holds at any rate up to
+        1e7 Hz with epoch stamps; ``WindowResult.stamp_ns`` is exact.
+        """
+        if window.t0_ns is None or window.t_rel is None:
+            return self.analyze(window.t, window.probe_x, window.probe_y, window.phase)
+        return self.analyze(window.t_rel, window.probe_x, window.probe_y, window.phase,
+                            t0_ns=window.t0_ns)
+
     def analyze(self, t: Optional[ArrayLike], probe_x: ArrayLike, probe_y: ArrayLike,
-                phase: ArrayLike) -> WindowResult:
+                phase: ArrayLike, t0_ns: Optional[int] = None) -> WindowResult:
         """
         Analyse one window.
 
         Parameters
         ----------
         t : array_like or None
-            Sample times [s]; checked for uniform spacing at the configured rate (a gap
-            or a wrong rate raises).  None: the window starts at 0 s.
+            Sample times, checked for uniform spacing at the configured rate (a gap or
+            a wrong rate raises): float seconds (relative ones, or epoch seconds at low
+            rates only: float64 epoch seconds resolve ~0.24 µs), or integer
+            nanosecond stamps (any rate; e.g. ``header.stamp`` + offsets).  With
+            ``t0_ns``: float seconds after t0_ns.  None: the window starts at 0 s.
         probe_x, probe_y : array_like
             Probe readings [m], length ``config.window.length``.
         phase : array_like
             Keyphasor angle [rad].
+        t0_ns : int, optional
+            Integer nanosecond stamp that ``t`` (float) is relative to, or that
+            integer ``t`` is added to; gives ``WindowResult.stamp_ns``.
 
         Returns
         -------
@@ -322,22 +324,33 @@ class WindowAnalyzer:
         if not _all_finite(dx, dy, th):
             raise ValueError('window analysis: probe_x, probe_y or phase contains NaN or inf')
         stamp = 0.0
+        stamp_ns = None if t0_ns is None else int(t0_ns)
         if t is not None:
-            t = np.asarray(t, dtype=float)
-            finite, err = (_step_error(t, self._dt) if t.shape == (n,) and n > 1
-                           else (t.shape == (n,) and bool(np.isfinite(t).all()), math.nan))
-            if not finite:
-                raise ValueError(f'window analysis: t must be finite with shape ({n},), got '
-                                 f'{t.shape}')
-            if n < 2:
-                err = np.max(np.abs(np.diff(t) - self._dt))
-            if err > DT_TOLERANCE * self._dt:
-                steps = np.diff(t)
-                raise ValueError(
-                    f'window analysis: sample times are not uniform at '
-                    f'{self.config.sample_rate_hz:g} Hz (intervals {steps.min():.6g} to '
-                    f'{steps.max():.6g} s): a gap, a wrong rate or unordered samples')
-            stamp = float(t[0])
+            t = np.asarray(t)
+            slack = 0.0
+            if t.dtype.kind in 'iu':
+                # Integer nanosecond stamps: differences are exact; each stamp is
+                # rounded to the nanosecond.
+                if t.shape != (n,):
+                    raise ValueError(f'window analysis: t must have shape ({n},), got '
+                                     f'{t.shape}')
+                stamp_ns = int(t[0]) if stamp_ns is None else stamp_ns + int(t[0])
+                t_rel = offsets_from_ns(t)
+                slack = NS_ROUNDING_S
+            else:
+                t_rel = np.asarray(t, dtype=float)
+                if t_rel.shape != (n,) or not np.isfinite(t_rel).all():
+                    raise ValueError(f'window analysis: t must be finite with shape ({n},), '
+                                     f'got {t_rel.shape}')
+                if stamp_ns is None:
+                    stamp = float(t_rel[0])
+            problem = check_uniform(t_rel, self.config.sample_rate_hz, DT_TOLERANCE, slack)
+            if problem is not None:
+                raise ValueError(f'window analysis: {problem}')
+            if stamp_ns is not None and t.dtype.kind not in 'iu':
+                stamp_ns += int(round(float(t_rel[0]) * 1e9))
+        if stamp_ns is not None:
+            stamp = stamp_ns * 1e-9
         capturing = False
         comp = self.runout
         if comp.enabled:
@@ -370,7 +383,7 @@ class WindowAnalyzer:
         roll = abs(kin.omega_mean) * self.config.machine.rd
         lim = kin.detection_limit
         return WindowResult(stamp, n * self._dt, x, y, spec, lines, ell, ost, kin, reg, chk,
-                            comp.status(capturing), None, lim * v_unit,
+                            comp.status(capturing), stamp_ns, lim * v_unit,
                             lim / roll if roll > 0 else math.nan)
 
     def _lines(self, spec: FullSpectrum, speed_hz: float, ell: Ellipse1X) -> SpectrumLines:

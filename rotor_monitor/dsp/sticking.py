@@ -565,6 +565,101 @@ def _fold_time(psi, r, h, bins):  # pragma: no cover - compiled
     return b, cnt, ss, sp, sr, a, s2_noise, s2_drift
 
 
+@_jit
+def _time_profile(pos, s, rbin, cnt, a, s2, s2_drift, omega, rd, sgn, sigma, k_sigma,
+                  target_rel, smooth_bins, max_smooth_bins, noise_excess):  # pragma: no cover
+    """
+    V_rel profile, time weights, band T1 and steadiness of a time fold (compiled).
+
+    Nearly commensurate sampling (samples per ψ turn close to a ratio of small
+    integers) leaves bins empty: the profile is built on the filled ones (their mean ψ
+    positions form the grid) and interpolated onto all bins.  The difference of s spans
+    ±m filled bins: as few as the noise allows (sharp stick edges), more while the band
+    T1 would exceed target_rel · Ω Rd (its noise falls as 1/m), at most
+    max_smooth_bins; a target of 0 fixes m = smooth_bins.
+    Returns (ok, profile, dτ/dψ per bin, T1, steadiness ratio); ok is False when ψ
+    does not advance monotonically.
+    """
+    bins = cnt.size
+    nv = 0
+    for j in range(bins):
+        nv += cnt[j] > 0
+    pv = np.empty(nv)
+    sv = np.empty(nv)
+    rv = np.empty(nv)
+    cv = np.empty(nv)
+    q = 0
+    rsum = 0.0
+    for j in range(bins):
+        if cnt[j] > 0:
+            pv[q] = pos[j]
+            sv[q] = s[j]
+            rv[q] = rbin[j]
+            cv[q] = cnt[j]
+            rsum += rbin[j]
+            q += 1
+    # Noise of s from the even/odd turns, never below what the probe noise explains
+    # (σ_ψ = σ / R); steadiness: the halves differ by no more than the noise, and the
+    # turns agree to within noise_excess times the probe noise.
+    expected2 = (a * sigma / max(rsum / nv, 1e-12)) ** 2
+    sig_s2 = max(s2, expected2)
+    r1 = math.sqrt(s2_drift / sig_s2) if math.isfinite(s2_drift) else math.inf
+    r2 = math.sqrt(sig_s2 / expected2) / noise_excess if expected2 > 0 else math.inf
+    ratio = max(r1, r2)
+    target = target_rel * abs(omega) * rd
+    if target <= 0:
+        m = max(1, smooth_bins)
+        m_max = m
+    else:
+        m = 1
+        m_max = max(1, max_smooth_bins)
+    dtau_v = np.empty(nv)
+    prof_v = np.empty(nv)
+    while True:
+        ok = True
+        acc = 0.0
+        for i in range(nv):
+            ip = i + m
+            im = i - m
+            pp = pv[ip % nv] + (TWO_PI if ip >= nv else 0.0)
+            pm = pv[im % nv] - (TWO_PI if im < 0 else 0.0)
+            dp = pp - pm
+            d = a + (sv[ip % nv] - sv[im % nv]) / dp
+            if not d > 0:
+                ok = False
+                break
+            rate = 1.0 / d
+            dtau_v[i] = d
+            prof_v[i] = omega * rd + (omega - sgn * rate) * rv[i]
+            sv_i = rv[i] * rate * rate * math.sqrt(
+                sig_s2 * (1.0 / cv[ip % nv] + 1.0 / cv[im % nv])) / dp
+            acc += sv_i * sv_i
+        if not ok:
+            return False, np.zeros(bins), np.ones(bins), math.nan, ratio
+        t1 = k_sigma * math.sqrt(acc / nv)
+        if t1 <= target or m >= m_max or 2 * (m + 1) + 2 > nv:
+            break
+        m += 1
+    if nv == bins:
+        return True, prof_v, dtau_v, t1, ratio
+    prof = np.empty(bins)
+    dtau = np.empty(bins)
+    k = 0
+    for j in range(bins):
+        c = (j + 0.5) * (TWO_PI / bins)
+        # circular linear interpolation on the filled bins' positions
+        while k < nv and pv[k] < c:
+            k += 1
+        hi = k % nv
+        lo = (k - 1) % nv
+        plo = pv[lo] - (TWO_PI if k == 0 else 0.0)
+        phi_ = pv[hi] + (TWO_PI if k == nv else 0.0)
+        w = (c - plo) / (phi_ - plo) if phi_ > plo else 0.0
+        prof[j] = prof_v[lo] + w * (prof_v[hi] - prof_v[lo])
+        dtau[j] = dtau_v[lo] + w * (dtau_v[hi] - dtau_v[lo])
+    return True, prof, dtau, t1, ratio
+
+
 def fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, rd: float,
                        sigma: float, bins: int = 64, k_sigma: float = 4.0,
                        hysteresis: float = 3.0, level_ratio: float = 8.0,
@@ -626,50 +721,15 @@ def fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, r
         return None
     b, cnt, s, pos, rbin, a, s2, s2_drift = _fold_time(
         psi, np.ascontiguousarray(r, dtype=float), float(h), int(bins))
-    valid = cnt > 0
-    nv = int(np.count_nonzero(valid))
-    # Nearly commensurate sampling (samples per ψ turn close to a ratio of small
-    # integers) leaves bins empty: the profile is then built on the filled ones (their
-    # mean ψ positions form the grid) and interpolated onto all bins.
+    nv = int(np.count_nonzero(cnt))
     if nv < max(8, bins // 4) or not (a > 0) or not math.isfinite(s2):
         return None
-    pv, sv, rv, cv = pos[valid], s[valid], rbin[valid], cnt[valid]
-    # Noise of s measured from the even/odd turns (never below what the probe noise
-    # explains: σ_ψ = σ / R), propagated through the difference below.
-    expected2 = (a * sigma / max(float(rv.mean()), 1e-12)) ** 2
-    sig_s2 = max(s2, expected2)
-    # Steadiness: the early and late halves differ by no more than the noise, and the
-    # turns agree with each other to within a few times what the probe noise explains
-    # (a drifting or non-periodic motion fails one or the other).
-    ratio = max(math.sqrt(s2_drift / sig_s2) if math.isfinite(s2_drift) else math.inf,
-                math.sqrt(sig_s2 / expected2) / noise_excess if expected2 > 0 else math.inf)
-    # The difference of s spans ±m bins: as few as the noise allows (sharp stick
-    # edges), more while the band T1 would exceed target_rel · Ω Rd (the noise of
-    # the difference falls as 1/m).
-    idx = np.arange(nv)
-    target = target_rel * abs(omega) * rd
-    m = max(1, int(smooth_bins)) if target <= 0 else 1
-    m_max = max(m, int(smooth_bins) if target <= 0 else max_smooth_bins)
-    while True:
-        jp, jm = (idx + m) % nv, (idx - m) % nv
-        dp = (pv[jp] + np.where(idx + m >= nv, TWO_PI, 0.0)) - (
-            pv[jm] - np.where(idx - m < 0, TWO_PI, 0.0))
-        dtau_v = a + (sv[jp] - sv[jm]) / dp
-        if not (dtau_v > 0).all():
-            return None  # ψ does not advance monotonically: not a steady rub
-        rate = 1.0 / dtau_v  # ψ' (of the sign-corrected ψ)
-        sig_v = rv * rate * rate * np.sqrt(sig_s2 * (1.0 / cv[jp] + 1.0 / cv[jm])) / dp
-        t1 = k_sigma * float(np.sqrt(np.mean(sig_v * sig_v)))
-        if t1 <= target or m >= m_max or 2 * (m + 1) + 2 > nv:
-            break
-        m += 1
-    prof_v = omega * rd + (omega - sgn * rate) * rv
-    centres = (np.arange(bins) + 0.5) * (TWO_PI / bins)
-    if nv == bins:
-        prof, dtau = prof_v, dtau_v
-    else:
-        prof = np.interp(centres, pv, prof_v, period=TWO_PI)
-        dtau = np.interp(centres, pv, dtau_v, period=TWO_PI)
+    ok, prof, dtau, t1, ratio = _time_profile(
+        pos, s, rbin, cnt, a, s2, s2_drift, float(omega), float(rd), float(sgn),
+        float(sigma), float(k_sigma), float(target_rel), int(smooth_bins),
+        int(max_smooth_bins), float(noise_excess))
+    if not ok:
+        return None  # ψ does not advance monotonically: not a steady rub
     cover, iv, crossings = _fold_profile(prof, t1, float(hysteresis), float(level_ratio),
                                          float(departure_exponent))
     intervals = [(lo, hi) for lo, hi in iv.tolist()]

@@ -193,11 +193,9 @@ class SlidingWindows:
             If the arrays are not 1-D of equal length.
 
         """
-        t = np.asarray(t, dtype=float)
-        if t.ndim != 1 or t.size == 0 or not math.isfinite(float(t[0])):
-            return self.push_block(0, t, probe_x, probe_y, phase)
-        t0_ns = int(round(float(t[0]) * 1e9))
-        return self.push_block(t0_ns, t - t0_ns * 1e-9, probe_x, probe_y, phase)
+        # Float times are kept as they are (offsets from stamp 0): the windows' ``t`` is
+        # exactly the input, with its float64 resolution.
+        return self._push(0, t, probe_x, probe_y, phase, rebase=False)
 
     def push_block(self, stamp_ns: int, t_offset: ArrayLike, probe_x: ArrayLike,
                    probe_y: ArrayLike, phase: ArrayLike) -> List[SampleWindow]:
@@ -224,6 +222,10 @@ class SlidingWindows:
             If the arrays are not 1-D of equal length.
 
         """
+        return self._push(stamp_ns, t_offset, probe_x, probe_y, phase, rebase=True)
+
+    def _push(self, stamp_ns: int, t_offset: ArrayLike, probe_x: ArrayLike,
+              probe_y: ArrayLike, phase: ArrayLike, rebase: bool) -> List[SampleWindow]:
         cols = [np.asarray(a, dtype=float) for a in (t_offset, probe_x, probe_y, phase)]
         n = cols[0].shape
         if any(c.ndim != 1 or c.shape != n for c in cols):
@@ -251,11 +253,12 @@ class SlidingWindows:
             shift_ns = int(round(float(w[0, 0]) * 1e9))
             t0_ns = self._base_ns + shift_ns
             t_rel = w[0] - shift_ns * 1e-9
-            out.append(SampleWindow(t0_ns * 1e-9 + t_rel, w[1], w[2], w[3], t0_ns, t_rel))
+            t_abs = self._base_ns * 1e-9 + w[0] if self._base_ns else w[0]
+            out.append(SampleWindow(t_abs, w[1], w[2], w[3], t0_ns, t_rel))
             start += hop
         if start:
             self._buf = self._buf[:, min(start, self._buf.shape[1]):]
-            if self._buf.shape[1]:  # re-base: keep the offsets small
+            if rebase and self._buf.shape[1]:  # re-base: keep the offsets small
                 shift_ns = int(round(float(self._buf[0, 0]) * 1e9))
                 self._base_ns += shift_ns
                 self._buf[0] -= shift_ns * 1e-9
