@@ -567,7 +567,8 @@ def _fold_time(psi, r, h, bins):  # pragma: no cover - compiled
 
 @_jit
 def _time_profile(pos, s, rbin, cnt, a, s2, s2_drift, omega, rd, sgn, sigma, k_sigma,
-                  target_rel, smooth_bins, max_smooth_bins, noise_excess):  # pragma: no cover
+                  target_rel, smooth_bins, max_smooth_bins, noise_excess,
+                  floor_rel):  # pragma: no cover
     """
     V_rel profile, time weights, band T1 and steadiness of a time fold (compiled).
 
@@ -603,6 +604,9 @@ def _time_profile(pos, s, rbin, cnt, a, s2, s2_drift, omega, rd, sgn, sigma, k_s
     # turns agree to within noise_excess times the probe noise.
     expected2 = (a * sigma / max(rsum / nv, 1e-12)) ** 2
     sig_s2 = max(s2, expected2)
+    # Noise-free data still differ from turn to turn by where the samples fall in a
+    # bin: the steadiness test allows 1e-3 of a bin's duration on top of the noise.
+    expected2 += (1e-3 * a * TWO_PI / bins) ** 2
     r1 = math.sqrt(s2_drift / sig_s2) if math.isfinite(s2_drift) else math.inf
     r2 = math.sqrt(sig_s2 / expected2) / noise_excess if expected2 > 0 else math.inf
     ratio = max(r1, r2)
@@ -636,7 +640,10 @@ def _time_profile(pos, s, rbin, cnt, a, s2, s2_drift, omega, rd, sgn, sigma, k_s
             acc += sv_i * sv_i
         if not ok:
             return False, np.zeros(bins), np.ones(bins), math.nan, ratio
-        t1 = k_sigma * math.sqrt(acc / nv)
+        # The band never falls below floor_rel · Ω Rd: the bin means carry a
+        # deterministic error (the profile's curvature inside a bin, the sampling
+        # pattern) that is the same in every turn, so the turns cannot measure it.
+        t1 = max(k_sigma * math.sqrt(acc / nv), floor_rel * abs(omega) * rd)
         if t1 <= target or m >= m_max or 2 * (m + 1) + 2 > nv:
             break
         m += 1
@@ -665,7 +672,8 @@ def fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, r
                        hysteresis: float = 3.0, level_ratio: float = 8.0,
                        departure_exponent: float = 1.5, smooth_bins: int = 2,
                        noise_excess: float = 10.0, target_rel: float = 0.005,
-                       max_smooth_bins: int = 4) -> Optional[FoldedSticking]:
+                       max_smooth_bins: int = 4, floor_rel: float = 2e-4
+                       ) -> Optional[FoldedSticking]:
     """
     Sticking of a steady window from the time folded over ψ (no per-sample derivative).
 
@@ -700,6 +708,8 @@ def fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, r
         ``smooth_bins``.
     max_smooth_bins : int
         Largest adaptive half-width [bins].
+    floor_rel : float
+        Smallest band T1 as a fraction of Ω Rd (the profile's deterministic error).
     noise_excess : float
         How many times the spread the probe noise explains the turns may disagree
         (runout residuals, quantisation) before the window counts as unsteady; the
@@ -727,14 +737,14 @@ def fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, r
     ok, prof, dtau, t1, ratio = _time_profile(
         pos, s, rbin, cnt, a, s2, s2_drift, float(omega), float(rd), float(sgn),
         float(sigma), float(k_sigma), float(target_rel), int(smooth_bins),
-        int(max_smooth_bins), float(noise_excess))
+        int(max_smooth_bins), float(noise_excess), float(floor_rel))
     if not ok:
         return None  # ψ does not advance monotonically: not a steady rub
     cover, iv, crossings = _fold_profile(prof, t1, float(hysteresis), float(level_ratio),
                                          float(departure_exponent))
     intervals = [(lo, hi) for lo, hi in iv.tolist()]
     # Time weight of each bin: dτ/dψ (exact, whatever the sampling pattern).
-    tau_rel = min(1.0, max(0.0, float(np.dot(dtau, cover) / dtau.sum())))
+    tau_rel = min(1.0, max(0.0, 1.0 - float(np.dot(dtau, 1.0 - cover) / dtau.sum())))
     turns = float((psi[-1] - psi[0]) / TWO_PI)
     return FoldedSticking(prof, cnt, cover, intervals, tau_rel, len(intervals), crossings,
                           t1, ratio, turns, b, hysteresis * t1)
