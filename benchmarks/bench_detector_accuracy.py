@@ -148,16 +148,17 @@ class WindowScore:
     @property
     def below_limit(self) -> bool:
         """
-        Stick–slip whose slips all stay below the window's detection limit, read as
-        rolling: the statement "pure rolling; slips below <limit> cannot be excluded"
-        is true, so the window counts as right (also counted separately).
+        Return whether stick–slip was read as rolling with all slips below the limit.
+
+        The statement "pure rolling; slips below <limit> cannot be excluded" is then
+        true, so the window counts as right (and is counted separately).
         """
         return (self.truth == Regime.STICK_SLIP and self.est == Regime.PURE_ROLLING
                 and self.peak_mm_s < self.limit_mm_s)
 
     @property
     def right(self) -> bool:
-        """The regime (or its stated limit) agrees with the truth."""
+        """Return whether the regime (or its stated limit) agrees with the truth."""
         return self.truth == self.est or self.below_limit
 
     @property
@@ -286,8 +287,8 @@ def summarize(label: str, scores: List[WindowScore]) -> str:
             f'{np.nanmedian(lim):8.3g} | {100 * np.nanmedian(rel):6.3f} | {bad:3d} |')
 
 
-HEADER = ('| machine / regime (truth)       | win  | right% | strict% | Δτ p50 | Δτ p90 | Δτ max | '
-          'whirl err% | limit mm/s | limit %ΩRd | hi-conf wrong |')
+HEADER = ('| machine / regime (truth)       | win  | right% | strict% | Δτ p50 | Δτ p90 '
+          '| Δτ max | whirl err% | limit mm/s | limit %ΩRd | hi-conf wrong |')
 
 
 def main(argv: Optional[List[str]] = None) -> int:

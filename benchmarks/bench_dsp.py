@@ -5,7 +5,7 @@ Per-window cost of the rotor_monitor.dsp pipeline against the bare complex FFT.
 For each window length (1024 and 4096 by default) the whole per-window analysis
 (probes → orbit, full spectrum, 1X ellipse, kinematics, folded sticking, regime,
 analytic check, detection limit) runs on the same windows as a bare complex FFT of the
-window's orbit (scipy.fft.fft of x + i y, the floor any full-spectrum monitor pays),
+window's orbit (scipy's pocketfft of x + i y, the floor any full-spectrum monitor pays),
 interleaved window by window so that the load of a shared machine hits both alike.
 Printed: median time per window of both, their ratio (target of issue 11: at most 5x),
 the split of the analysis over its stages, and the real-time factor (signal time per
@@ -23,10 +23,10 @@ import time
 from typing import List, Optional
 
 import numpy as np
-from scipy import fft as sfft
 
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.dsp import AnalyzerConfig, WindowAnalyzer, WindowSpec
+from rotor_monitor.dsp._fft import fft_inplace
 from rotor_monitor.dsp.orbit import _demodulate, radius_stats
 from rotor_monitor.dsp.regime import analytic_check, classify
 from rotor_monitor.dsp.synthetic import rubbing_orbit
@@ -86,13 +86,13 @@ def run_length(n_win: int, n_windows: int, repeat: int) -> float:
     an = WindowAnalyzer(cfg)
     for w in wins[:5]:  # warm-up (JIT caches, first-call allocations)
         an.analyze(*w)
-        sfft.fft(w[1] + 1j * w[2])
+        fft_inplace(w[1] + 1j * w[2])
     t_an, t_fft, stages = [], [], []
     methods = set()
     for _ in range(repeat):
         for w in wins:
             c0 = time.perf_counter()
-            sfft.fft(w[1] + 1j * w[2])
+            fft_inplace(w[1] + 1j * w[2])
             c1 = time.perf_counter()
             res = an.analyze(*w)
             c2 = time.perf_counter()

@@ -20,7 +20,7 @@ from rotor_monitor.dsp.geometry import ProbePair
 from rotor_monitor.dsp.kinematics import Kinematics, KinematicsEstimator
 from rotor_monitor.dsp.orbit import _demodulate, Ellipse1X, OrbitStats, radius_stats
 from rotor_monitor.dsp.regime import (analytic_check, AnalyticCheck, classify,
-                                      RegimeEstimate, RegimeThresholds, regime_statement)
+                                      regime_statement, RegimeEstimate, RegimeThresholds)
 from rotor_monitor.dsp.runout import RunoutStatus, SlowRollCompensator
 from rotor_monitor.dsp.spectrum import FullSpectrum, FullSpectrumAnalyzer
 from rotor_monitor.dsp.timebase import check_uniform, NS_ROUNDING_S, offsets_from_ns
@@ -219,7 +219,7 @@ class WindowResult:
     @property
     def statement(self) -> str:
         """
-        The regime in words, with what the data cannot exclude.
+        Return the regime in words, with what the data cannot exclude.
 
         A window read as rolling (or with sticking) says how small a slip could hide
         in its noise: "pure rolling; slips below 2.4 mm/s (0.3 % of ω r_d) cannot be

@@ -47,8 +47,8 @@ from numpy.typing import ArrayLike
 
 from rotor_monitor.core.params import MachineScale
 from rotor_monitor.dsp.savgol import SavitzkyGolay  # noqa: F401 - re-exported
-from rotor_monitor.dsp.sticking import (_stick_mask, fold_sticking, fold_time_sticking,  # noqa: F401
-                                         FoldedSticking)
+from rotor_monitor.dsp.sticking import (  # noqa: F401 - fold_sticking re-exported
+    _stick_mask, fold_sticking, fold_time_sticking, FoldedSticking)
 
 __all__ = ['clean_runs', 'count_crossings', 'Kinematics', 'KinematicsEstimator', 'noise_sigma',
            'SavitzkyGolay', 'unwrap']

@@ -69,7 +69,7 @@ def _accumulate(px, py, th, k_max, gram, rhs):  # pragma: no cover - compiled
 
 @_jit
 def _subtract(px, py, th, coef, out_x, out_y):  # pragma: no cover - compiled
-    """out = probe − Σ_k (a_k cos kθ + b_k sin kθ) [+ c], coef (2K+1) × 2."""
+    """Write probe − Σ_k (a_k cos kθ + b_k sin kθ) [+ c] to out; coef is (2K+1) × 2."""
     k_max = (coef.shape[0] - 1) // 2
     for i in range(th.size):
         c1 = math.cos(th[i])
@@ -276,8 +276,8 @@ class SlowRollCompensator:
 
     def status(self, capturing: bool = False) -> RunoutStatus:
         """Return the state to report with a window."""
-        off = (0.0, 0.0) if self._coef is None else (float(self._coef[0, 0]),
-                                                      float(self._coef[0, 1]))
+        c = self._coef
+        off = (0.0, 0.0) if c is None else (float(c[0, 0]), float(c[0, 1]))
         return RunoutStatus(self.active, capturing, self._revs, self._source, self.vector_m,
                             off)
 

@@ -147,8 +147,7 @@ def _edge(prof: List[float], band: List[bool], origin: int, step: int, sign: flo
 @_jit
 def _bin_profile(psi, vrel, bins, base):  # pragma: no cover - compiled
     """
-    Return the ψ bin of every sample, the counts and sums of V_rel per bin, and the
-    same counts and sums over the odd ψ turns only.
+    Return the ψ bin, counts and V_rel sums per bin, all and over the odd ψ turns.
 
     The bin is ``((psi - base) * (bins / 2π)).astype(intp) % bins``; the odd-turn sums
     let the caller compare the profiles of the even and the odd turns (their
