@@ -103,7 +103,8 @@ def _per_sample_span(xs, ys, dth, dps, th, phi, k, h, rd, r0):  # pragma: no cov
     is nearly linear in time: no bias from the whirl itself, only from its
     modulation), R the mean radius over the same samples; the span shrinks
     symmetrically at the window's ends (one-sided steps at the first and last sample).
-    Returns (omega, r, dphi, vrel, psi, contact, n_contact, finite, mean φ'², raw R).
+    Returns (omega, r, dphi, vrel, psi, contact, n_contact, finite, mean φ'², raw R,
+    mean Ω, mean V_rel).
     """
     n = xs.size
     cum = np.empty(n)
@@ -122,6 +123,7 @@ def _per_sample_span(xs, ys, dth, dps, th, phi, k, h, rd, r0):  # pragma: no cov
     n_contact = 0
     r_sum = 0.0
     v_sum = 0.0
+    om_sum = 0.0
     d2 = 0.0
     for i in range(n):
         if i == 0:
@@ -159,8 +161,10 @@ def _per_sample_span(xs, ys, dth, dps, th, phi, k, h, rd, r0):  # pragma: no cov
         n_contact += c
         r_sum += rs
         v_sum += v
+        om_sum += om
     finite = math.isfinite(r_sum) and math.isfinite(v_sum)
-    return omega, r, dphi, vrel, psi, contact, n_contact, finite, d2 / n, rraw
+    return (omega, r, dphi, vrel, psi, contact, n_contact, finite, d2 / n, rraw, om_sum / n,
+            v_sum / n)
 
 
 @_jit
@@ -520,12 +524,11 @@ class KinematicsEstimator:
             # of the wrapped steps, its mean rate sets the derivative span.
             turns = abs(s_th - swept) / TWO_PI
             k = self.half_span((s_th - swept) / duration if duration > 0 else math.nan)
-            omega, r, dphi, vrel, psi, contact, n_contact, finite, dphi2, r_raw = _per_sample_span(
-                xs, ys, dth, dps, th, phi, k, h, self.rd, self.r0)
+            (omega, r, dphi, vrel, psi, contact, n_contact, finite, dphi2, r_raw, omega_mean,
+             vrel_mean) = _per_sample_span(xs, ys, dth, dps, th, phi, k, h, self.rd, self.r0)
             sig2 = (_MAD4_TO_SIGMA * _mad4(xy, max(1, n // 512)) if n >= 5
                     else np.zeros(2))  # as noise_sigma(xy, stride)
             sigma = float(np.sqrt(0.5 * (sig2[0] ** 2 + sig2[1] ** 2)))
-            omega_mean = float(omega.mean())
             # Finite sums of R and V_rel are enough to catch inf/NaN from overflow (a
             # finite sum can only turn infinite if the values are absurdly large anyway).
             if not (finite and math.isfinite(omega_mean) and math.isfinite(dphi2)
@@ -576,7 +579,7 @@ class KinematicsEstimator:
             tau=self._tau(n), r=r, dphi=dphi, vrel=vrel, omega=omega,
             contact=contact, stick=stick, contact_fraction=n_contact / n,
             stick_fraction=stick_fraction, crossings=crossings,
-            mean_vrel=(float(vrel.mean()) if n_contact == n else
+            mean_vrel=(vrel_mean if n_contact == n else
                        float(vrel[contact].mean()) if n_contact else math.nan),
             omega_mean=omega_mean, whirl_speed=whirl_speed,
             whirl_hz=whirl_speed * self.scale.natural_frequency_hz, whirl_direction=direction,

@@ -152,15 +152,12 @@ def _demodulate(x: np.ndarray, y: np.ndarray, c: np.ndarray, s: np.ndarray, w: n
 
     The sums are taken in real arithmetic (dot products), avoiding complex temporaries.
     """
-    wc, ws = w * c, w * s
-    s0 = float(w.sum())
-    s1 = complex(float(wc.sum()), float(ws.sum()))                      # Σ w u
-    s2 = complex(float(np.dot(wc, c) - np.dot(ws, s)), 2.0 * float(np.dot(wc, s)))  # Σ w u²
-    xc, ys_ = float(np.dot(wc, x)), float(np.dot(ws, y))
-    yc, xs = float(np.dot(wc, y)), float(np.dot(ws, x))
+    (s0, sc, ss, scc, sss, scs, xc, ys_, yc, xs, wx, wy) = _demod_sums(x, y, c, s, w)
+    s1 = complex(sc, ss)                                   # Σ w u
+    s2 = complex(scc - sss, 2.0 * scs)                     # Σ w u²
     r = (complex(xc + ys_, yc - xs),                       # Σ w z conj(u)
          complex(xc - ys_, yc + xs),                       # Σ w z u
-         complex(float(np.dot(w, x)), float(np.dot(w, y))))  # Σ w z
+         complex(wx, wy))                                  # Σ w z
     # Normal equations G p = r for p = (a_f, a_b, c), G_jk = Σ w conj(b_j) b_k; solved by
     # Cramer's rule (a 3×3 system: plain Python beats numpy's call overhead).
     g = ((s0, s2.conjugate(), s1.conjugate()),
@@ -175,6 +172,30 @@ def _demodulate(x: np.ndarray, y: np.ndarray, c: np.ndarray, s: np.ndarray, w: n
     p = [_det3(tuple(tuple(r[i] if j == k else g[i][j] for j in range(3)) for i in range(3)))
          / det for k in range(3)]
     return Ellipse1X(p[0], p[1], p[2])
+
+
+@nb.njit(cache=True, nogil=True)
+def _demod_sums(x, y, c, s, w):  # pragma: no cover - compiled
+    """Return the weighted sums of the 1X fit in one pass (see :func:`_demodulate`)."""
+    s0 = sc = ss = scc = sss = scs = 0.0
+    xc = ys_ = yc = xs = wx = wy = 0.0
+    for i in range(x.size):
+        wi = w[i]
+        wc = wi * c[i]
+        ws = wi * s[i]
+        s0 += wi
+        sc += wc
+        ss += ws
+        scc += wc * c[i]
+        sss += ws * s[i]
+        scs += wc * s[i]
+        xc += wc * x[i]
+        ys_ += ws * y[i]
+        yc += wc * y[i]
+        xs += ws * x[i]
+        wx += wi * x[i]
+        wy += wi * y[i]
+    return s0, sc, ss, scc, sss, scs, xc, ys_, yc, xs, wx, wy
 
 
 def _det3(m) -> complex:

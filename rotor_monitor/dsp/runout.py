@@ -164,6 +164,7 @@ class SlowRollCompensator:
         self._revs = 0.0
         self._coef: Optional[np.ndarray] = None  # (2K+1) × 2: c, a_1, b_1, ...
         self._source = 'none'
+        self._status = None
 
     @property
     def enabled(self) -> bool:
@@ -275,7 +276,15 @@ class SlowRollCompensator:
                      for k in range(self.harmonics))
 
     def status(self, capturing: bool = False) -> RunoutStatus:
-        """Return the state to report with a window."""
+        """Return the state to report with a window (cached while nothing changes)."""
+        key = (capturing, self._revs, self._source, id(self._coef))
+        if self._status is not None and self._status[0] == key:
+            return self._status[1]
+        st = self._make_status(capturing)
+        self._status = (key, st)
+        return st
+
+    def _make_status(self, capturing: bool) -> RunoutStatus:
         c = self._coef
         off = (0.0, 0.0) if c is None else (float(c[0, 0]), float(c[0, 1]))
         return RunoutStatus(self.active, capturing, self._revs, self._source, self.vector_m,

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import math
 from typing import Deque, Optional, Tuple
 
+import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -40,6 +41,28 @@ def _band(freqs: np.ndarray, f_lo: float, f_hi: float) -> Tuple[int, int]:
     """Index range [lo, hi) of the ascending bins with f_lo ≤ f ≤ f_hi."""
     return (int(np.searchsorted(freqs, f_lo, side='left')),
             int(np.searchsorted(freqs, f_hi, side='right')))
+
+
+@nb.njit(cache=True, nogil=True)
+def _peak(amp, lo, hi, interp_ok, rho_tab, delta_tab, half, gain_tab):  # pragma: no cover
+    """
+    Tallest bin in [lo, hi), its offset δ from the neighbour ratio and the gain at δ.
+
+    The same arithmetic as ``np.argmax`` and ``np.interp`` on the tables (compiled:
+    two searches per window instead of half a dozen numpy calls).
+    """
+    k = lo
+    for j in range(lo + 1, hi):
+        if amp[j] > amp[k]:
+            k = j
+    a0 = amp[k]
+    if not a0 > 0.0:
+        return k, a0, 0.0, 1.0
+    delta = 0.0
+    if interp_ok and 0 < k < amp.size - 1:
+        delta = np.interp((amp[k + 1] - amp[k - 1]) / a0, rho_tab, delta_tab)
+    gain = np.interp(abs(delta), delta_tab[half:], gain_tab[half:])
+    return k, a0, delta, gain
 
 
 @dataclass(frozen=True)
@@ -172,6 +195,7 @@ class FullSpectrumAnalyzer:
         self._rho = (response(1.0 - self._delta) - response(-1.0 - self._delta)) / self._gain
         # ρ(δ) must be monotonic to be inverted (true for all WINDOW_NAMES at N ≥ 16).
         self._interp_ok = bool(np.all(np.diff(self._rho) > 0))
+        self._bands: dict = {}  # (f_lo, f_hi) → bin range, for the bands asked every window
 
     def compute(self, x: ArrayLike, y: ArrayLike) -> FullSpectrum:
         """
@@ -211,20 +235,18 @@ class FullSpectrumAnalyzer:
 
         """
         f = spectrum.freqs_hz
-        amp = spectrum.amplitude
-        lo, hi = _band(f, f_lo_hz, f_hi_hz)
+        band = self._bands.get((f_lo_hz, f_hi_hz))
+        if band is None or f is not self.freqs_hz:
+            band = _band(f, f_lo_hz, f_hi_hz)
+            if f is self.freqs_hz and len(self._bands) < 16:
+                self._bands[(f_lo_hz, f_hi_hz)] = band
+        lo, hi = band
         if hi <= lo:
             return math.nan, math.nan
-        k = lo + int(np.argmax(amp[lo:hi]))
-        a0 = float(amp[k])
+        k, a0, delta, gain = _peak(spectrum.amplitude, lo, hi, self._interp_ok, self._rho,
+                                   self._delta, self._half, self._gain)
         if not a0 > 0.0:
             return math.nan, 0.0
-        if self._interp_ok and 0 < k < amp.size - 1:
-            rho = (amp[k + 1] - amp[k - 1]) / a0
-            delta = float(np.interp(rho, self._rho, self._delta))
-        else:
-            delta = 0.0
-        gain = float(np.interp(abs(delta), self._delta[self._half:], self._gain[self._half:]))
         return float(f[k] + delta * spectrum.bin_hz), a0 / gain
 
     def line(self, x: ArrayLike, y: ArrayLike, freq_hz: float) -> complex:

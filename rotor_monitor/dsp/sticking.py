@@ -455,8 +455,11 @@ def _fold_time(psi, r, h, bins):  # pragma: no cover - compiled
     """
     n = psi.size
     mp = 0.0
+    pmin = psi[0]
     for i in range(n):
         mp += psi[i]
+        if psi[i] < pmin:
+            pmin = psi[i]
     mp /= n
     mt = 0.5 * (n - 1) * h
     cov = 0.0
@@ -466,12 +469,12 @@ def _fold_time(psi, r, h, bins):  # pragma: no cover - compiled
         cov += d * (i * h - mt)
         var += d * d
     a = cov / var
-    base = TWO_PI * math.floor(psi[0] / TWO_PI)
-    for i in range(n):
-        if psi[i] < base:
-            base -= TWO_PI
+    base = TWO_PI * math.floor(pmin / TWO_PI)
     scale = bins / TWO_PI
     b = np.empty(n, np.intp)
+    odd = np.empty(n, np.bool_)
+    uin = np.empty(n)   # ψ within its turn [rad]
+    sval = np.empty(n)  # s of the sample
     cnt = np.zeros(bins, np.intp)
     ss = np.zeros(bins)
     sp = np.zeros(bins)
@@ -479,11 +482,17 @@ def _fold_time(psi, r, h, bins):  # pragma: no cover - compiled
     for i in range(n):
         u = psi[i] - base
         q = int(u * scale)
-        j = q % bins
+        turn = q // bins
+        j = q - turn * bins
         b[i] = j
+        odd[i] = turn % 2 == 1
+        ui = u - TWO_PI * turn
+        uin[i] = ui
+        si = i * h - a * (psi[i] - mp)
+        sval[i] = si
         cnt[j] += 1
-        ss[j] += i * h - a * (psi[i] - mp)
-        sp[j] += u - TWO_PI * (q // bins)
+        ss[j] += si
+        sp[j] += ui
         sr[j] += r[i]
     for j in range(bins):
         if cnt[j] > 0:
@@ -512,12 +521,9 @@ def _fold_time(psi, r, h, bins):  # pragma: no cover - compiled
     half = n // 2
     for i in range(n):
         j = b[i]
-        u = psi[i] - base
-        turn = math.floor(u / TWO_PI)
-        u -= TWO_PI * turn
-        d = (i * h - a * (psi[i] - mp)) - (ss[j] + slope[j] * (u - sp[j]))
+        d = sval[i] - (ss[j] + slope[j] * (uin[i] - sp[j]))
         res_all[j] += d
-        if int(turn) % 2 == 1:
+        if odd[i]:
             res_odd[j] += d
             cnt_odd[j] += 1
         if i >= half:
