@@ -362,6 +362,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     below = sum(s.below_limit for s in everything)
     whirl = [abs(s.whirl_est_hz - s.whirl_truth_hz) / abs(s.whirl_truth_hz)
              for s in everything if s.swept_turns >= 1.0]
+    strict_tau = np.mean([abs(s.tau_est - s.tau_truth) <= 0.05 for s in ss]) if ss else 1.0
+    strict_ss = np.mean([s.est == s.truth for s in ss]) if ss else 1.0
+    print(f'strict (rolling with slips below the limit counted wrong): regime right in '
+          f'{100 * np.mean([s.truth == s.est for s in everything]):.1f}% of all windows, '
+          f'{100 * strict_ss:.1f}% of stick-slip windows; |dtau_rel| <= 0.05 in '
+          f'{100 * strict_tau:.1f}% of stick-slip windows')
     print(f'{len(everything)} windows, {len(ss)} stick-slip ({below} of them read as rolling '
           f'with all slips below the stated limit: right, not in strict%); elapsed '
           f'{time.perf_counter() - t_start:.0f} s')

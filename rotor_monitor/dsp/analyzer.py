@@ -175,7 +175,7 @@ class WindowResult:
         1X ellipse [m] from synchronous demodulation with the keyphasor.
     orbit : OrbitStats
         Radius of the (unfiltered, 1X and all) orbit against the clearance [m], from the
-        Savitzky–Golay-smoothed R of the kinematics, which removes probe noise only.
+        span-averaged R of the kinematics (2k + 1 samples), which removes probe noise only.
     kinematics : Kinematics
         R, φ', V_rel, contact/stick masks and fractions (nondimensional).
     regime : RegimeEstimate

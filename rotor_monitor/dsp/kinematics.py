@@ -6,33 +6,34 @@ From the shaft orbit (x, y) [m], the keyphasor angle θ and the configured machi
 
     X = x / e,  Y = y / e,  R = sqrt(X² + Y²),  τ = ω2 t  (ω2 = 2π f_n),
     Ω  = dθ/dτ                          (rotor speed, per sample, from the keyphasor)
-    φ' = (X Y' − Y X') / R²             (whirl speed, ' = d/dτ)
-    V_rel = Ω Rd + φ' R = Ω Rd + (X Y' − Y X') / R
+    φ' = d/dτ of the unwrapped whirl angle atan2(Y, X)
+    V_rel = Ω Rd + φ' R
 
-X, Y and their derivatives come from Savitzky–Golay filters whose coefficients are
-computed once (:class:`SavitzkyGolay`), so each window costs a few correlations.
+φ' is the least-squares slope of the unwrapped angle over 2k + 1 samples and R the
+mean radius over the same samples; k follows the window's ψ rate and the samples per
+natural period (:meth:`KinematicsEstimator.half_span`).
 
 Sticking
 --------
 A sample sticks (rolls without slip, on Σs) when it is in contact and V_rel = 0.  Two
 estimators, chosen per window:
 
-* ``'folded'`` (steady full contact, at least ``min_turns`` turns of ψ = θ − φ): V_rel is
-  averaged over ψ bins and the stick intervals are extrapolated from the profile's edges
-  (:func:`rotor_monitor.dsp.sticking.fold_sticking`); accurate to about ±0.03 in τ_rel at
-  the default 1 µm probe noise.
+* ``'folded'`` (steady full contact, at least ``min_turns`` turns of ψ = θ − φ): the
+  sample times folded over ψ give dτ/dψ and so V_rel per ψ bin with a measured noise
+  band (:func:`rotor_monitor.dsp.sticking.fold_time_sticking`); the stick intervals
+  are extrapolated from the profile's edges.
 * ``'threshold'`` (otherwise): samples in contact with |V_rel| < v_stick,
 
       v_stick = max(k_sigma · σ_V,  rel_floor · Ω Rd),
 
-  runs shorter than ``min_stick`` samples dropped and slip gaps shorter than
-  ``min_slip`` samples filled.  Coarser: the departure from a stick is gradual, so a
-  band of k_sigma σ_V delays it.
+  runs shorter than ``min_stick`` samples (default: the slope fit's span) dropped and
+  slip gaps shorter than ``min_slip`` samples filled.
 
 σ_V, the noise of one V_rel sample, is propagated from the probe noise σ, measured in
 every window from the fourth differences of X and Y (σ = 1.4826 · MAD(Δ⁴X) / sqrt(70),
-blind to the smooth orbit): σ_V = σ · sqrt(‖c'‖² + 2 mean(φ'²)), ‖c'‖ the norm of the SG
-derivative operator in d/dτ.
+blind to the smooth orbit): σ_V = σ · sqrt(1 / (h² Σ_{|j|≤k} j²) + mean(φ'²) / (2k + 1)).
+Every window reports its detection limit, the smallest peak V_rel it tells from
+sticking.
 """
 
 from __future__ import annotations
@@ -371,26 +372,32 @@ class KinematicsEstimator:
         e and f_n of the machine.
     r0, rd : float
         Nondimensional clearance R0 = r0/e and contact radius Rd = r_d/e.
-    sg_window : int
-        Savitzky–Golay window (odd number of samples).  Short, because the stick
-        arrival is a kink that a long window smears; the folding averages the noise.
+    sg_window : int or None
+        None (default): the slope fit's span adapts per window.  An odd number M fixes
+        the half-span at M // 2 (the former Savitzky–Golay window).
     sg_order : int
-        Savitzky–Golay polynomial order (3: no derivative bias on a ~100 samples/cycle
-        whirl, unlike order 1–2 whose bias would shift V_rel by a few tenths).
+        Kept for compatibility; unused (the slope fit is linear in the angle).
     k_sigma : float
         Band of both estimators in units of the (per-sample or per-bin) noise.
     rel_floor : float
         v_stick ≥ rel_floor · Ω Rd for the threshold estimator.
     min_stick, min_slip : int
-        Threshold estimator: shortest stick run kept and shortest slip gap kept
-        [samples].
+        Threshold estimator: shortest stick run kept (None: max(2, k)) and shortest
+        slip gap kept [samples].
     fold_bins : int
         ψ bins of the folded estimator.
     min_turns : float
         Fewest ψ turns for the folded estimator.
     max_fold_residual : float
-        Largest residual ratio (RMS of V_rel about its bin mean over σ_V) for which the
+        Largest steadiness ratio (:attr:`FoldedSticking.residual_ratio`) for which the
         window counts as steady and the folded estimator is used.
+    span_bins : float
+        Span of the slope fit in ψ bins at the window's ψ rate.
+    max_half_span : int
+        Largest half-span k [samples].
+    departure_exponent, smooth_bins, hysteresis, noise_excess, fold_target_rel,
+    max_smooth_bins
+        Settings of :func:`rotor_monitor.dsp.sticking.fold_time_sticking`.
 
     """
 

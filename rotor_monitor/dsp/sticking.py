@@ -1,5 +1,11 @@
 """
-Sticking (τ_rel) from V_rel folded over the relative angle ψ = θ − φ.
+Sticking (τ_rel) from a window folded over the relative angle ψ = θ − φ.
+
+:func:`fold_time_sticking` (used by the kinematics) folds the sample *times* over ψ
+and differentiates the averaged profile (equivalent-time sampling, resolution
+independent of the sample rate, noise measured from the even/odd turns);
+:func:`fold_sticking` folds per-sample V_rel (kept for callers that have V_rel only).
+Both find the stick intervals in the profile with :func:`_fold_profile`.
 
 In steady contact the rub repeats with ψ: the forcing acts through sin/cos(θ − φ), so a
 period-1 stick–slip orbit is a function of ψ alone, and the paper's τ_rel is the sticking
