@@ -287,6 +287,16 @@ def summarize(label: str, scores: List[WindowScore]) -> str:
             f'{np.nanmedian(lim):8.3g} | {100 * np.nanmedian(rel):6.3f} | {bad:3d} |')
 
 
+def print_by_regime(label: str, scores: List[WindowScore]) -> None:
+    """Print one row per true regime and one for all of ``scores``."""
+    by_regime = defaultdict(list)
+    for s in scores:
+        by_regime[s.truth.value].append(s)
+    for reg, part in sorted(by_regime.items()):
+        print(summarize(f'{label} {reg}', part))
+    print(summarize(f'{label} all' if label != 'all' else 'all', scores))
+
+
 HEADER = ('| machine / regime (truth)       | win  | right% | strict% | Δτ p50 | Δτ p90 '
           '| Δτ max | whirl err% | limit mm/s | limit %ΩRd | hi-conf wrong |')
 
@@ -335,12 +345,7 @@ def main(argv: Optional[List[str]] = None) -> int:
               f'noise {100 * m.noise_frac:g} %, runout vector 1X '
               f'{abs(comp.vector_m[0][0]) * 1e6:.2f}/{abs(comp.vector_m[0][1]) * 1e6:.2f} µm '
               f'({"active" if comp.active else "inactive"}) | | | | | | | | | |')
-        by_regime = defaultdict(list)
-        for s in per_machine:
-            by_regime[s.truth.value].append(s)
-        for reg, scores in sorted(by_regime.items()):
-            print(summarize(f'{m.name} {reg}', scores))
-        print(summarize(f'{m.name} all', per_machine))
+        print_by_regime(m.name, per_machine)
         if args.verbose:
             for s in per_machine:
                 if not s.right or (s.truth == Regime.STICK_SLIP and s.tau_error > 0.05):
@@ -348,12 +353,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                           f'{s.est.value:19s} conf {s.confidence:.2f} τ {s.tau_truth:.3f} '
                           f'est {s.tau_est:.3f} ({s.method}) lim {s.limit_mm_s:.3g} mm/s '
                           f'peak {s.peak_mm_s:.3g} mm/s')
-    by_regime = defaultdict(list)
-    for s in everything:
-        by_regime[s.truth.value].append(s)
-    for reg, scores in sorted(by_regime.items()):
-        print(summarize(f'all {reg}', scores))
-    print(summarize('all', everything))
+    print_by_regime('all', everything)
     ok = np.array([s.right for s in everything])
     ss = [s for s in everything if s.truth == Regime.STICK_SLIP]
     ss_ok = np.mean([s.right for s in ss]) if ss else 1.0

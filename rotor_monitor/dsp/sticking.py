@@ -755,7 +755,9 @@ def fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, r
                                          float(departure_exponent))
     intervals = [(lo, hi) for lo, hi in iv.tolist()]
     # Time weight of each bin: dτ/dψ (exact, whatever the sampling pattern).
-    tau_rel = min(1.0, max(0.0, 1.0 - float(np.dot(dtau, 1.0 - cover) / dtau.sum())))
+    # (exactly 1 when every bin sticks, exactly 0 when none does)
+    tau_rel = 1.0 if cover.min() >= 1.0 else min(1.0, max(
+        0.0, float(np.dot(dtau, cover) / dtau.sum())))
     turns = float((psi[-1] - psi[0]) / TWO_PI)
     return FoldedSticking(prof, cnt, cover, intervals, tau_rel, len(intervals), crossings,
                           t1, ratio, turns, b, hysteresis * t1)
