@@ -20,9 +20,11 @@ from rotor_monitor.dsp.geometry import ProbePair
 from rotor_monitor.dsp.kinematics import Kinematics, KinematicsEstimator
 from rotor_monitor.dsp.orbit import _demodulate, Ellipse1X, OrbitStats, radius_stats
 from rotor_monitor.dsp.regime import (analytic_check, AnalyticCheck, classify,
-                                      RegimeEstimate, RegimeThresholds)
+                                      regime_statement, RegimeEstimate, RegimeThresholds)
+from rotor_monitor.dsp.runout import RunoutStatus, SlowRollCompensator
 from rotor_monitor.dsp.spectrum import FullSpectrum, FullSpectrumAnalyzer
-from rotor_monitor.dsp.windows import WindowSpec
+from rotor_monitor.dsp.timebase import check_uniform, NS_ROUNDING_S, offsets_from_ns
+from rotor_monitor.dsp.windows import SampleWindow, WindowSpec
 
 TWO_PI = 2.0 * math.pi
 
@@ -40,24 +42,6 @@ def _all_finite(a, b, c):  # pragma: no cover - compiled
         if not (math.isfinite(a[i]) and math.isfinite(b[i]) and math.isfinite(c[i])):
             return False
     return True
-
-
-@_jit
-def _step_error(t, dt):  # pragma: no cover - compiled
-    """
-    Check the sample times t (1-D, at least 2 samples).
-
-    Returns (finite, max |t[i+1] − t[i] − dt|); the maximum only when all are finite.
-    """
-    for i in range(t.size):
-        if not math.isfinite(t[i]):
-            return False, math.nan
-    err = abs((t[1] - t[0]) - dt)
-    for i in range(1, t.size - 1):
-        e = abs((t[i + 1] - t[i]) - dt)
-        if e > err:
-            err = e
-    return True, err
 
 
 @dataclass(frozen=True)
@@ -79,7 +63,17 @@ class AnalyzerConfig:
         β, ζ, γ, μ, R0, Rd of the machine (its ``omega`` is not used: the speed is
         measured from the keyphasor).
     sg_window, sg_order : int
-        Savitzky–Golay window (odd, samples) and order for the kinematics.
+        Deprecated and ignored (the former fixed Savitzky–Golay window of the
+        kinematics); the slope fit of the whirl angle now tunes its span per window,
+        see ``span_bins`` and ``derivative_half_span``.
+    span_bins : float
+        Span of the slope fit of φ' in ψ bins of the folded profile at the window's ψ
+        rate (1: one bin; the span in samples follows the samples per natural period).
+    derivative_half_span : int or None
+        Fixed half-span k [samples] of the slope fit (2k + 1 samples) instead of the
+        adaptive one; None (default) adapts it per window.
+    fold_bins : int
+        ψ bins of the folded sticking estimator.
     k_sigma, rel_floor : float
         Sticking threshold v_stick = max(k_sigma σ_V, rel_floor Ω Rd).
     thresholds : RegimeThresholds
@@ -87,6 +81,17 @@ class AnalyzerConfig:
     min_line_hz : float
         Lines closer to 0 Hz than this are ignored when looking for the dominant
         backward/forward line (the DC offset of the orbit and its window leakage).
+    slow_roll_min_hz, slow_roll_max_hz : float
+        Rotor speed band [Hz] in which the slow-roll runout waveform is captured
+        (:class:`rotor_monitor.dsp.runout.SlowRollCompensator`); equal values (the
+        default 0, 0) disable the capture.
+    runout_harmonics : int
+        Harmonics 1X ... KX of the runout waveform.
+    slow_roll_revolutions : float
+        Revolutions captured before the compensation becomes active.
+    runout_include_dc : bool
+        Also subtract the slow-roll mean of each probe (normally kept: it is the
+        shaft's static position in the clearance).
 
     """
 
@@ -97,10 +102,23 @@ class AnalyzerConfig:
     machine: RotorParams = field(default_factory=RotorParams)
     sg_window: int = 7
     sg_order: int = 3
-    k_sigma: float = 4.0
+    span_bins: float = 1.0
+    derivative_half_span: Optional[int] = None
+    fold_bins: int = 64
+    departure_exponent: float = 1.5
+    smooth_bins: int = 2
+    fold_hysteresis: float = 2.0
+    fold_target_rel: float = 0.005
+    max_smooth_bins: int = 4
+    k_sigma: float = 3.0
     rel_floor: float = 0.002
     thresholds: RegimeThresholds = field(default_factory=RegimeThresholds)
     min_line_hz: float = 5.0
+    slow_roll_min_hz: float = 0.0
+    slow_roll_max_hz: float = 0.0
+    runout_harmonics: int = 4
+    slow_roll_revolutions: float = 5.0
+    runout_include_dc: bool = False
 
 
 @dataclass(frozen=True)
@@ -157,13 +175,23 @@ class WindowResult:
         1X ellipse [m] from synchronous demodulation with the keyphasor.
     orbit : OrbitStats
         Radius of the (unfiltered, 1X and all) orbit against the clearance [m], from the
-        Savitzky–Golay-smoothed R of the kinematics, which removes probe noise only.
+        span-averaged R of the kinematics (2k + 1 samples), which removes probe noise only.
     kinematics : Kinematics
         R, φ', V_rel, contact/stick masks and fractions (nondimensional).
     regime : RegimeEstimate
         Estimated regime with confidence.
     analytic : AnalyticCheck
         Ω/Ω_c, μ_lim, rolling possible/observed, disagreement.
+    runout : RunoutStatus or None
+        Whether a slow-roll runout vector was subtracted, and the vector.
+    stamp_ns : int or None
+        Time of the window's first sample [ns] when the window came with integer
+        nanosecond stamps (:meth:`WindowAnalyzer.analyze_window`).
+    detection_limit_m_s : float
+        Smallest peak slip speed [m/s] this window tells from sticking (see
+        :attr:`Kinematics.detection_limit`).
+    detection_limit_rel : float
+        The same as a fraction of the rolling speed Ω Rd (ω r_d).
 
     """
 
@@ -178,11 +206,27 @@ class WindowResult:
     kinematics: Kinematics
     regime: RegimeEstimate
     analytic: AnalyticCheck
+    runout: Optional[RunoutStatus] = None
+    stamp_ns: Optional[int] = None
+    detection_limit_m_s: float = math.nan
+    detection_limit_rel: float = math.nan
 
     @property
     def omega(self) -> float:
         """Measured nondimensional rotor speed Ω (window mean)."""
         return self.kinematics.omega_mean
+
+    @property
+    def statement(self) -> str:
+        """
+        Return the regime in words, with what the data cannot exclude.
+
+        A window read as rolling (or with sticking) says how small a slip could hide
+        in its noise: "pure rolling; slips below 2.4 mm/s (0.3 % of ω r_d) cannot be
+        excluded".
+        """
+        return regime_statement(self.regime.regime, self.detection_limit_m_s,
+                                self.detection_limit_rel)
 
 
 class WindowAnalyzer:
@@ -202,32 +246,62 @@ class WindowAnalyzer:
 
     """
 
-    def __init__(self, config: AnalyzerConfig = AnalyzerConfig()) -> None:
+    def __init__(self, config: AnalyzerConfig = AnalyzerConfig(),
+                 runout: Optional[SlowRollCompensator] = None) -> None:
         self.config = config
+        #: The runout compensation (shared with the caller when given: capture it on
+        #: one analyzer, or load it, and use it on others).
+        self.runout = runout if runout is not None else SlowRollCompensator(
+            (config.slow_roll_min_hz, config.slow_roll_max_hz), config.runout_harmonics,
+            config.slow_roll_revolutions, config.runout_include_dc)
         n = config.window.length
         self.length = n
         self.spectrum = FullSpectrumAnalyzer(n, config.sample_rate_hz, config.window.window)
         self.kinematics = KinematicsEstimator(
             config.sample_rate_hz, config.scale, config.machine.r0, config.machine.rd,
-            config.sg_window, config.sg_order, config.k_sigma, config.rel_floor)
+            (None if config.derivative_half_span is None
+             else 2 * config.derivative_half_span + 1), 3, config.k_sigma,
+            config.rel_floor, fold_bins=config.fold_bins, span_bins=config.span_bins,
+            departure_exponent=config.departure_exponent, smooth_bins=config.smooth_bins,
+            hysteresis=config.fold_hysteresis, fold_target_rel=config.fold_target_rel,
+            max_smooth_bins=config.max_smooth_bins)
         self._inv = config.probes.inverse
         self._dt = 1.0 / config.sample_rate_hz
         self._weights = self.spectrum.window
 
+    def analyze_window(self, window: SampleWindow) -> WindowResult:
+        """
+        Analyse a window cut by :class:`SlidingWindows` with its exact time base.
+
+        Uses the window's integer nanosecond start ``t0_ns`` and its offsets ``t_rel``
+        (never float epoch seconds), so the sample-time check holds at any rate up to
+        1e7 Hz with epoch stamps; ``WindowResult.stamp_ns`` is exact.
+        """
+        if window.t0_ns is None or window.t_rel is None:
+            return self.analyze(window.t, window.probe_x, window.probe_y, window.phase)
+        return self.analyze(window.t_rel, window.probe_x, window.probe_y, window.phase,
+                            t0_ns=window.t0_ns)
+
     def analyze(self, t: Optional[ArrayLike], probe_x: ArrayLike, probe_y: ArrayLike,
-                phase: ArrayLike) -> WindowResult:
+                phase: ArrayLike, t0_ns: Optional[int] = None) -> WindowResult:
         """
         Analyse one window.
 
         Parameters
         ----------
         t : array_like or None
-            Sample times [s]; checked for uniform spacing at the configured rate (a gap
-            or a wrong rate raises).  None: the window starts at 0 s.
+            Sample times, checked for uniform spacing at the configured rate (a gap or
+            a wrong rate raises): float seconds (relative ones, or epoch seconds at low
+            rates only: float64 epoch seconds resolve ~0.24 µs), or integer
+            nanosecond stamps (any rate; e.g. ``header.stamp`` + offsets).  With
+            ``t0_ns``: float seconds after t0_ns.  None: the window starts at 0 s.
         probe_x, probe_y : array_like
             Probe readings [m], length ``config.window.length``.
         phase : array_like
             Keyphasor angle [rad].
+        t0_ns : int, optional
+            Integer nanosecond stamp that ``t`` (float) is relative to, or that
+            integer ``t`` is added to; gives ``WindowResult.stamp_ns``.
 
         Returns
         -------
@@ -250,22 +324,42 @@ class WindowAnalyzer:
         if not _all_finite(dx, dy, th):
             raise ValueError('window analysis: probe_x, probe_y or phase contains NaN or inf')
         stamp = 0.0
+        stamp_ns = None if t0_ns is None else int(t0_ns)
         if t is not None:
-            t = np.asarray(t, dtype=float)
-            finite, err = (_step_error(t, self._dt) if t.shape == (n,) and n > 1
-                           else (t.shape == (n,) and bool(np.isfinite(t).all()), math.nan))
-            if not finite:
-                raise ValueError(f'window analysis: t must be finite with shape ({n},), got '
-                                 f'{t.shape}')
-            if n < 2:
-                err = np.max(np.abs(np.diff(t) - self._dt))
-            if err > DT_TOLERANCE * self._dt:
-                steps = np.diff(t)
-                raise ValueError(
-                    f'window analysis: sample times are not uniform at '
-                    f'{self.config.sample_rate_hz:g} Hz (intervals {steps.min():.6g} to '
-                    f'{steps.max():.6g} s): a gap, a wrong rate or unordered samples')
-            stamp = float(t[0])
+            t = np.asarray(t)
+            slack = 0.0
+            if t.dtype.kind in 'iu':
+                # Integer nanosecond stamps: differences are exact; each stamp is
+                # rounded to the nanosecond.
+                if t.shape != (n,):
+                    raise ValueError(f'window analysis: t must have shape ({n},), got '
+                                     f'{t.shape}')
+                stamp_ns = int(t[0]) if stamp_ns is None else stamp_ns + int(t[0])
+                t_rel = offsets_from_ns(t)
+                slack = NS_ROUNDING_S
+            else:
+                t_rel = np.asarray(t, dtype=float)
+                if t_rel.shape != (n,) or not np.isfinite(t_rel).all():
+                    raise ValueError(f'window analysis: t must be finite with shape ({n},), '
+                                     f'got {t_rel.shape}')
+                if stamp_ns is None:
+                    stamp = float(t_rel[0])
+            problem = check_uniform(t_rel, self.config.sample_rate_hz, DT_TOLERANCE, slack)
+            if problem is not None:
+                raise ValueError(f'window analysis: {problem}')
+            if stamp_ns is not None and t.dtype.kind not in 'iu':
+                stamp_ns += int(round(float(t_rel[0]) * 1e9))
+        if stamp_ns is not None:
+            stamp = stamp_ns * 1e-9
+        capturing = False
+        comp = self.runout
+        if comp.enabled:
+            steps = np.diff(th)
+            steps -= TWO_PI * np.round(steps * (1.0 / TWO_PI))
+            speed = float(steps.sum()) * self.config.sample_rate_hz / (TWO_PI * max(n - 1, 1))
+            capturing = comp.capture(dx, dy, th, speed)
+        if comp.active:
+            dx, dy = comp.apply(dx, dy, th)
         m = self._inv
         x = m[0, 0] * dx + m[0, 1] * dy
         y = m[1, 0] * dx + m[1, 1] * dy
@@ -285,7 +379,12 @@ class WindowAnalyzer:
         lines = self._lines(spec, speed_hz, ell)
         reg = classify(kin, self.config.thresholds)
         chk = analytic_check(self.config.machine, kin.omega_mean, reg.regime)
-        return WindowResult(stamp, n * self._dt, x, y, spec, lines, ell, ost, kin, reg, chk)
+        v_unit = e * self.config.scale.omega2  # V_rel = 1 in m/s
+        roll = abs(kin.omega_mean) * self.config.machine.rd
+        lim = kin.detection_limit
+        return WindowResult(stamp, n * self._dt, x, y, spec, lines, ell, ost, kin, reg, chk,
+                            comp.status(capturing), stamp_ns, lim * v_unit,
+                            lim / roll if roll > 0 else math.nan)
 
     def _lines(self, spec: FullSpectrum, speed_hz: float, ell: Ellipse1X) -> SpectrumLines:
         lo = self.config.min_line_hz
