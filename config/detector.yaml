@@ -25,10 +25,20 @@ detector:
     # stamp deviation from the expected next sample time tolerated before a gap (or a step back)
     # resets the window [samples]; range [0.01, 1000] (run time)
     max_gap_samples: 0.5
-    # Savitzky–Golay window of the kinematics (odd) [samples]; range [5, 1001] (run time)
-    sg_window: 7
-    # Savitzky–Golay polynomial order (< sg_window − 1); range [1, 10] (run time)
-    sg_order: 3
+    # lower end of the slow-roll speed band in which the runout waveform is captured (keyphasor-
+    # locked, per probe) and then subtracted; equal ends: no capture [rpm]; range [0, 1e+06] (run
+    # time)
+    slow_roll_min_rpm: 0.0
+    # upper end of the slow-roll speed band [rpm]; range [0, 1e+06] (run time)
+    slow_roll_max_rpm: 0.0
+    # rotor revolutions captured in the band before the compensation starts [revolutions]; range
+    # [0.5, 1e+06] (run time)
+    slow_roll_revolutions: 5.0
+    # harmonics 1X ... KX of the runout waveform; range [1, 32] (run time)
+    runout_harmonics: 4
+    # runout vector to subtract from the start (JSON written by SlowRollCompensator.save); empty:
+    # none, or capture in the band (run time)
+    runout_file: ''
     # consecutive pure-rolling windows that raise the status to ERROR (sustained dry whip)
     # [windows]; range [1, 100000] (run time)
     dry_whip_windows: 3

@@ -470,3 +470,45 @@ def test_a_bug_inside_the_analysis_is_reported_and_the_detector_goes_on():
     assert 'analysis_error' in h.core.faults.records
     assert any('IndexError' in text for _, text in h.logs)
     assert h.core.status.last.regime.value == 'pure_rolling'
+
+
+@pytest.mark.parametrize('fs', [FS, 163840.0])
+def test_epoch_stamps_at_a_high_rate_give_exact_windows(fs):
+    """
+    Epoch nanosecond stamps: windows analysed, not refused as non-uniform sampling.
+
+    Float64 epoch seconds (~1.75e9 s) resolve only ~0.2 µs, about the sample step at
+    163.84 kHz; the core's time base is the integer stamp plus each block's offsets.
+    """
+    omega = 0.4
+    t0_ns = 1_750_000_000_123_456_789
+    orbit, whirl_hz, _ = rolling_orbit(omega)
+    h = Harness(sample_rate_hz=fs, window_length=16384, max_block_size=4096,
+                diagnostics_period_s=0.0)
+    n = h.feed(stream(orbit, omega, 16384 * 3 / fs, block=4096, fs=fs, t0_ns=t0_ns,
+                      noise_m=0.5e-6))
+    assert n >= 4 and h.core.faults.total() == 0
+    v = h.values()
+    assert v['regime'] == 'pure_rolling'
+    assert float(v['whirl_frequency_hz']) == pytest.approx(whirl_hz, rel=0.01)
+    # The whirl topic's window stamp is the exact integer stamp of a window's first sample.
+    stamps = [int({kv.key: kv.value for kv in m.values}['window_stamp_ns'])
+              for m in h.published('whirl')]
+    hop = 16384 // 2
+    assert stamps[:3] == [t0_ns + round(k * hop * 1e9 / fs) for k in range(3)]
+
+
+def test_window_reports_its_detection_limit_and_runout_state():
+    """Every window names the slips it cannot exclude; no runout vector by default."""
+    omega = 0.4
+    orbit, _, _ = rolling_orbit(omega)
+    h = Harness(diagnostics_period_s=0.0)
+    h.feed(stream(orbit, omega, 2.4576, noise_m=2e-6))
+    v = h.values()
+    limit = float(v['detection_limit_m_s'])
+    assert 0.0 < limit < 0.05 * omega * FN * 2 * math.pi * 21.0 * E
+    assert float(v['detection_limit_rel']) == pytest.approx(
+        limit / (omega * FN * 2 * math.pi * 21.0 * E), rel=1e-6)
+    assert 'cannot be excluded' in v['regime_statement']
+    assert 'cannot be excluded' in h.status().message
+    assert v['runout_compensation'] == 'off'

@@ -100,13 +100,21 @@ class DetectorCore:
         self._published_regime: Optional[str] = None
         self._last_publish = -math.inf
         self._logged_kin_until = -math.inf
+        self._runout_key: Optional[tuple] = None
         self._build(cfg, cfg.sample_rate_hz)
 
     # -- configuration -----------------------------------------------------------------
     def _build(self, cfg: DetectorConfig, rate_hz: float) -> None:
         self.machine = cfg.machine
         self.rate_hz = float(rate_hz)
-        self.analyzer = WindowAnalyzer(cfg.analyzer_config(rate_hz))
+        # A captured (or loaded) runout vector outlives rebuilds for a new rate or machine
+        # model; only a change of its own settings starts it afresh.
+        runout_key = (cfg.slow_roll_min_rpm, cfg.slow_roll_max_rpm, cfg.slow_roll_revolutions,
+                      cfg.runout_harmonics, cfg.runout_file)
+        if runout_key != self._runout_key:
+            self.runout = cfg.runout_compensator()
+            self._runout_key = runout_key
+        self.analyzer = WindowAnalyzer(cfg.analyzer_config(rate_hz), runout=self.runout)
         self.windows = SlidingWindows(cfg.window, rate_hz,
                                       max_gap_factor=1.0 + cfg.max_gap_samples)
         self.checker = StreamChecker(rate_hz, cfg.max_gap_samples)
@@ -192,7 +200,9 @@ class DetectorCore:
         self.last_stamp_s = float(blk.t[-1])
         self.rerun.log_block(blk.t, blk.x, blk.y, blk.phase)
         n = 0
-        for w in self.windows.push(blk.t, blk.x, blk.y, blk.phase):
+        # Integer-ns stamps and offsets: float epoch seconds cannot resolve the sample step
+        # of a fast stream (about 0.2 µs near 1.75e9 s).
+        for w in self.windows.push_block(blk.stamp_ns, blk.t_offset, blk.x, blk.y, blk.phase):
             self._analyse(w, now)
             n += 1
         self._maybe_publish(now)
@@ -222,7 +232,7 @@ class DetectorCore:
     def _analyse(self, w: Any, now: float) -> None:
         c0 = time.process_time()
         try:
-            res = self.analyzer.analyze(w.t, w.probe_x, w.probe_y, w.phase)
+            res = self.analyzer.analyze_window(w)
         except Exception as exc:  # noqa: B902 - a monitor reports a bad window, not dies
             # ValueError is the analyzer's documented refusal of invalid data; anything
             # else is a bug in the analysis, reported the same way with its type.

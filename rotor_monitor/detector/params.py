@@ -16,6 +16,7 @@ from typing import ClassVar, Dict, FrozenSet, Optional, Tuple
 from rotor_monitor.core.machine import Machine
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.dsp import AnalyzerConfig, ProbePair, WINDOW_NAMES, WindowSpec
+from rotor_monitor.dsp.runout import SlowRollCompensator
 from rotor_monitor.interface.probe_stream import MAX_BLOCK_SIZE
 from rotor_monitor.params.spec import ConfigError, param, ParamConfig, ParamSpec
 from rotor_monitor.viz import DEFAULT_ADDRESS, MODES, RerunLogger
@@ -33,8 +34,8 @@ class DetectorConfig(Machine, ParamConfig):
     ------
     ConfigError
         On construction, if a value has the wrong type or range, or a combination is
-        invalid (the machine's rules, a block larger than the window, an even
-        Savitzky–Golay window, a rate too low for f_n, ...).
+        invalid (the machine's rules, a block larger than the window, an inverted
+        slow-roll band, a rate too low for f_n, ...).
 
     """
 
@@ -58,10 +59,20 @@ class DetectorConfig(Machine, ParamConfig):
     max_gap_samples: float = param(0.5, 'samples', 'stamp deviation from the expected next '
                                    'sample time tolerated before a gap (or a step back) resets '
                                    'the window', 0.01, 1000.0, runtime=True)
-    sg_window: int = param(7, 'samples', 'Savitzky–Golay window of the kinematics (odd)',
-                           5, 1001, runtime=True)
-    sg_order: int = param(3, '', 'Savitzky–Golay polynomial order (< sg_window − 1)',
-                          1, 10, runtime=True)
+    slow_roll_min_rpm: float = param(0.0, 'rpm', 'lower end of the slow-roll speed band in '
+                                     'which the runout waveform is captured (keyphasor-locked, '
+                                     'per probe) and then subtracted; equal ends: no capture',
+                                     0.0, 1.0e6, runtime=True)
+    slow_roll_max_rpm: float = param(0.0, 'rpm', 'upper end of the slow-roll speed band',
+                                     0.0, 1.0e6, runtime=True)
+    slow_roll_revolutions: float = param(5.0, 'revolutions', 'rotor revolutions captured in '
+                                         'the band before the compensation starts', 0.5, 1.0e6,
+                                         runtime=True)
+    runout_harmonics: int = param(4, '', 'harmonics 1X ... KX of the runout waveform', 1, 32,
+                                  runtime=True)
+    runout_file: str = param('', '', 'runout vector to subtract from the start (JSON written by '
+                             'SlowRollCompensator.save); empty: none, or capture in the band',
+                             runtime=True)
     dry_whip_windows: int = param(3, 'windows', 'consecutive pure-rolling windows that raise the '
                                   'status to ERROR (sustained dry whip)', 1, 100000, runtime=True)
     stale_timeout_s: float = param(2.0, 's', 'wall time without a probe block after which the '
@@ -116,14 +127,12 @@ class DetectorConfig(Machine, ParamConfig):
         if self.max_block_size > self.window_length:
             raise ConfigError('max_block_size', f'{self.max_block_size} samples is larger '
                                                 f'than window_length {self.window_length}')
-        if self.sg_window % 2 == 0:
-            raise ConfigError('sg_window', f'must be odd, got {self.sg_window}')
-        if self.sg_order >= self.sg_window - 1:
-            raise ConfigError('sg_order', f'{self.sg_order} must be below sg_window − 1 = '
-                                          f'{self.sg_window - 1}')
-        if self.sg_window > self.window_length:
-            raise ConfigError('sg_window', f'{self.sg_window} samples is longer than '
-                                           f'window_length {self.window_length}')
+        if self.slow_roll_min_rpm > self.slow_roll_max_rpm:
+            raise ConfigError('slow_roll_min_rpm', f'{self.slow_roll_min_rpm:g} rpm is above '
+                                                   f'slow_roll_max_rpm '
+                                                   f'{self.slow_roll_max_rpm:g} rpm')
+        if self.runout_file.strip():
+            self.runout_compensator()  # refuses a file that is not a runout vector
         if self.sample_rate_hz < MIN_SAMPLES_PER_FN * self.natural_frequency_hz:
             raise ConfigError('sample_rate_hz', f'{self.sample_rate_hz:g} Hz is below '
                                                 f'{MIN_SAMPLES_PER_FN:g} samples per period '
@@ -154,7 +163,30 @@ class DetectorConfig(Machine, ParamConfig):
         return AnalyzerConfig(
             sample_rate_hz=float(sample_rate_hz or self.sample_rate_hz), window=self.window,
             probes=self.probes, scale=self.scale, machine=self.model,
-            sg_window=self.sg_window, sg_order=self.sg_order)
+            slow_roll_min_hz=self.slow_roll_min_rpm / 60.0,
+            slow_roll_max_hz=self.slow_roll_max_rpm / 60.0,
+            slow_roll_revolutions=self.slow_roll_revolutions,
+            runout_harmonics=self.runout_harmonics)
+
+    def runout_compensator(self) -> SlowRollCompensator:
+        """
+        Return the runout compensation of this configuration.
+
+        Raises
+        ------
+        ConfigError
+            If ``runout_file`` cannot be read as a runout vector.
+
+        """
+        if not self.runout_file.strip():
+            cfg = self.analyzer_config()
+            return SlowRollCompensator((cfg.slow_roll_min_hz, cfg.slow_roll_max_hz),
+                                       cfg.runout_harmonics, cfg.slow_roll_revolutions,
+                                       cfg.runout_include_dc)
+        try:
+            return SlowRollCompensator.load(self.runout_file)
+        except (OSError, ValueError) as exc:
+            raise ConfigError('runout_file', f'cannot read {self.runout_file!r}: {exc}') from exc
 
     def rerun_logger(self) -> RerunLogger:
         """Create the Rerun logger of this configuration (mode 'off': a no-op logger)."""

@@ -64,6 +64,17 @@ class WindowReport:
         1X forward and backward circle amplitudes (phase at the keyphasor) [m].
     radius_max_m, radius_mean_m, clearance_m, max_over_clearance : float
         Orbit size against the clearance.
+    detection_limit_m_s, detection_limit_rel : float
+        Smallest peak slip speed the window tells from sticking [m/s], and as a fraction
+        of the rolling speed ω r_d.
+    statement : str
+        The regime in words with the slips the window cannot exclude.
+    runout_active : bool
+        Whether a slow-roll runout vector was subtracted from the probes.
+    runout_source : str
+        'none', 'capturing', 'captured' or 'loaded'.
+    runout_1x_m : tuple of complex
+        1X runout phasors of the X and Y probes [m] (empty without compensation).
     window_stamp_ns : int
         Stamp of the window's first sample [ns].
     duration_s : float
@@ -115,6 +126,12 @@ class WindowReport:
     radius_mean_m: float = math.nan
     clearance_m: float = math.nan
     max_over_clearance: float = math.nan
+    detection_limit_m_s: float = math.nan
+    detection_limit_rel: float = math.nan
+    statement: str = ''
+    runout_active: bool = False
+    runout_source: str = 'none'
+    runout_1x_m: Tuple[complex, ...] = ()
     window_stamp_ns: int = 0
     duration_s: float = math.nan
     t: Optional[np.ndarray] = None
@@ -147,6 +164,8 @@ def build_report(result: Any, machine: Machine, t: np.ndarray) -> WindowReport:
     kin, reg, chk, lines, ell, orb = (result.kinematics, result.regime, result.analytic,
                                       result.lines, result.ellipse, result.orbit)
     incl = ell.inclination_rad
+    runout = result.runout
+    stamp_ns = result.stamp_ns if result.stamp_ns is not None else int(round(float(t[0]) * 1e9))
     return WindowReport(
         stamp_s=float(t[-1]), regime=reg.regime, confidence=float(reg.confidence),
         reason=reg.reason, tau_rel=float(kin.stick_fraction),
@@ -169,7 +188,13 @@ def build_report(result: Any, machine: Machine, t: np.ndarray) -> WindowReport:
         fwd_1x=ell.forward, bwd_1x=ell.backward, radius_max_m=float(orb.radius_max),
         radius_mean_m=float(orb.radius_mean), clearance_m=float(orb.clearance),
         max_over_clearance=float(orb.max_over_clearance),
-        window_stamp_ns=int(round(float(t[0]) * 1e9)), duration_s=float(result.duration_s),
+        detection_limit_m_s=float(result.detection_limit_m_s),
+        detection_limit_rel=float(result.detection_limit_rel), statement=result.statement,
+        runout_active=bool(runout is not None and runout.active),
+        runout_source=runout.source if runout is not None else 'none',
+        runout_1x_m=tuple(runout.vector_m[0]) if runout is not None and runout.vector_m
+        else (),
+        window_stamp_ns=int(stamp_ns), duration_s=float(result.duration_s),
         t=t, x_m=result.x_m, y_m=result.y_m, freqs_hz=result.spectrum.freqs_hz,
         amp_m=result.spectrum.amplitude, vrel_m_s=machine.slip_speed_m_s(kin.vrel),
         sticking=kin.stick)

@@ -129,6 +129,11 @@ class StatusBuilder:
             text = f'{text}, tau_rel {s.tau_rel:.2f}'
         elif s.regime == Regime.UNDETERMINED:
             text = f'{text}: {s.reason}'
+        # Never claim more certainty than the window holds: name the slips its noise
+        # cannot tell from sticking (the statement's clause after the regime name).
+        _, sep, limit = s.statement.partition('; ')
+        if sep:
+            text = f'{text}; {limit}'
         return level, text
 
     def status(self, now: float, last_block: Optional[float],
@@ -189,6 +194,10 @@ class StatusBuilder:
             ('confidence', fmt(s.confidence)),
             ('regime_reason', s.reason),
             ('tau_rel', fmt(s.tau_rel)),
+            ('regime_statement', s.statement),
+            ('detection_limit_m_s', fmt(s.detection_limit_m_s)),
+            ('detection_limit_rel', fmt(s.detection_limit_rel)),
+            ('runout_compensation', s.runout_source if s.runout_active else 'off'),
             ('contact_fraction', fmt(s.contact_fraction)),
             ('crossings', str(s.crossings)),
             ('whirl_frequency_hz', fmt(s.whirl_hz)),
