@@ -1,0 +1,506 @@
+"""
+Online estimate of the rub friction μ (γ given or jointly) from the detector's windows.
+
+The posterior lives on a fixed (γ, μ) grid with a uniform prior.  Each kind of window
+adds one log-likelihood term (docs/friction.md):
+
+* **τ_rel of backward whirl** (stick–slip and pure-rolling windows), grouped by speed
+  bin: the mean τ̄ of the n windows of a bin against the core's τ_rel(Ω, μ, γ) from
+  :class:`~rotor_monitor.friction.surrogate.TauRelSurrogate`, Gaussian with
+  σ² = σ_w²/n + σ_sys² (repeated windows at one speed share the detector's bias, so
+  they do not shrink it), plus a small outlier floor for misread windows; where the
+  core has no backward whirl the floor alone remains.
+* **the closed-form rolling bound** of each pure-rolling window, μ ≥ (2ζΩRd + γR)/(R − R0)
+  with the measured radius, as a soft step (it is available before the core column);
+* **a coast-down onset** (backward whirl lost between two consecutive windows on a
+  falling speed): Ω_c(μ, γ) of Eq. (19) inside the bracket, soft edges of 1 %.
+
+Windows without backward whirl add nothing (forward/backward coexistence).  The per
+window cost is a few vector operations on the grid (no core runs: those happen in the
+surrogate's thread); :meth:`FrictionEstimator.update` returns at once and folds in the
+τ_rel terms of earlier windows as their columns arrive.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+import math
+from typing import Any, Dict, List, Optional, Tuple
+
+import numpy as np
+from scipy.ndimage import maximum_filter1d
+from scipy.special import log_ndtr, ndtr
+
+from rotor_monitor.core.analytic import critical_speed, mu_lim
+from rotor_monitor.core.params import MachineScale, RotorParams
+from rotor_monitor.core.regimes import Regime
+from rotor_monitor.friction.observations import (CoastDownOnset, LOST_REGIMES,
+                                                 rolling_bound, rolling_bound_slope,
+                                                 WindowObservation)
+from rotor_monitor.friction.surrogate import SurrogateConfig, TauRelSurrogate
+
+
+@dataclass(frozen=True)
+class FrictionConfig:
+    """
+    Prior, grid and error model of :class:`FrictionEstimator`.
+
+    Parameters
+    ----------
+    mu_range : (float, float)
+        Uniform prior of μ.
+    n_mu : int
+        μ grid points.
+    gamma : float or None
+        γ of the machine when known; None estimates it jointly over ``gamma_range``.
+    gamma_range : (float, float)
+        Uniform prior of γ when it is estimated.
+    n_gamma : int
+        γ grid points when it is estimated.
+    tau_sys_sigma : float
+        Systematic error of the detector's τ_rel, shared by all windows of a speed bin.
+    outlier : float
+        Weight of a uniform outlier density on τ_rel (misread windows).
+    bound_rel_tol : float
+        Relative model tolerance of the closed-form rolling bound (the unbalance it
+        neglects).
+    onset_rel_tol : float
+        Relative tolerance of the coast-down onset speed against Eq. (19).
+    max_gap : float
+        Largest start-to-start distance of two windows, in window lengths, that still
+        counts as consecutive for an onset.
+    level : float
+        Credibility of the reported intervals.
+    edge_points : int
+        Half-width (grid points) of the dilation of a τ_rel likelihood over μ: a column
+        is computed at its speed-bin centre, not at the window's exact speed.
+    reference_mu : float or None
+        μ of the "dry whip possible above N rpm if μ ≥ M" text while μ has no upper
+        bound from the data (usually the μ typed into the detector).
+
+    """
+
+    mu_range: Tuple[float, float] = (0.0, 1.0)
+    n_mu: int = 2001
+    gamma: Optional[float] = 0.05
+    gamma_range: Tuple[float, float] = (0.0, 0.15)
+    n_gamma: int = 16
+    tau_sys_sigma: float = 0.01
+    outlier: float = 0.01
+    bound_rel_tol: float = 0.01
+    onset_rel_tol: float = 0.01
+    max_gap: float = 1.6
+    level: float = 0.95
+    edge_points: int = 3
+    reference_mu: Optional[float] = None
+
+    def __post_init__(self) -> None:
+        lo, hi = self.mu_range
+        if not (0.0 <= lo < hi and math.isfinite(hi)) or self.n_mu < 11:
+            raise ValueError(f'friction config: mu_range must satisfy 0 <= lo < hi < inf and '
+                             f'n_mu >= 11, got {self.mu_range!r}, {self.n_mu!r}')
+        if self.gamma is not None and not (math.isfinite(self.gamma) and self.gamma >= 0):
+            raise ValueError(f'friction config: gamma must be >= 0 or None, got '
+                             f'{self.gamma!r}')
+        if not 0.0 < self.level < 1.0:
+            raise ValueError(f'friction config: level must be in (0, 1), got {self.level!r}')
+        if self.tau_sys_sigma < 0 or not 0.0 <= self.outlier < 1.0:
+            raise ValueError('friction config: tau_sys_sigma >= 0 and 0 <= outlier < 1')
+
+
+@dataclass(frozen=True)
+class FrictionEstimate:
+    """
+    The friction estimate after the windows seen so far (nondimensional unless [rpm]).
+
+    Attributes
+    ----------
+    mu, mu_lo, mu_hi : float
+        Posterior median of μ and its interval (``level``).
+    mu_lower_bounded, mu_upper_bounded : bool
+        Whether the data (not the prior) bound μ from below / above.
+    gamma, gamma_lo, gamma_hi : float
+        γ (the given value three times when γ is known).
+    mu_lim, mu_lim_lo, mu_lim_hi : float
+        μ_lim = 2ζ sqrt(β + 1) + γ and its interval.
+    omega_c, omega_c_lo, omega_c_hi : float
+        Critical speed Ω_c (Eq. 19) median and interval; inf where μ ≤ μ_lim (no rolling
+        at any speed).
+    omega : float
+        Speed of the latest window.
+    speed_ratio, speed_ratio_lo, speed_ratio_hi : float
+        Ω / Ω_c (0 when Ω_c is inf); lo uses Ω_c_hi.
+    omega_c_rpm, rpm_to_omega_c, rpm_to_omega_c_lo, rpm_to_omega_c_hi : float
+        Ω_c in rpm and (Ω_c − Ω) in rpm with its interval (negative: above Ω_c).
+    p_whip_possible : float
+        Posterior probability that Ω ≥ Ω_c at the current speed (dry whip can be held).
+    windows, backward_windows, onsets, pending_columns : int
+        Windows seen, of them with backward whirl, coast-down onsets found, core columns
+        still being computed (their windows are not in the estimate yet).
+    text : str
+        One-line summary for /diagnostics.
+
+    """
+
+    mu: float
+    mu_lo: float
+    mu_hi: float
+    mu_lower_bounded: bool
+    mu_upper_bounded: bool
+    gamma: float
+    gamma_lo: float
+    gamma_hi: float
+    mu_lim: float
+    mu_lim_lo: float
+    mu_lim_hi: float
+    omega_c: float
+    omega_c_lo: float
+    omega_c_hi: float
+    omega: float
+    speed_ratio: float
+    speed_ratio_lo: float
+    speed_ratio_hi: float
+    omega_c_rpm: float
+    rpm_to_omega_c: float
+    rpm_to_omega_c_lo: float
+    rpm_to_omega_c_hi: float
+    p_whip_possible: float
+    windows: int
+    backward_windows: int
+    onsets: int
+    pending_columns: int
+    text: str
+
+    def as_dict(self) -> Dict[str, Any]:
+        """Return a plain dict (floats, ints, bools and the text)."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class TypedMuCheck:
+    """
+    A typed μ against the estimate.
+
+    Attributes
+    ----------
+    mu : float
+        The typed value.
+    tail_probability : float
+        Posterior probability of μ beyond the typed value on the side away from the
+        median (small: the typed μ is implausible).
+    flagged : bool
+        The typed μ is far outside the interval: tail probability < 1e-3 and more than
+        10 % (relative) outside it.
+    text : str
+        One line for /diagnostics.
+
+    """
+
+    mu: float
+    tail_probability: float
+    flagged: bool
+    text: str
+
+
+@dataclass
+class _TauBin:
+    """The backward-whirl windows of one speed bin."""
+
+    n: int = 0
+    tau_sum: float = 0.0
+    var_sum: float = 0.0
+    loglik: Optional[np.ndarray] = None
+    rows: Optional[np.ndarray] = None
+
+
+@dataclass
+class _RollingBound:
+    """The strongest closed-form rolling bound of one speed bin."""
+
+    bound: np.ndarray
+    loglik: np.ndarray = field(repr=False)
+
+
+class FrictionEstimator:
+    """
+    Posterior of μ (and γ) updated window by window; cheap per window.
+
+    Parameters
+    ----------
+    machine : RotorParams
+        β, ζ, R0, Rd of the machine (γ comes from ``config.gamma``; μ and Ω unused).
+    scale : MachineScale
+        f_n, for the rpm figures.
+    config : FrictionConfig
+        Prior, grid, error model.
+    surrogate : TauRelSurrogate, optional
+        Shared core columns; default: a new one for this machine in a background thread.
+    background : bool
+        Background thread for a new surrogate (False computes columns inline: tests and
+        benchmarks).
+
+    Examples
+    --------
+    >>> est = FrictionEstimator(RotorParams(), MachineScale())        # doctest: +SKIP
+    >>> e = est.update(WindowObservation.from_window(window_result))  # doctest: +SKIP
+    >>> e.mu, e.mu_lo, e.mu_hi, e.text                                # doctest: +SKIP
+
+    """
+
+    def __init__(self, machine: RotorParams, scale: MachineScale = MachineScale(),
+                 config: FrictionConfig = FrictionConfig(),
+                 surrogate: Optional[TauRelSurrogate] = None, background: bool = True
+                 ) -> None:
+        self.machine = machine
+        self.scale = scale
+        self.config = config
+        self.surrogate = surrogate if surrogate is not None else TauRelSurrogate(
+            machine, SurrogateConfig(mu_max=config.mu_range[1]), background=background)
+        self.mu_grid = np.linspace(*config.mu_range, config.n_mu)
+        if config.gamma is None:
+            self.gamma_grid = np.linspace(*config.gamma_range, config.n_gamma)
+        else:
+            self.gamma_grid = np.array([float(config.gamma)])
+        g = self.gamma_grid[:, None]
+        m = self.mu_grid[None, :]
+        oc = critical_speed(m, machine.beta, machine.zeta, g, machine.r0, machine.rd)
+        self._omega_c = np.where(np.isnan(oc), np.inf, oc)
+        self._oc_order = np.argsort(self._omega_c, axis=None, kind='stable')
+        self._mu_lim = mu_lim(machine.beta, machine.zeta, self.gamma_grid)
+        self._tau_bins: Dict[int, _TauBin] = {}
+        self._bounds: Dict[int, _RollingBound] = {}
+        self._onset_terms: List[np.ndarray] = []
+        self.onsets: List[CoastDownOnset] = []
+        self._waiting: set = set()
+        self._last_backward: Optional[WindowObservation] = None
+        self._windows = 0
+        self._backward = 0
+        self._omega = 0.0
+        self._total = np.zeros((self.gamma_grid.size, self.mu_grid.size))
+
+    # Updates --------------------------------------------------------------------------
+    def update(self, obs: WindowObservation) -> FrictionEstimate:
+        """
+        Take one window and return the estimate (never waits for the core).
+
+        Parameters
+        ----------
+        obs : WindowObservation
+            The window (see :meth:`WindowObservation.from_window`).
+
+        Returns
+        -------
+        FrictionEstimate
+
+        Raises
+        ------
+        TypeError
+            If ``obs`` is not a WindowObservation.
+
+        """
+        if not isinstance(obs, WindowObservation):
+            raise TypeError(f'friction estimator: expected a WindowObservation, got '
+                            f'{type(obs).__name__}')
+        self._windows += 1
+        self._omega = obs.omega
+        if obs.backward and obs.omega > 1e-3:
+            self._backward += 1
+            self._add_tau(obs)
+            if obs.regime == Regime.PURE_ROLLING:
+                self._add_rolling_bound(obs)
+            self._last_backward = obs
+        elif obs.regime in LOST_REGIMES and self._last_backward is not None:
+            last = self._last_backward
+            consecutive = obs.stamp_s - last.stamp_s <= self.config.max_gap * max(
+                last.duration_s, 1e-12)
+            if consecutive and obs.omega < last.omega:
+                lo = min(obs.omega_last, obs.omega_first, obs.omega)
+                hi = max(last.omega_first, last.omega_last, last.omega)
+                self._add_onset(CoastDownOnset(lo, hi, obs.stamp_s))
+            self._last_backward = None
+        self._fold_ready()
+        return self.estimate()
+
+    def wait(self, timeout: Optional[float] = None) -> bool:
+        """Block until the core columns of all windows so far are in; False on timeout."""
+        ok = self.surrogate.wait(timeout)
+        self._fold_ready()
+        return ok
+
+    def _add_tau(self, obs: WindowObservation) -> None:
+        k = self.surrogate.bin_of(obs.omega)
+        b = self._tau_bins.setdefault(k, _TauBin())
+        b.n += 1
+        b.tau_sum += obs.tau_rel
+        b.var_sum += obs.tau_sigma ** 2
+        self._waiting.add(k)
+        for g in self.gamma_grid:
+            self.surrogate.request(float(g), k)
+
+    def _fold_ready(self) -> None:
+        for k in sorted(self._waiting):
+            b = self._tau_bins[k]
+            if b.rows is None:
+                cols = [self.surrogate.get(float(g), k) for g in self.gamma_grid]
+                if any(c is None for c in cols):
+                    continue
+                b.rows = np.stack([c.evaluate(self.mu_grid) for c in cols])
+            self._set_term(b, self._tau_loglik(b))
+            self._waiting.discard(k)
+
+    def _set_term(self, holder, loglik: np.ndarray) -> None:
+        if holder.loglik is not None:
+            self._total -= holder.loglik
+        holder.loglik = loglik
+        self._total += loglik
+
+    def _tau_loglik(self, b: _TauBin) -> np.ndarray:
+        cfg = self.config
+        tau = b.tau_sum / b.n
+        sigma = math.sqrt(b.var_sum / b.n ** 2 + cfg.tau_sys_sigma ** 2)
+        rows = b.rows
+        dens = np.exp(-0.5 * ((tau - np.nan_to_num(rows, nan=10.0)) / sigma) ** 2) / (
+            sigma * math.sqrt(2 * math.pi))
+        like = (1.0 - cfg.outlier) * np.where(np.isnan(rows), 0.0, dens) + cfg.outlier
+        if cfg.edge_points > 0:
+            like = maximum_filter1d(like, 2 * cfg.edge_points + 1, axis=1, mode='nearest')
+        return np.log(like)
+
+    def _add_rolling_bound(self, obs: WindowObservation) -> None:
+        if not (math.isfinite(obs.radius) and obs.radius > self.machine.r0):
+            return
+        g = self.gamma_grid
+        bound = rolling_bound(obs.omega, obs.radius, self.machine, g)
+        k = self.surrogate.bin_of(obs.omega)
+        old = self._bounds.get(k)
+        if old is not None and np.all(old.bound >= bound):
+            return
+        slope = rolling_bound_slope(obs.omega, obs.radius, self.machine, g)
+        sigma = np.hypot(slope * obs.radius_sigma, self.config.bound_rel_tol * bound)
+        loglik = log_ndtr((self.mu_grid[None, :] - bound[:, None]) / sigma[:, None])
+        if old is not None:
+            self._total -= old.loglik
+        self._bounds[k] = _RollingBound(bound, loglik)
+        self._total += loglik
+
+    def _add_onset(self, onset: CoastDownOnset) -> None:
+        mid = 0.5 * (onset.omega_lo + onset.omega_hi)
+        s = self.config.onset_rel_tol * mid
+        oc = self._omega_c
+        with np.errstate(invalid='ignore'):
+            p = ndtr((oc - onset.omega_lo) / s) - ndtr((oc - onset.omega_hi) / s)
+        p = np.where(np.isinf(oc), 0.0, p)
+        loglik = np.log(np.maximum(p, 1e-300))
+        self.onsets.append(onset)
+        self._onset_terms.append(loglik)
+        self._total += loglik
+
+    # Summaries ------------------------------------------------------------------------
+    def posterior(self) -> np.ndarray:
+        """Normalised posterior on the (γ, μ) grid, shape (n_gamma, n_mu)."""
+        p = np.exp(self._total - self._total.max())
+        return p / p.sum()
+
+    @staticmethod
+    def _quantiles(values: np.ndarray, weights: np.ndarray, qs) -> np.ndarray:
+        cdf = np.cumsum(weights)
+        cdf /= cdf[-1]
+        idx = np.clip(np.searchsorted(cdf, qs), 0, values.size - 1)
+        return values[idx]
+
+    def estimate(self) -> FrictionEstimate:
+        """The estimate from the windows folded in so far."""
+        cfg = self.config
+        post = self.posterior()
+        a = 0.5 * (1.0 - cfg.level)
+        qs = np.array([a, 0.5, 1.0 - a])
+        mu_lo, mu_med, mu_hi = self._quantiles(self.mu_grid, post.sum(axis=0), qs)
+        pg = post.sum(axis=1)
+        g_lo, g_med, g_hi = self._quantiles(self.gamma_grid, pg, qs)
+        ml_lo, ml_med, ml_hi = self._quantiles(self._mu_lim, pg, qs)
+        flat = post.ravel()[self._oc_order]
+        oc_sorted = self._omega_c.ravel()[self._oc_order]
+        oc_lo, oc_med, oc_hi = self._quantiles(oc_sorted, flat, qs)
+        om = self._omega
+        p_whip = float(flat[oc_sorted <= om].sum()) if om > 0 else 0.0
+        rpm = self.scale.speed_rpm
+        width = cfg.mu_range[1] - cfg.mu_range[0]
+        lower = bool(mu_lo > cfg.mu_range[0] + 0.02 * width) and self._windows > 0
+        upper = bool(mu_hi < cfg.mu_range[1] - 0.05 * width)
+
+        def ratio(oc: float) -> float:
+            return om / oc if math.isfinite(oc) else 0.0
+
+        est = dict(
+            mu=float(mu_med), mu_lo=float(mu_lo), mu_hi=float(mu_hi),
+            mu_lower_bounded=lower and bool(self._backward or self.onsets),
+            mu_upper_bounded=upper,
+            gamma=float(g_med), gamma_lo=float(g_lo), gamma_hi=float(g_hi),
+            mu_lim=float(ml_med), mu_lim_lo=float(ml_lo), mu_lim_hi=float(ml_hi),
+            omega_c=float(oc_med), omega_c_lo=float(oc_lo), omega_c_hi=float(oc_hi),
+            omega=float(om), speed_ratio=ratio(oc_med), speed_ratio_lo=ratio(oc_hi),
+            speed_ratio_hi=ratio(oc_lo), omega_c_rpm=rpm(float(oc_med)),
+            rpm_to_omega_c=rpm(float(oc_med) - om), rpm_to_omega_c_lo=rpm(float(oc_lo) - om),
+            rpm_to_omega_c_hi=rpm(float(oc_hi) - om), p_whip_possible=p_whip,
+            windows=self._windows, backward_windows=self._backward, onsets=len(self.onsets),
+            pending_columns=len(self._waiting))
+        est['text'] = self._text(est)
+        return FrictionEstimate(**est)
+
+    def whip_speed(self, mu: float) -> float:
+        """Ω_c at friction μ for the median γ (inf where μ ≤ μ_lim)."""
+        g = float(self.estimate().gamma) if self.gamma_grid.size > 1 else float(
+            self.gamma_grid[0])
+        m = self.machine
+        oc = float(critical_speed(mu, m.beta, m.zeta, g, m.r0, m.rd))
+        return math.inf if math.isnan(oc) else oc
+
+    def _text(self, est: Dict[str, Any]) -> str:
+        rpm = self.scale.speed_rpm
+        if est['mu_upper_bounded']:
+            oc = (f'{rpm(est["omega_c_lo"]):.0f}-{rpm(est["omega_c_hi"]):.0f} rpm'
+                  if math.isfinite(est['omega_c_hi']) else
+                  (f'above {rpm(est["omega_c_lo"]):.0f} rpm or never'
+                   if math.isfinite(est['omega_c_lo']) else 'never (mu <= mu_lim)'))
+            return (f'mu {est["mu"]:.3f} [{est["mu_lo"]:.3f}, {est["mu_hi"]:.3f}], '
+                    f'dry whip possible from {oc}')
+        ref = self.config.reference_mu
+        m = max(est['mu_lo'] if est['mu_lower_bounded'] else 0.0,
+                ref if ref is not None else 0.0)
+        if m <= est['mu_lim']:
+            m = max(m, min(self.config.mu_range[1], est['mu_lim'] + 0.05))
+        oc = self.whip_speed(m)
+        n = f'{rpm(oc):.0f} rpm' if math.isfinite(oc) else 'no speed'
+        head = (f'mu >= {est["mu_lo"]:.3f}' if est['mu_lower_bounded']
+                else 'mu not constrained yet')
+        return f'{head}: dry whip possible above {n} if mu >= {m:.3f}'
+
+    def check_typed(self, mu: float) -> TypedMuCheck:
+        """
+        Whether a typed μ is far outside the estimate (for the detector's model check).
+
+        Parameters
+        ----------
+        mu : float
+            The μ configured by the user.
+
+        Returns
+        -------
+        TypedMuCheck
+
+        """
+        if isinstance(mu, bool) or not isinstance(mu, (int, float)) or not math.isfinite(mu):
+            raise ValueError(f'typed mu must be a finite number, got {mu!r}')
+        est = self.estimate()
+        pm = self.posterior().sum(axis=0)
+        below = float(pm[self.mu_grid <= mu].sum())
+        tail = below if mu <= est.mu else 1.0 - below
+        far = mu < est.mu_lo * 0.9 or mu > est.mu_hi * 1.1
+        flagged = bool(tail < 1e-3 and far)
+        if flagged:
+            text = (f'typed mu {mu:.3f} is far outside the estimate {est.mu:.3f} '
+                    f'[{est.mu_lo:.3f}, {est.mu_hi:.3f}]')
+        else:
+            text = (f'typed mu {mu:.3f} consistent with the estimate {est.mu:.3f} '
+                    f'[{est.mu_lo:.3f}, {est.mu_hi:.3f}]')
+        return TypedMuCheck(float(mu), tail, flagged, text)
