@@ -69,6 +69,11 @@ class FrictionConfig:
     max_gap : float
         Largest start-to-start distance of two windows, in window lengths, that still
         counts as consecutive for an onset.
+    min_backward_run : int
+        Consecutive backward-whirl windows needed before a loss counts as an onset (a
+        single misread window is no dry whip to lose).
+    rolling_min : float
+        The detector's τ_rel threshold of pure rolling (RegimeThresholds.rolling_min).
     level : float
         Credibility of the reported intervals.
     edge_points : int
@@ -90,6 +95,8 @@ class FrictionConfig:
     bound_rel_tol: float = 0.01
     onset_rel_tol: float = 0.01
     max_gap: float = 1.6
+    min_backward_run: int = 3
+    rolling_min: float = 0.97
     level: float = 0.95
     edge_points: int = 3
     reference_mu: Optional[float] = None
@@ -204,13 +211,19 @@ class TypedMuCheck:
 
 @dataclass
 class _TauBin:
-    """The backward-whirl windows of one speed bin."""
+    """The backward-whirl windows of one speed bin (stick–slip, or rolling)."""
 
+    rolling: bool
     n: int = 0
+    omega_sum: float = 0.0
     tau_sum: float = 0.0
     var_sum: float = 0.0
     loglik: Optional[np.ndarray] = None
-    rows: Optional[np.ndarray] = None
+
+    @property
+    def omega(self) -> float:
+        """Mean speed of the bin's windows."""
+        return self.omega_sum / self.n
 
 
 @dataclass
@@ -267,12 +280,12 @@ class FrictionEstimator:
         self._omega_c = np.where(np.isnan(oc), np.inf, oc)
         self._oc_order = np.argsort(self._omega_c, axis=None, kind='stable')
         self._mu_lim = mu_lim(machine.beta, machine.zeta, self.gamma_grid)
-        self._tau_bins: Dict[int, _TauBin] = {}
+        self._tau_bins: Dict[Tuple[bool, int], _TauBin] = {}
         self._bounds: Dict[int, _RollingBound] = {}
         self._onset_terms: List[np.ndarray] = []
         self.onsets: List[CoastDownOnset] = []
         self._waiting: set = set()
-        self._last_backward: Optional[WindowObservation] = None
+        self._backward_run: List[WindowObservation] = []
         self._windows = 0
         self._backward = 0
         self._omega = 0.0
@@ -303,21 +316,27 @@ class FrictionEstimator:
                             f'{type(obs).__name__}')
         self._windows += 1
         self._omega = obs.omega
+        run = self._backward_run
+        if run and obs.stamp_s - run[-1].stamp_s > self.config.max_gap * max(
+                run[-1].duration_s, 1e-12):
+            run.clear()   # a gap: the next loss is not an onset of this run
         if obs.backward and obs.omega > 1e-3:
             self._backward += 1
-            self._add_tau(obs)
-            if obs.regime == Regime.PURE_ROLLING:
-                self._add_rolling_bound(obs)
-            self._last_backward = obs
-        elif obs.regime in LOST_REGIMES and self._last_backward is not None:
-            last = self._last_backward
-            consecutive = obs.stamp_s - last.stamp_s <= self.config.max_gap * max(
-                last.duration_s, 1e-12)
-            if consecutive and obs.omega < last.omega:
+            rolling = obs.regime == Regime.PURE_ROLLING
+            # A rolling window proves rolling at its highest speed only (on a coast-down
+            # the rolling may end inside the window); stick–slip is binned by its mean.
+            om = max(obs.omega_first, obs.omega_last, obs.omega) if rolling else obs.omega
+            self._add_tau(obs, om, rolling)
+            if rolling:
+                self._add_rolling_bound(obs, om)
+            run.append(obs)
+        elif obs.regime in LOST_REGIMES and run:
+            last = run[-1]
+            if len(run) >= self.config.min_backward_run and obs.omega < last.omega:
                 lo = min(obs.omega_last, obs.omega_first, obs.omega)
                 hi = max(last.omega_first, last.omega_last, last.omega)
                 self._add_onset(CoastDownOnset(lo, hi, obs.stamp_s))
-            self._last_backward = None
+            run.clear()
         self._fold_ready()
         return self.estimate()
 
@@ -327,26 +346,47 @@ class FrictionEstimator:
         self._fold_ready()
         return ok
 
-    def _add_tau(self, obs: WindowObservation) -> None:
-        k = self.surrogate.bin_of(obs.omega)
-        b = self._tau_bins.setdefault(k, _TauBin())
+    def _bin(self, omega: float) -> Tuple[int, float]:
+        """Lower speed bin k of Ω and the weight of bin k + 1 (linear in log Ω)."""
+        x = math.log(omega) / math.log1p(self.surrogate.config.omega_step)
+        k = math.floor(x)
+        return k, x - k
+
+    def _add_tau(self, obs: WindowObservation, omega: float, rolling: bool) -> None:
+        k, _ = self._bin(omega)
+        b = self._tau_bins.setdefault((rolling, k), _TauBin(rolling))
+        if rolling and b.n:
+            return   # one rolling window per bin says all that rolling there says
         b.n += 1
+        b.omega_sum += omega
         b.tau_sum += obs.tau_rel
         b.var_sum += obs.tau_sigma ** 2
-        self._waiting.add(k)
+        self._waiting.add((rolling, k))
         for g in self.gamma_grid:
-            self.surrogate.request(float(g), k)
+            for kk in (k, k + 1):
+                self.surrogate.request(float(g), kk)
+
+    def _rows(self, k: int, w: float) -> Optional[np.ndarray]:
+        """Core τ_rel on the grid between speed bins k and k + 1 (nan: no backward)."""
+        rows = []
+        for g in self.gamma_grid:
+            c0, c1 = self.surrogate.get(float(g), k), self.surrogate.get(float(g), k + 1)
+            if c0 is None or c1 is None:
+                return None
+            r0, r1 = c0.evaluate(self.mu_grid), c1.evaluate(self.mu_grid)
+            both = np.isfinite(r0) & np.isfinite(r1)
+            rows.append(np.where(both, (1 - w) * r0 + w * r1, r0 if w < 0.5 else r1))
+        return np.stack(rows)
 
     def _fold_ready(self) -> None:
-        for k in sorted(self._waiting):
-            b = self._tau_bins[k]
-            if b.rows is None:
-                cols = [self.surrogate.get(float(g), k) for g in self.gamma_grid]
-                if any(c is None for c in cols):
-                    continue
-                b.rows = np.stack([c.evaluate(self.mu_grid) for c in cols])
-            self._set_term(b, self._tau_loglik(b))
-            self._waiting.discard(k)
+        for key in sorted(self._waiting):
+            b = self._tau_bins[key]
+            k, w = self._bin(b.omega)
+            rows = self._rows(k, w)
+            if rows is None:
+                continue
+            self._set_term(b, self._tau_loglik(b, rows))
+            self._waiting.discard(key)
 
     def _set_term(self, holder, loglik: np.ndarray) -> None:
         if holder.loglik is not None:
@@ -354,28 +394,33 @@ class FrictionEstimator:
         holder.loglik = loglik
         self._total += loglik
 
-    def _tau_loglik(self, b: _TauBin) -> np.ndarray:
+    def _tau_loglik(self, b: _TauBin, rows: np.ndarray) -> np.ndarray:
         cfg = self.config
-        tau = b.tau_sum / b.n
         sigma = math.sqrt(b.var_sum / b.n ** 2 + cfg.tau_sys_sigma ** 2)
-        rows = b.rows
-        dens = np.exp(-0.5 * ((tau - np.nan_to_num(rows, nan=10.0)) / sigma) ** 2) / (
-            sigma * math.sqrt(2 * math.pi))
-        like = (1.0 - cfg.outlier) * np.where(np.isnan(rows), 0.0, dens) + cfg.outlier
+        finite = np.isfinite(rows)
+        model = np.where(finite, rows, 0.0)
+        if b.rolling:
+            # The detector says rolling when τ_rel >= its threshold: the probability of
+            # that reading, not a Gaussian on a value clipped at 1.
+            p = ndtr((model - cfg.rolling_min) / sigma)
+        else:
+            tau = b.tau_sum / b.n
+            p = np.exp(-0.5 * ((tau - model) / sigma) ** 2) / (sigma * math.sqrt(2 * math.pi))
+        like = (1.0 - cfg.outlier) * np.where(finite, p, 0.0) + cfg.outlier
         if cfg.edge_points > 0:
             like = maximum_filter1d(like, 2 * cfg.edge_points + 1, axis=1, mode='nearest')
         return np.log(like)
 
-    def _add_rolling_bound(self, obs: WindowObservation) -> None:
+    def _add_rolling_bound(self, obs: WindowObservation, omega: float) -> None:
         if not (math.isfinite(obs.radius) and obs.radius > self.machine.r0):
             return
         g = self.gamma_grid
-        bound = rolling_bound(obs.omega, obs.radius, self.machine, g)
-        k = self.surrogate.bin_of(obs.omega)
+        bound = rolling_bound(omega, obs.radius, self.machine, g)
+        k, _ = self._bin(omega)
         old = self._bounds.get(k)
         if old is not None and np.all(old.bound >= bound):
             return
-        slope = rolling_bound_slope(obs.omega, obs.radius, self.machine, g)
+        slope = rolling_bound_slope(omega, obs.radius, self.machine, g)
         sigma = np.hypot(slope * obs.radius_sigma, self.config.bound_rel_tol * bound)
         loglik = log_ndtr((self.mu_grid[None, :] - bound[:, None]) / sigma[:, None])
         if old is not None:
