@@ -124,6 +124,9 @@ class FrictionEstimate:
     ----------
     mu, mu_lo, mu_hi : float
         Posterior median of μ and its interval (``level``).
+    mu_min, mu_max : float
+        The range of μ the data allow: where the posterior density is at least 0.1 % of
+        its peak (with a one-sided bound, mu_lo and mu_hi are set by the prior).
     mu_lower_bounded, mu_upper_bounded : bool
         Whether the data (not the prior) bound μ from below / above.
     gamma, gamma_lo, gamma_hi : float
@@ -152,6 +155,8 @@ class FrictionEstimate:
     mu: float
     mu_lo: float
     mu_hi: float
+    mu_min: float
+    mu_max: float
     mu_lower_bounded: bool
     mu_upper_bounded: bool
     gamma: float
@@ -459,7 +464,9 @@ class FrictionEstimator:
         post = self.posterior()
         a = 0.5 * (1.0 - cfg.level)
         qs = np.array([a, 0.5, 1.0 - a])
-        mu_lo, mu_med, mu_hi = self._quantiles(self.mu_grid, post.sum(axis=0), qs)
+        pm = post.sum(axis=0)
+        mu_lo, mu_med, mu_hi = self._quantiles(self.mu_grid, pm, qs)
+        allowed = self.mu_grid[pm >= 1e-3 * pm.max()]
         pg = post.sum(axis=1)
         g_lo, g_med, g_hi = self._quantiles(self.gamma_grid, pg, qs)
         ml_lo, ml_med, ml_hi = self._quantiles(self._mu_lim, pg, qs)
@@ -478,6 +485,7 @@ class FrictionEstimator:
 
         est = dict(
             mu=float(mu_med), mu_lo=float(mu_lo), mu_hi=float(mu_hi),
+            mu_min=float(allowed[0]), mu_max=float(allowed[-1]),
             mu_lower_bounded=lower and bool(self._backward or self.onsets),
             mu_upper_bounded=upper,
             gamma=float(g_med), gamma_lo=float(g_lo), gamma_hi=float(g_hi),
@@ -510,13 +518,13 @@ class FrictionEstimator:
             return (f'mu {est["mu"]:.3f} [{est["mu_lo"]:.3f}, {est["mu_hi"]:.3f}], '
                     f'dry whip possible from {oc}')
         ref = self.config.reference_mu
-        m = max(est['mu_lo'] if est['mu_lower_bounded'] else 0.0,
+        m = max(est['mu_min'] if est['mu_lower_bounded'] else 0.0,
                 ref if ref is not None else 0.0)
         if m <= est['mu_lim']:
             m = max(m, min(self.config.mu_range[1], est['mu_lim'] + 0.05))
         oc = self.whip_speed(m)
         n = f'{rpm(oc):.0f} rpm' if math.isfinite(oc) else 'no speed'
-        head = (f'mu >= {est["mu_lo"]:.3f}' if est['mu_lower_bounded']
+        head = (f'mu >= {est["mu_min"]:.3f}' if est['mu_lower_bounded']
                 else 'mu not constrained yet')
         return f'{head}: dry whip possible above {n} if mu >= {m:.3f}'
 

@@ -99,7 +99,9 @@ def critical_mu(omega: ArrayLike, machine: RotorParams, gamma: ArrayLike) -> np.
     Returns
     -------
     numpy.ndarray
-        μ_c(Ω) > μ_lim; it falls with Ω towards μ_lim = 2ζ sqrt(β + 1) + γ.
+        μ_c(Ω) > μ_lim; it falls with Ω towards μ_lim = 2ζ sqrt(β + 1) + γ.  +inf for
+        Ω ≤ R0 sqrt(β) / Rd, where the rolling radius is inside the clearance (Ω_c tends
+        to that speed as μ → ∞).
 
     """
     omega = np.asarray(omega, dtype=float)
