@@ -87,7 +87,7 @@ class Score:
 
 
 def label(contact: float, tau: float, th: RegimeThresholds = RegimeThresholds()) -> Regime:
-    """The regime the detector names from (noisy) window statistics."""
+    """Name the regime as the detector does from (noisy) window statistics."""
     if contact < th.contact_min:
         return Regime.NO_CONTACT
     if contact < th.contact_full:
@@ -125,7 +125,7 @@ def windows_of(tr: Trajectory, per_window: int, window_s: float, t0: float,
 
 
 def new_estimator(machine: RotorParams, fn: float, gamma: float) -> FrictionEstimator:
-    """A fresh estimator that knows the machine and γ (not μ); columns computed inline."""
+    """Make a fresh estimator that knows the machine and γ (not μ); columns inline."""
     return FrictionEstimator(machine, MachineScale(natural_frequency_hz=fn),
                              FrictionConfig(gamma=gamma, tau_sys_sigma=TAU_BIAS),
                              background=False)
@@ -174,7 +174,7 @@ def run_stick_slip(name: str, machine: RotorParams, fn: float, mu: float, gamma:
 
 def run_coast_down(name: str, machine: RotorParams, fn: float, mu: float, gamma: float,
                    coast_s: float, rng: np.random.Generator) -> Score:
-    """A coast-down through Ω_c from backward whirl."""
+    """Coast down through Ω_c from backward whirl."""
     p = machine.replace(mu=mu, gamma=gamma)
     oc = float(critical_speed(mu, p.beta, p.zeta, gamma, p.r0, p.rd))
     if not math.isfinite(oc) or oc > 0.8:

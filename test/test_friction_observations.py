@@ -83,8 +83,8 @@ def test_window_observation_validates_and_names_the_field():
                          ({'omega': -1.0}, 'omega'), ({'stamp_s': math.inf}, 'stamp_s'),
                          ({'tau_sigma': 0.0}, 'tau_sigma'),
                          ({'omega_first': math.nan}, 'omega_first')):
-        args = dict(stamp_s=0.0, duration_s=0.4, omega=0.3, regime='stick_slip',
-                    tau_rel=0.5)
+        args = {'stamp_s': 0.0, 'duration_s': 0.4, 'omega': 0.3, 'regime': 'stick_slip',
+                'tau_rel': 0.5}
         args.update(kwargs)
         with pytest.raises(ValueError, match=word):
             WindowObservation(**args)

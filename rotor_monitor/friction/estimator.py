@@ -23,14 +23,11 @@ surrogate's thread); :meth:`FrictionEstimator.update` returns at once and folds 
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 import math
 from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
-from scipy.ndimage import maximum_filter1d
-from scipy.special import log_ndtr, ndtr
-
 from rotor_monitor.core.analytic import critical_speed, mu_lim
 from rotor_monitor.core.params import MachineScale, RotorParams
 from rotor_monitor.core.regimes import Regime
@@ -38,6 +35,8 @@ from rotor_monitor.friction.observations import (CoastDownOnset, LOST_REGIMES,
                                                  rolling_bound, rolling_bound_slope,
                                                  WindowObservation)
 from rotor_monitor.friction.surrogate import SurrogateConfig, TauRelSurrogate
+from scipy.ndimage import maximum_filter1d
+from scipy.special import log_ndtr, ndtr
 
 
 @dataclass(frozen=True)
@@ -459,7 +458,7 @@ class FrictionEstimator:
         return values[idx]
 
     def estimate(self) -> FrictionEstimate:
-        """The estimate from the windows folded in so far."""
+        """Summarise the windows folded in so far (μ, γ, Ω_c, margin, text)."""
         cfg = self.config
         post = self.posterior()
         a = 0.5 * (1.0 - cfg.level)
@@ -483,7 +482,7 @@ class FrictionEstimator:
         def ratio(oc: float) -> float:
             return om / oc if math.isfinite(oc) else 0.0
 
-        est = dict(
+        est = FrictionEstimate(
             mu=float(mu_med), mu_lo=float(mu_lo), mu_hi=float(mu_hi),
             mu_min=float(allowed[0]), mu_max=float(allowed[-1]),
             mu_lower_bounded=lower and bool(self._backward or self.onsets),
@@ -496,9 +495,8 @@ class FrictionEstimator:
             rpm_to_omega_c=rpm(float(oc_med) - om), rpm_to_omega_c_lo=rpm(float(oc_lo) - om),
             rpm_to_omega_c_hi=rpm(float(oc_hi) - om), p_whip_possible=p_whip,
             windows=self._windows, backward_windows=self._backward, onsets=len(self.onsets),
-            pending_columns=len(self._waiting))
-        est['text'] = self._text(est)
-        return FrictionEstimate(**est)
+            pending_columns=len(self._waiting), text='')
+        return replace(est, text=self._text(est))
 
     def whip_speed(self, mu: float) -> float:
         """Ω_c at friction μ for the median γ (inf where μ ≤ μ_lim)."""
@@ -508,23 +506,23 @@ class FrictionEstimator:
         oc = float(critical_speed(mu, m.beta, m.zeta, g, m.r0, m.rd))
         return math.inf if math.isnan(oc) else oc
 
-    def _text(self, est: Dict[str, Any]) -> str:
+    def _text(self, est: FrictionEstimate) -> str:
         rpm = self.scale.speed_rpm
-        if est['mu_upper_bounded']:
-            oc = (f'{rpm(est["omega_c_lo"]):.0f}-{rpm(est["omega_c_hi"]):.0f} rpm'
-                  if math.isfinite(est['omega_c_hi']) else
-                  (f'above {rpm(est["omega_c_lo"]):.0f} rpm or never'
-                   if math.isfinite(est['omega_c_lo']) else 'never (mu <= mu_lim)'))
-            return (f'mu {est["mu"]:.3f} [{est["mu_lo"]:.3f}, {est["mu_hi"]:.3f}], '
+        if est.mu_upper_bounded:
+            oc = (f'{rpm(est.omega_c_lo):.0f}-{rpm(est.omega_c_hi):.0f} rpm'
+                  if math.isfinite(est.omega_c_hi) else
+                  (f'above {rpm(est.omega_c_lo):.0f} rpm or never'
+                   if math.isfinite(est.omega_c_lo) else 'never (mu <= mu_lim)'))
+            return (f'mu {est.mu:.3f} [{est.mu_lo:.3f}, {est.mu_hi:.3f}], '
                     f'dry whip possible from {oc}')
         ref = self.config.reference_mu
-        m = max(est['mu_min'] if est['mu_lower_bounded'] else 0.0,
+        m = max(est.mu_min if est.mu_lower_bounded else 0.0,
                 ref if ref is not None else 0.0)
-        if m <= est['mu_lim']:
-            m = max(m, min(self.config.mu_range[1], est['mu_lim'] + 0.05))
+        if m <= est.mu_lim:
+            m = max(m, min(self.config.mu_range[1], est.mu_lim + 0.05))
         oc = self.whip_speed(m)
         n = f'{rpm(oc):.0f} rpm' if math.isfinite(oc) else 'no speed'
-        head = (f'mu >= {est["mu_min"]:.3f}' if est['mu_lower_bounded']
+        head = (f'mu >= {est.mu_min:.3f}' if est.mu_lower_bounded
                 else 'mu not constrained yet')
         return f'{head}: dry whip possible above {n} if mu >= {m:.3f}'
 

@@ -82,7 +82,7 @@ def rolling_bound_slope(omega: ArrayLike, radius: ArrayLike, machine: RotorParam
 
 def critical_mu(omega: ArrayLike, machine: RotorParams, gamma: ArrayLike) -> np.ndarray:
     """
-    The friction μ_c(Ω) whose critical speed Ω_c (Eq. 19) is Ω: the inverse of Eq. (19).
+    Friction μ_c(Ω) whose critical speed Ω_c (Eq. 19) is Ω: the inverse of Eq. (19).
 
     It is the rolling bound on the analytic rolling radius R(Ω) (the positive root of
     (β + 1) R² − R0 R − Ω² Rd² = 0), so it is exact, not a numerical inversion.

@@ -243,7 +243,7 @@ class TauRelSurrogate:
 
     # Columns ----------------------------------------------------------------------
     def get(self, gamma: float, k: int) -> Optional[TauRelColumn]:
-        """The column of γ and speed bin k if it is ready, else None (never blocks)."""
+        """Return the column of γ and speed bin k if it is ready, else None (never blocks)."""
         with self._lock:
             return self._columns.get((float(gamma), k))
 
