@@ -289,6 +289,7 @@ class FrictionEstimator:
         self._onset_terms: List[np.ndarray] = []
         self.onsets: List[CoastDownOnset] = []
         self._waiting: set = set()
+        self._row_cache: Dict[Tuple[float, int], np.ndarray] = {}
         self._backward_run: List[WindowObservation] = []
         self._windows = 0
         self._backward = 0
@@ -374,13 +375,21 @@ class FrictionEstimator:
         """Core τ_rel on the grid between speed bins k and k + 1 (nan: no backward)."""
         rows = []
         for g in self.gamma_grid:
-            c0, c1 = self.surrogate.get(float(g), k), self.surrogate.get(float(g), k + 1)
-            if c0 is None or c1 is None:
+            r0, r1 = self._column_row(float(g), k), self._column_row(float(g), k + 1)
+            if r0 is None or r1 is None:
                 return None
-            r0, r1 = c0.evaluate(self.mu_grid), c1.evaluate(self.mu_grid)
             both = np.isfinite(r0) & np.isfinite(r1)
             rows.append(np.where(both, (1 - w) * r0 + w * r1, r0 if w < 0.5 else r1))
         return np.stack(rows)
+
+    def _column_row(self, gamma: float, k: int) -> Optional[np.ndarray]:
+        row = self._row_cache.get((gamma, k))
+        if row is None:
+            col = self.surrogate.get(gamma, k)
+            if col is None:
+                return None
+            row = self._row_cache[(gamma, k)] = col.evaluate(self.mu_grid)
+        return row
 
     def _fold_ready(self) -> None:
         for key in sorted(self._waiting):
