@@ -214,7 +214,7 @@ def run_dsp(machine: RotorParams, fn: float, mu: float, gamma: float,
     counts = {3: [4, 3, 3], 2: [5, 5], 1: [10]}[len(pick)]
     scale = MachineScale(natural_frequency_hz=fn)
     cfg = AnalyzerConfig(sample_rate_hz=FS, window=WindowSpec(WINDOW, 0.5, 'hann'),
-                         scale=scale, machine=p)
+                         scale=scale, machine=machine.replace(gamma=gamma))
     an = WindowAnalyzer(cfg)
     est = FrictionEstimator(machine, scale, FrictionConfig(gamma=gamma), background=False)
     errs = []

@@ -93,7 +93,10 @@ def test_coast_down_onset_inverts_eq19(surrogate):
     assert e.onsets == 1
     onset = est.onsets[0]
     assert onset.omega_lo == pytest.approx(0.98 * 0.99 * oc)
-    assert onset.omega_hi == pytest.approx(1.01 * 1.01 * oc)
+    # Widened by the speed lost in lag_tau at the ramp rate of the last rolling window.
+    last = 1.01 * oc
+    lag = FrictionConfig().lag_tau * 0.02 * last / (0.4 * SCALE.omega2)
+    assert onset.omega_hi == pytest.approx(1.01 * last + lag)
     lo, hi = onset.mu_bracket(BASE, GAMMA)
     assert lo < mu < hi
     # Inside the bracket, away from the soft edges, the posterior is flat: the median is

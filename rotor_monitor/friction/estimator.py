@@ -64,7 +64,13 @@ class FrictionConfig:
         Relative model tolerance of the closed-form rolling bound (the unbalance it
         neglects).
     onset_rel_tol : float
-        Relative tolerance of the coast-down onset speed against Eq. (19).
+        Relative tolerance of the coast-down onset speed against Eq. (19) (on slow
+        coast-downs the core loses the last sticking 0.1–0.3 % above Ω_c).
+    lag_tau : float
+        Longest time (τ) backward whirl outlives Ω_c on a falling speed: on a ramp the
+        rotor still sticks for up to ~47 τ below Ω_c in the core's coast-downs
+        (docs/friction.md).  Onset brackets and rolling bounds are widened upward by the
+        window's ramp rate times this.
     max_gap : float
         Largest start-to-start distance of two windows, in window lengths, that still
         counts as consecutive for an onset.
@@ -92,7 +98,8 @@ class FrictionConfig:
     tau_sys_sigma: float = 0.01
     outlier: float = 0.01
     bound_rel_tol: float = 0.01
-    onset_rel_tol: float = 0.01
+    onset_rel_tol: float = 0.005
+    lag_tau: float = 60.0
     max_gap: float = 1.6
     min_backward_run: int = 3
     rolling_min: float = 0.97
@@ -330,7 +337,8 @@ class FrictionEstimator:
             rolling = obs.regime == Regime.PURE_ROLLING
             # A rolling window proves rolling at its highest speed only (on a coast-down
             # the rolling may end inside the window); stick–slip is binned by its mean.
-            om = max(obs.omega_first, obs.omega_last, obs.omega) if rolling else obs.omega
+            om = (max(obs.omega_first, obs.omega_last, obs.omega) + self._lag(obs)
+                  if rolling else obs.omega)
             self._add_tau(obs, om, rolling)
             if rolling:
                 self._add_rolling_bound(obs, om)
@@ -340,7 +348,7 @@ class FrictionEstimator:
             if len(run) >= self.config.min_backward_run and obs.omega < last.omega:
                 lo = min(obs.omega_last, obs.omega_first, obs.omega)
                 hi = max(last.omega_first, last.omega_last, last.omega)
-                self._add_onset(CoastDownOnset(lo, hi, obs.stamp_s))
+                self._add_onset(CoastDownOnset(lo, hi + self._lag(last), obs.stamp_s))
             run.clear()
         self._fold_ready()
         return self.estimate()
@@ -350,6 +358,12 @@ class FrictionEstimator:
         ok = self.surrogate.wait(timeout)
         self._fold_ready()
         return ok
+
+    def _lag(self, obs: WindowObservation) -> float:
+        """Speed lost in ``lag_tau`` at the window's falling ramp rate (0 if not falling)."""
+        tau = obs.duration_s * self.scale.omega2
+        drop = obs.omega_first - obs.omega_last
+        return self.config.lag_tau * drop / tau if drop > 0 and tau > 0 else 0.0
 
     def _bin(self, omega: float) -> Tuple[int, float]:
         """Lower speed bin k of Ω and the weight of bin k + 1 (linear in log Ω)."""

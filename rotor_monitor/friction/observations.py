@@ -224,7 +224,8 @@ class CoastDownOnset:
     ----------
     omega_lo, omega_hi : float
         The bracket: the last speed of the first window without backward whirl and the
-        first speed of the last window with it.
+        first speed of the last window with it (the estimator widens the latter by the
+        speed lost while backward whirl outlives Ω_c on the ramp).
     stamp_s : float
         Start of the window that showed the loss [s].
 
