@@ -161,7 +161,6 @@ def run_stick_slip(name: str, machine: RotorParams, fn: float, mu: float, gamma:
         sim = Simulator(p.replace(omega=om), start='backward')
         sim.run_until(TRANSIENT_TAU)
         tr = sim.advance(per_window // 2 * (n + 1), dt)
-        tr.omega = np.full(len(tr), om)
         obs = windows_of(tr, per_window, window_s, t0, rng,
                          rng.normal(0.0, TAU_BIAS))[:n]
         for o in obs:
@@ -237,6 +236,68 @@ def run_dsp(machine: RotorParams, fn: float, mu: float, gamma: float,
                  'speeds ' + ' '.join(f'{s:.2f}' for s in pick)), errs
 
 
+def track(seconds: Tuple[float, float, float] = (8.0, 12.0, 30.0), every: int = 10) -> None:
+    """
+    Print the estimate live along one run: dwell, run-up, coast-down through Ω_c.
+
+    Base machine, μ = 0.25, γ = 0.05 (γ given), f_n = 100 Hz; the rotor starts in
+    backward whirl at Ω = 0.35, dwells, runs up to 0.8 and coasts down to 0.03.
+    """
+    machine, fn = MACHINES[0][1], MACHINES[0][2]
+    mu, gamma = 0.25, 0.05
+    p = machine.replace(mu=mu, gamma=gamma)
+    scale = MachineScale(natural_frequency_hz=fn)
+    window_s = WINDOW / FS
+    per_window = 2 * int(round(0.5 * window_s * scale.omega2 / TRUTH_DT))
+    dt = window_s * scale.omega2 / per_window
+    sim = Simulator(p.replace(omega=0.35), start='backward')
+    sim.run_until(TRANSIENT_TAU)
+    parts = []
+    for secs, target in zip(seconds, (None, 0.8, 0.03)):
+        n = int(secs * scale.omega2 / dt)
+        parts.append(sim.advance(n, dt, omega_end=target))
+    tr = Trajectory.concatenate(parts)
+    rng = np.random.default_rng(7)
+    est = FrictionEstimator(machine, scale, FrictionConfig(gamma=gamma, reference_mu=0.3),
+                            background=True)
+    oc = float(critical_speed(mu, p.beta, p.zeta, gamma, p.r0, p.rd))
+    print(f'\nlive tracking: base machine, true mu {mu}, gamma {gamma} given, Ω_c '
+          f'{scale.speed_rpm(oc):.0f} rpm (truth); typed mu 0.30')
+    print(f'{"t [s]":>6s} {"rpm":>6s} {"regime":16s} {"mu [interval]":>24s} '
+          f'{"Ω_c [rpm]":>16s} {"speed/Ω_c":>9s} {"to Ω_c":>8s}  text / typed-mu check')
+    obs = windows_of(tr, per_window, window_s, 0.0, rng, rng.normal(0.0, TAU_BIAS))
+    t0 = time.perf_counter()
+    busy: List[float] = []
+    idle: List[float] = []
+    for i, o in enumerate(obs):
+        # Paced like the detector (one window per hop) so the core columns of the
+        # background thread arrive as they would live.
+        time.sleep(max(0.0, t0 + o.stamp_s - time.perf_counter()))
+        working = est.surrogate.pending() > 0
+        t1 = time.perf_counter()
+        e = est.update(o)
+        (busy if working else idle).append(time.perf_counter() - t1)
+        if i % every == 0 or o.regime != obs[i - 1].regime:
+            chk = est.check_typed(0.3)
+            ocr = (f'{scale.speed_rpm(e.omega_c_lo):.0f}-{scale.speed_rpm(e.omega_c_hi):.0f}'
+                   if math.isfinite(e.omega_c_hi) else f'>{scale.speed_rpm(e.omega_c_lo):.0f}')
+            print(f'{o.stamp_s:6.1f} {scale.speed_rpm(o.omega):6.0f} {o.regime.value:16s} '
+                  f'{e.mu:6.3f} [{e.mu_lo:.3f}, {e.mu_hi:.3f}] {ocr:>16s} '
+                  f'{e.speed_ratio:9.2f} {e.rpm_to_omega_c:8.0f}  {e.text}'
+                  f'{"; TYPED MU FLAGGED" if chk.flagged else ""} (pending {e.pending_columns})')
+    est.wait()
+    e = est.estimate()
+    for name, t in (('core thread busy', busy), ('core thread idle', idle)):
+        if t:
+            t = 1e3 * np.array(t)
+            print(f'update() with the {name}: {t.size} windows, median {np.median(t):.2f} ms, '
+                  f'p99 {np.percentile(t, 99):.2f} ms, max {t.max():.2f} ms')
+    print(f'core runs in the background thread: {est.surrogate.runs()}')
+    print(f'final: mu {e.mu:.4f} [{e.mu_lo:.4f}, {e.mu_hi:.4f}] (truth {mu}); Ω_c '
+          f'{scale.speed_rpm(e.omega_c):.0f} rpm (truth {scale.speed_rpm(oc):.0f}); '
+          f'{est.check_typed(0.3).text}')
+
+
 def report(scores: List[Score], title: str, target: float) -> Tuple[bool, bool, int]:
     """Print one experiment's table; returns (accuracy ok, coverage ok, scored runs)."""
     print(f'\n{title}')
@@ -275,7 +336,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument('--dsp', type=int, default=0,
                     help='stick-slip runs of the base machine through the WindowAnalyzer')
     ap.add_argument('--seed', type=int, default=16)
+    ap.add_argument('--track', action='store_true',
+                    help='only print the estimate live along one run-up and coast-down')
     args = ap.parse_args(argv)
+    if args.track:
+        track()
+        return 0
     rng = np.random.default_rng(args.seed)
     t_start = time.perf_counter()
     ss: List[Score] = []

@@ -23,6 +23,7 @@ surrogate's thread); :meth:`FrictionEstimator.update` returns at once and folds 
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import asdict, dataclass, field, replace
 import math
 from typing import Any, Dict, List, Optional, Tuple
@@ -37,6 +38,9 @@ from rotor_monitor.friction.observations import (CoastDownOnset, LOST_REGIMES,
 from rotor_monitor.friction.surrogate import SurrogateConfig, TauRelSurrogate
 from scipy.ndimage import maximum_filter1d
 from scipy.special import log_ndtr, ndtr
+
+#: Grid rows of core columns kept (each n_mu floats).
+ROW_CACHE = 64
 
 
 @dataclass(frozen=True)
@@ -296,7 +300,9 @@ class FrictionEstimator:
         self._onset_terms: List[np.ndarray] = []
         self.onsets: List[CoastDownOnset] = []
         self._waiting: set = set()
-        self._row_cache: Dict[Tuple[float, int], np.ndarray] = {}
+        # Grid rows of recently used columns (a bin and its neighbour): bounded, since a
+        # long run-up passes hundreds of speed bins.
+        self._row_cache: 'OrderedDict[Tuple[float, int], np.ndarray]' = OrderedDict()
         self._backward_run: List[WindowObservation] = []
         self._windows = 0
         self._backward = 0
@@ -397,12 +403,17 @@ class FrictionEstimator:
         return np.stack(rows)
 
     def _column_row(self, gamma: float, k: int) -> Optional[np.ndarray]:
-        row = self._row_cache.get((gamma, k))
+        key = (gamma, k)
+        row = self._row_cache.get(key)
         if row is None:
             col = self.surrogate.get(gamma, k)
             if col is None:
                 return None
-            row = self._row_cache[(gamma, k)] = col.evaluate(self.mu_grid)
+            row = self._row_cache[key] = col.evaluate(self.mu_grid)
+            while len(self._row_cache) > ROW_CACHE:
+                self._row_cache.popitem(last=False)
+        else:
+            self._row_cache.move_to_end(key)
         return row
 
     def _fold_ready(self) -> None:
