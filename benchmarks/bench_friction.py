@@ -141,17 +141,24 @@ def stick_slip_speeds(p: RotorParams) -> List[float]:
     return out
 
 
+def pick_speeds(p: RotorParams, rng: np.random.Generator) -> Tuple[List[float], List[int]]:
+    """Choose up to three stick–slip speeds and split the 10 windows among them."""
+    speeds = stick_slip_speeds(p)
+    if not speeds:
+        return [], []
+    pick = [speeds[i] for i in sorted(rng.choice(len(speeds), min(3, len(speeds)),
+                                                 replace=False))]
+    return pick, {3: [4, 3, 3], 2: [5, 5], 1: [10]}[len(pick)]
+
+
 def run_stick_slip(name: str, machine: RotorParams, fn: float, mu: float, gamma: float,
                    rng: np.random.Generator) -> Score:
     """10 stick–slip windows at three speeds."""
     p = machine.replace(mu=mu, gamma=gamma)
-    speeds = stick_slip_speeds(p)
-    if not speeds:
+    pick, counts = pick_speeds(p, rng)
+    if not pick:
         return Score(name, mu, gamma, 'stick-slip', None, 'no stick-slip speed in '
                      f'{CANDIDATE_SPEEDS[0]:.2f}-{CANDIDATE_SPEEDS[-1]:.2f}')
-    pick = [speeds[i] for i in sorted(rng.choice(len(speeds), min(3, len(speeds)),
-                                                 replace=False))]
-    counts = {3: [4, 3, 3], 2: [5, 5], 1: [10]}[len(pick)]
     window_s = WINDOW / FS
     per_window = 2 * int(round(0.5 * window_s * 2 * math.pi * fn / TRUTH_DT))
     dt = window_s * 2 * math.pi * fn / per_window
@@ -205,12 +212,9 @@ def run_dsp(machine: RotorParams, fn: float, mu: float, gamma: float,
             rng: np.random.Generator) -> Tuple[Optional[Score], List[float]]:
     """10 stick–slip windows through the real WindowAnalyzer; returns the τ_rel errors."""
     p = machine.replace(mu=mu, gamma=gamma)
-    speeds = stick_slip_speeds(p)
-    if not speeds:
+    pick, counts = pick_speeds(p, rng)
+    if not pick:
         return None, []
-    pick = [speeds[i] for i in sorted(rng.choice(len(speeds), min(3, len(speeds)),
-                                                 replace=False))]
-    counts = {3: [4, 3, 3], 2: [5, 5], 1: [10]}[len(pick)]
     scale = MachineScale(natural_frequency_hz=fn)
     cfg = AnalyzerConfig(sample_rate_hz=FS, window=WindowSpec(WINDOW, 0.5, 'hann'),
                          scale=scale, machine=machine.replace(gamma=gamma))

@@ -90,3 +90,29 @@ def test_window_observation_validates_and_names_the_field():
             WindowObservation(**args)
     with pytest.raises(ValueError):
         WindowObservation(0.0, 0.4, 0.3, 'not_a_regime', 0.5)
+
+
+def test_from_window_of_the_real_analyzer():
+    from rotor_monitor.core.params import MachineScale
+    from rotor_monitor.core.simulate import Simulator
+    from rotor_monitor.dsp import AnalyzerConfig, WindowAnalyzer, WindowSpec
+
+    scale = MachineScale()
+    p = RotorParams(mu=0.3, omega=0.3)
+    cfg = AnalyzerConfig(sample_rate_hz=10000.0, window=WindowSpec(4096, 0.5, 'hann'),
+                         scale=scale, machine=p.replace(mu=0.2))
+    sim = Simulator(p, start='backward')
+    sim.run_until(400.0)
+    tr = sim.advance(4096, scale.omega2 / 10000.0)
+    e = scale.eccentricity_m
+    px, py = cfg.probes.to_probes(e * tr.x, e * tr.y)
+    rng = np.random.default_rng(0)
+    res = WindowAnalyzer(cfg).analyze(None, px + rng.normal(0, 1e-6, px.size),
+                                      py + rng.normal(0, 1e-6, py.size), tr.theta)
+    obs = WindowObservation.from_window(res)
+    assert obs.regime is Regime.PURE_ROLLING and obs.backward
+    assert obs.omega == pytest.approx(0.3, rel=1e-6)
+    assert obs.radius == pytest.approx(float(tr.r.mean()), rel=2e-3)
+    assert obs.tau_rel == pytest.approx(1.0, abs=0.01)
+    assert obs.duration_s == pytest.approx(0.4096)
+    assert 0 < obs.radius_sigma < 0.01
