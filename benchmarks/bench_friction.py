@@ -13,9 +13,11 @@ per run, each with a fresh estimator:
 
 Windows are 4096 samples at 10 kHz with 50 % overlap (0.41 s, hop 0.20 s).  Truth per
 window from the core's exact mode samples: contact fraction and sticking fraction τ_rel.
-Detector noise: τ_rel gets a bias N(0, 0.01) per speed (per run on the coast-down) plus
-N(0, 0.01) per window (σ 0.014 in all; the dsp benchmark measures |Δτ| ≤ 0.022 in every
-figure-case window), the radius N(0, 0.01); the regime is named from the noisy values
+Detector noise: τ_rel of a stick–slip window gets a bias N(0, 0.01) per speed (per run
+on the coast-down) plus N(0, 0.015) per window (the dsp benchmark measures |Δτ| ≤ 0.022
+in every figure-case window, up to 0.035 near the top of the band); a window whose
+slips stay below |V_rel| = 0.06 reads as pure rolling (the detector's slip resolution at
+1 µm probe noise); the radius gets N(0, 0.01); the regime is named from the noisy values
 with the detector's thresholds (RegimeThresholds).  ``--dsp N`` also runs N stick–slip
 runs of the base machine through the real WindowAnalyzer on synthetic probe signals
 (1 µm noise, probes at ±45°).
@@ -51,7 +53,8 @@ FS = 10000.0
 WINDOW = 4096
 HOP = 2048
 TAU_BIAS = 0.01
-TAU_NOISE = 0.01
+TAU_NOISE = 0.015
+V_RESOLUTION = 0.06        # slips below this |V_rel| are not resolved: read as rolling
 RADIUS_NOISE = 0.01
 TRANSIENT_TAU = 1000.0
 TRUTH_DT = 0.05            # truth sampling [τ] (modes are exact per sample)
@@ -111,9 +114,12 @@ def windows_of(tr: Trajectory, per_window: int, window_s: float, t0: float,
         contact = float(np.mean(m != Mode.FREE))
         tau = float(np.mean(m == Mode.STICK))
         # The detector reads no sticking as none and pure rolling as rolling; its
-        # error is on the extent of sticking in a stick–slip window.
+        # error is on the extent of sticking in a stick–slip window, and slips too
+        # slow to resolve read as rolling (docs/dsp.md, docs/friction.md).
         err = bias + rng.normal(0.0, TAU_NOISE) if 0.0 < tau < 1.0 else 0.0
         tau_obs = float(np.clip(tau + err, 0.0, 1.0))
+        if contact == 1.0 and 0.0 < tau < 1.0 and np.abs(tr.vrel[sl]).max() < V_RESOLUTION:
+            tau_obs = 1.0
         om = omega[sl]
         out.append(WindowObservation(
             stamp_s=t0 + i * 0.5 * window_s, duration_s=window_s,
@@ -312,11 +318,11 @@ def report(scores: List[Score], title: str, target: float) -> Tuple[bool, bool, 
     scored = [s for s in scores if s.est is not None]
     for s in scores:
         if s.est is None:
-            print(f'{s.machine:11s} {s.mu:6.3f} {s.gamma:6.3f} {"-":>8s} {"-":>17s} '
+            print(f'{s.machine:11s} {s.mu:6.4f} {s.gamma:6.4f} {"-":>8s} {"-":>17s} '
                   f'{"-":>7s} {"-":>3s}  {s.note}')
             continue
         e = s.est
-        print(f'{s.machine:11s} {s.mu:6.3f} {s.gamma:6.3f} {e.mu:8.4f} '
+        print(f'{s.machine:11s} {s.mu:6.4f} {s.gamma:6.4f} {e.mu:8.4f} '
               f'[{e.mu_lo:.4f}, {e.mu_hi:.4f}] {100 * s.err:6.2f}% '
               f'{"y" if s.covered else "N":>3s}  {s.note}')
     if not scored:

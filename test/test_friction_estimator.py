@@ -173,3 +173,20 @@ def test_gamma_needs_the_onset_besides_stick_slip():
     assert e.gamma_lo - step <= gamma <= e.gamma_hi + step
     assert e.gamma_hi - e.gamma_lo <= 2 * step
     assert e.mu == pytest.approx(mu, rel=0.05)
+
+
+def test_a_bias_common_to_all_speeds_does_not_average_away(surrogate):
+    mu, bias = 0.25, 0.02                       # the detector reads every τ_rel 0.02 high
+    speeds = (0.45, 0.55, 0.65, 0.75, 0.85)
+    exact = [classify(BASE.replace(mu=mu, gamma=GAMMA, omega=om)).tau_rel for om in speeds]
+    results = {}
+    for common in (0.0, 0.01):
+        est = estimator(surrogate, tau_common_sigma=common, tau_sys_sigma=0.005)
+        for i, (om, tau) in enumerate(zip(speeds, exact)):
+            e = est.update(window(i, om, 'stick_slip', tau + bias, tau_sigma=0.01))
+        results[common] = e
+    # Treated as independent, five speeds shrink the interval until it misses the truth;
+    # with the common bias marginalised it holds the truth.
+    assert not results[0.0].mu_lo <= mu <= results[0.0].mu_hi
+    assert results[0.01].mu_lo <= mu <= results[0.01].mu_hi
+    assert results[0.01].mu_hi - results[0.01].mu_lo > results[0.0].mu_hi - results[0.0].mu_lo

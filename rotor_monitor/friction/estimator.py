@@ -81,13 +81,20 @@ class FrictionConfig:
     min_backward_run : int
         Consecutive backward-whirl windows needed before a loss counts as an onset (a
         single misread window is no dry whip to lose).
-    rolling_min : float
-        The detector's τ_rel threshold of pure rolling (RegimeThresholds.rolling_min).
+    rolling_reads_from : float
+        Lowest true τ_rel the detector may report as pure rolling.  It reads a window as
+        rolling when its slips stay below its slip-speed resolution (about 0.04–0.07
+        with 1 µm probe noise), which happens down to τ_rel ≈ 0.78 near the top of the
+        stick–slip band (docs/friction.md), not only above its 0.97 threshold.
+    tau_common_sigma : float
+        Part of the detector's τ_rel error common to all speed bins (a method bias);
+        marginalised exactly (Gaussian), so many bins do not average it away.
     level : float
         Credibility of the reported intervals.
     edge_points : int
-        Half-width (grid points) of the dilation of a τ_rel likelihood over μ: a column
-        is computed at its speed-bin centre, not at the window's exact speed.
+        Half-width (grid points) of the dilation over μ of a rolling reading's
+        likelihood: the class edges of the columns at the two ends of a speed bin are
+        interpolated by the nearer one.
     reference_mu : float or None
         μ of the "dry whip possible above N rpm if μ ≥ M" text while μ has no upper
         bound from the data (usually the μ typed into the detector).
@@ -106,7 +113,8 @@ class FrictionConfig:
     lag_tau: float = 60.0
     max_gap: float = 1.6
     min_backward_run: int = 3
-    rolling_min: float = 0.97
+    rolling_reads_from: float = 0.7
+    tau_common_sigma: float = 0.01
     level: float = 0.95
     edge_points: int = 3
     reference_mu: Optional[float] = None
@@ -234,6 +242,8 @@ class _TauBin:
     tau_sum: float = 0.0
     var_sum: float = 0.0
     loglik: Optional[np.ndarray] = None
+    s1: Optional[np.ndarray] = None
+    s0: Optional[np.ndarray] = None
 
     @property
     def omega(self) -> float:
@@ -308,6 +318,9 @@ class FrictionEstimator:
         self._backward = 0
         self._omega = 0.0
         self._total = np.zeros((self.gamma_grid.size, self.mu_grid.size))
+        self._s1 = np.zeros_like(self._total)
+        self._s0 = np.zeros_like(self._total)
+        self._common = np.zeros_like(self._total)
 
     # Updates --------------------------------------------------------------------------
     def update(self, obs: WindowObservation) -> FrictionEstimate:
@@ -438,16 +451,43 @@ class FrictionEstimator:
         finite = np.isfinite(rows)
         model = np.where(finite, rows, 0.0)
         if b.rolling:
-            # The detector says rolling when τ_rel >= its threshold: the probability of
-            # that reading, not a Gaussian on a value clipped at 1.
-            p = ndtr((model - cfg.rolling_min) / sigma)
+            # The probability of a rolling reading, not a Gaussian on a value at 1.
+            p = ndtr((model - cfg.rolling_reads_from) / sigma)
         else:
             tau = b.tau_sum / b.n
-            p = np.exp(-0.5 * ((tau - model) / sigma) ** 2) / (sigma * math.sqrt(2 * math.pi))
+            resid = tau - model
+            p = np.exp(-0.5 * (resid / sigma) ** 2) / (sigma * math.sqrt(2 * math.pi))
+            # Sums of the common-bias marginalisation over the bins that fit (not outliers).
+            fit = finite & (np.abs(resid) < 4.0 * sigma)
+            self._set_common(b, np.where(fit, resid / sigma ** 2, 0.0),
+                             np.where(fit, 1.0 / sigma ** 2, 0.0))
         like = (1.0 - cfg.outlier) * np.where(finite, p, 0.0) + cfg.outlier
-        if cfg.edge_points > 0:
+        if b.rolling and cfg.edge_points > 0:
+            # Only rolling readings: a dilated stick–slip term would not match the
+            # common-bias term, which is built from the undilated residuals.
             like = maximum_filter1d(like, 2 * cfg.edge_points + 1, axis=1, mode='nearest')
         return np.log(like)
+
+    def _set_common(self, b: '_TauBin', s1: np.ndarray, s0: np.ndarray) -> None:
+        """
+        Replace bin b's share of the common-bias term.
+
+        With residuals r_i (σ_i) of the stick–slip bins and a common bias b ~ N(0, σ_c²),
+        log L = Σ −r_i²/2σ_i² + σ_c² S1² / 2(1 + σ_c² S0) − log(1 + σ_c² S0)/2, with
+        S1 = Σ r_i/σ_i² and S0 = Σ 1/σ_i² (Sherman–Morrison); the first sum is in the
+        bins' own terms, the rest is this one.
+        """
+        if b.s1 is not None:
+            self._s1 -= b.s1
+            self._s0 -= b.s0
+        b.s1, b.s0 = s1, s0
+        self._s1 += s1
+        self._s0 += s0
+        c2 = self.config.tau_common_sigma ** 2
+        common = 0.5 * c2 * self._s1 ** 2 / (1.0 + c2 * self._s0) - 0.5 * np.log1p(
+            c2 * self._s0)
+        self._total += common - self._common
+        self._common = common
 
     def _add_rolling_bound(self, obs: WindowObservation, omega: float) -> None:
         if not (math.isfinite(obs.radius) and obs.radius > self.machine.r0):
@@ -486,10 +526,14 @@ class FrictionEstimator:
 
     @staticmethod
     def _quantiles(values: np.ndarray, weights: np.ndarray, qs) -> np.ndarray:
+        # Each grid value holds its weight centred on it: quantiles interpolate between
+        # neighbours, so a posterior narrower than the grid still has a width.
         cdf = np.cumsum(weights)
-        cdf /= cdf[-1]
-        idx = np.clip(np.searchsorted(cdf, qs), 0, values.size - 1)
-        return values[idx]
+        total = cdf[-1]
+        mid = (cdf - 0.5 * weights) / total
+        finite = np.where(np.isfinite(values), values, 1e300)
+        out = np.interp(qs, mid, finite)
+        return np.where(out >= 1e200, np.inf, out)
 
     def estimate(self) -> FrictionEstimate:
         """Summarise the windows folded in so far (μ, γ, Ω_c, margin, text)."""

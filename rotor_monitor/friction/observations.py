@@ -186,7 +186,7 @@ class WindowObservation:
         return self.regime in BACKWARD_REGIMES
 
     @classmethod
-    def from_window(cls, result, tau_sigma: float = 0.01,
+    def from_window(cls, result, tau_sigma: float = 0.02,
                     radius_sigma: Optional[float] = None) -> 'WindowObservation':
         """
         Build the observation from a ``rotor_monitor.dsp.WindowResult``.
@@ -196,7 +196,8 @@ class WindowObservation:
         result : rotor_monitor.dsp.WindowResult
             One analysed window.
         tau_sigma : float
-            Random error of the window's τ_rel.
+            Random error of the window's τ_rel (0.02: the scatter measured on the base
+            machine's stick–slip windows with 1 µm probe noise, docs/friction.md).
         radius_sigma : float, optional
             Error of the mean radius; default: the window's noise σ of R over the
             square root of its sample count, floored at 1e-3.
