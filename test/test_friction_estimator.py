@@ -169,9 +169,10 @@ def test_gamma_needs_the_onset_besides_stick_slip():
         e = est.update(window(10 + j, om, 'pure_rolling' if f > 1 else 'forward_rub',
                               1.0 if f > 1 else 0.0, radius=r))
     assert e.onsets == 1
-    step = 0.01
-    assert e.gamma_lo - step <= gamma <= e.gamma_hi + step
-    assert e.gamma_hi - e.gamma_lo <= 2 * step
+    # Identified to the γ grid's resolution (0.01; γ = 0.035 lies between two nodes).
+    assert e.gamma_lo <= gamma <= e.gamma_hi
+    assert e.gamma_hi - e.gamma_lo <= 0.04
+    assert e.mu_lo <= mu <= e.mu_hi
     assert e.mu == pytest.approx(mu, rel=0.05)
 
 
