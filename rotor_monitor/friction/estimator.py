@@ -604,7 +604,8 @@ class FrictionEstimator:
                 else 'mu not constrained yet')
         return f'{head}: dry whip possible above {n} if mu >= {m:.3f}'
 
-    def check_typed(self, mu: float) -> TypedMuCheck:
+    def check_typed(self, mu: float, estimate: Optional[FrictionEstimate] = None
+                    ) -> TypedMuCheck:
         """
         Whether a typed μ is far outside the estimate (for the detector's model check).
 
@@ -612,6 +613,8 @@ class FrictionEstimator:
         ----------
         mu : float
             The μ configured by the user.
+        estimate : FrictionEstimate, optional
+            The latest estimate (saves recomputing it).
 
         Returns
         -------
@@ -620,7 +623,7 @@ class FrictionEstimator:
         """
         if isinstance(mu, bool) or not isinstance(mu, (int, float)) or not math.isfinite(mu):
             raise ValueError(f'typed mu must be a finite number, got {mu!r}')
-        est = self.estimate()
+        est = estimate if estimate is not None else self.estimate()
         pm = self.posterior().sum(axis=0)
         below = float(pm[self.mu_grid <= mu].sum())
         tail = below if mu <= est.mu else 1.0 - below
