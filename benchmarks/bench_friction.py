@@ -6,8 +6,9 @@ Machines (the zoo below: β, ζ, R0, Rd and f_n varied), μ drawn from U(0.1, 0.
 U(0, 0.1) per run; the estimator is given γ and the machine, never μ.  Two experiments
 per run, each with a fresh estimator:
 
-* **stick–slip**: three speeds where the core (backward start) settles into stick–slip,
-  10 windows in all (4 + 3 + 3) at constant speed after a transient of 1000 τ;
+* **stick–slip**: three speeds where the core (backward start) settles into stick–slip
+  with slips the detector resolves (max |V_rel| ≥ 0.12), 10 windows in all (4 + 3 + 3)
+  at constant speed after a transient of 1000 τ;
 * **coast-down**: from backward whirl at min(2 Ω_c, 1) down to 0.6 Ω_c in ``--coast``
   seconds (the ramp is integrated exactly by the core), every window fed in order.
 
@@ -138,12 +139,22 @@ def new_estimator(machine: RotorParams, fn: float, gamma: float) -> FrictionEsti
 
 
 def stick_slip_speeds(p: RotorParams) -> List[float]:
-    """Candidate speeds where the core settles into stick–slip from the backward start."""
+    """
+    Candidate speeds where the core settles into stick–slip the detector can see.
+
+    Stick–slip from the backward start, with slips faster than twice the detector's
+    slip resolution (slower ones read as pure rolling: not stick–slip windows).
+    """
     out = []
     for om in CANDIDATE_SPEEDS:
-        r = classify(p.replace(omega=float(om)), max_time=4000.0)
+        q = p.replace(omega=float(om))
+        r = classify(q, max_time=4000.0)
         if r.regime == Regime.STICK_SLIP.value and 0.05 < r.tau_rel < 0.95:
-            out.append(float(om))
+            sim = Simulator(q, start='backward')
+            sim.run_until(TRANSIENT_TAU)
+            if np.abs(sim.advance(int(300.0 / TRUTH_DT), TRUTH_DT).vrel).max() \
+                    >= 2.0 * V_RESOLUTION:
+                out.append(float(om))
     return out
 
 

@@ -29,7 +29,7 @@ import math
 from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
-from rotor_monitor.core.analytic import critical_speed, mu_lim
+from rotor_monitor.core.analytic import critical_speed, mu_lim, rolling_radius
 from rotor_monitor.core.params import MachineScale, RotorParams
 from rotor_monitor.core.regimes import Regime
 from rotor_monitor.friction.observations import (CoastDownOnset, LOST_REGIMES,
@@ -82,10 +82,13 @@ class FrictionConfig:
         Consecutive backward-whirl windows needed before a loss counts as an onset (a
         single misread window is no dry whip to lose).
     rolling_reads_from : float
-        Lowest true τ_rel the detector may report as pure rolling.  It reads a window as
-        rolling when its slips stay below its slip-speed resolution (about 0.04–0.07
-        with 1 µm probe noise), which happens down to τ_rel ≈ 0.78 near the top of the
-        stick–slip band (docs/friction.md), not only above its 0.97 threshold.
+        Lowest true τ_rel the detector may report as pure rolling (0: any backward
+        whirl).  The detector reads a window as rolling whenever its slips stay below
+        its slip-speed resolution (about 0.04–0.07 with 1 µm probe noise): through the
+        real WindowAnalyzer stick–slip of τ_rel 0.78–0.89 read as rolling, and just
+        above Ω_c, where slip speeds scale with Ω Rd, stick–slip of τ_rel 0.36–0.49 did
+        in the core-truth benchmark (docs/friction.md).  A rolling reading therefore
+        only says that backward whirl exists at that speed.
     tau_common_sigma : float
         Part of the detector's τ_rel error common to all speed bins (a method bias);
         marginalised exactly (Gaussian), so many bins do not average it away.
@@ -113,7 +116,7 @@ class FrictionConfig:
     lag_tau: float = 60.0
     max_gap: float = 1.6
     min_backward_run: int = 3
-    rolling_reads_from: float = 0.7
+    rolling_reads_from: float = 0.0
     tau_common_sigma: float = 0.01
     level: float = 0.95
     edge_points: int = 3
@@ -253,9 +256,10 @@ class _TauBin:
 
 @dataclass
 class _RollingBound:
-    """The strongest closed-form rolling bound of one speed bin."""
+    """The strongest closed-form rolling bound so far (per γ node) and its term."""
 
     bound: np.ndarray
+    sigma: np.ndarray
     loglik: np.ndarray = field(repr=False)
 
 
@@ -306,7 +310,7 @@ class FrictionEstimator:
         self._oc_order = np.argsort(self._omega_c, axis=None, kind='stable')
         self._mu_lim = mu_lim(machine.beta, machine.zeta, self.gamma_grid)
         self._tau_bins: Dict[Tuple[bool, int], _TauBin] = {}
-        self._bounds: Dict[int, _RollingBound] = {}
+        self._rolling_best: Optional[_RollingBound] = None
         self._onset_terms: List[np.ndarray] = []
         self.onsets: List[CoastDownOnset] = []
         self._waiting: set = set()
@@ -493,17 +497,30 @@ class FrictionEstimator:
         if not (math.isfinite(obs.radius) and obs.radius > self.machine.r0):
             return
         g = self.gamma_grid
-        bound = rolling_bound(omega, obs.radius, self.machine, g)
-        k, _ = self._bin(omega)
-        old = self._bounds.get(k)
-        if old is not None and np.all(old.bound >= bound):
-            return
-        slope = rolling_bound_slope(omega, obs.radius, self.machine, g)
+        # The mean radius belongs to the window's mean speed; the bound is taken at
+        # ``omega`` (its highest speed plus the lag), so the radius is carried along the
+        # analytic rolling radius to that speed.
+        m = self.machine
+        radius = obs.radius * float(rolling_radius(omega, m.beta, m.r0, m.rd)
+                                    / rolling_radius(obs.omega, m.beta, m.r0, m.rd))
+        bound = rolling_bound(omega, radius, self.machine, g)
+        slope = rolling_bound_slope(omega, radius, self.machine, g)
         sigma = np.hypot(slope * obs.radius_sigma, self.config.bound_rel_tol * bound)
+        # One term for all rolling windows: the bound with the highest lower confidence
+        # limit.  The model tolerance is common to every window, so a product of soft
+        # steps (one per window) would push the edge up by a few tolerances.
+        lcb = bound - 2.0 * sigma
+        best = self._rolling_best
+        if best is not None:
+            take = lcb > best.bound - 2.0 * best.sigma
+            if not take.any():
+                return
+            bound = np.where(take, bound, best.bound)
+            sigma = np.where(take, sigma, best.sigma)
         loglik = log_ndtr((self.mu_grid[None, :] - bound[:, None]) / sigma[:, None])
-        if old is not None:
-            self._total -= old.loglik
-        self._bounds[k] = _RollingBound(bound, loglik)
+        if best is not None:
+            self._total -= best.loglik
+        self._rolling_best = _RollingBound(bound, sigma, loglik)
         self._total += loglik
 
     def _add_onset(self, onset: CoastDownOnset) -> None:
