@@ -10,9 +10,9 @@ The closed forms used here are the paper's unbalance-free rolling analysis (MODE
 * a stick–slip window's τ_rel is a function τ_rel(Ω, μ, γ) of the exact core
   (:mod:`rotor_monitor.friction.surrogate`);
 * the speed at which backward whirl is lost on a coast-down is Ω_c(μ, γ) (the core's
-  coast-downs lose the last sticking within 0.7 % of Eq. 19 on every machine tried,
-  docs/friction.md), so a bracket [Ω_lo, Ω_hi] of that speed brackets μ between
-  μ_c(Ω_hi) and μ_c(Ω_lo) (:class:`CoastDownOnset`).
+  coast-downs lose the last sticking 0.1–0.3 % above Eq. 19 when slow and up to ~47 τ
+  of ramp below it when fast, docs/friction.md), so a bracket [Ω_lo, Ω_hi] of that
+  speed brackets μ between μ_c(Ω_hi) and μ_c(Ω_lo) (:class:`CoastDownOnset`).
 
 Windows without backward whirl (forward rub, intermittent rub, no contact) carry no
 information on μ: forward and backward whirl coexist for most (Ω, μ) (the backward start
