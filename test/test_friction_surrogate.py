@@ -72,3 +72,15 @@ def test_worker_failure_reaches_the_caller(monkeypatch):
         bg.request(0.05, 11)
     with pytest.raises(FloatingPointError):
         TauRelSurrogate(BASE, background=False).request(0.05, 10)
+
+
+def test_close_stops_the_worker_thread():
+    bg = TauRelSurrogate(BASE, SurrogateConfig(coarse=5), background=True)
+    for k in range(-120, -110):          # more work than it finishes before close
+        bg.request(0.05, k)
+    thread = bg._thread
+    bg.close()
+    assert not thread.is_alive()
+    with pytest.raises(RuntimeError, match='closed'):
+        bg.request(0.05, -100)
+    bg.close()                           # idempotent

@@ -296,6 +296,7 @@ class FrictionEstimator:
         self.machine = machine
         self.scale = scale
         self.config = config
+        self._owns_surrogate = surrogate is None
         self.surrogate = surrogate if surrogate is not None else TauRelSurrogate(
             machine, SurrogateConfig(mu_max=config.mu_range[1]), background=background)
         self.mu_grid = np.linspace(*config.mu_range, config.n_mu)
@@ -375,6 +376,11 @@ class FrictionEstimator:
             run.clear()
         self._fold_ready()
         return self.estimate()
+
+    def close(self) -> None:
+        """Stop the core thread of the estimator's own surrogate (before replacing it)."""
+        if self._owns_surrogate:
+            self.surrogate.close()
 
     def wait(self, timeout: Optional[float] = None) -> bool:
         """Block until the core columns of all windows so far are in; False on timeout."""

@@ -231,6 +231,7 @@ class TauRelSurrogate:
         self._queue: 'queue.Queue[Tuple[float, int]]' = queue.Queue()
         self._thread: Optional[threading.Thread] = None
         self._error: Optional[BaseException] = None
+        self._closed = False
 
     # Speed bins -------------------------------------------------------------------
     def bin_of(self, omega: float) -> int:
@@ -261,6 +262,8 @@ class TauRelSurrogate:
         with self._lock:
             if self._error is not None:
                 raise RuntimeError(f'friction surrogate worker failed: {self._error!r}')
+            if self._closed:
+                raise RuntimeError('friction surrogate is closed')
             if key in self._columns:
                 return self._columns[key]
             if key in self._pending:
@@ -314,10 +317,23 @@ class TauRelSurrogate:
             self._columns[key] = col
             self._pending.discard(key)
 
+    def close(self) -> None:
+        """Stop the worker thread after the column it is computing (queued ones are dropped)."""
+        thread = self._thread
+        if thread is None:
+            return
+        self._closed = True
+        self._queue.put(None)
+        thread.join()
+        self._thread = None
+
     def _worker(self) -> None:
         while True:
             key = self._queue.get()
             try:
-                self._compute(key)
+                if key is None:
+                    return
+                if not self._closed:
+                    self._compute(key)
             finally:
                 self._queue.task_done()
