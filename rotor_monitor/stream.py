@@ -205,6 +205,16 @@ def _as_bytes_view(data: Any) -> memoryview:
     return view
 
 
+def _is_message(msg: Any, cls: type) -> bool:
+    """Whether msg is a ``cls``: an rclpy message, or a decoded one naming the same type."""
+    if isinstance(msg, cls):
+        return True
+    # Messages decoded from a recording (mcap-ros2-support) carry their type in ``_type``.
+    name = getattr(type(msg), '_type', None)
+    return isinstance(name, str) and name.replace('/msg/', '/') == \
+        f'{cls.__module__.split(".")[0]}/{cls.__name__}'
+
+
 def decode_block(msg: Any, max_block_size: int = MAX_BLOCK_SIZE,
                  expected_frame_id: Optional[str] = None) -> ProbeBlock:
     """
@@ -213,7 +223,9 @@ def decode_block(msg: Any, max_block_size: int = MAX_BLOCK_SIZE,
     Parameters
     ----------
     msg : sensor_msgs.msg.PointCloud2
-        The message, as received or built by :func:`encode_block`.
+        The message, as received or built by :func:`encode_block`, or decoded from a
+        recording (an object of the same fields whose class has ``_type``
+        ``sensor_msgs/PointCloud2``).
     max_block_size : int
         Largest accepted number of samples (width); larger blocks raise 'too_large'.
     expected_frame_id : str, optional
@@ -230,7 +242,7 @@ def decode_block(msg: Any, max_block_size: int = MAX_BLOCK_SIZE,
         On any violation of the interface; ``kind`` names the check (:data:`ERROR_KINDS`).
 
     """
-    if not isinstance(msg, PointCloud2):
+    if not _is_message(msg, PointCloud2):
         raise StreamError('type', f'expected sensor_msgs/PointCloud2, got '
                                   f'{type(msg).__name__}')
     height, width = int(msg.height), int(msg.width)
@@ -470,7 +482,7 @@ def decode_rotor_state(msg: Any) -> tuple:
         'type', 'joint', 'non_finite' or 'stamp' for a message that does not fit.
 
     """
-    if not isinstance(msg, JointState):
+    if not _is_message(msg, JointState):
         raise StreamError('type', f'expected sensor_msgs/JointState, got '
                                   f'{type(msg).__name__}')
     if list(msg.name) != [ROTOR_JOINT] or len(msg.position) != 1 or len(msg.velocity) != 1:
