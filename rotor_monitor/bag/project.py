@@ -5,7 +5,7 @@ The detector, the sim and the stream codec are being moved into folders; everyth
 bag package needs from them is imported here, so that a move changes only this module.
 """
 
-from rotor_monitor.demo import format_segments, regime_segments, Report
+from rotor_monitor.demo import agreement, format_segments, regime_segments, Report
 from rotor_monitor.detector_node import DetectorConfig, DetectorCore
 from rotor_monitor.detector_node import PARAM_BY_NAME as DETECTOR_PARAMS
 from rotor_monitor.diagnostics import level_name
@@ -16,7 +16,7 @@ from rotor_monitor.sim_signals import ground_truth, ProbeModel, TRUTH_KEYS
 from rotor_monitor.stream import encode_rows, FRAME_ID, make_rotor_state
 
 __all__ = [
-    'DETECTOR_PARAMS', 'DetectorConfig', 'DetectorCore', 'FRAME_ID', 'ProbeModel',
+    'agreement', 'DETECTOR_PARAMS', 'DetectorConfig', 'DetectorCore', 'FRAME_ID', 'ProbeModel',
     'RerunLogger', 'Report', 'SIM_PARAMS', 'SimConfig', 'SpeedProfile', 'TRUTH_KEYS',
     'encode_rows', 'format_segments', 'ground_truth', 'level_name', 'make_rotor_state',
     'regime_segments',

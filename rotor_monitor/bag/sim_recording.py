@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Any, Callable, Iterator, List, Optional, Tuple
+from typing import Any, Callable, Iterator, List, Optional, Sequence, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
@@ -168,9 +168,30 @@ def custom_data(cfg: SimConfig) -> dict:
             for k, v in cfg.as_dict().items()}
 
 
+def select_topics(cfg: SimConfig, topics: Optional[Sequence[str]]) -> set:
+    """
+    Return the fully qualified names of the chosen sim topics (all for None).
+
+    Raises
+    ------
+    ValueError
+        For a topic the sim does not publish.
+
+    """
+    available = {t for t, _, _ in sim_topics(cfg)}
+    chosen = available if topics is None else {t if t.startswith('/') else '/' + t
+                                               for t in topics}
+    unknown = sorted(chosen - available)
+    if unknown:
+        raise ValueError(f'the sim does not publish {", ".join(unknown)} (it publishes '
+                         f'{", ".join(sorted(available))})')
+    return chosen
+
+
 def record_sim(cfg: SimConfig, path: str, duration_s: float, epoch_ns: int = 0,
                compression: str = 'none',
-               progress: Optional[Callable[[SimBlock], None]] = None) -> BagWriter:
+               progress: Optional[Callable[[SimBlock], None]] = None,
+               topics: Optional[Sequence[str]] = None) -> BagWriter:
     """
     Record ``duration_s`` of the sim's topics into a new bag directory.
 
@@ -188,6 +209,8 @@ def record_sim(cfg: SimConfig, path: str, duration_s: float, epoch_ns: int = 0,
         Chunk compression of the MCAP file.
     progress : callable, optional
         Called with each block after it is written.
+    topics : sequence of str, optional
+        Record only these topics (names with or without the leading slash).
 
     Returns
     -------
@@ -198,18 +221,23 @@ def record_sim(cfg: SimConfig, path: str, duration_s: float, epoch_ns: int = 0,
     ------
     BagExistsError
         If ``path`` exists.
+    ValueError
+        For a topic the sim does not publish.
 
     """
+    chosen = select_topics(cfg, topics)
     source = SimBlocks(cfg, epoch_ns)
     with BagWriter(path, compression=compression, custom_data=custom_data(cfg)) as bag:
         for topic, type_name, qos in sim_topics(cfg):
-            bag.add_topic(topic, type_name, [qos])
+            if topic in chosen:
+                bag.add_topic(topic, type_name, [qos])
         for block in source.blocks(duration_s):
             # A real-time driver sends a block once its last sample has passed; a loss-free
             # recorder logs it then (the stamp of the next block).
             sent = source.stamp_ns(source.sample_index)
             for topic, msg in block.messages:
-                bag.write(topic, msg, sent)
+                if topic in chosen:
+                    bag.write(topic, msg, sent)
             if progress is not None:
                 progress(block)
     return bag

@@ -1,5 +1,6 @@
 """
-Command line of the core: ``rotor-monitor simulate|classify|critical-speed|sweep|figures``.
+Command line: ``rotor-monitor simulate|classify|critical-speed|sweep|figures``, and
+``record-sim|analyze`` of recorded data (:mod:`rotor_monitor.bag.cli`).
 
 Every model parameter has a flag with the paper's base set as default; ``--json`` gives
 machine-readable output.  A bad value exits with status 2 and a one-line message that
@@ -267,6 +268,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--workers', type=int, default=None, help='processes (default: all cores)')
     p.add_argument('--json', action='store_true', help='print a JSON summary')
     p.set_defaults(func=cmd_figures)
+
+    from rotor_monitor.bag.cli import add_commands  # record-sim, analyze (recorded data)
+    add_commands(sub)
     return top
 
 
