@@ -36,7 +36,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 from rotor_monitor.bag.project import (DetectorConfig, DetectorCore, level_name, Report,
                                        RerunLogger)
-from rotor_monitor.bag.reader import BagMessage
+from rotor_monitor.bag.reader import BagMessage, qualified
 
 #: Topics the detector node subscribes to, as a recorder names them.
 PROBES_TOPIC, ROTOR_STATE_TOPIC, TRUTH_TOPIC = '/probes', '/rotor_state', '/sim/ground_truth'
@@ -245,7 +245,7 @@ class BagAnalysis:
                  ) -> None:
         """Build the core."""
         self.cfg = cfg
-        self.topics = tuple(t if t.startswith('/') else '/' + t for t in topics)
+        self.topics = tuple(qualified(t) for t in topics)
         self.on_row = on_row
         self.on_log = on_log
         self.now = 0.0  # the core's clock: log time [s]
@@ -278,13 +278,14 @@ class BagAnalysis:
         self.now = max(self.now, t)  # a recorder's clock is monotonic
         self.messages += 1
         probes, state, truth = self.topics
-        if msg.topic == probes:
+        topic = qualified(msg.topic)
+        if topic == probes:
             if self.first_stamp_s is None and msg.value is not None:
                 self.first_stamp_s = _stamp_s(msg.value)
             self.core.on_probes(self._value(msg, 'sensor_msgs/PointCloud2'))
-        elif msg.topic == state:
+        elif topic == state:
             self.core.on_rotor_state(self._value(msg, 'sensor_msgs/JointState'))
-        elif msg.topic == truth and msg.value is not None:
+        elif topic == truth and msg.value is not None:
             self._truth(msg.value)
 
     def _value(self, msg: BagMessage, type_name: str) -> Any:

@@ -101,6 +101,11 @@ class BagInfo:
     warnings: List[str] = field(default_factory=list)
 
 
+def qualified(topic: str) -> str:
+    """Return a topic name with its leading slash (``probes`` -> ``/probes``)."""
+    return topic if topic.startswith('/') else '/' + topic
+
+
 def open_bag(path: 'str | Path') -> BagInfo:
     """
     Find the files of a bag.
@@ -229,16 +234,15 @@ class MessageStream:
     info : BagInfo
         The bag (:func:`open_bag`).
     topics : sequence of str
-        Topic names; a name without a leading slash also matches ``/name``.
+        Topic names; ``name`` and ``/name`` are the same topic (as for a node in the root
+        namespace).
 
     """
 
     def __init__(self, info: BagInfo, topics: Sequence[str]) -> None:
         """Select the topics."""
         self.info = info
-        self.topics = set()
-        for t in topics:
-            self.topics.update({t, t if t.startswith('/') else '/' + t})
+        self.topics = {qualified(t) for t in topics}
         self.channels: Dict[int, Channel] = {}  #: channels seen (per file, last file)
         self.topic_channels: Dict[str, set] = {}  #: topic -> channel ids seen
         self._factory = DecoderFactory()
@@ -262,7 +266,8 @@ class MessageStream:
         if summary is not None and summary.chunk_indexes:
             for channel in summary.channels.values():
                 self._channel(channel)
-            topics = sorted({c.topic for c in summary.channels.values()} & self.topics)
+            topics = sorted({c.topic for c in summary.channels.values()
+                             if qualified(c.topic) in self.topics})
             for schema, channel, msg in reader.iter_messages(topics=topics):
                 yield self._message(schema, channel, msg)
             return
@@ -275,14 +280,14 @@ class MessageStream:
                 self._channel(record)
             elif isinstance(record, Message):
                 channel = self.channels.get(record.channel_id)
-                if channel is None or channel.topic not in self.topics:
+                if channel is None or qualified(channel.topic) not in self.topics:
                     continue
                 yield self._message(schemas.get(channel.schema_id), channel, record)
 
     def _channel(self, channel: Channel) -> None:
         self.channels[channel.id] = channel
-        if channel.topic in self.topics:
-            self.topic_channels.setdefault(channel.topic, set()).add(channel.id)
+        if qualified(channel.topic) in self.topics:
+            self.topic_channels.setdefault(qualified(channel.topic), set()).add(channel.id)
 
     def _message(self, schema: Optional[Schema], channel: Channel, msg: Message) -> BagMessage:
         value, error = None, None
@@ -294,5 +299,5 @@ class MessageStream:
             value = decoder(msg.data)
         except Exception as exc:  # noqa: B902 - a broken message is reported, not fatal
             error = exc
-        return BagMessage(channel.topic, channel.id, msg.log_time, msg.publish_time, value,
+        return BagMessage(qualified(channel.topic), channel.id, msg.log_time, msg.publish_time, value,
                           error, len(msg.data))
