@@ -28,7 +28,7 @@ from mcap.exceptions import InvalidMagic, McapError
 from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, Message, Schema
-from mcap.stream_reader import StreamReader
+from mcap.stream_reader import read_magic, StreamReader
 from mcap_ros2.decoder import DecoderFactory
 import yaml
 
@@ -106,6 +106,14 @@ def qualified(topic: str) -> str:
     return topic if topic.startswith('/') else '/' + topic
 
 
+def _check_magic(path: Path) -> None:
+    try:
+        with open(path, 'rb') as f:
+            read_magic(ReadDataStream(f))
+    except (McapError, OSError) as exc:
+        raise BagError(f'{path}: not an MCAP file ({exc})') from None
+
+
 def open_bag(path: 'str | Path') -> BagInfo:
     """
     Find the files of a bag.
@@ -119,6 +127,7 @@ def open_bag(path: 'str | Path') -> BagInfo:
     """
     path = Path(path)
     if path.is_file():
+        _check_magic(path)
         return BagInfo(path, [path])
     if not path.is_dir():
         raise BagError(f'{path}: no such bag (a rosbag2 directory or an .mcap file)')
@@ -142,6 +151,8 @@ def open_bag(path: 'str | Path') -> BagInfo:
         files = sorted(path.glob('*.mcap'))
         if not files:
             raise BagError(f'{path}: neither metadata.yaml nor an .mcap file')
+    for f in files:
+        _check_magic(f)
     info = BagInfo(path, files, metadata)
     try:
         info.start_ns = int(metadata['starting_time']['nanoseconds_since_epoch'])
@@ -149,21 +160,6 @@ def open_bag(path: 'str | Path') -> BagInfo:
     except (KeyError, TypeError, ValueError):
         pass
     return info
-
-
-class _Position(io.RawIOBase):
-    """A read-only file that counts the bytes read (to find the end of the last record)."""
-
-    def __init__(self, raw: BinaryIO) -> None:
-        self.raw, self.pos = raw, 0
-
-    def readable(self) -> bool:
-        return True
-
-    def readinto(self, b: Any) -> int:
-        n = self.raw.readinto(b)
-        self.pos += n or 0
-        return n
 
 
 def _complete_records(buf: bytes) -> Iterator[Any]:
@@ -174,7 +170,7 @@ def _complete_records(buf: bytes) -> Iterator[Any]:
         end = pos + _FRAME + int.from_bytes(buf[pos + 1:pos + _FRAME], 'little')
         if end > len(buf):
             return
-        yield from StreamReader(io.BytesIO(buf[pos:end]), skip_magic=True).records
+        yield next(StreamReader(io.BytesIO(buf[pos:end]), skip_magic=True).records)
         pos = end
 
 
@@ -209,14 +205,12 @@ def _torn_tail(tail: bytes) -> Tuple[List[Any], str]:
 
 def _linear_records(stream: BinaryIO, name: str, warnings: List[str]) -> Iterator[Any]:
     """Yield the records of a file in file order, recovering what a torn end allows."""
-    counted = _Position(stream)
     good_end = 0
     try:
-        for record in StreamReader(io.BufferedReader(counted, 1 << 20)).records:
+        for record in StreamReader(stream).records:
             yield record
-            good_end = counted.pos  # the reader has consumed the whole record
+            good_end = stream.tell()  # the reader has consumed the whole record
     except (McapError, EOFError, ValueError) as exc:
-        # The buffered reader may have read ahead: re-read the tail from the last end.
         stream.seek(good_end)
         records, what = _torn_tail(stream.read())
         yield from records
