@@ -40,7 +40,7 @@ def read_rows(path):
 
 
 def analyze(bag, tmp_path, *args, name='report.csv'):
-    """Run the CLI in process; return (summary dict, report rows)."""
+    """Run the CLI in process; return the report's path."""
     out = tmp_path / name
     code = main(['analyze', str(bag), '-o', str(out), '--json', *args])
     assert code == 0
@@ -48,18 +48,10 @@ def analyze(bag, tmp_path, *args, name='report.csv'):
 
 
 def run_json(capsys, bag, tmp_path, *args, name='report.csv'):
+    """Run analyze with --json; return (summary, rows of a CSV report or its path)."""
     out = analyze(bag, tmp_path, *args, name=name)
     summary = json.loads(capsys.readouterr().out)
     return summary, (read_rows(out) if out.suffix == '.csv' else out)
-
-
-def truth_at(bag_truth, t):
-    """The latest ground-truth report at or before t."""
-    best = None
-    for rep in bag_truth:
-        if rep['start'] <= t:
-            best = rep
-    return best
 
 
 def test_round_trip_dry_whip_matches_the_sims_truth(tmp_path, capsys):
@@ -77,7 +69,7 @@ def test_round_trip_dry_whip_matches_the_sims_truth(tmp_path, capsys):
     assert summary['agreement'] == 1.0
     assert len(rows) == summary['windows'] == 29  # hop 2048 of windows of 4096
     truth_whirl = SimBlocks(SimConfig(speed_rpm=4800.0, mu=0.3)).step()
-    whirl_hz = float(dict((kv.key, kv.value) for kv in truth_whirl.messages[2][1].values)
+    whirl_hz = float({kv.key: kv.value for kv in truth_whirl.messages[2][1].values}
                      ['whirl_hz'])
     for k, r in enumerate(rows):
         assert r['speed_rpm'] == pytest.approx(4800.0, rel=1e-6)
@@ -204,7 +196,7 @@ uint32 nanosec
 
 
 def as_dict(msg):
-    """A probe block as a plain dict, as an independent producer would hold it."""
+    """Return a probe block as a plain dict, as an independent producer would hold it."""
     return {'header': {'stamp': {'sec': msg.header.stamp.sec,
                                  'nanosec': msg.header.stamp.nanosec},
                        'frame_id': msg.header.frame_id},

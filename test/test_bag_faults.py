@@ -41,7 +41,7 @@ def analyze_json(capsys, bag, tmp_path, *args):
 
 
 def probe_payloads(path):
-    """The CDR bytes of every probe message of a complete file, in order."""
+    """Return the CDR bytes of every probe message of a complete file, in order."""
     out = []
     with open(path, 'rb') as f:
         for _, _, m in make_reader(f).iter_messages(topics=['/probes']):
@@ -119,7 +119,7 @@ class RawBag:
                        for t in (PC2, JS)}
 
     def channel(self, topic, type_name):
-        """Add a channel (two on one topic: two publishers)."""
+        """Register another channel: two on one topic are two publishers."""
         return self.w.register_channel(topic, 'cdr', self.schema[type_name])
 
     def write(self, channel, data, t_ns):
@@ -213,6 +213,7 @@ def test_malformed_messages_and_interleaved_publishers_are_reported_as_live(tmp_
     # Each old block steps back; each return to the new stream and the dropped block gap.
     assert faults['stamp_backwards']['count'] == 2 and faults['stamp_gap']['count'] == 3
     assert faults['stamp_repeated']['count'] == 1
+
     def same(text):  # the decoder's own exception text is the one difference
         return text.split('undecodable message:')[0]
     assert [same(line['text']) for line in result['log']] == \

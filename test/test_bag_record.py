@@ -13,7 +13,7 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
 import yaml
 
-from rotor_monitor.bag.schemas import message_definition, type_hash
+from rotor_monitor.bag.schemas import message_definition, type_hash  # noqa: I100
 from rotor_monitor.bag.sim_recording import record_sim, SimBlocks
 from rotor_monitor.bag.writer import BagExistsError, BagWriter
 from rotor_monitor.core.cli import main
@@ -94,16 +94,17 @@ def test_layout_metadata_schemas_and_channels_are_rosbag2s(tmp_path):
 
 
 def test_the_bag_holds_the_messages_the_sim_node_publishes(ctx, tmp_path):
-    """Same parameters (a ramp, noise, runout, probes at 30/120 deg): equal messages.
+    """
+    Same parameters (a ramp, noise, runout, probes at 30/120 deg): equal messages.
 
     Compared decoded: Fast CDR leaves its alignment padding uninitialised, so two
     serializations of one message may differ in those bytes.
     """
     context, _ = ctx
-    params = dict(block_size=700, noise_m_rms=2e-6, noise_seed=3, runout_m=1e-6,
-                  runout_angle_deg=30.0, probe_x_angle_deg=30.0, probe_y_angle_deg=120.0,
-                  profile='ramp', ramp_start_rpm=1800.0, ramp_end_rpm=3000.0,
-                  ramp_rate_rpm_per_s=2000.0, mu=0.25)
+    params = {'block_size': 700, 'noise_m_rms': 2e-6, 'noise_seed': 3, 'runout_m': 1e-6,
+              'runout_angle_deg': 30.0, 'probe_x_angle_deg': 30.0,
+              'probe_y_angle_deg': 120.0, 'profile': 'ramp', 'ramp_start_rpm': 1800.0,
+              'ramp_end_rpm': 3000.0, 'ramp_rate_rpm_per_s': 2000.0, 'mu': 0.25}
     node = SimNode('sim', context=context, parameter_overrides=[
         Parameter(k, value=v) for k, v in dict(params, rate_factor=0.0).items()])
     sent = {'/probes': [], '/rotor_state': [], '/sim/ground_truth': []}
@@ -135,7 +136,7 @@ def test_blocks_follow_each_other_without_gaps(tmp_path):
     assert len(blocks) == 10  # 1 s in blocks of 0.1024 s, rounded up
     for k, b in enumerate(blocks):
         assert b.stamp_ns == 10**9 + round(k * 512 / 5000.0 * 1e9)
-        truth = dict((kv.key, kv.value) for kv in b.messages[2][1].values)
+        truth = {kv.key: kv.value for kv in b.messages[2][1].values}
         assert int(truth['stamp_ns']) == b.stamp_ns and int(truth['sequence']) == k
 
 

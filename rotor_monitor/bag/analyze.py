@@ -151,7 +151,7 @@ class ReportTap:
 
     @property
     def enabled(self) -> bool:
-        """Always: the report needs every window's view."""
+        """Return True: the report needs every window's view."""
         return True
 
     def log_block(self, *args: Any) -> None:

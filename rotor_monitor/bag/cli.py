@@ -149,7 +149,7 @@ def cmd_record_sim(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(d, allow_nan=False))
     else:
-        print(f'wrote {bag.message_count} messages ({args.duration:g} s of the sim\'s topics: '
+        print(f"wrote {bag.message_count} messages ({args.duration:g} s of the sim's topics: "
               + ', '.join(f'{k} {v}' for k, v in d['topics'].items())
               + f') to {out} in {elapsed:.1f} s')
     return 0
@@ -243,8 +243,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         info = open_bag(args.bag)
     except BagError as exc:
         raise UsageError(str(exc)) from None
-    report_path = Path(args.output) if args.output else _default_output(info.path,
-                                                                         '_windows.csv')
+    report_path = Path(args.output or _default_output(info.path, '_windows.csv'))
     if report_path.suffix.lower() not in ('.csv', '.parquet'):
         raise UsageError(f'--output: must end in .csv or .parquet, got {str(report_path)!r}')
     rerun_path = None if args.no_rerun else (
@@ -363,7 +362,7 @@ def add_commands(sub: Any) -> None:
     p.add_argument('--duration', type=float, default=60.0,
                    help='seconds of signal (%(default)s)')
     p.add_argument('-p', '--param', action='append', default=[], metavar='NAME=VALUE',
-                   help="a sim parameter (docs/sim.md), e.g. -p mu=0.3 -p profile=ramp")
+                   help='a sim parameter (docs/sim.md), e.g. -p mu=0.3 -p profile=ramp')
     p.add_argument('--start-ns', type=int, default=None,
                    help='stamp of the first sample [ns since the epoch] (default: now)')
     p.add_argument('--topics', nargs='+', default=None, metavar='TOPIC',

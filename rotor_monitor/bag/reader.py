@@ -32,7 +32,7 @@ from mcap.stream_reader import read_magic, StreamReader
 from mcap_ros2.decoder import DecoderFactory
 import yaml
 
-from rotor_monitor.bag.writer import METADATA_FILE
+from rotor_monitor.bag.writer import METADATA_FILE  # noqa: I100 - ament: third party
 
 #: Bytes of a record's framing: opcode (1) and length (8).
 _FRAME = 9
@@ -191,7 +191,7 @@ def _decompress_prefix(compression: str, data: bytes) -> bytes:
 
 
 def _torn_tail(tail: bytes) -> Tuple[List[Any], str]:
-    """Records recoverable from the bytes after the last complete top-level record."""
+    """Return the records recoverable after the last complete top-level record."""
     if len(tail) < _FRAME:
         return [], f'{len(tail)} byte(s) of a torn record'
     if tail[0] != Opcode.CHUNK:
@@ -293,5 +293,5 @@ class MessageStream:
             value = decoder(msg.data)
         except Exception as exc:  # noqa: B902 - a broken message is reported, not fatal
             error = exc
-        return BagMessage(qualified(channel.topic), channel.id, msg.log_time, msg.publish_time, value,
-                          error, len(msg.data))
+        return BagMessage(qualified(channel.topic), channel.id, msg.log_time,
+                          msg.publish_time, value, error, len(msg.data))

@@ -93,7 +93,7 @@ class SimBlocks:
 
     @property
     def sim_time_s(self) -> float:
-        """Simulated time of the next sample [s]."""
+        """Return the simulated time of the next sample [s]."""
         return self.sample_index * self.cfg.dt_s
 
     def stamp_ns(self, sample_index: int) -> int:
@@ -163,7 +163,7 @@ class SimBlocks:
 
 
 def custom_data(cfg: SimConfig) -> dict:
-    """The sim's parameters as the bag's ``custom_data`` (``sim.<name>``: value text)."""
+    """Return the sim's parameters as the bag's ``custom_data`` (``sim.<name>``: text)."""
     return {f'sim.{k}': (str(v).lower() if isinstance(v, bool) else str(v))
             for k, v in cfg.as_dict().items()}
 

@@ -26,8 +26,9 @@ from typing import Any, Dict, Mapping, Optional, Sequence
 from mcap.writer import CompressionType, Writer
 import yaml
 
-from rotor_monitor.bag.schemas import (MESSAGE_ENCODING, message_definition, OfferedQos,
-                                       qos_profiles_yaml, SCHEMA_ENCODING, type_hash)
+from rotor_monitor.bag.schemas import (  # noqa: I100 - ament counts it as third party
+    message_definition, MESSAGE_ENCODING, OfferedQos, qos_profiles_yaml, SCHEMA_ENCODING,
+    type_hash)
 
 #: Version of the metadata that rosbag2 of Jazzy writes.
 METADATA_VERSION = 9
@@ -192,7 +193,7 @@ class BagWriter:
         return self._span.count
 
     def metadata(self) -> Dict[str, Any]:
-        """Return the bag's metadata (the content of ``rosbag2_bagfile_information``)."""
+        """Return the content of ``rosbag2_bagfile_information`` for the bag."""
         topics = [{'topic_metadata': {
             'name': t.name, 'type': t.type_name, 'serialization_format': MESSAGE_ENCODING,
             'offered_qos_profiles': [q.as_dict() for q in t.qos],

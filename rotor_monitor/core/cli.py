@@ -1,6 +1,8 @@
 """
-Command line: ``rotor-monitor simulate|classify|critical-speed|sweep|figures``, and
-``record-sim|analyze`` of recorded data (:mod:`rotor_monitor.bag.cli`).
+Command line of the core: ``rotor-monitor simulate|classify|critical-speed|sweep|figures``.
+
+``record-sim`` and ``analyze`` (recorded data) are registered from
+:mod:`rotor_monitor.bag.cli`.
 
 Every model parameter has a flag with the paper's base set as default; ``--json`` gives
 machine-readable output.  A bad value exits with status 2 and a one-line message that
