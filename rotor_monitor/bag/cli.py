@@ -273,15 +273,17 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         else:
             sys.stderr.write(text + '\n')
 
+    try:
+        rerun = None if rerun_path is None else cfg.rerun_logger()
+    except Exception as exc:  # noqa: B902 - the SDK raises many kinds; name the cause
+        raise UsageError(f'--rerun: cannot record to {rerun_path}: {exc}') from None
     report = ReportFile(report_path)
     topics = (args.probes_topic, args.rotor_state_topic, args.truth_topic)
-    analysis = None
+    analysis = BagAnalysis(cfg, report.add, rerun=rerun, on_log=log, topics=topics)
+    stream = MessageStream(info, analysis.topics)
     t_first = t_last = None
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
-        analysis = BagAnalysis(cfg, report.add, rerun=None if rerun_path is None
-                               else cfg.rerun_logger(), on_log=log, topics=topics)
-        stream = MessageStream(info, analysis.topics)
         shown = 0.0
         for msg in stream:
             analysis.feed(msg)
@@ -298,9 +300,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
         report.close()
-        if analysis is not None:
-            analysis.close()
-    elapsed = time.perf_counter() - t0
+        analysis.close()
+    elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
     recorded = 0.0 if t_first is None else (t_last - t_first) * 1e-9
     probes_topic = analysis.topics[0]
     if not stream.topic_channels.get(probes_topic):
@@ -315,7 +316,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     d = {
         'bag': str(info.path), 'files': [str(f) for f in info.files],
         'messages': analysis.messages, 'undecodable': analysis.undecodable,
-        'recorded_s': recorded, 'elapsed_s': elapsed,
+        'recorded_s': recorded, 'elapsed_s': elapsed, 'cpu_s': cpu,
         'elapsed_over_recorded': elapsed / recorded if recorded > 0 else None,
         'windows': analysis.windows, 'blocks': analysis.core.blocks,
         'blocks_dropped': analysis.core.dropped, 'window_restarts': analysis.core.resets,

@@ -1,0 +1,117 @@
+"""
+Record live topics into a bag over DDS, as ``ros2 bag record -s mcap TOPIC...`` does.
+
+The PyPI ROS wheels have no ``ros2 bag``; :class:`TopicRecorder` subscribes to the given
+topics in a context of its own (a background thread spins it), takes each message as the
+serialized CDR bytes the middleware delivers (``raw=True``, no decoding) and appends it
+with its receive time as ``log_time`` to a :class:`~rotor_monitor.bag.writer.BagWriter`.
+As rosbag2's recorder, it subscribes once a publisher of the topic is discovered, with
+the publishers' reliability (best effort if any publisher is best effort) and stores the
+QoS they offer.
+"""
+
+from __future__ import annotations
+
+import importlib
+import threading
+import time
+from typing import Any, Dict, List, Optional, Sequence
+
+from rotor_monitor.bag.reader import qualified
+from rotor_monitor.bag.schemas import OfferedQos
+from rotor_monitor.bag.writer import BagWriter
+
+
+def message_class(type_name: str) -> type:
+    """Return the rclpy message class of a type name such as ``sensor_msgs/msg/JointState``."""
+    package, kind, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+class TopicRecorder:
+    """
+    A background recorder of topics into a new bag directory.
+
+    Parameters
+    ----------
+    path : str
+        Bag directory to create (must not exist).
+    topics : sequence of str
+        Topics to record.
+    domain_id : int
+        DDS domain.
+    depth : int
+        History depth of the subscriptions.
+
+    """
+
+    def __init__(self, path: str, topics: Sequence[str], domain_id: int,
+                 depth: int = 1000) -> None:
+        """Create the bag and the node; start spinning."""
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        self.bag = BagWriter(path)
+        self.topics = [qualified(t) for t in topics]
+        self.depth = depth
+        self.counts: Dict[str, int] = {t: 0 for t in self.topics}
+        self._lock = threading.Lock()
+        self._context = Context()
+        rclpy.init(context=self._context, domain_id=domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self._node = rclpy.create_node('rotor_monitor_recorder', context=self._context)
+        self._subscribed: List[str] = []
+        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self._node)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop.is_set() and self._context.ok():
+            self._subscribe_new()
+            self._executor.spin_once(timeout_sec=0.02)
+
+    def _subscribe_new(self) -> None:
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        for topic in self.topics:
+            if topic in self._subscribed:
+                continue
+            infos = self._node.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue
+            type_name = infos[0].topic_type
+            offered = [OfferedQos(reliable=i.qos_profile.reliability ==
+                                  ReliabilityPolicy.RELIABLE) for i in infos]
+            reliable = all(q.reliable for q in offered)
+            self.bag.add_topic(topic, type_name, offered)
+            qos = QoSProfile(depth=self.depth, reliability=ReliabilityPolicy.RELIABLE
+                             if reliable else ReliabilityPolicy.BEST_EFFORT)
+            self._node.create_subscription(message_class(type_name), topic,
+                                           self._callback(topic), qos, raw=True)
+            self._subscribed.append(topic)
+
+    def _callback(self, topic: str) -> Any:
+        def store(data: bytes) -> None:
+            with self._lock:
+                if not self._stop.is_set():
+                    self.bag.write_serialized(topic, data, time.time_ns())
+                    self.counts[topic] += 1
+        return store
+
+    def subscribed(self) -> List[str]:
+        """Return the topics subscribed so far."""
+        return list(self._subscribed)
+
+    def close(self, timeout: Optional[float] = 5.0) -> BagWriter:
+        """Stop, close the bag (complete afterwards) and the node; return the writer."""
+        self._stop.set()
+        self._thread.join(timeout)
+        with self._lock:
+            self.bag.close()
+        self._node.destroy_node()
+        self._context.try_shutdown()
+        return self.bag

@@ -1,0 +1,106 @@
+"""
+Live and offline give the same answers: one simulated run, analysed both ways.
+
+The sim and the detector run as OS processes over DDS (as ``ros2 run`` starts them, in a
+domain reserved for the test, reliable QoS with deep queues); an in-process
+:class:`TopicRecorder` records ``/probes``, ``/rotor_state`` and the detector's outputs
+(``/whirl`` per window, ``/diagnostics``) into one bag with the project's writer.  Then
+``rotor-monitor analyze`` runs on the bag, and every window the live detector reported
+must have the same numbers in the offline report.
+"""
+
+import json
+import signal
+import time
+
+import pytest
+
+from rotor_monitor.bag.reader import MessageStream, open_bag
+from rotor_monitor.bag.recorder import TopicRecorder
+from rotor_monitor.core.cli import main
+from rotor_monitor.demo import ros_args
+from rotor_monitor.processes import child_env, NodeProcess, resolve_executable
+from test_bag_analyze import read_rows  # noqa: I100, I201 - the test module beside this
+
+pytestmark = [pytest.mark.slow, pytest.mark.e2e]
+MACHINE = 'bag_rotor'
+WINDOW = 4096
+FS = 10000.0
+
+
+def _values(status):
+    return {kv.key: kv.value for kv in status.values}
+
+
+def test_live_detector_and_analyze_of_its_recording_agree(ros_domain_id, tmp_path, capsys):
+    """A run-up into dry whip: per-window whirl and regime equal live and offline."""
+    env = child_env(ros_domain_id)
+    common = {'machine_name': MACHINE, 'mu': 0.3, 'reliable': True, 'qos_depth': 1000}
+    det = NodeProcess(resolve_executable('detector'),
+                      ros_args(dict(common, rerun_mode='off', diagnostics_period_s=0.0)),
+                      env, tmp_path / 'detector.log')
+    recorder = TopicRecorder(str(tmp_path / 'live'), ['/probes', '/rotor_state', '/whirl',
+                                                      '/diagnostics'], ros_domain_id)
+    sim = None
+    try:
+        deadline = time.monotonic() + 60.0
+        while '/whirl' not in recorder.subscribed():
+            assert det.running(), det.output()
+            assert time.monotonic() < deadline, 'the detector did not come up'
+            time.sleep(0.1)
+        sim = NodeProcess(resolve_executable('sim'), ros_args(dict(
+            common, profile='ramp', ramp_start_rpm=2400.0, ramp_end_rpm=4000.0,
+            ramp_rate_rpm_per_s=300.0, rate_factor=2.0, duration_s=10.0)), env,
+            tmp_path / 'sim.log')
+        deadline = time.monotonic() + 120.0
+        while sim.running():
+            assert time.monotonic() < deadline, 'the sim did not finish'
+            time.sleep(0.2)
+        assert sim.stop(signal.SIGINT) == 0, sim.output()
+        time.sleep(2.0)  # the last windows reach the recorder
+    finally:
+        if sim is not None and sim.running():
+            sim.kill()
+        code = det.stop(signal.SIGINT)
+        recorder.close()
+    assert code == 0, det.output()
+
+    info = open_bag(tmp_path / 'live')
+    live_whirl = {}
+    live_status = {}
+    for m in MessageStream(info, ['/whirl', '/diagnostics']):
+        if m.topic == '/whirl':
+            v = _values(m.value)
+            live_whirl[int(v['window_stamp_ns'])] = v
+        else:
+            for st in m.value.status:
+                v = _values(st)
+                if st.hardware_id == MACHINE and v.get('regime') and \
+                        st.name.startswith('detector'):
+                    live_status[float(v['window_stamp_s'])] = v
+    assert len(live_whirl) > 30
+
+    assert main(['analyze', str(tmp_path / 'live'), '-o', str(tmp_path / 'r.csv'),
+                 '--no-rerun', '--json', '-p', 'mu=0.3', '-p', f'machine_name={MACHINE}']) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary['faults'] == {}, summary['faults']
+    rows = read_rows(tmp_path / 'r.csv')
+    by_first = {int(round((r['stamp_s'] - (WINDOW - 1) / FS) * 1e9)): r for r in rows}
+    common_stamps = sorted(set(by_first) & set(live_whirl))
+    # The recorder and the detector may have missed different first blocks of discovery.
+    assert len(common_stamps) >= 0.9 * len(live_whirl)
+    for stamp in common_stamps:
+        r, w = by_first[stamp], live_whirl[stamp]
+        for key in ('speed_rpm', 'whirl_frequency_hz', 'backward_forward_ratio',
+                    'forward_1x_m', 'backward_1x_m'):
+            assert float(w[key]) == pytest.approx(r[key], rel=1e-12), (stamp, key)
+    matched = 0
+    for r in rows:
+        v = live_status.get(r['stamp_s'])
+        if v is None:
+            continue
+        matched += 1
+        assert v['regime'] == r['regime']
+        assert float(v['tau_rel']) == r['tau_rel'] and float(v['confidence']) == r['confidence']
+    assert matched >= 0.9 * len(live_status) > 30
+    assert {r['regime'] for r in rows} >= {'stick_slip', 'pure_rolling'}
