@@ -15,7 +15,7 @@ from __future__ import annotations
 import importlib
 import threading
 import time
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any, Dict, List, Mapping, Optional, Sequence
 
 from rotor_monitor.bag.reader import qualified
 from rotor_monitor.bag.schemas import OfferedQos
@@ -42,11 +42,15 @@ class TopicRecorder:
         DDS domain.
     depth : int
         History depth of the subscriptions.
+    types : mapping, optional
+        Topic -> type name of topics to subscribe to at once, reliably, instead of after
+        discovering a publisher (which loses what a new publisher sends before it is
+        discovered, as ``ros2 bag record`` does).
 
     """
 
     def __init__(self, path: str, topics: Sequence[str], domain_id: int,
-                 depth: int = 1000) -> None:
+                 depth: int = 1000, types: Optional[Mapping[str, str]] = None) -> None:
         """Create the bag and the node; start spinning."""
         import rclpy
         from rclpy.context import Context
@@ -63,6 +67,9 @@ class TopicRecorder:
                    signal_handler_options=SignalHandlerOptions.NO)
         self._node = rclpy.create_node('rotor_monitor_recorder', context=self._context)
         self._subscribed: List[str] = []
+        self._pending: Dict[str, str] = {qualified(t): n for t, n in (types or {}).items()}
+        for topic, type_name in self._pending.items():
+            self._subscribe(topic, type_name, True)
         self._executor = SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self._node)
         self._stop = threading.Event()
@@ -75,7 +82,7 @@ class TopicRecorder:
             self._executor.spin_once(timeout_sec=0.02)
 
     def _subscribe_new(self) -> None:
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.qos import ReliabilityPolicy
 
         for topic in self.topics:
             if topic in self._subscribed:
@@ -83,23 +90,35 @@ class TopicRecorder:
             infos = self._node.get_publishers_info_by_topic(topic)
             if not infos:
                 continue
-            type_name = infos[0].topic_type
-            offered = [OfferedQos(reliable=i.qos_profile.reliability ==
-                                  ReliabilityPolicy.RELIABLE) for i in infos]
-            reliable = all(q.reliable for q in offered)
-            self.bag.add_topic(topic, type_name, offered)
-            qos = QoSProfile(depth=self.depth, reliability=ReliabilityPolicy.RELIABLE
-                             if reliable else ReliabilityPolicy.BEST_EFFORT)
-            self._node.create_subscription(message_class(type_name), topic,
-                                           self._callback(topic), qos, raw=True)
-            self._subscribed.append(topic)
+            self._subscribe(topic, infos[0].topic_type, all(
+                i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos))
 
-    def _callback(self, topic: str) -> Any:
+    def _offered(self, topic: str) -> List[OfferedQos]:
+        from rclpy.qos import ReliabilityPolicy
+        return [OfferedQos(reliable=i.qos_profile.reliability == ReliabilityPolicy.RELIABLE)
+                for i in self._node.get_publishers_info_by_topic(topic)] or [OfferedQos()]
+
+    def _subscribe(self, topic: str, type_name: str, reliable: bool) -> None:
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        qos = QoSProfile(depth=self.depth, reliability=ReliabilityPolicy.RELIABLE
+                         if reliable else ReliabilityPolicy.BEST_EFFORT)
+        self._node.create_subscription(message_class(type_name), topic,
+                                       self._callback(topic, type_name), qos, raw=True)
+        self._subscribed.append(topic)
+
+    def _callback(self, topic: str, type_name: str) -> Any:
         def store(data: bytes) -> None:
+            t = time.time_ns()
             with self._lock:
-                if not self._stop.is_set():
-                    self.bag.write_serialized(topic, data, time.time_ns())
-                    self.counts[topic] += 1
+                if self._stop.is_set():
+                    return
+                if topic in self._pending or self.counts[topic] == 0:
+                    # The channel is created with the first message, when the offering
+                    # publishers are known.
+                    self._pending.pop(topic, None)
+                    self.bag.add_topic(topic, type_name, self._offered(topic))
+                self.bag.write_serialized(topic, data, t)
+                self.counts[topic] += 1
         return store
 
     def subscribed(self) -> List[str]:
