@@ -60,7 +60,7 @@ class TopicRecorder:
         self.bag = BagWriter(path)
         self.topics = [qualified(t) for t in topics]
         self.depth = depth
-        self.counts: Dict[str, int] = {t: 0 for t in self.topics}
+        self.counts: Dict[str, int] = dict.fromkeys(self.topics, 0)
         self._lock = threading.Lock()
         self._context = Context()
         rclpy.init(context=self._context, domain_id=domain_id,
