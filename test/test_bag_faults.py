@@ -258,3 +258,19 @@ def test_a_path_that_is_not_a_bag_gets_one_line(tmp_path, capsys, make, needle):
     assert main(['analyze', str(path), '-o', str(tmp_path / 'r.csv'), '--no-rerun']) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and needle in err, err
+
+
+def test_a_bag_cut_between_two_chunks_keeps_every_message_before_the_cut(tmp_path):
+    """The file ends exactly after a chunk: all its messages, a warning, nothing torn."""
+    bag = tmp_path / 'c'
+    record_sim(SimConfig(), str(bag), 4.0, topics=['/probes', '/rotor_state'])
+    file = bag / 'c_0.mcap'
+    with open(file, 'rb') as f:
+        first = make_reader(f).get_summary().chunk_indexes[0]
+    expected = [m.log_time for _, _, m in _iter_all(file)
+                if m.log_time <= first.message_end_time]
+    file.write_bytes(file.read_bytes()[:first.chunk_start_offset + first.chunk_length])
+    info = open_bag(bag)
+    got = [m.log_time_ns for m in MessageStream(info, ['/probes', '/rotor_state'])]
+    assert got == expected and len(got) > 4
+    assert len(info.warnings) == 1 and 'the end of a complete record' in info.warnings[0]

@@ -262,7 +262,7 @@ class BagAnalysis:
         self.tap = ReportTap(self._row, self._event, rerun)
         self.core = DetectorCore(cfg, self._publish, self._log, NODE_NAME, rerun=self.tap,
                                  clock=lambda: self.now, wants=lambda topic: False,
-                                 stamp_clock=lambda: int(round(self.now * 1e9)))
+                                 stamp_clock=self._stamp_ns)
         self.tick_period = min(0.1, max(cfg.diagnostics_period_s, 0.01))  # the node's timer
         self._next_tick: Optional[float] = None
         self._angles = (math.radians(cfg.probe_x_angle_deg),
@@ -311,6 +311,10 @@ class BagAnalysis:
     def close(self) -> None:
         """Close the recording (complete afterwards)."""
         self.core.close()
+
+    def _stamp_ns(self) -> int:
+        # The node stamps /diagnostics with its clock: here the log time.
+        return (self.t0_ns or 0) + int(round(self.now * 1e9))
 
     # -- what the core reports --------------------------------------------------------
     def _publish(self, topic: str, msg: Any) -> None:

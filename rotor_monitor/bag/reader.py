@@ -34,8 +34,10 @@ import yaml
 
 from rotor_monitor.bag.writer import METADATA_FILE  # noqa: I100 - ament: third party
 
-#: Bytes of a record's framing: opcode (1) and length (8).
-_FRAME = 9
+#: Bytes of a record's framing: opcode (1) and length (8), and of the magic.
+_FRAME, _MAGIC = 9, 8
+#: Largest torn end read back (a chunk is 768 KiB by default, 4 MiB for zstd_small).
+_TAIL_LIMIT = 64 << 20
 
 
 class BagError(ValueError):
@@ -192,6 +194,8 @@ def _decompress_prefix(compression: str, data: bytes) -> bytes:
 
 def _torn_tail(tail: bytes) -> Tuple[List[Any], str]:
     """Return the records recoverable after the last complete top-level record."""
+    if not tail:
+        return [], 'the end of a complete record'
     if len(tail) < _FRAME:
         return [], f'{len(tail)} byte(s) of a torn record'
     if tail[0] != Opcode.CHUNK:
@@ -205,14 +209,19 @@ def _torn_tail(tail: bytes) -> Tuple[List[Any], str]:
 
 def _linear_records(stream: BinaryIO, name: str, warnings: List[str]) -> Iterator[Any]:
     """Yield the records of a file in file order, recovering what a torn end allows."""
-    good_end = 0
+    good_end = _MAGIC
     try:
         for record in StreamReader(stream).records:
             yield record
             good_end = stream.tell()  # the reader has consumed the whole record
     except (McapError, EOFError, ValueError) as exc:
         stream.seek(good_end)
-        records, what = _torn_tail(stream.read())
+        tail = stream.read(_TAIL_LIMIT + 1)
+        if len(tail) > _TAIL_LIMIT:  # not a torn end: a corrupt record inside the file
+            warnings.append(f'{name}: unreadable record at byte {good_end} '
+                            f'({type(exc).__name__}: {exc}); the rest of the file is skipped')
+            return
+        records, what = _torn_tail(tail)
         yield from records
         warnings.append(f'{name}: no footer (truncated, as after a crash): the file ends in '
                         f'{what} at byte {good_end}; read up to its last complete message '
