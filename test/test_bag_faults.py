@@ -14,6 +14,8 @@ import json
 import math
 
 from mcap.reader import make_reader
+from mcap.records import Chunk, Message
+from mcap.stream_reader import breakup_chunk, StreamReader
 from mcap.writer import Writer
 import numpy as np
 import pytest
@@ -267,8 +269,10 @@ def test_a_bag_cut_between_two_chunks_keeps_every_message_before_the_cut(tmp_pat
     file = bag / 'c_0.mcap'
     with open(file, 'rb') as f:
         first = make_reader(f).get_summary().chunk_indexes[0]
-    expected = [m.log_time for _, _, m in _iter_all(file)
-                if m.log_time <= first.message_end_time]
+    with open(file, 'rb') as f:
+        chunk = next(r for r in StreamReader(f, emit_chunks=True).records
+                     if isinstance(r, Chunk))
+    expected = [r.log_time for r in breakup_chunk(chunk) if isinstance(r, Message)]
     file.write_bytes(file.read_bytes()[:first.chunk_start_offset + first.chunk_length])
     info = open_bag(bag)
     got = [m.log_time_ns for m in MessageStream(info, ['/probes', '/rotor_state'])]
