@@ -39,7 +39,11 @@ ROSDEP_KEYS: Dict[str, 'str | None'] = {
     'numba': 'python3-numba', 'yaml': 'python3-yaml', 'catkin_pkg': 'python3-catkin-pkg',
     'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis',
     'ament_flake8': 'ament_flake8', 'ament_pep257': 'ament_pep257',
-    'rerun': None,
+    'rerun': None, 'pyarrow': None,  # rerun-sdk's dependency (pip), for Parquet reports
+    # Recorded data (rotor_monitor.bag): MCAP and CDR without ROS, from PyPI; zstandard and
+    # lz4 come with mcap (its chunk compressions).
+    'mcap': None, 'mcap_ros2': None, 'zstandard': None, 'lz4': None,
+    'tqdm': 'python3-tqdm',
 }
 # Declared without an import: `ros2 launch` itself, for the installed launch file, and
 # std_msgs, whose Header every stamped message of the interface carries.
