@@ -9,8 +9,12 @@ Recorded data: rosbag2 (MCAP) recordings of the probe stream, written and analys
   truncated one);
 * :mod:`rotor_monitor.bag.analyze`: the detector's analysis of a bag, as fast as the
   machine allows, with the per-window report;
+* :mod:`rotor_monitor.bag.recorder`: records live topics over DDS into a bag (the PyPI
+  ROS wheels have no ``ros2 bag``);
 * :mod:`rotor_monitor.bag.cli`: ``rotor-monitor record-sim`` and ``rotor-monitor analyze``.
 
 MCAP is read and written with the ``mcap`` and ``mcap-ros2-support`` libraries, so no
-ROS installation is needed to analyse a recording.
+ROS installation is needed to analyse a recording (writing serializes with rclpy, and the
+recorder is an rclpy node).  Everything the package uses of the detector, the sim and the
+stream codec is imported through :mod:`rotor_monitor.bag.project`.
 """
