@@ -43,8 +43,8 @@ sys.path.insert(0, str(REPO))
 from rotor_monitor.bag.analyze import BagAnalysis  # noqa: E402
 from rotor_monitor.bag.reader import BagMessage  # noqa: E402
 from rotor_monitor.bag.sim_recording import record_sim, SimBlocks  # noqa: E402
-from rotor_monitor.detector_node import DetectorConfig  # noqa: E402
-from rotor_monitor.sim_config import SimConfig  # noqa: E402
+from rotor_monitor.detector.params import DetectorConfig  # noqa: E402
+from rotor_monitor.sim.params import SimConfig  # noqa: E402
 
 # The child reports its own peak resident memory (VmHWM) when it exits.  A forked child
 # inherits the parent's peak in getrusage's ru_maxrss, so it resets VmHWM first

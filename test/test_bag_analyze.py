@@ -23,10 +23,10 @@ from rotor_monitor.bag.analyze import BagAnalysis, COLUMNS, probe_1x, row_values
 from rotor_monitor.bag.reader import BagMessage
 from rotor_monitor.bag.sim_recording import record_sim, SimBlocks
 from rotor_monitor.core.cli import main
-from rotor_monitor.demo import recording_contents
-from rotor_monitor.detector_node import DetectorConfig
-from rotor_monitor.sim_config import SimConfig
-from test_detector_signals import (  # noqa: I100, I201 - the test helper module beside this
+from rotor_monitor.demo.recording import recording_contents
+from rotor_monitor.detector.params import DetectorConfig
+from rotor_monitor.sim.params import SimConfig
+from support.signals import (  # noqa: I100, I201 - the tests' helpers
     E, FN, rolling_orbit, stream, synchronous_orbit)
 
 TEXT = ('regime', 'regime_reason', 'whirl_direction', 'level', 'status')

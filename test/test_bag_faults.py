@@ -26,10 +26,11 @@ from rotor_monitor.bag.reader import BagMessage, MessageStream, open_bag
 from rotor_monitor.bag.schemas import message_definition
 from rotor_monitor.bag.sim_recording import record_sim
 from rotor_monitor.core.cli import main
-from rotor_monitor.detector_node import DetectorConfig
-from rotor_monitor.sim_config import SimConfig
-from rotor_monitor.stream import decode_block, JointState, PointField
-from test_detector_signals import (  # noqa: I100, I201 - the test helper module beside this
+from rotor_monitor.detector.params import DetectorConfig
+from rotor_monitor.interface.messages import JointState, PointField
+from rotor_monitor.interface.probe_stream import decode_block
+from rotor_monitor.sim.params import SimConfig
+from support.signals import (  # noqa: I100, I201 - the tests' helpers
     FN, pack, rolling_orbit, stream)
 
 PC2, JS = 'sensor_msgs/msg/PointCloud2', 'sensor_msgs/msg/JointState'

@@ -20,8 +20,8 @@ import pytest
 from rotor_monitor.bag.reader import MessageStream, open_bag
 from rotor_monitor.bag.recorder import TopicRecorder
 from rotor_monitor.core.cli import main
-from rotor_monitor.demo import ros_args
-from rotor_monitor.processes import child_env, NodeProcess, resolve_executable
+from rotor_monitor.demo.processes import child_env, NodeProcess, resolve_executable
+from rotor_monitor.demo.run import ros_args
 from test_bag_analyze import read_rows  # noqa: I100, I201 - the test module beside this
 
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]
@@ -38,7 +38,7 @@ def test_live_detector_and_analyze_of_its_recording_agree(ros_domain_id, tmp_pat
     """A run-up into dry whip: per-window whirl and regime equal live and offline."""
     env = child_env(ros_domain_id)
     # Compile (or load) the installed package's JIT code first, as the demo does.
-    subprocess.run([sys.executable, '-c', 'from rotor_monitor.demo import warm_up; warm_up()'],
+    subprocess.run([sys.executable, '-c', 'from rotor_monitor.demo.run import warm_up; warm_up()'],
                    env=env, cwd='/', check=True, timeout=600)
     common = {'machine_name': MACHINE, 'mu': 0.3, 'reliable': True, 'qos_depth': 1000}
     det = NodeProcess(resolve_executable('detector'),

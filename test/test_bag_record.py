@@ -17,9 +17,9 @@ from rotor_monitor.bag.schemas import message_definition, type_hash  # noqa: I10
 from rotor_monitor.bag.sim_recording import record_sim, SimBlocks
 from rotor_monitor.bag.writer import BagExistsError, BagWriter
 from rotor_monitor.core.cli import main
-from rotor_monitor.sim_config import SimConfig
-from rotor_monitor.sim_node import SimNode
-from rotor_monitor.stream import JointState, PointCloud2
+from rotor_monitor.interface.messages import JointState, PointCloud2
+from rotor_monitor.sim.node import SimNode
+from rotor_monitor.sim.params import SimConfig
 
 TYPES = {'/probes': 'sensor_msgs/msg/PointCloud2', '/rotor_state': 'sensor_msgs/msg/JointState',
          '/sim/ground_truth': 'diagnostic_msgs/msg/DiagnosticStatus',
@@ -108,7 +108,10 @@ def test_the_bag_holds_the_messages_the_sim_node_publishes(ctx, tmp_path):
     node = SimNode('sim', context=context, parameter_overrides=[
         Parameter(k, value=v) for k, v in dict(params, rate_factor=0.0).items()])
     sent = {'/probes': [], '/rotor_state': [], '/sim/ground_truth': []}
-    # The node reuses its message objects: keep the bytes of each publication.
+    # The node reuses its message objects: keep the bytes of each publication (and it
+    # builds a topic's messages only while someone subscribes).
+    for pub in (node._probe_pub, node._state_pub, node._truth_pub):
+        pub.get_subscription_count = lambda: 1
     node._probe_pub.publish = lambda m: sent['/probes'].append(serialize_message(m))
     node._state_pub.publish = lambda m: sent['/rotor_state'].append(serialize_message(m))
     node._truth_pub.publish = lambda m: sent['/sim/ground_truth'].append(

@@ -30,7 +30,6 @@ are arg F and -arg B (where the 1X circles are at the keyphasor, in the frame).
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from functools import lru_cache
 import math
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
@@ -181,11 +180,10 @@ class Undecodable:
     """
     A message whose CDR bytes did not decode: every field access raises the error.
 
-    The core then reports it as it reports any message it cannot read.  Use
-    :func:`undecodable`, whose classes name the topic's type for the codec's type check.
+    The codec's first field access raises the decoding error (never an AttributeError,
+    which would read as a message of another type), and the core reports it as it reports
+    any message it cannot read: ``malformed_type: undecodable message: <error>``.
     """
-
-    _type = ''
 
     def __init__(self, error: Exception) -> None:
         """Keep the error."""
@@ -193,21 +191,12 @@ class Undecodable:
 
     def __getattr__(self, name: str) -> Any:
         """Raise the decoding error."""
-        raise self.__dict__['_error']
+        error = self.__dict__['_error']
+        raise error if not isinstance(error, AttributeError) else ValueError(repr(error))
 
     def __repr__(self) -> str:
         """Name the error."""
         return f'<undecodable message: {self.__dict__["_error"]!r}>'
-
-
-@lru_cache(maxsize=None)
-def _undecodable_class(type_name: str) -> type:
-    return type('Undecodable', (Undecodable,), {'_type': type_name})
-
-
-def undecodable(type_name: str, error: Exception) -> Undecodable:
-    """Return an :class:`Undecodable` message of a type (e.g. ``sensor_msgs/PointCloud2``)."""
-    return _undecodable_class(type_name)(error)
 
 
 @dataclass
@@ -282,17 +271,17 @@ class BagAnalysis:
         if topic == probes:
             if self.first_stamp_s is None and msg.value is not None:
                 self.first_stamp_s = _stamp_s(msg.value)
-            self.core.on_probes(self._value(msg, 'sensor_msgs/PointCloud2'))
+            self.core.on_probes(self._value(msg))
         elif topic == state:
-            self.core.on_rotor_state(self._value(msg, 'sensor_msgs/JointState'))
+            self.core.on_rotor_state(self._value(msg))
         elif topic == truth and msg.value is not None:
             self._truth(msg.value)
 
-    def _value(self, msg: BagMessage, type_name: str) -> Any:
+    def _value(self, msg: BagMessage) -> Any:
         if msg.error is None:
             return msg.value
         self.undecodable += 1
-        return undecodable(type_name, msg.error)
+        return Undecodable(msg.error)
 
     def _run_timer(self, t: float) -> None:
         # The node's steady-clock timer: tick() at its period up to this message.  Once the

@@ -5,8 +5,8 @@ A bag is a rosbag2 directory (``metadata.yaml`` naming its ``.mcap`` files; with
 the directory's ``.mcap`` files in name order) or a single ``.mcap`` file.  Messages are
 read with the ``mcap`` library and decoded with ``mcap-ros2-support`` from the schemas
 stored in the file, so no ROS installation is needed; decoded messages are plain objects
-with the fields of the definition (their class carries ``_type``, e.g.
-``sensor_msgs/PointCloud2``), which the stream codec accepts.
+with the fields of the definition, which the probe-stream codec reads by field name as it
+reads rclpy messages.
 
 A complete file (footer and summary) is read through its chunk index in log-time order;
 only the chunks that overlap in time are held at once.  A file without a valid footer (a

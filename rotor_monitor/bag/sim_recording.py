@@ -1,10 +1,10 @@
 """
 Record the sim's topics into a bag from the exact core, without DDS.
 
-:class:`SimBlocks` runs what the ``sim`` node runs per block -- the Filippov
-:class:`~rotor_monitor.core.simulate.Simulator` along the speed profile (linear within a
-block), the probe model with its noise and runout (:class:`ProbeModel`), the stream
-codec, the ground truth -- and yields the messages the node publishes for the block:
+:class:`SimBlocks` runs the sim node's ROS-free core (:class:`SimCore`: the Filippov
+integrator along the speed profile, the probe model with its noise and runout, the
+ground truth) and builds with :mod:`rotor_monitor.interface.messages` the messages the
+node publishes for each block:
 ``/probes``, ``/rotor_state``, ``/sim/ground_truth`` and ``/diagnostics`` (the driver
 status and the ground truth, one array per block).  Same parameters, same seed: the same
 samples as the node, bit for bit.  The stamps are those of a real-time run (``epoch_ns``
@@ -15,18 +15,13 @@ when a real-time driver sends it.
 from __future__ import annotations
 
 from dataclasses import dataclass
-import math
 from typing import Any, Callable, Iterator, List, Optional, Sequence, Tuple
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-import numpy as np
-
-from rotor_monitor.bag.project import (encode_rows, ground_truth, make_rotor_state, ProbeModel,
-                                       SimConfig, SpeedProfile, TRUTH_KEYS)
+from rotor_monitor.bag.project import (DiagnosticArray, DiagnosticStatus, encode_rows,
+                                       KeyValue, make_rotor_state, SimConfig, SimCore,
+                                       status_message, TRUTH_KEYS)
 from rotor_monitor.bag.schemas import OfferedQos
 from rotor_monitor.bag.writer import BagWriter
-from rotor_monitor.core.modes import Mode
-from rotor_monitor.core.simulate import Simulator
 
 #: The sim's topics as a recorder names them (fully qualified).
 PROBES, ROTOR_STATE, TRUTH, DIAGNOSTICS = ('/probes', '/rotor_state', '/sim/ground_truth',
@@ -66,13 +61,13 @@ class SimBlock:
 
 class SimBlocks:
     """
-    The sim node's block loop, ROS-free.
+    The sim node's blocks and messages, ROS-free: :class:`SimCore` without the node.
 
     Parameters
     ----------
     cfg : SimConfig
-        The sim's configuration (``rate_factor`` is ignored: the recording is stamped as a
-        real-time run).
+        The sim's configuration (``rate_factor`` and ``duration_s`` are ignored: the
+        recording is stamped as a real-time run and its length is the caller's).
     epoch_ns : int
         Stamp of the first sample [ns].
 
@@ -81,80 +76,63 @@ class SimBlocks:
     def __init__(self, cfg: SimConfig, epoch_ns: int = 0) -> None:
         """Start the simulation as the node does."""
         self.cfg = cfg
-        self.epoch_ns = int(epoch_ns)
-        self.sample_index = 0
-        self.sequence = 0
-        self._profile = SpeedProfile(cfg, 0.0)
-        self._probe = ProbeModel(cfg)
-        self._t_offset = np.arange(cfg.block_size) * cfg.dt_s
-        rpm = self._profile.rpm_at(0.0)
-        self.sim = Simulator(cfg.rotor_params(rpm), start=cfg.initial_whirl)
-        self._params_rpm: Optional[float] = None
+        self._core: Optional[SimCore] = None
+        self._core = SimCore(cfg.replace(duration_s=0.0), epoch_ns, clock=self._clock)
+
+    def _clock(self) -> float:
+        # The driver status's wall clock is the simulated time: a recording keeps real
+        # time (achieved_rate_factor 1).
+        return 0.0 if self._core is None else self._core.sim_time_s
+
+    @property
+    def core(self) -> SimCore:
+        """Return the sim's ROS-free core."""
+        return self._core
+
+    @property
+    def sim(self) -> Any:
+        """Return the Filippov simulator (its state and exact statistics)."""
+        return self.core.sim
+
+    @property
+    def sample_index(self) -> int:
+        """Return the index of the next sample."""
+        return self.core.sample_index
 
     @property
     def sim_time_s(self) -> float:
         """Return the simulated time of the next sample [s]."""
-        return self.sample_index * self.cfg.dt_s
+        return self.core.sim_time_s
 
     def stamp_ns(self, sample_index: int) -> int:
-        """Stamp of a sample [ns], as the node computes it."""
-        return self.epoch_ns + int(round(sample_index * 1e9 / self.cfg.sample_rate_hz))
+        """Return the stamp of a sample [ns], as the node computes it."""
+        return self.core.stamp_ns(sample_index)
 
     def step(self) -> SimBlock:
         """
-        Simulate the next block and build its messages.
+        Simulate the next block and build the messages the node publishes for it.
 
         Raises
         ------
-        RuntimeError, ValueError
+        RuntimeError
             If the integrator fails (the node then stops publishing until a change).
 
         """
-        cfg, n = self.cfg, self.cfg.block_size
-        rpm = self._profile.rpm_at(self.sim_time_s)
-        rpm_end = self._profile.rpm_at(self.sim_time_s + n * cfg.dt_s)
-        if rpm != self._params_rpm:
-            params = cfg.rotor_params(rpm)
-            cur = self.sim.params
-            # As the node: the previous block ended on this speed up to round-off.
-            same_speed = abs(params.omega - cur.omega) <= 1e-12 * max(1.0, cur.omega)
-            if params.replace(omega=cur.omega) != cur or not same_speed:
-                self.sim.set_params(params)
-        omega_end = cfg.rotor_params(rpm_end).omega if rpm_end != rpm else None
-        traj = self.sim.advance(n, cfg.dt_tau, omega_end=omega_end)
-        self._params_rpm = rpm_end
-        rows = self._probe.pack(traj.x, traj.y, traj.theta, self._t_offset)
-        stamp = self.stamp_ns(self.sample_index)
-        probes = encode_rows(stamp, rows, check_values=False)
-        state = make_rotor_state(stamp, rows[0, 3], rpm * 2.0 * math.pi / 60.0)
-        regime, values = ground_truth(cfg, traj, self.sim.tau, rpm,
-                                      self.sim.tau_rel_last_period, stamp, self.sequence)
-        truth = DiagnosticStatus(level=DiagnosticStatus.OK, name=f'{NODE_NAME}: ground truth',
-                                 message=regime.value, hardware_id=cfg.machine_name,
-                                 values=[KeyValue(key=k, value=v)
-                                         for k, v in zip(TRUTH_KEYS, values)])
-        self.sample_index += n
-        self.sequence += 1
-        diag = DiagnosticArray()
-        diag.header.stamp.sec, diag.header.stamp.nanosec = divmod(
-            self.stamp_ns(self.sample_index), 1_000_000_000)
-        diag.status = [self._driver_status(rpm), truth]
-        return SimBlock(stamp, [(PROBES, probes), (ROTOR_STATE, state), (TRUTH, truth),
-                                (DIAGNOSTICS, diag)], regime.value)
-
-    def _driver_status(self, rpm: float) -> DiagnosticStatus:
-        # The node's 'sim: driver' keys; a recording keeps real time without refusals.
+        blk = self.core.next_block()
+        if blk is None:
+            raise RuntimeError(self.core.fault or 'the simulation stopped')
         cfg = self.cfg
-        values = {
-            'blocks': str(self.sequence), 'sim_time_s': repr(self.sim_time_s),
-            'speed_rpm': repr(rpm), 'profile': cfg.profile, 'rate_factor': repr(1.0),
-            'achieved_rate_factor': repr(1.0), 'lag_events': '0', 'refused_changes': '0',
-            'last_refusal': '', 'sample_rate_hz': repr(cfg.sample_rate_hz),
-            'block_size': str(cfg.block_size),
-            'mode': Mode(int(self.sim.mode)).name.lower()}
-        return DiagnosticStatus(level=DiagnosticStatus.OK, name=f'{NODE_NAME}: driver',
-                                message='simulating', hardware_id=cfg.machine_name,
-                                values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        probes = encode_rows(blk.stamp_ns, blk.rows, check_values=False)
+        state = make_rotor_state(blk.stamp_ns, blk.rows[0, 3], blk.speed_rad_s)
+        truth = DiagnosticStatus(level=DiagnosticStatus.OK, name=f'{NODE_NAME}: ground truth',
+                                 message=blk.regime.value, hardware_id=cfg.machine_name,
+                                 values=[KeyValue(key=k, value=v)
+                                         for k, v in zip(TRUTH_KEYS, blk.truth)])
+        diag = DiagnosticArray()
+        diag.header.stamp.sec, diag.header.stamp.nanosec = divmod(blk.end_ns, 1_000_000_000)
+        diag.status = [status_message(self.core.driver_status(f'{NODE_NAME}: driver')), truth]
+        return SimBlock(blk.stamp_ns, [(PROBES, probes), (ROTOR_STATE, state), (TRUTH, truth),
+                                       (DIAGNOSTICS, diag)], blk.regime.value)
 
     def blocks(self, duration_s: float) -> Iterator[SimBlock]:
         """Yield the blocks of ``duration_s`` seconds of signal (whole blocks, rounded up)."""
