@@ -57,8 +57,8 @@ def test_live_detector_and_analyze_of_its_recording_agree(ros_domain_id, tmp_pat
             assert time.monotonic() < deadline, 'the detector did not come up'
             time.sleep(0.1)
         sim = NodeProcess(resolve_executable('sim'), ros_args(dict(
-            common, profile='ramp', ramp_start_rpm=2400.0, ramp_end_rpm=4000.0,
-            ramp_rate_rpm_per_s=300.0, rate_factor=2.0, duration_s=10.0)), env,
+            common, profile='ramp', ramp_start_rpm=2400.0, ramp_end_rpm=4200.0,
+            ramp_rate_rpm_per_s=150.0, rate_factor=1.0, duration_s=12.0)), env,
             tmp_path / 'sim.log')
         deadline = time.monotonic() + 120.0
         while sim.running():
@@ -101,8 +101,17 @@ def test_live_detector_and_analyze_of_its_recording_agree(ros_domain_id, tmp_pat
     summary = json.loads(capsys.readouterr().out)
     assert summary['faults'] == {}, summary['faults']
     rows = read_rows(tmp_path / 'r.csv')
-    by_first = {int(round((r['stamp_s'] - (WINDOW - 1) / FS) * 1e9)): r for r in rows}
-    common_stamps = sorted(set(by_first) & set(live_whirl))
+    # Window stamps: the first sample's [ns] live, the last one's [s] offline; at epoch
+    # stamps a float second resolves ~0.2 us, so they are matched within 10 us.
+    live_by_us = {round(ns / 1e4): ns for ns in live_whirl}
+    by_first = {}
+    for r in rows:
+        ns = (r['stamp_s'] - (WINDOW - 1) / FS) * 1e9
+        key = next((live_by_us[k] for k in (round(ns / 1e4) + d for d in (0, -1, 1))
+                    if k in live_by_us and abs(live_by_us[k] - ns) < 1e4), None)
+        if key is not None:
+            by_first[key] = r
+    common_stamps = sorted(by_first)
     # The sim publishes from its start, so the detector and the recorder may each lose a
     # few first blocks to discovery (as `ros2 bag record` does); the windows both have
     # are the same samples (windows hop by one block) and must give the same numbers.
@@ -114,11 +123,12 @@ def test_live_detector_and_analyze_of_its_recording_agree(ros_domain_id, tmp_pat
             assert float(w[key]) == pytest.approx(r[key], rel=1e-12), (stamp, key)
     matched = 0
     for r in rows:
-        v = live_status.get(r['stamp_s'])
+        v = live_status.get(r['stamp_s'])  # both are repr of the same float
         if v is None:
             continue
         matched += 1
         assert v['regime'] == r['regime']
         assert float(v['tau_rel']) == r['tau_rel'] and float(v['confidence']) == r['confidence']
     assert matched > 10
+    # Stick-slip up to about 3100 rpm (4.7 s), then dry whip: both compared.
     assert {r['regime'] for r in rows} >= {'stick_slip', 'pure_rolling'}
