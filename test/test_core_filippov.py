@@ -268,3 +268,18 @@ def test_a_slow_ramp_keeps_dry_whip_rolling_on_the_analytic_radius():
     r_roll = an.rolling_radius(tr.omega, p.beta, p.r0, p.rd)
     np.testing.assert_allclose(tr.r, r_roll, rtol=2e-3)
     np.testing.assert_allclose(tr.dphi * tr.r, -tr.omega * p.rd, rtol=1e-12)
+
+
+@pytest.mark.parametrize('rtol', [1e-9, 1e-12])
+def test_the_exact_mean_radius_holds_through_free_flight_near_the_centre(rtol):
+    # Intermittent rub with free flight: ∫R dτ is a quadrature of R = |z|, which has a
+    # near-cusp close to the centre; it must match the trapezoid of dense samples.
+    p = RotorParams(omega=0.45, mu=0.32, gamma=0.05)
+    sim = Simulator(p, 'forward', rtol=rtol, atol=rtol * 1e-3)
+    sim.run_until(3000.0)
+    q0 = sim.cumulative()[0]
+    tr = sim.run_until(3020.0, 1e-4)
+    assert (tr.mode == Mode.FREE).mean() > 0.3
+    r = np.append(tr.r, sim.state.polar()[0])
+    t = np.append(tr.tau, sim.tau)
+    assert sim.cumulative()[0] - q0 == pytest.approx(np.trapezoid(r, t), rel=1e-8)

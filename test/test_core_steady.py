@@ -108,3 +108,78 @@ def test_phase_locked_intermittent_rub_ends_on_the_section_criterion():
     assert r.r_min < p.r0 < r.r_max
     # Locked to the rotor: the mean whirl speed is the rotor speed.
     assert r.whirl_frequency == pytest.approx(p.omega, rel=1e-6)
+
+
+def test_a_whirl_that_locks_to_the_rotor_is_not_judged_on_its_backward_start_up():
+    # Another machine: the backward start whirls backward until τ ≈ 57.5, then the whirl
+    # locks to the rotor in an irregular intermittent forward rub (checked against an
+    # independent Filippov integrator to τ = 20000).  The relative-angle periods of the
+    # start-up must not be reported.
+    p = RotorParams(beta=0.02, zeta=0.08, r0=1.02, rd=15.0, gamma=0.05, omega=1.0, mu=0.18)
+    r = classify(p)
+    assert r.converged, r.reason
+    assert r.criterion == 'statistical'
+    assert r.regime == Regime.INTERMITTENT_RUB.value
+    assert r.whirl_frequency == pytest.approx(1.0, abs=1e-4)
+    assert r.mean_radius == pytest.approx(1.018, abs=2e-3)
+    assert 0.45 < r.contact_fraction < 0.58
+    assert r.r_min < p.r0 < r.r_max < 1.1
+    # The statistics are those of a stretch that starts long after the lock.
+    assert r.stretch <= r.tau_end / 2 + 1e-9
+
+
+def test_a_slowly_settling_transient_does_not_pass_as_steady():
+    # Fig. 4: successive periods differ by < 1e-6 at τ ≈ 150 while τ_rel is still 2e-4
+    # from its limit; the converged value is that of a tight run (and of a run to 20000 τ).
+    p = RotorParams(omega=0.9, mu=0.16, gamma=0.05)
+    tight = classify(p, tol=1e-10, rtol=1e-12, atol=1e-14)
+    r = classify(p)
+    assert tight.tau_rel == pytest.approx(0.026375205, rel=1e-8)
+    assert r.tau_rel == pytest.approx(tight.tau_rel, rel=1e-6)
+    assert r.mean_radius == pytest.approx(tight.mean_radius, rel=1e-6)
+    assert r.criterion == 'relative_period' and r.regime == Regime.STICK_SLIP.value
+
+
+def test_no_steady_state_within_the_budget_is_reported_with_its_reason():
+    p = RotorParams(omega=0.9, mu=0.16, gamma=0.05)
+    r = classify(p, tol=1e-13, max_time=300.0)
+    assert not r.converged and r.criterion == 'none'
+    assert r.reason.startswith('no steady state within max_time = 300')
+    assert 'drift' in r.reason
+    # Statistics of the last quarter of the run, not of the transient.
+    assert r.tau_end == 300.0
+    assert r.stretch == pytest.approx(75.0, abs=50.0)
+    assert 0.0 < r.tau_rel < 0.05
+
+
+MACHINES = [{}, {'beta': 0.02, 'zeta': 0.08, 'r0': 1.02, 'rd': 15.0},
+            {'beta': 0.1, 'zeta': 0.03, 'r0': 2.0, 'rd': 30.0}]
+GRID = [(m, om, mu, start) for m in range(3) for om in (0.15, 0.45, 0.75, 1.0)
+        for mu, start in ((0.08, 'backward'), (0.2, 'forward'), (0.32, 'backward'),
+                          (0.32, 'forward'))]
+
+
+@pytest.mark.slow
+def test_defaults_are_within_1e6_of_tight_runs_on_a_grid_of_machines_and_regimes():
+    regimes = set()
+    for m, om, mu, start in GRID:
+        p = RotorParams(omega=om, mu=mu, gamma=0.05, **MACHINES[m])
+        r = classify(p, start=start)
+        tight = classify(p, start=start, tol=1e-10, rtol=1e-12, atol=1e-14)
+        case = (m, om, mu, start, r.criterion, r.reason)
+        assert r.regime == tight.regime, case
+        if 'statistical' in (r.criterion, tight.criterion) or not r.converged:
+            # Irregular motion: estimates of its statistics (or no steady statistics
+            # within the budget, said so); never a periodic test passed by a transient.
+            for res in (r, tight):
+                assert res.criterion == 'statistical' or 'irregular motion' in res.reason
+            assert r.mean_radius == pytest.approx(tight.mean_radius, rel=0.05), case
+            continue
+        assert tight.converged, case
+        assert r.tau_rel == pytest.approx(tight.tau_rel, rel=1e-6, abs=0.0), case
+        assert r.mean_radius == pytest.approx(tight.mean_radius, rel=1e-6), case
+        regimes.add((r.regime, r.criterion))
+    assert {reg for reg, _ in regimes} >= {
+        Regime.PURE_ROLLING.value, Regime.STICK_SLIP.value, Regime.FORWARD_RUB.value,
+        Regime.INTERMITTENT_RUB.value}
+    assert {crit for _, crit in regimes} == {'relative_period', 'section', 'stationary'}

@@ -331,12 +331,22 @@ def _rk_step(mode, y, f, h, p, K, ytmp, y_new, f_new):
 
 
 @_jit
-def _error_norm(K, h, y, y_new, rtol, atol):
+def _error_norm(mode, K, h, y, y_new, rtol, atol):
+    """
+    Return scipy's DOP853 error norm, except for ∫R dτ in free flight.
+
+    That quadrature is scaled by its increment over the step, not by its running total:
+    R = |z| has a near-cusp where the orbit passes close to the centre, and a scale that
+    grows with the total would let its error through unchecked (1e-4 of ∫R per cycle).
+    """
     n = y.shape[0]
     e5 = 0.0
     e3 = 0.0
     for i in range(n):
-        sc = atol + max(abs(y[i]), abs(y_new[i])) * rtol
+        if i == 5 and mode == MODE_FREE:
+            sc = atol + abs(y_new[i] - y[i]) * rtol
+        else:
+            sc = atol + max(abs(y[i]), abs(y_new[i])) * rtol
         a5 = 0.0
         a3 = 0.0
         for j in range(N_STAGES + 1):
@@ -845,7 +855,7 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
             h_abs = abs(h)
             _rk_step(mode, y, f, h, p, K, ytmp, y_new, f_new)
             counters[C_NFEV] += N_STAGES
-            err = _error_norm(K, h, y, y_new, rtol, atol)
+            err = _error_norm(mode, K, h, y, y_new, rtol, atol)
             if err < 1.0:
                 if err == 0.0:
                     factor = MAX_FACTOR

@@ -14,6 +14,7 @@ from typing import Optional, Union
 
 import numpy as np
 
+from rotor_monitor.core import defaults
 from rotor_monitor.core import engine as eng
 from rotor_monitor.core.analytic import rolling_radius
 from rotor_monitor.core.modes import Mode
@@ -369,8 +370,8 @@ class Simulator:
     """
 
     def __init__(self, params: RotorParams, start: StartSpec = 'backward',
-                 rtol: float = 1e-9, atol: float = 1e-12, max_step: float = 0.5,
-                 max_event_rate: float = 50.0) -> None:
+                 rtol: float = defaults.RTOL, atol: float = defaults.ATOL,
+                 max_step: float = defaults.MAX_STEP, max_event_rate: float = 50.0) -> None:
         for name, v, lo in (('rtol', rtol, 1e-14), ('atol', atol, 0.0),
                             ('max_step', max_step, 0.0), ('max_event_rate', max_event_rate, 0.0)):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > lo):
@@ -425,6 +426,15 @@ class Simulator:
         if self._last_period is None:
             return None
         return Periods.from_records(self._last_period[None, :])
+
+    def cumulative(self) -> tuple:
+        """
+        Return (∫R dτ, ∫V_rel dτ over contact, continuous φ) from τ = 0 to now.
+
+        Differences between two calls give exact window means of R, V_rel and φ'.
+        """
+        return (float(self._y[5] + self._tr[eng.T_Q5OFF]),
+                float(self._y[6] + self._tr[eng.T_Q6OFF]), float(self._tr[eng.T_PHI_CONT]))
 
     def set_params(self, params: RotorParams) -> None:
         """
@@ -559,8 +569,8 @@ class Simulator:
 
 
 def simulate(params: RotorParams, t_end: float, dt: float, start: StartSpec = 'backward',
-             rtol: float = 1e-9, atol: float = 1e-12, max_step: float = 0.5,
-             t_start: float = 0.0) -> Trajectory:
+             rtol: float = defaults.RTOL, atol: float = defaults.ATOL,
+             max_step: float = defaults.MAX_STEP, t_start: float = 0.0) -> Trajectory:
     """
     Simulate from τ = 0 to t_end and return samples at k·dt for τ ≥ t_start.
 

@@ -1,41 +1,66 @@
 """
 Steady-state classification of the rubbing rotor.
 
-The criterion (documented in README, tested in test/test_steady.py)
--------------------------------------------------------------------
-The system depends on θ and φ only through the relative angle ψ = θ − φ, so a steady
-oscillation repeats every time ψ advances by 2π (one *relative-angle period*; the engine
-records exact statistics for each).  The run proceeds in chunks of τ and stops when
+The criterion (docs/core.md; tested in test/test_core_steady.py)
+----------------------------------------------------------------
+The equations depend on θ and φ only through ψ = θ − φ, so the steady motion is an
+attractor of the autonomous system in (R, R', ψ, φ').  The run goes in chunks of τ and
+after each one it is judged on its *stretch*: the last quarter of the run, and at least
+``MIN_CYCLES`` cycles.  A transient that still drifts shows as a spread over the stretch;
+because the stretch grows with the run, a slow drift cannot hide below the tolerance
+between neighbouring cycles; because it must reach the present, cycles that stopped
+(relative-angle periods of a start-up before the whirl locked to the rotor) are never
+used.  The run ends on the first test that passes:
 
-* **periodic**: for some k ∈ {1, 2, 3, 4} (period-k orbits included) the last three
-  period records j, j − k, j − 2k agree: |Δτ_rel| ≤ tol, |Δ contact fraction| ≤ tol,
-  |ΔT| ≤ tol·T and |Δ mean R| ≤ tol·mean R.  The result averages the last k periods.
-* **stationary** (synchronous whirl, ψ constant, no period can complete): no period ended
-  in the last chunk and over that chunk R changed by ≤ tol·R, |R'| ≤ tol·R and
-  |φ' − Ω| ≤ tol·max(Ω, 1) at its end.  Then τ_rel = 1 on Σs and 0 otherwise.
-* **section** (a limit cycle whose ψ does not advance, e.g. phase-locked forward whirl
-  with intermittent contact): on the Poincaré section of the maxima of R, for some
-  k ∈ {1, …, 8} the points j, j − k, j − 2k agree in R (tol·R), ψ mod 2π (tol·2π), φ'
-  (tol·max(|φ'|, 1)), mode and return time (tol·T).  The window between j − k and j gives
-  exact statistics from the located events and the quadratures.
-* otherwise at ``max_time`` the last periods are reported with ``converged = False``
-  (quasi-periodic or chaotic motion, or a transient too slow for the budget).
+* **relative_period**: ψ advances 2π per period; for some k ∈ {1, …, 4} (period-k
+  orbits) all groups of k consecutive periods in the stretch agree in length, τ_rel,
+  contact fraction, mean R and mean φ' to ``tol`` (relative; τ_rel, contact fraction
+  and φ' with the floor ``FLOOR``).
+* **section**: a limit cycle whose ψ does not advance (whirl locked to the rotor, e.g.
+  forward whirl with intermittent contact): on the Poincaré section of the maxima of R,
+  for some k ∈ {1, …, 8} every k-th point of the stretch agrees in R, ψ mod 2π, φ' and
+  mode, and all groups of k returns agree in return time and in the cycle statistics
+  above.
+* **stationary**: synchronous whirl (ψ constant): over the stretch no event, no
+  extremum of R away from it, R constant, R' = 0 and φ' = Ω, all to ``tol``.
+* **statistical** (from ``stat_min_time`` on): irregular (chaotic or quasi-periodic)
+  motion with steady statistics: over the last half of the run split into 8 blocks, the
+  block means of R, φ', τ_rel and contact fraction have no trend (slope within three
+  standard errors) and a standard error of their mean ≤ ``stat_tol`` (relative for R
+  and φ'), and the maxima of R keep scattering (in a transient their spread shrinks).
+* otherwise, at ``max_time``, the result has ``converged = False`` and the reason; its
+  statistics are those of the last quarter of the run.
 
+The statistics are always exact window statistics (located events, quadratures) of the
+stretch that passed, never of the transient before it.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 import math
-from typing import Any, Dict, Optional
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
+from rotor_monitor.core import defaults
+from rotor_monitor.core import engine as eng
 from rotor_monitor.core.analytic import critical_speed, mu_lim
-from rotor_monitor.core.modes import EventKind, Mode
+from rotor_monitor.core.modes import Mode
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.core.regimes import Regime, regime_from_stats
-from rotor_monitor.core.simulate import Events, Periods, Sections, Simulator, StartSpec
+from rotor_monitor.core.run_record import (CK_DPHI, CK_DR, CK_INT_R, CK_INT_VREL, CK_MODE,
+                                           CK_PHI, CK_R, CK_T, EV_T, RunRecord)
+from rotor_monitor.core.simulate import Simulator, StartSpec
+
+#: Fewest cycles (groups of k periods or returns) in a converged stretch.
+MIN_CYCLES = 8
+#: The stretch is at least this fraction of the elapsed time.
+STRETCH = 0.25
+#: Floor of the scale of τ_rel, contact fraction and φ' in the relative tolerance.
+FLOOR = 1e-3
+#: Blocks of the statistical test.
+BLOCKS = 8
 
 
 @dataclass
@@ -52,26 +77,31 @@ class SteadyResult:
     whirl_frequency : float
         Mean whirl speed φ' (nondimensional, per unit τ); negative is backward whirl.
     mean_radius, r_min, r_max : float
-        Mean (time average), minimum and maximum of R over the steady period.
+        Mean (time average), minimum and maximum of R over the converged stretch.
     contact_fraction : float
-        Fraction of the period with R ≥ R0.
+        Fraction of the time with R ≥ R0.
     period : float or None
-        Relative-angle period T (None for a stationary, synchronous state).
+        Relative-angle period T, or the return time of a locked limit cycle (None for a
+        stationary state and for irregular motion).
     crossings : float
-        Crossings of Σ per period.
+        Crossings of Σ per period (per return of the maximum of R for irregular motion).
     converged : bool
         Whether the steady-state criterion was met before ``max_time``.
     tau_end : float
         Time at which the run stopped.
     period_multiplicity : int
-        k of a period-k orbit (0 when stationary).
+        k of a period-k orbit (0 when stationary or irregular).
     omega_c, mu_lim : float or None
         Analytic critical speed (None where μ ≤ μ_lim) and limit friction.
     start : str
         The initial state used.
     criterion : str
-        Which criterion ended the run: 'relative_period', 'stationary', 'section' or
-        'none' (not converged).
+        Which test ended the run: 'relative_period', 'section', 'stationary',
+        'statistical' or 'none' (not converged).
+    reason : str
+        How the test passed (its spread against the tolerance), or why none did.
+    stretch : float
+        Length in τ of the stretch the statistics come from.
 
     """
 
@@ -91,120 +121,312 @@ class SteadyResult:
     mu_lim: float
     start: str
     criterion: str = 'none'
+    reason: str = ''
+    stretch: float = 0.0
 
     def as_dict(self) -> Dict[str, Any]:
         """Return a JSON-serialisable dict."""
         return asdict(self)
 
 
-def _periodic_match(pr: Periods, k: int, tol: float) -> bool:
-    j = len(pr) - 1
-    if j - 2 * k < 0:
-        return False
-    for a, b in ((j, j - k), (j - k, j - 2 * k)):
-        if abs(pr.tau_rel[a] - pr.tau_rel[b]) > tol:
-            return False
-        if abs(pr.contact_fraction[a] - pr.contact_fraction[b]) > tol:
-            return False
-        if abs(pr.period[a] - pr.period[b]) > tol * pr.period[a]:
-            return False
-        if abs(pr.r_mean[a] - pr.r_mean[b]) > tol * pr.r_mean[a]:
-            return False
-    return True
+@dataclass
+class _Verdict:
+    """Outcome of one test: the statistics when it passed, else how far it missed."""
+
+    stats: Optional[Dict[str, Any]] = None
+    k: int = 0
+    miss: float = math.inf
+    detail: str = ''
 
 
-def _from_periods(pr: Periods, k: int, regime_tol: float) -> Dict[str, Any]:
-    sl = slice(len(pr) - k, len(pr))
-    w = pr.period[sl]
-    tot = float(w.sum())
-    contact_time = float((pr.contact_fraction[sl] * w).sum())
-    vrel = float((pr.vrel_mean[sl] * pr.contact_fraction[sl] * w).sum() / contact_time) \
-        if contact_time > 0 else 0.0
-    out = {
-        'tau_rel': float((pr.tau_rel[sl] * w).sum() / tot),
-        'whirl_frequency': float((pr.whirl_speed[sl] * w).sum() / tot),
-        'mean_radius': float((pr.r_mean[sl] * w).sum() / tot),
-        'r_min': float(pr.r_min[sl].min()), 'r_max': float(pr.r_max[sl].max()),
-        'contact_fraction': float(contact_time / tot),
-        'period': tot / k, 'crossings': float(pr.crossings[sl].sum() / k)}
-    # A period with separations has contact fraction < 1 by construction; one that only
-    # grazes the clearance circle (contact fraction 1 - 1e-15) counts as full contact.
-    cf = out['contact_fraction']
-    if cf > 1.0 - regime_tol and pr.separations[sl].sum() == 0:
-        cf = 1.0
-    out['regime'] = regime_from_stats(cf, out['tau_rel'], int(round(out['crossings'])),
-                                      vrel, one_tol=regime_tol).value
-    return out
+_SCALED = ('tau_rel', 'contact_fraction', 'whirl', 'dphi')
 
 
-def _window_stats(t_a: float, t_b: float, mode_a: int, ev: Events) -> Dict[str, float]:
-    """Exact time in each mode and event counts over [t_a, t_b] from the located events."""
-    sel = (ev.tau > t_a) & (ev.tau <= t_b)
-    times = np.concatenate([[t_a], ev.tau[sel], [t_b]])
-    modes = np.concatenate([[mode_a], ev.mode[sel]]).astype(int)
-    dur = np.diff(times)
-    kinds = ev.kind[sel]
-    return {'stick': float(dur[modes == Mode.STICK].sum()),
-            'contact': float(dur[modes != Mode.FREE].sum()),
-            'crossings': float((kinds == EventKind.CROSSING).sum()),
-            'separations': float((kinds == EventKind.SEPARATION).sum())}
+def _ratio(num: float, den: float) -> float:
+    """Return num / den as a miss ratio: 0 / 0 is 0, x / 0 is inf, NaN is inf."""
+    if den > 0:
+        r = num / den
+    else:
+        r = 0.0 if num == 0 else math.inf
+    return math.inf if math.isnan(r) else r
 
 
-def _wrap(a: float) -> float:
+def _spread(q: Dict[str, np.ndarray], tol: float) -> Tuple[float, str]:
+    """Largest spread over the cycles relative to its tolerance, and which quantity."""
+    worst, name = 0.0, ''
+    for key, v in q.items():
+        scale = float(np.mean(np.abs(v)))
+        if key in _SCALED:
+            scale = max(scale, FLOOR)
+        ratio = _ratio(float(np.ptp(v)), tol * scale)
+        if ratio > worst:
+            worst, name = ratio, key
+    return worst, name
+
+
+def _fraction(value: float, changes: float) -> float:
+    """
+    Return a fraction of time, exact 0 or 1 when no event changed the state it counts.
+
+    Durations summed between events can leave 1 − 1e-16; without a change the fraction
+    is 0 or 1 by construction.
+    """
+    return float(round(value)) if changes == 0 else float(value)
+
+
+def _finish(stats: Dict[str, Any], regime_tol: float) -> Dict[str, Any]:
+    """Name the regime of window statistics (crossings, vrel and separations consumed)."""
+    n_cross = stats.pop('_crossings_total')
+    vrel = stats.pop('_vrel')
+    stats['regime'] = regime_from_stats(stats['contact_fraction'], stats['tau_rel'],
+                                        int(round(n_cross)), vrel, one_tol=regime_tol).value
+    return stats
+
+
+def _group_count(lengths: np.ndarray, span: float) -> int:
+    """Count groups back from the last until they cover ``span`` (at least MIN_CYCLES)."""
+    covered = np.cumsum(lengths[::-1])
+    return max(MIN_CYCLES, int(np.searchsorted(covered, span)) + 1)
+
+
+def _relative_period(rec: RunRecord, t_now: float, tol: float, regime_tol: float
+                     ) -> _Verdict:
+    pr = rec.periods.rows
+    n = len(pr)
+    best = _Verdict(detail=f'{n} relative-angle periods')
+    for k in (1, 2, 3, 4):
+        m = n // k
+        if m < MIN_CYCLES:
+            break
+        g = pr[n - m * k:].reshape(m, k, pr.shape[1])
+        lengths = g[:, :, eng.PR_T].sum(axis=1)
+        ng = _group_count(lengths, STRETCH * t_now)
+        if ng > m:
+            continue
+        sel = g[m - ng:]
+        w = sel[:, :, eng.PR_T]
+        if t_now - sel[-1, -1, eng.PR_TEND] > 2.0 * w.max():
+            return _Verdict(detail='relative-angle periods stopped completing '
+                                   f'at τ = {sel[-1, -1, eng.PR_TEND]:.6g}')
+        tot = w.sum(axis=1)
+
+        def mean_of(col: int, sel=sel, w=w, tot=tot) -> np.ndarray:
+            return (sel[:, :, col] * w).sum(axis=1) / tot
+
+        q = {'T': tot, 'tau_rel': mean_of(eng.PR_TAU_REL),
+             'contact_fraction': mean_of(eng.PR_CONTACT), 'r_mean': mean_of(eng.PR_RMEAN),
+             'whirl': mean_of(eng.PR_DPHI)}
+        ratio, name = _spread(q, tol)
+        if ratio > 1.0:
+            if ratio < best.miss:
+                best = _Verdict(k=k, miss=ratio, detail=(
+                    f'relative-angle periods still drift ({name} spread {ratio:.2g} × tol '
+                    f'over {ng * k} periods, k = {k})'))
+            continue
+        flat = sel.reshape(-1, pr.shape[1])
+        wf = flat[:, eng.PR_T]
+        total = float(wf.sum())
+        contact_time = float((flat[:, eng.PR_CONTACT] * wf).sum())
+        vrel = float((flat[:, eng.PR_VREL] * flat[:, eng.PR_CONTACT] * wf).sum()
+                     / contact_time) if contact_time > 0 else 0.0
+        n_sep = float(flat[:, eng.PR_NSEP].sum())
+        stats = {
+            'tau_rel': float((flat[:, eng.PR_TAU_REL] * wf).sum() / total),
+            'whirl_frequency': float((flat[:, eng.PR_DPHI] * wf).sum() / total),
+            'mean_radius': float((flat[:, eng.PR_RMEAN] * wf).sum() / total),
+            'r_min': float(flat[:, eng.PR_RMIN].min()),
+            'r_max': float(flat[:, eng.PR_RMAX].max()),
+            'contact_fraction': _fraction(contact_time / total, n_sep),
+            'period': total / len(flat),
+            'crossings': float(flat[:, eng.PR_NCROSS].sum() / len(flat)),
+            'stretch': total, '_vrel': vrel,
+            '_crossings_total': float(flat[:, eng.PR_NCROSS].sum()),
+        }
+        return _Verdict(_finish(stats, regime_tol), k, ratio, (
+            f'relative-angle period (k = {k}) repeats to {ratio:.2g} × tol over '
+            f'{ng * k} periods'))
+    return best
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
-def _section_match(se: Sections, k: int, tol: float) -> bool:
-    j = len(se) - 1
-    if j - 2 * k < 0:
-        return False
-    t = se.tau
-    if abs((t[j] - t[j - k]) - (t[j - k] - t[j - 2 * k])) > tol * (t[j] - t[j - k]):
-        return False
-    for a, b in ((j, j - k), (j - k, j - 2 * k)):
-        if se.mode[a] != se.mode[b]:
-            return False
-        if abs(se.r[a] - se.r[b]) > tol * se.r[a]:
-            return False
-        if abs(_wrap(se.psi[a] - se.psi[b])) > tol * 2 * math.pi:
-            return False
-        if abs(se.dphi[a] - se.dphi[b]) > tol * max(abs(se.dphi[a]), 1.0):
-            return False
-    return True
+def _window_stats(rec: RunRecord, a: np.ndarray, b: np.ndarray, regime_tol: float
+                  ) -> Dict[str, Any]:
+    """Exact statistics of [a, b] from two rows with time, ∫R, ∫V_rel and φ columns."""
+    w = rec.window(a[0], b[0], (a[1], b[1]), (a[2], b[2]), (a[3], b[3]))
+    span = float(w['T'][0])
+    se = rec.sections.rows
+    inside = (se[:, eng.SE_T] >= a[0]) & (se[:, eng.SE_T] <= b[0])
+    ck = rec.checkpoints.rows
+    ck_in = (ck[:, CK_T] >= a[0]) & (ck[:, CK_T] <= b[0])
+    radii = np.concatenate([se[inside, eng.SE_R], ck[ck_in, CK_R]])
+    n_max = int((inside & (se[:, eng.SE_KIND] > 0)).sum())
+    n_cross = float(w['crossings'][0])
+    stats = {
+        'tau_rel': _fraction(float(w['tau_rel'][0]), float(w['events'][0])),
+        'whirl_frequency': float(w['whirl'][0]), 'mean_radius': float(w['r_mean'][0]),
+        'r_min': float(radii.min()) if len(radii) else math.nan,
+        'r_max': float(radii.max()) if len(radii) else math.nan,
+        'contact_fraction': _fraction(float(w['contact_fraction'][0]),
+                                      float(w['contact_changes'][0])),
+        'period': None, 'crossings': n_cross / max(n_max, 1), 'stretch': span,
+        '_vrel': float(w['vrel_mean'][0]), '_crossings_total': n_cross,
+    }
+    return _finish(stats, regime_tol)
 
 
-def _from_sections(ext: Sections, se: Sections, k: int, ev: Events, regime_tol: float
-                   ) -> Dict[str, Any]:
-    a, b = len(se) - 1 - k, len(se) - 1
-    t_a, t_b = se.tau[a], se.tau[b]
-    period = t_b - t_a
-    w = _window_stats(t_a, t_b, int(se.mode[a]), ev)
-    inside = (ext.tau >= t_a) & (ext.tau <= t_b)
-    cf = w['contact'] / period
-    if cf > 1.0 - regime_tol and w['separations'] == 0:
-        cf = 1.0
-    tau_rel = w['stick'] / period
-    vrel = (se.int_vrel[b] - se.int_vrel[a]) / w['contact'] if w['contact'] > 0 else 0.0
-    return {'tau_rel': tau_rel, 'whirl_frequency': float((se.phi[b] - se.phi[a]) / period),
-            'mean_radius': float((se.int_r[b] - se.int_r[a]) / period),
-            'r_min': float(ext.r[inside].min()), 'r_max': float(ext.r[inside].max()),
-            'contact_fraction': cf, 'period': float(period), 'crossings': w['crossings'],
-            'regime': regime_from_stats(cf, tau_rel, int(w['crossings']), vrel,
-                                        one_tol=regime_tol).value}
+def _section_cols(rows: np.ndarray) -> np.ndarray:
+    """Columns time, ∫R, ∫V_rel, φ of section rows, transposed (4 × n)."""
+    return rows[:, [eng.SE_T, eng.SE_Q5, eng.SE_Q6, eng.SE_PHI]].T
 
 
-def _state_stats(r: float, dphi: float, tau_rel: float, contact: float, regime: str
-                 ) -> Dict[str, Any]:
-    # Statistics of a stationary state (no relative-angle period).
-    return {'tau_rel': tau_rel, 'whirl_frequency': dphi, 'mean_radius': r, 'r_min': r,
-            'r_max': r, 'contact_fraction': contact, 'period': None, 'crossings': 0.0,
-            'regime': regime}
+def _section(rec: RunRecord, t_now: float, tol: float, regime_tol: float) -> _Verdict:
+    se = rec.sections.rows
+    mx = se[se[:, eng.SE_KIND] > 0]
+    n = len(mx)
+    best = _Verdict(detail=f'{n} maxima of R')
+    for k in range(1, 9):
+        m = (n - 1) // k
+        if m < MIN_CYCLES:
+            break
+        pts = mx[n - 1 - k * np.arange(m, -1, -1)]
+        returns = np.diff(pts[:, eng.SE_T])
+        ng = _group_count(returns, STRETCH * t_now)
+        if ng > m:
+            continue
+        pts = pts[m - ng:]
+        returns = returns[m - ng:]
+        if t_now - pts[-1, eng.SE_T] > 2.0 * returns.max():
+            return _Verdict(detail=f'maxima of R stopped at τ = {pts[-1, eng.SE_T]:.6g}')
+        if np.any(pts[:, eng.SE_MODE] != pts[-1, eng.SE_MODE]):
+            continue
+        cols = _section_cols(pts)
+        w = rec.window(cols[0, :-1], cols[0, 1:], (cols[1, :-1], cols[1, 1:]),
+                       (cols[2, :-1], cols[2, 1:]), (cols[3, :-1], cols[3, 1:]))
+        r = pts[:, eng.SE_R]
+        psi = _wrap(pts[:, eng.SE_PSI] - pts[-1, eng.SE_PSI])
+        q = {'R': r, 'psi': psi / math.pi + 1.0, 'dphi': pts[:, eng.SE_DPHI],
+             'T': returns, 'tau_rel': w['tau_rel'], 'contact_fraction': w['contact_fraction'],
+             'r_mean': w['r_mean'], 'whirl': w['whirl']}
+        ratio, name = _spread(q, tol)
+        # A decaying oscillation about a stationary state also repeats on the section;
+        # it is left to the stationarity test.
+        last = (se[:, eng.SE_T] >= pts[-2, eng.SE_T]) & (se[:, eng.SE_T] <= pts[-1, eng.SE_T])
+        if np.ptp(se[last, eng.SE_R]) <= 1e3 * tol * r[-1]:
+            continue
+        if ratio > 1.0:
+            if ratio < best.miss:
+                best = _Verdict(k=k, miss=ratio, detail=(
+                    f'maxima of R still drift ({name} spread {ratio:.2g} × tol over {ng} '
+                    f'returns, k = {k})'))
+            continue
+        stats = _window_stats(rec, cols[:, 0], cols[:, -1], regime_tol)
+        stats['period'] = float(returns.mean())
+        stats['crossings'] = float(w['crossings'].mean())
+        return _Verdict(stats, k, ratio, (
+            f'limit cycle on the section of the maxima of R (k = {k}) repeats to '
+            f'{ratio:.2g} × tol over {ng} returns'))
+    return best
 
 
-def classify(params: RotorParams, start: StartSpec = 'backward', tol: float = 1e-6,
-             rtol: float = 1e-9, atol: float = 1e-12, chunk: float = 50.0,
-             min_time: float = 50.0, max_time: float = 20000.0,
-             regime_tol: float = 1e-9) -> SteadyResult:
+def _stationary(rec: RunRecord, t_now: float, p: RotorParams, tol: float) -> _Verdict:
+    ck = rec.checkpoints.rows
+    i0 = min(int(np.searchsorted(ck[:, CK_T], (1.0 - STRETCH) * t_now)), len(ck) - 3)
+    if i0 < 0:
+        return _Verdict(detail='too few checkpoints')
+    sel = ck[i0:]
+    t_a = sel[0, CK_T]
+    ev = rec.events.rows
+    if len(ev) and ev[-1, EV_T] > t_a:
+        return _Verdict(detail='events in the last stretch')
+    if np.any(sel[:, CK_MODE] != sel[-1, CK_MODE]):
+        return _Verdict(detail='mode changes')
+    r = float(sel[-1, CK_R])
+    se = rec.sections.rows
+    ext = se[se[:, eng.SE_T] > t_a, eng.SE_R]
+    miss = max(_ratio(float(np.ptp(sel[:, CK_R])), tol * r),
+               _ratio(float(np.max(np.abs(sel[:, CK_DR]))), tol * r),
+               _ratio(float(np.max(np.abs(sel[:, CK_DPHI] - p.omega))), tol * max(p.omega, 1.0)),
+               _ratio(float(np.max(np.abs(ext - r))), tol * r) if len(ext) else 0.0)
+    if not miss <= 1.0:
+        return _Verdict(miss=miss, detail=f'not stationary ({miss:.2g} × tol)')
+    mode = int(sel[-1, CK_MODE])
+    dphi = float(sel[-1, CK_DPHI])
+    contact = 0.0 if mode == Mode.FREE else 1.0
+    tau_rel = 1.0 if mode == Mode.STICK else 0.0
+    vrel = p.omega * p.rd + r * dphi
+    stats = {'tau_rel': tau_rel, 'whirl_frequency': dphi, 'mean_radius': r, 'r_min': r,
+             'r_max': r, 'contact_fraction': contact, 'period': None, 'crossings': 0.0,
+             'stretch': float(t_now - t_a),
+             'regime': regime_from_stats(contact, tau_rel, 0, vrel).value}
+    return _Verdict(stats, 0, miss, f'stationary (synchronous whirl) to {miss:.2g} × tol')
+
+
+def _statistical(rec: RunRecord, t_now: float, tol: float, stat_tol: float,
+                 stat_min_time: float, regime_tol: float) -> _Verdict:
+    if t_now < stat_min_time:
+        return _Verdict(detail=f'irregular motion is judged from τ = {stat_min_time:g} on')
+    ck = rec.checkpoints.rows
+    i0 = int(np.searchsorted(ck[:, CK_T], 0.5 * t_now))
+    if len(ck) - i0 < BLOCKS + 1:
+        return _Verdict(detail='too few checkpoints for the statistical test')
+    b = np.unique(np.linspace(i0, len(ck) - 1, BLOCKS + 1).round().astype(int))
+    a, e = ck[b[:-1]], ck[b[1:]]
+    w = rec.window(a[:, CK_T], e[:, CK_T], (a[:, CK_INT_R], e[:, CK_INT_R]),
+                   (a[:, CK_INT_VREL], e[:, CK_INT_VREL]), (a[:, CK_PHI], e[:, CK_PHI]))
+    nb = len(b) - 1
+    x = np.arange(nb) - 0.5 * (nb - 1)
+    worst, what = 0.0, ''
+    for key in ('r_mean', 'whirl', 'tau_rel', 'contact_fraction'):
+        v = w[key]
+        mean = float(v.mean())
+        scale = abs(mean) if key == 'r_mean' else (max(abs(mean), FLOOR) if key == 'whirl'
+                                                   else 1.0)
+        se_mean = float(v.std(ddof=1)) / math.sqrt(nb)
+        slope = float(x @ (v - mean)) / float(x @ x)
+        resid = v - mean - slope * x
+        se_slope = math.sqrt(float(resid @ resid) / (nb - 2) / float(x @ x))
+        for ratio, label in ((_ratio(se_mean, stat_tol * scale), 'standard error'),
+                             (_ratio(abs(slope), 3.0 * se_slope + tol * scale), 'trend')):
+            if ratio > worst:
+                worst, what = ratio, f'{label} of {key}'
+    se = rec.sections.rows
+    mx = se[(se[:, eng.SE_KIND] > 0) & (se[:, eng.SE_T] >= ck[b[0], CK_T]), eng.SE_R]
+    if len(mx) < 2 * MIN_CYCLES:
+        return _Verdict(miss=worst, detail='too few maxima of R for irregular motion')
+    half = len(mx) // 2
+    early, late = float(np.ptp(mx[:half])), float(np.ptp(mx[half:]))
+    if late < 0.5 * early or late <= 1e3 * tol * float(np.mean(mx)):
+        return _Verdict(miss=worst, detail=(
+            f'the maxima of R converge (spread {early:.2g} then {late:.2g})'))
+    if worst > 1.0:
+        return _Verdict(miss=worst, detail=(
+            f'irregular motion not yet statistically steady ({what} {worst:.2g} × '
+            'its tolerance)'))
+    stats = _window_stats(rec, ck[b[0], [CK_T, CK_INT_R, CK_INT_VREL, CK_PHI]],
+                          ck[b[-1], [CK_T, CK_INT_R, CK_INT_VREL, CK_PHI]], regime_tol)
+    return _Verdict(stats, 0, worst, (
+        f'irregular motion, statistically steady over {stats["stretch"]:.6g} τ (standard '
+        f'errors and trends within {worst:.2g} × their tolerance)'))
+
+
+def _last_quarter(rec: RunRecord, t_now: float, regime_tol: float) -> Optional[Dict]:
+    ck = rec.checkpoints.rows
+    i0 = min(int(np.searchsorted(ck[:, CK_T], (1.0 - STRETCH) * t_now)), len(ck) - 2)
+    if i0 < 0 or ck[-1, CK_T] <= ck[i0, CK_T]:
+        return None
+    cols = [CK_T, CK_INT_R, CK_INT_VREL, CK_PHI]
+    return _window_stats(rec, ck[i0, cols], ck[-1, cols], regime_tol)
+
+
+def classify(params: RotorParams, start: StartSpec = 'backward',
+             tol: float = defaults.STEADY_TOL, rtol: float = defaults.RTOL,
+             atol: float = defaults.ATOL, chunk: float = defaults.CHUNK,
+             min_time: float = defaults.MIN_TIME, max_time: float = defaults.MAX_TIME,
+             regime_tol: float = 1e-9, stat_tol: float = defaults.STAT_TOL,
+             stat_min_time: float = defaults.STAT_MIN_TIME) -> SteadyResult:
     """
     Run past the transient and classify the steady state (criterion in module doc).
 
@@ -216,17 +438,21 @@ def classify(params: RotorParams, start: StartSpec = 'backward', tol: float = 1e
         Initial state; backward on Σs at the rolling radius by default (backward and
         forward whirl coexist for many parameters).
     tol : float
-        Steady-state tolerance of the criterion.
+        Steady-state tolerance (relative) of the periodic and stationary tests.
     rtol, atol : float
         Integrator tolerances.
     chunk : float
         τ between convergence checks.
     min_time : float
-        τ before the first check.
+        τ before the record starts (the first part of the transient).
     max_time : float
         τ budget; the result is flagged ``converged = False`` when it runs out.
     regime_tol : float
         τ_rel within this of 1 counts as pure rolling.
+    stat_tol : float
+        Standard error of the mean (relative) that ends irregular motion.
+    stat_min_time : float
+        τ from which irregular motion may be judged statistically steady.
 
     Returns
     -------
@@ -234,88 +460,57 @@ def classify(params: RotorParams, start: StartSpec = 'backward', tol: float = 1e
         Statistics and regime.
 
     """
-    for name, v in (('tol', tol), ('chunk', chunk), ('max_time', max_time)):
-        if not (math.isfinite(v) and v > 0):
+    for name, v in (('tol', tol), ('chunk', chunk), ('max_time', max_time),
+                    ('stat_tol', stat_tol), ('min_time', min_time),
+                    ('stat_min_time', stat_min_time)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise ValueError(f'{name} must be a finite number > 0, got {v!r}')
     sim = Simulator(params, start, rtol=rtol, atol=atol)
     start_name = start if isinstance(start, str) else 'state'
-    parts = []
     sim.run_until(min(min_time, max_time))
-    prev_state = sim.state.polar()
-    converged = False
-    k_found = 0
-    stats: Optional[Dict[str, Any]] = None
-    periods = Periods.concatenate([])
-    criterion = 'none'
-    ext = Sections.concatenate([])
-    events = Events.empty()
+    rec = RunRecord(sim)
+    verdict = _Verdict()
+    misses: List[_Verdict] = []
     while sim.tau < max_time - 1e-9:
-        tr = sim.run_until(min(sim.tau + chunk, max_time))
-        # The last 200 extrema of R and the events since the oldest of them.
-        ext = Sections.concatenate([ext, tr.sections]).tail(200)
-        events = Events.concatenate([events, tr.events])
-        if len(ext):
-            keep = events.tau >= ext.tau[0]
-            events = Events(*(getattr(events, f)[keep]
-                              for f in ('tau', 'kind', 'mode', 'x', 'y')))
-        parts.append(tr.periods)
-        if len(parts) > 8:
-            parts = [Periods.concatenate(parts)]
-        periods = Periods.concatenate(parts)
-        if len(periods) > 64:
-            keep = slice(len(periods) - 64, len(periods))
-            periods = Periods(*(getattr(periods, f)[keep] for f in Periods._FIELDS))
-            parts = [periods]
-        for k in (1, 2, 3, 4):
-            if _periodic_match(periods, k, tol):
-                converged, k_found = True, k
+        rec.add(sim, sim.run_until(min(sim.tau + chunk, max_time)))
+        t = sim.tau
+        misses = []
+        for test in (lambda: _relative_period(rec, t, tol, regime_tol),
+                     lambda: _section(rec, t, tol, regime_tol),
+                     lambda: _stationary(rec, t, params, tol),
+                     lambda: _statistical(rec, t, tol, stat_tol, stat_min_time, regime_tol)):
+            verdict = test()
+            if verdict.stats is not None:
                 break
-        if converged:
-            stats = _from_periods(periods, k_found, regime_tol)
-            criterion = 'relative_period'
+            misses.append(verdict)
+        if verdict.stats is not None:
             break
-        state = sim.state.polar()
-        r, dr, _, dphi, _ = state
-        if len(tr.periods) == 0 and abs(r - prev_state[0]) <= tol * r and abs(dr) <= tol * r \
-                and abs(dphi - params.omega) <= tol * max(params.omega, 1.0):
-            converged = True
-            mode = sim.mode
-            contact = mode != Mode.FREE
-            vrel = params.omega * params.rd + r * dphi
-            tau_rel = 1.0 if mode == Mode.STICK else 0.0
-            stats = _state_stats(r, dphi, tau_rel, 1.0 if contact else 0.0, regime_from_stats(
-                1.0 if contact else 0.0, tau_rel, 0, vrel).value)
-            criterion = 'stationary'
-            break
-        prev_state = state
-        sel = ext.kind > 0
-        maxima = Sections(*(getattr(ext, f)[sel] for f in Sections._FIELDS))
-        for k in range(1, 9):
-            # A decaying oscillation about a stationary state also repeats on the section;
-            # it is left to the stationarity test.
-            if _section_match(maxima, k, tol) and np.ptp(ext.r[-4 * k:]) > 1e3 * tol * r:
-                converged, k_found = True, k
-                stats = _from_sections(ext, maxima, k, events, regime_tol)
-                criterion = 'section'
-                break
-        if converged:
-            break
-    if stats is None:
-        if len(periods):
-            k_found = min(4, len(periods))
-            stats = _from_periods(periods, k_found, regime_tol)
-        else:
-            r, dr, _, dphi, _ = sim.state.polar()
-            stats = _state_stats(r, dphi, 0.0, 0.0 if sim.mode == Mode.FREE else 1.0,
-                                 Regime.UNDETERMINED.value)
+    criteria = ('relative_period', 'section', 'stationary', 'statistical')
+    if verdict.stats is not None:
+        converged, stats = True, verdict.stats
+        criterion = criteria[len(misses)]
+        reason = verdict.detail
+    else:
+        converged, criterion = False, 'none'
+        stats = _last_quarter(rec, sim.tau, regime_tol)
+        if stats is None:
+            r, _, _, dphi, _ = sim.state.polar()
+            stats = {'tau_rel': 0.0, 'whirl_frequency': dphi, 'mean_radius': r, 'r_min': r,
+                     'r_max': r, 'contact_fraction': 0.0 if sim.mode == Mode.FREE else 1.0,
+                     'period': None, 'crossings': 0.0, 'stretch': 0.0,
+                     'regime': Regime.UNDETERMINED.value}
+        details = '; '.join(m.detail for m in misses if m.detail)
+        reason = (f'no steady state within max_time = {max_time:g}: '
+                  f'{details or "the run ended before the first check"}')
     oc = float(critical_speed(params.mu, params.beta, params.zeta, params.gamma, params.r0,
                               params.rd))
     return SteadyResult(
         converged=converged, tau_end=sim.tau,
-        period_multiplicity=k_found if stats.get('period') is not None else 0,
+        period_multiplicity=verdict.k if converged and stats.get('period') is not None
+        else 0,
         omega_c=None if math.isnan(oc) else oc,
         mu_lim=float(mu_lim(params.beta, params.zeta, params.gamma)), start=start_name,
-        criterion=criterion, **stats)
+        criterion=criterion, reason=reason, **stats)
 
 
 def tau_rel_threshold(params: RotorParams, vrel_threshold: np.ndarray, periods: int = 50,
