@@ -112,3 +112,39 @@ def test_figures_quick_writes_every_plot_and_table(tmp_path):
                                rtol=1e-5)
     summary = (tmp_path / 'summary.md').read_text()
     assert '0.6478' in summary and 'stick slip' in summary
+
+
+def test_help_and_analytic_verbs_load_neither_numba_nor_scipy_integrate():
+    code = '\n'.join([
+        'import contextlib, io, json, sys',
+        'from rotor_monitor.core import cli',
+        'heavy = ("numba", "scipy.integrate", "rotor_monitor.core.engine")',
+        'out = {}',
+        'with contextlib.redirect_stdout(io.StringIO()):',
+        '    try:',
+        '        cli.main(["--help"])',
+        '    except SystemExit:',
+        '        pass',
+        '    out["help"] = [m for m in heavy if m in sys.modules]',
+        '    cli.main(["critical-speed", "--mu", "0.3", "--json"])',
+        '    out["critical-speed"] = [m for m in heavy if m in sys.modules]',
+        '    cli.main(["classify", "--max-time", "100", "--json"])',
+        '    out["classify"] = [m for m in heavy if m in sys.modules]',
+        'print(json.dumps(out))'])
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    proc = subprocess.run([sys.executable, '-c', code], cwd=REPO, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    loaded = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert loaded['help'] == [] and loaded['critical-speed'] == []
+    # The integrator loads the compiled engine where it integrates, still without
+    # scipy.integrate (its DOP853 tableau is read on its own).
+    assert loaded['classify'] == ['numba', 'rotor_monitor.core.engine']
+
+
+def test_an_unreachable_scheduler_is_one_line_and_exit_2():
+    proc = run_cli('sweep', '--omega', '0.2', '--scheduler', 'tcp://127.0.0.1:9',
+                   '--connect-timeout', '1', check=False)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and '--scheduler' in lines[0], proc.stderr

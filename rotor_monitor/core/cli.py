@@ -2,8 +2,13 @@
 Command line of the core: ``rotor-monitor simulate|classify|critical-speed|sweep|figures``.
 
 Every model parameter has a flag with the paper's base set as default; ``--json`` gives
-machine-readable output.  A bad value exits with status 2 and a one-line message that
-names the flag.
+machine-readable output.  The contract: exit status 0 on success; 2 with one line on
+stderr that names the flag for a bad value (or an output that cannot be written); 1 with
+one line when the integration itself fails (Zeno point, divergence).  Never a traceback.
+
+Only what a verb needs is imported, and only when it runs: ``--help`` and
+``critical-speed`` load neither numba nor scipy.integrate (``rotor-monitor --help`` starts
+about as fast as ``python -c 'import numpy'``).
 """
 
 from __future__ import annotations
@@ -13,17 +18,23 @@ import json
 import math
 import os
 import sys
-from typing import List, Optional
+from typing import Any, Dict, List, Optional
+import warnings
 
-import numpy as np
-
-from rotor_monitor.core import analytic as an
+from rotor_monitor.core import defaults
 from rotor_monitor.core.params import RotorParams
-from rotor_monitor.core.simulate import FilippovError, simulate
-from rotor_monitor.core.steady import classify
 
+#: The model flags, in the order of the sweep axes.
 _FLAG_OF = {'omega': '--omega', 'mu': '--mu', 'gamma': '--gamma', 'beta': '--beta',
             'zeta': '--zeta', 'r0': '--r0', 'rd': '--rd'}
+_HELP_OF = {'omega': 'speed Ω = ω/ω2', 'mu': 'friction coefficient μ',
+            'gamma': 'cross-coupling stiffness γ = Q_s/k_b', 'beta': 'stiffness ratio β = k_s/k_b',
+            'zeta': 'damping ratio ζ', 'r0': 'clearance R0 = r0/e',
+            'rd': 'disk radius Rd = r_d/e (default 20 R0)'}
+#: Most samples one ``simulate`` may write.
+MAX_SAMPLES = 5e7
+#: Largest sweep grid.
+MAX_POINTS = 10_000_000
 
 
 class UsageError(Exception):
@@ -35,20 +46,19 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f'{self.prog}: error: {message}\n')
 
 
-def _add_model(p: argparse.ArgumentParser, with_speed: bool = True) -> None:
+def _add_model(p: argparse.ArgumentParser, with_speed: bool = True, axes: bool = False
+               ) -> None:
     d = RotorParams()
-    g = p.add_argument_group("model (nondimensional, MODEL.md; defaults: the paper's base set)")
-    if with_speed:
-        g.add_argument('--omega', type=float, default=d.omega, help='speed Ω = ω/ω2 (%(default)s)')
-    g.add_argument('--mu', type=float, default=d.mu, help='friction coefficient μ (%(default)s)')
-    g.add_argument('--gamma', type=float, default=d.gamma,
-                   help='cross-coupling stiffness γ = Q_s/k_b (%(default)s)')
-    g.add_argument('--beta', type=float, default=d.beta,
-                   help='stiffness ratio β = k_s/k_b (%(default)s)')
-    g.add_argument('--zeta', type=float, default=d.zeta, help='damping ratio ζ (%(default)s)')
-    g.add_argument('--r0', type=float, default=d.r0, help='clearance R0 = r0/e (%(default)s)')
-    g.add_argument('--rd', type=float, default=d.rd,
-                   help='disk radius Rd = r_d/e (%(default)s, = 20 R0)')
+    title = "model (nondimensional, MODEL.md; defaults: the paper's base set)"
+    if axes:
+        title += '; each VALUE, START:STOP:COUNT or a comma list (grid axes)'
+    g = p.add_argument_group(title)
+    for name, flag in _FLAG_OF.items():
+        if name == 'omega' and not with_speed:
+            continue
+        g.add_argument(flag, type=str if axes else float, default=getattr(d, name),
+                       metavar='AXIS' if axes else 'X',
+                       help=f'{_HELP_OF[name]} ({getattr(d, name):g})')
     g.add_argument('--no-unbalance', action='store_true',
                    help='switch the unbalance forcing off (the analytic results neglect it)')
 
@@ -57,13 +67,22 @@ def _add_run(p: argparse.ArgumentParser) -> None:
     p.add_argument('--start', choices=('backward', 'forward'), default='backward',
                    help='initial state: backward on Σs at the rolling radius (default) or a '
                         'small forward orbit')
-    p.add_argument('--rtol', type=float, default=1e-9, help='integrator rtol (%(default)s)')
-    p.add_argument('--atol', type=float, default=1e-12, help='integrator atol (%(default)s)')
+    p.add_argument('--rtol', type=float, default=defaults.RTOL,
+                   help='integrator rtol, > 1e-14 (%(default)g)')
+    p.add_argument('--atol', type=float, default=defaults.ATOL,
+                   help='integrator atol, > 0 (%(default)g)')
 
 
-def _params(a: argparse.Namespace, **override) -> RotorParams:
+def _add_steady(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--tol', type=float, default=defaults.STEADY_TOL,
+                   help='steady-state tolerance, relative (%(default)g)')
+    p.add_argument('--max-time', type=float, default=defaults.MAX_TIME,
+                   help='τ budget of one classification (%(default)g)')
+
+
+def _params(a: argparse.Namespace, **values: float) -> RotorParams:
     kw = {k: getattr(a, k) for k in _FLAG_OF if hasattr(a, k)}
-    kw.update(override)
+    kw.update(values)
     try:
         return RotorParams(unbalance=not getattr(a, 'no_unbalance', False), **kw)
     except ValueError as err:
@@ -75,33 +94,71 @@ def _params(a: argparse.Namespace, **override) -> RotorParams:
         raise UsageError(f'{flag}: {text}') from None
 
 
-def _positive(name: str, v: float) -> float:
-    if not (math.isfinite(v) and v > 0):
-        raise UsageError(f'{name}: must be a finite number > 0, got {v!r}')
+def _positive(flag: str, v: float, lo: float = 0.0) -> float:
+    if not (math.isfinite(v) and v > lo):
+        raise UsageError(f'{flag}: must be a finite number > {lo:g}, got {v!r}')
     return v
+
+
+def _check_run(a: argparse.Namespace) -> None:
+    _positive('--rtol', a.rtol, 1e-14)
+    _positive('--atol', a.atol)
+
+
+def _check_steady(a: argparse.Namespace) -> None:
+    _positive('--tol', a.tol)
+    _positive('--max-time', a.max_time)
+
+
+def _workers(a: argparse.Namespace) -> Optional[int]:
+    if a.workers is not None and a.workers < 1:
+        raise UsageError(f'--workers: must be >= 1, got {a.workers}')
+    return a.workers
+
+
+def _writable(flag: str, path: str) -> None:
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise UsageError(f'{flag}: folder {folder!r} does not exist')
+    if not os.access(folder, os.W_OK):
+        raise UsageError(f'{flag}: folder {folder!r} is not writable')
+    if os.path.isdir(path) and not path.endswith('.parquet'):
+        raise UsageError(f'{flag}: {path!r} is a folder')
 
 
 def _out(a: argparse.Namespace, obj: dict, text: str) -> None:
     if a.json:
-        print(json.dumps(obj, allow_nan=False, default=float))
+        print(json.dumps(obj, allow_nan=False, default=_json_default))
     else:
         print(text)
+
+
+def _json_default(v: Any) -> Any:
+    """Encode numpy scalars; a non-finite number becomes null (JSON has no NaN)."""
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _finite_or_none(d: Dict[str, Any]) -> Dict[str, Any]:
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+            for k, v in d.items()}
 
 
 def cmd_classify(a: argparse.Namespace) -> int:
     """Steady state of one point."""
     p = _params(a)
-    _positive('--tol', a.tol)
-    _positive('--max-time', a.max_time)
+    _check_run(a)
+    _check_steady(a)
+    from rotor_monitor.core.steady import classify
     r = classify(p, start=a.start, tol=a.tol, rtol=a.rtol, atol=a.atol, max_time=a.max_time)
-    d = r.as_dict()
+    d = _finite_or_none(r.as_dict())
     d['params'] = p.as_dict()
     text = (f'regime: {r.regime}\ntau_rel: {r.tau_rel:.9f}\n'
             f'whirl_frequency (mean dphi/dtau): {r.whirl_frequency:.9f} '
             f'({"backward" if r.whirl_frequency < 0 else "forward"})\n'
             f'mean_radius: {r.mean_radius:.9f} (range {r.r_min:.6f} .. {r.r_max:.6f})\n'
             f'contact_fraction: {r.contact_fraction:.6f}\nperiod: {r.period}\n'
-            f'converged: {r.converged} at tau = {r.tau_end:g}\n'
+            f'converged: {r.converged} at tau = {r.tau_end:g} ({r.criterion}: {r.reason})\n'
             f'omega_c: {r.omega_c}  mu_lim: {r.mu_lim:.6f}')
     _out(a, d, text)
     return 0
@@ -110,16 +167,17 @@ def cmd_classify(a: argparse.Namespace) -> int:
 def cmd_critical(a: argparse.Namespace) -> int:
     """Analytic Ω_c (Eq. 19) and μ_lim."""
     p = _params(a, omega=0.0)
+    from rotor_monitor.core import analytic as an
     oc = float(an.critical_speed(p.mu, p.beta, p.zeta, p.gamma, p.r0, p.rd))
     lim = float(an.mu_lim(p.beta, p.zeta, p.gamma))
-    oc_v = None if math.isnan(oc) else oc
+    oc_v = None if not math.isfinite(oc) else oc
     d = {'omega_c': oc_v, 'mu_lim': lim, 'mu': p.mu, 'gamma': p.gamma, 'beta': p.beta,
          'zeta': p.zeta, 'r0': p.r0, 'rd': p.rd}
     if oc_v is None:
         text = (f'mu = {p.mu} <= mu_lim = {lim:.6f}: no continuous pure rolling at any speed')
     else:
         r = float(an.rolling_radius(oc, p.beta, p.r0, p.rd))
-        d['rolling_radius_at_omega_c'] = r
+        d['rolling_radius_at_omega_c'] = r if math.isfinite(r) else None
         text = (f'omega_c: {oc:.9f}  (pure rolling holds for Omega >= omega_c, unbalance '
                 f'neglected)\nmu_lim: {lim:.9f}\nrolling radius at omega_c: {r:.6f}')
     _out(a, d, text)
@@ -129,15 +187,20 @@ def cmd_critical(a: argparse.Namespace) -> int:
 def cmd_simulate(a: argparse.Namespace) -> int:
     """Trajectory and events to CSV or .npz."""
     p = _params(a)
+    _check_run(a)
     _positive('--t-end', a.t_end)
     _positive('--dt', a.dt)
     if not (math.isfinite(a.t_start) and 0 <= a.t_start < a.t_end):
         raise UsageError(f'--t-start: must be in [0, --t-end), got {a.t_start!r}')
-    if a.t_end / a.dt > 5e7:
-        raise UsageError(f'--dt: {a.t_end / a.dt:.3g} samples is more than 5e7')
+    if (a.t_end - a.t_start) / a.dt > MAX_SAMPLES:
+        raise UsageError(f'--dt: {(a.t_end - a.t_start) / a.dt:.3g} samples is more than '
+                         f'{MAX_SAMPLES:g}')
     ext = os.path.splitext(a.output)[1].lower()
     if ext not in ('.csv', '.npz'):
         raise UsageError(f'--output: must end in .csv or .npz, got {a.output!r}')
+    _writable('--output', a.output)
+    import numpy as np
+    from rotor_monitor.core.simulate import simulate
     tr = simulate(p, a.t_end, a.dt, start=a.start, rtol=a.rtol, atol=a.atol,
                   t_start=a.t_start)
     cols = ('tau', 'x', 'y', 'r', 'dr', 'phi', 'dphi', 'theta', 'vrel', 'mode')
@@ -164,68 +227,115 @@ def cmd_simulate(a: argparse.Namespace) -> int:
     return 0
 
 
-def _range(text: str, flag: str) -> np.ndarray:
+def parse_axis(text: str, flag: str) -> List[float]:
+    """
+    Parse a sweep axis: VALUE, START:STOP:COUNT (inclusive, evenly spaced) or a,b,c.
+
+    Raises
+    ------
+    UsageError
+        Naming ``flag``, for anything else (and for non-finite numbers).
+
+    """
+    bad = UsageError(f'{flag}: expected VALUE, START:STOP:COUNT or a comma list, '
+                     f'got {text!r}')
     try:
-        parts = [float(v) for v in text.split(':')]
+        if ':' in text:
+            parts = [float(v) for v in text.split(':')]
+            if len(parts) != 3 or not all(math.isfinite(v) for v in parts) or \
+                    parts[2] < 1 or parts[2] != int(parts[2]) or parts[2] > MAX_POINTS:
+                raise bad
+            n = int(parts[2])
+            lo, hi = parts[0], parts[1]
+            return [lo] if n == 1 else [lo + (hi - lo) * i / (n - 1) for i in range(n)]
+        values = [float(v) for v in text.split(',')]
     except ValueError:
-        raise UsageError(f'{flag}: expected VALUE or START:STOP:COUNT, got {text!r}') from None
-    if len(parts) == 1:
-        return np.array(parts)
-    if len(parts) != 3 or parts[2] < 1 or parts[2] != int(parts[2]) or not all(
-            math.isfinite(v) for v in parts):
-        raise UsageError(f'{flag}: expected VALUE or START:STOP:COUNT, got {text!r}')
-    return np.linspace(parts[0], parts[1], int(parts[2]))
+        raise bad from None
+    if not values or not all(math.isfinite(v) for v in values):
+        raise bad
+    return values
 
 
 def cmd_sweep(a: argparse.Namespace) -> int:
-    """Steady results on an Ω × μ grid (in parallel)."""
-    from rotor_monitor.core.sweep import CSV_COLUMNS, grid, Progress, write_csv
-    omegas = _range(a.omega, '--omega')
-    mus = _range(a.mu, '--mu')
-    base = _params(a, omega=float(omegas[0]), mu=float(mus[0]))
-    for o in omegas:
-        _params(a, omega=float(o), mu=float(mus[0]))
-    for m in mus:
-        _params(a, omega=float(omegas[0]), mu=float(m))
-    if a.workers is not None and a.workers < 1:
-        raise UsageError(f'--workers: must be >= 1, got {a.workers}')
-    prog = Progress(len(omegas) * len(mus), 'sweep', None if a.quiet else sys.stderr)
-    pts = grid(base, omegas, mus, start=a.start, tol=a.tol, workers=a.workers, progress=prog)
+    """Steady results on a grid of any of Ω, μ, γ, β, ζ, R0, Rd (in parallel)."""
+    axes = {name: parse_axis(str(getattr(a, name)), flag) for name, flag in _FLAG_OF.items()}
+    size = 1
+    for v in axes.values():
+        size *= len(v)
+    if size > MAX_POINTS:
+        raise UsageError(f'--omega ... --rd: {size} points is more than {MAX_POINTS}')
+    firsts = {k: vs[0] for k, vs in axes.items()}
+    for name, values in axes.items():  # every value of every axis, with the others' first
+        for v in values:
+            _params(a, **{**firsts, name: v})
+    _check_steady(a)
+    workers = _workers(a)
+    if a.chunk_size is not None and a.chunk_size < 1:
+        raise UsageError(f'--chunk-size: must be >= 1, got {a.chunk_size}')
     if a.output:
-        write_csv(a.output, pts)
-    rows = []
-    for pt in pts:
-        d = pt.result.as_dict()
-        d.update(omega=pt.omega, mu=pt.mu, gamma=pt.gamma)
-        rows.append({k: d[k] for k in CSV_COLUMNS})
-    lines = [f'{"omega":>8} {"mu":>8} {"regime":>20} {"tau_rel":>10} {"whirl":>9}']
+        if not a.output.endswith(('.csv', '.parquet')):
+            raise UsageError(f'--output: must end in .csv or .parquet, got {a.output!r}')
+        _writable('--output', a.output)
+    scheduler = a.scheduler
+    if scheduler is not None and scheduler != 'local' and '://' not in scheduler:
+        raise UsageError(f'--scheduler: expected local or an address such as '
+                         f'tcp://HOST:8786, got {scheduler!r}')
+    from rotor_monitor.core import sweep as sw
+    spec = sw.SweepSpec(base=_params(a, **firsts),
+                        axes={k: tuple(v) for k, v in axes.items()}, start=a.start,
+                        tol=a.tol, max_time=a.max_time)
+    _positive('--connect-timeout', a.connect_timeout)
+    quiet = a.quiet or a.json or not sys.stderr.isatty()
+    collect = a.json or not a.output  # a sweep to a file keeps memory flat
+    try:
+        rows = sw.run_sweep(spec, output=a.output, workers=workers, scheduler=scheduler,
+                            chunk_size=a.chunk_size, quiet=quiet,
+                            connect_timeout=a.connect_timeout, collect=collect)
+    except sw.SweepOutputError as err:
+        raise UsageError(f'--output: {err}') from None
+    except sw.SchedulerError as err:
+        raise UsageError(f'--scheduler: {err}') from None
+    if not collect:
+        print(f'{len(spec)} points in {a.output}')
+        return 0
+    varied = [k for k, v in axes.items() if len(v) > 1] or ['omega']
+    head = ' '.join(f'{k:>8}' for k in varied)
+    lines = [f'{head} {"regime":>20} {"tau_rel":>10} {"whirl":>9} {"mean_R":>10} conv']
     for r in rows:
-        lines.append(f'{r["omega"]:8.4f} {r["mu"]:8.4f} {r["regime"]:>20} '
-                     f'{r["tau_rel"]:10.6f} {r["whirl_frequency"]:9.5f}')
-    _out(a, {'points': rows, 'output': a.output}, '\n'.join(lines))
+        vals = ' '.join(f'{r[k]:8.4g}' for k in varied)
+        lines.append(f'{vals} {r["regime"]:>20} {r["tau_rel"]:10.6f} '
+                     f'{r["whirl_frequency"]:9.5f} {r["mean_radius"]:10.5g} '
+                     f'{"yes" if r["converged"] else "no"}')
+    _out(a, {'points': [_finite_or_none(r) for r in rows], 'output': a.output},
+         '\n'.join(lines))
     return 0
 
 
 def cmd_figures(a: argparse.Namespace) -> int:
     """All reproduction figures into OUTDIR."""
+    workers = _workers(a)
+    if os.path.exists(a.outdir) and not os.path.isdir(a.outdir):
+        raise UsageError(f'outdir: {a.outdir!r} exists and is not a folder')
+    parent = os.path.dirname(os.path.abspath(a.outdir))
+    if not os.path.isdir(parent) or not os.access(parent, os.W_OK):
+        raise UsageError(f'outdir: cannot create {a.outdir!r} in {parent!r}')
     from rotor_monitor.core.figures import make_all
-    if a.workers is not None and a.workers < 1:
-        raise UsageError(f'--workers: must be >= 1, got {a.workers}')
-    path = make_all(a.outdir, quick=a.quick, workers=a.workers)
+    quiet = a.quiet or a.json or not sys.stderr.isatty()
+    path = make_all(a.outdir, quick=a.quick, workers=workers,
+                    stream=None if a.json else sys.stderr, progress=not quiet)
     _out(a, {'outdir': a.outdir, 'summary': path}, f'summary: {path}')
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser of ``rotor-monitor``."""
-    top = _Parser(prog='rotor-monitor', description=__doc__.split('\n')[0])
+    top = _Parser(prog='rotor-monitor', description=__doc__.split('\n')[1])
     sub = top.add_subparsers(dest='command', required=True, parser_class=_Parser)
 
     p = sub.add_parser('classify', help='steady regime, τ_rel, whirl, radius of one point')
     _add_model(p)
     _add_run(p)
-    p.add_argument('--tol', type=float, default=1e-6, help='steady-state tolerance')
-    p.add_argument('--max-time', type=float, default=20000.0, help='τ budget')
+    _add_steady(p)
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.set_defaults(func=cmd_classify)
 
@@ -246,17 +356,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--json', action='store_true', help='print a JSON summary')
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser('sweep', help='steady results on an Ω × μ grid, in parallel')
-    _add_model(p)
+    p = sub.add_parser('sweep', help='steady results on a parameter grid, in parallel or on '
+                                     'a Dask cluster')
+    _add_model(p, axes=True)
     p.set_defaults(omega='0.1:1:10', mu='0.3')
-    for act in p._actions:
-        if act.dest in ('omega', 'mu'):
-            act.type = str
-            act.help = f'{act.help.split(" (")[0]}: VALUE or START:STOP:COUNT'
     p.add_argument('--start', choices=('backward', 'forward'), default='backward')
-    p.add_argument('--tol', type=float, default=1e-6, help='steady-state tolerance')
-    p.add_argument('--workers', type=int, default=None, help='processes (default: all cores)')
-    p.add_argument('-o', '--output', default=None, help='write the points to this CSV')
+    _add_steady(p)
+    p.add_argument('--workers', type=int, default=None,
+                   help='processes on this machine (default: all cores); with '
+                        '--scheduler local, the workers of the local Dask cluster')
+    p.add_argument('--scheduler', default=None, metavar='ADDRESS',
+                   help='run on a Dask cluster: tcp://HOST:8786 (started with `dask '
+                        'scheduler` and `dask worker`), or local for a local cluster')
+    p.add_argument('--connect-timeout', type=float, default=10.0,
+                   help='seconds to reach the scheduler (%(default)s)')
+    p.add_argument('--chunk-size', type=int, default=None,
+                   help='points per task (default: about 8 tasks per worker, <= 64)')
+    p.add_argument('-o', '--output', default=None,
+                   help='stream the rows to this .parquet (a folder of parts) or .csv as '
+                        'they complete; an existing output of the same sweep is resumed')
     p.add_argument('-q', '--quiet', action='store_true', help='no progress bar')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.set_defaults(func=cmd_sweep)
@@ -265,26 +383,45 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('outdir')
     p.add_argument('--quick', action='store_true', help='coarse grids (a quick look)')
     p.add_argument('--workers', type=int, default=None, help='processes (default: all cores)')
+    p.add_argument('-q', '--quiet', action='store_true', help='no progress bars')
     p.add_argument('--json', action='store_true', help='print a JSON summary')
     p.set_defaults(func=cmd_figures)
     return top
+
+
+def _one_line(text: str) -> str:
+    return ' '.join(str(text).split())
 
 
 def main(argv: Optional[List[str]] = None) -> int:
     """Entry point of ``rotor-monitor``; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    # Overflow and invalid-value warnings of numpy would add lines to the one-line
+    # contract; their results (inf, NaN) are checked and reported instead.
+    warnings.simplefilter('ignore', RuntimeWarning)
     try:
         return int(args.func(args) or 0)
     except UsageError as err:
-        sys.stderr.write(f'rotor-monitor {args.command}: error: {err}\n')
+        sys.stderr.write(f'rotor-monitor {args.command}: error: {_one_line(err)}\n')
         return 2
-    except FilippovError as err:
-        sys.stderr.write(f'rotor-monitor {args.command}: {err}\n')
-        return 1
     except KeyboardInterrupt:
-        sys.stderr.write('\ninterrupted\n')
+        sys.stderr.write('\nrotor-monitor: interrupted\n')
         return 130
+    except Exception as err:  # the contract: one line, never a traceback
+        from rotor_monitor.core.simulate import FilippovError
+        if isinstance(err, FilippovError):
+            sys.stderr.write(f'rotor-monitor {args.command}: {_one_line(err)}\n')
+            return 1
+        if isinstance(err, (ValueError, OSError)):
+            sys.stderr.write(f'rotor-monitor {args.command}: error: {_one_line(err)}\n')
+            return 2
+        if os.environ.get('ROTOR_MONITOR_DEBUG'):
+            raise
+        sys.stderr.write(f'rotor-monitor {args.command}: internal error: '
+                         f'{type(err).__name__}: {_one_line(err)} (ROTOR_MONITOR_DEBUG=1 '
+                         'shows the traceback)\n')
+        return 1
 
 
 if __name__ == '__main__':  # pragma: no cover

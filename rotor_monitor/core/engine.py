@@ -29,11 +29,35 @@ reference in :mod:`rotor_monitor.core.reference` takes the same steps.
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import os
 
 import numba as nb
 import numpy as np
-from scipy.integrate._ivp import dop853_coefficients as _dop
+
+
+def _load_dop853_coefficients():
+    """
+    Return scipy's DOP853 tableau module without importing scipy.integrate.
+
+    The module holds only numpy arrays, but importing it through its package loads all of
+    scipy.integrate (about 1.5 s); loading the file by itself costs nothing.  If scipy's
+    layout ever changes, the ordinary import is the fallback.
+    """
+    spec = importlib.util.find_spec('scipy')
+    path = os.path.join(os.path.dirname(spec.origin), 'integrate', '_ivp',
+                        'dop853_coefficients.py') if spec and spec.origin else ''
+    if os.path.isfile(path):
+        fspec = importlib.util.spec_from_file_location('_rotor_monitor_dop853', path)
+        mod = importlib.util.module_from_spec(fspec)
+        fspec.loader.exec_module(mod)
+        return mod
+    from scipy.integrate._ivp import dop853_coefficients  # pragma: no cover
+    return dop853_coefficients  # pragma: no cover
+
+
+_dop = _load_dop853_coefficients()
 
 NY = 8
 # Parameter vector layout (P_UNB: 1 with unbalance, 0 without; P_ALPHA: dΩ/dτ).
