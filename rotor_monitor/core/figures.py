@@ -70,9 +70,11 @@ def rolling_mu_at(omega: float, p: RotorParams) -> float:
     return brentq(f, lim + 1e-12, 5.0, xtol=1e-14)
 
 
-def figure_cases(outdir: str, base: RotorParams, stream: Optional[TextIO]) -> List[Dict]:
+def figure_cases(outdir: str, base: RotorParams, stream: Optional[TextIO],
+                 bars: Optional[TextIO] = None) -> List[Dict]:
     """Regime and τ_rel of the six figure cases, converged in the tolerance; orbit plots."""
     rows = []
+    prog = Progress(len(FIGURE_CASES), '  cases  ', bars)
     for fig, om, mu, claim in FIGURE_CASES:
         p = base.replace(omega=om, mu=mu, gamma=0.05)
         r10 = classify(p, rtol=1e-10, atol=1e-12, tol=1e-9)
@@ -85,6 +87,7 @@ def figure_cases(outdir: str, base: RotorParams, stream: Optional[TextIO]) -> Li
                      'r_min': r12.r_min, 'r_max': r12.r_max, 'period': r12.period,
                      'crossings': r12.crossings, 'converged': r12.converged,
                      'omega_c': r12.omega_c})
+        prog.update()
         _say(stream, f'  Fig. {fig}: Ω = {om}, μ = {mu}: {r12.regime}, '
                      f'τ_rel = {r12.tau_rel:.7f} (paper: {claim})')
     with open(os.path.join(outdir, 'figure_cases.csv'), 'w', encoding='utf-8') as fh:
@@ -158,9 +161,11 @@ def threshold_study(outdir: str, base: RotorParams) -> List[tuple]:
     return list(zip(eps, vals))
 
 
-def limit_friction(outdir: str, base: RotorParams, stream: Optional[TextIO]) -> List[Dict]:
+def limit_friction(outdir: str, base: RotorParams, stream: Optional[TextIO],
+                   bars: Optional[TextIO] = None) -> List[Dict]:
     """μ_lim (analytic) and the simulated rolling boundary μ_b(Ω) for Ω = 1, 10, 100."""
     rows = []
+    prog = Progress(3 * len(GAMMAS), '  μ_lim  ', bars)
     for g in GAMMAS:
         p = base.replace(gamma=g)
         lim = float(an.mu_lim(p.beta, p.zeta, g))
@@ -170,6 +175,7 @@ def limit_friction(outdir: str, base: RotorParams, stream: Optional[TextIO]) -> 
             rows.append({'gamma': g, 'mu_lim': lim, 'omega': om,
                          'mu_rolling_analytic': rolling_mu_at(om, q),
                          'mu_rolling_simulated': sim_mu})
+            prog.update()
         _say(stream, f'  γ = {g}: μ_lim = {lim:.5f}; rolling boundary at Ω = 1: '
                      f'{rows[-3]["mu_rolling_simulated"]:.5f} (simulated), '
                      f'{rows[-3]["mu_rolling_analytic"]:.5f} (Eq. 19)')
@@ -326,7 +332,8 @@ def fig11(outdir: str, base: RotorParams, n_sim: int, stream: Optional[TextIO]) 
 
 
 def make_all(outdir: str, base: Optional[RotorParams] = None, quick: bool = False,
-             workers: Optional[int] = None, stream: Optional[TextIO] = sys.stderr) -> str:
+             workers: Optional[int] = None, stream: Optional[TextIO] = sys.stderr,
+             progress: bool = True) -> str:
     """
     Write every figure, its CSV and summary.md into outdir; return the summary path.
 
@@ -341,19 +348,22 @@ def make_all(outdir: str, base: Optional[RotorParams] = None, quick: bool = Fals
     workers : int, optional
         Worker processes for the sweeps (all cores by default).
     stream : file-like, optional
-        Progress and log output.
+        Log output.
+    progress : bool
+        Progress bars with rate and ETA on ``stream`` (drawn only on a terminal).
 
     """
     base = base or RotorParams()
+    bars = stream if progress else None
     os.makedirs(outdir, exist_ok=True)
     _say(stream, 'Figure cases (Figs. 2–7):')
-    cases = figure_cases(outdir, base, stream)
+    cases = figure_cases(outdir, base, stream, bars)
     thr = threshold_study(outdir, base)
     _say(stream, 'Limit friction coefficients:')
-    lims = limit_friction(outdir, base, stream) if not quick else []
-    fig9(outdir, base, 12 if quick else 60, workers, stream)
-    fig10(outdir, base, 15 if quick else 60, 10 if quick else 40, workers, stream)
-    fig11(outdir, base, 2 if quick else 6, stream)
+    lims = limit_friction(outdir, base, stream, bars) if not quick else []
+    fig9(outdir, base, 12 if quick else 60, workers, bars)
+    fig10(outdir, base, 15 if quick else 60, 10 if quick else 40, workers, bars)
+    fig11(outdir, base, 2 if quick else 6, bars)
     path = os.path.join(outdir, 'summary.md')
     with open(path, 'w', encoding='utf-8') as fh:
         fh.write(summary_markdown(cases, thr, lims))
