@@ -2,11 +2,15 @@
 """
 Speed of the Filippov core, measured side by side in one run.
 
-(a) the compiled event-driven engine, (b) a straightforward event-driven scipy solve_ivp
-with a Python right-hand side (rotor_monitor.core.reference), (c) tanh-smoothed friction
-with stiff solvers (Radau, LSODA), on (Ω, μ, γ) = (0.4, 0.2, 0.05) over 200 whirl periods
-at rtol 1e-10; then the Fig. 10 map (60 × 40, documented steady-state criterion) on one and
-on all cores, and the start-up of a fresh process with and without the compiled cache.
+On (Ω, μ, γ) = (0.4, 0.2, 0.05) over 200 whirl periods at rtol 1e-10: (a) the compiled
+event-driven engine against (a0) a plain compiled DOP853 event loop on the same work
+(benchmarks/plain_dop853.py, the floor: µs per whirl period, steps, events), (b) a
+straightforward event-driven scipy solve_ivp with a Python right-hand side
+(rotor_monitor.core.reference), (c) tanh-smoothed friction with stiff solvers (Radau,
+LSODA).  Then the Fig. 10 map on one and two workers (speed-up), a 20 × 20 × 5 sweep over
+(Ω, μ, γ) on the process pool and on a local 2-worker Dask cluster (points per second),
+and the start-up: ``rotor-monitor --help`` against ``python -c 'import numpy'`` in the
+same venv, and a fresh process with and without the compiled cache.
 
 Run: ``.venv/bin/python benchmarks/bench_core.py [--quick]``.
 """
@@ -25,10 +29,14 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+sys.path.insert(0, str(REPO / 'benchmarks'))
+
+from plain_dop853 import run_plain  # noqa: E402, I100
 from rotor_monitor.core.params import RotorParams  # noqa: E402
 from rotor_monitor.core.reference import simulate_reference  # noqa: E402
+from rotor_monitor.core.simulate import _full, initial_state, param_vector  # noqa: E402
 from rotor_monitor.core.simulate import Simulator  # noqa: E402
-from rotor_monitor.core.sweep import grid, run_points  # noqa: E402
+from rotor_monitor.core.sweep import run_sweep, SweepSpec  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402, I100
 
 P = RotorParams(omega=0.4, mu=0.2, gamma=0.05)
@@ -49,9 +57,78 @@ def tau_rel_from_samples(tau, phi, theta, stick, n_last=20):
 def run_engine(t_end):
     sim = Simulator(P, rtol=RTOL, atol=ATOL)
     t0 = time.perf_counter()
-    sim.run_until(t_end)
+    tr = sim.run_until(t_end)
     el = time.perf_counter() - t0
-    return el, sim.tau_rel_last_period, sim.n_steps
+    return el, sim.tau_rel_last_period, sim.n_steps, len(tr.events), sim.n_fev
+
+
+def run_floor(t_end):
+    st = initial_state(P)
+    t0 = time.perf_counter()
+    c = run_plain((int(st.mode), _full(st.y, P.omega)), param_vector(P), t_end, RTOL, ATOL)
+    return time.perf_counter() - t0, c
+
+
+def engine_against_floor(t_end, periods, rounds=9):
+    """Interleaved rounds of the engine and the plain loop; best and median of each."""
+    run_engine(10.0)
+    run_floor(10.0)
+    te, tf = [], []
+    for _ in range(rounds):
+        e = run_engine(t_end)
+        f = run_floor(t_end)
+        te.append(e[0])
+        tf.append(f[0])
+    us = 1e6 / periods
+    print(f'(a)  compiled engine   {min(te) * us:7.1f} µs per whirl period (median '
+          f'{np.median(te) * us:.1f}), {e[2]} steps, {e[3]} events, {e[4]} f-evaluations')
+    c = f[1]
+    print(f'(a0) plain DOP853 loop {min(tf) * us:7.1f} µs per whirl period (median '
+          f'{np.median(tf) * us:.1f}), {c["steps"]} steps, {c["events"]} events')
+    print(f'     engine / plain loop: {min(te) / min(tf):.2f}x best, '
+          f'{np.median(te) / np.median(tf):.2f}x median (target <= 1)')
+    return min(te), e[1]
+
+
+def help_against_numpy(rounds=5):
+    """Wall time of `rotor-monitor --help` and `python -c 'import numpy'`, interleaved."""
+    exe = Path(sys.executable).with_name('rotor-monitor')
+    cmd = [str(exe)] if exe.exists() else [sys.executable, '-m', 'rotor_monitor.core.cli']
+    th, tn = [], []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        subprocess.run(cmd + ['--help'], capture_output=True, check=True)
+        th.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, '-c', 'import numpy'], capture_output=True, check=True)
+        tn.append(time.perf_counter() - t0)
+    ratio = np.median(th) / np.median(tn)
+    print(f'start-up: rotor-monitor --help {np.median(th):.3f} s, python -c "import numpy" '
+          f'{np.median(tn):.3f} s (medians of {rounds}); ratio {ratio:.2f}x (target <= 1.5x)')
+
+
+def sweep_rates(n_om, n_mu, n_g, workers=2):
+    """Points per second of one sweep on the process pool and on a local Dask cluster."""
+    spec = SweepSpec(P, {'omega': tuple(np.linspace(0.05, 1.0, n_om)),
+                         'mu': tuple(np.linspace(0.05, 0.4, n_mu)),
+                         'gamma': tuple(np.linspace(0.0, 0.12, n_g))})
+    t0 = time.perf_counter()
+    pool = run_sweep(spec, workers=workers)
+    t_pool = time.perf_counter() - t0
+    from distributed import Client, LocalCluster
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        client.submit(sum, [1]).result()  # the cluster is up
+        t0 = time.perf_counter()
+        dask = run_sweep(spec, client=client)
+        t_dask = time.perf_counter() - t0
+    same = all(a == b or (a != a and b != b) for ra, rb in zip(pool, dask)
+               for a, b in zip(ra.values(), rb.values()))
+    n = len(spec)
+    print(f'sweep {n_om} x {n_mu} x {n_g} over (Ω, μ, γ) = {n} points, {workers} workers: '
+          f'process pool {n / t_pool:.1f} points/s ({t_pool:.1f} s), local Dask cluster '
+          f'{n / t_dask:.1f} points/s ({t_dask:.1f} s, engine warm-up included); rows '
+          f'{"identical" if same else "DIFFER"}')
 
 
 def run_reference(t_end):
@@ -122,11 +199,8 @@ def main():
     whirl = 0.9594  # mean |φ'| at this point (rotor-monitor classify)
     t_end = 200 * 2 * math.pi / whirl
     print(f'(Ω, μ, γ) = (0.4, 0.2, 0.05), 200 whirl periods = {t_end:.0f} τ, rtol {RTOL:g}')
-    run_engine(10.0)  # compile or load the cache outside the timing
-    ta, tau_a, steps = min(run_engine(t_end) for _ in range(5))
+    ta, tau_a = engine_against_floor(t_end, 200)
     tb, tau_b = run_reference(t_end)
-    print(f'(a) compiled engine      {ta * 1e3:9.2f} ms  τ_rel = {tau_a:.6f}  '
-          f'({steps} steps)')
     print(f'(b) solve_ivp reference  {tb * 1e3:9.2f} ms  τ_rel = {tau_b:.6f}  '
           f'ratio (b)/(a) = {tb / ta:7.1f}x  (target >= 100x)')
     if not a.quick:
@@ -137,19 +211,21 @@ def main():
                 print(f'(c) tanh ε={eps:g} {method:5s}   {tc * 1e3:9.0f} ms  τ_rel = '
                       f'{tau_c:.6f} ({ok}, rtol 1e-8, status {status})  ratio (c)/(a) = '
                       f'{tc / ta:8.0f}x')
-    omegas = np.linspace(0.025, 1.0, 60)
-    mus = np.linspace(0.01, 0.4, 40)
-    ncpu = len(os.sched_getaffinity(0))
+    # Fig. 10 (backward start, γ = 0.05) on one and on two workers: the same points.
+    n_om, n_mu = (30, 10) if a.quick else (60, 20)
+    spec = SweepSpec(P, {'omega': tuple(np.linspace(0.025, 1.0, n_om)),
+                         'mu': tuple(np.linspace(0.01, 0.4, n_mu))})
     t0 = time.perf_counter()
-    grid(P, omegas, mus, workers=ncpu)
-    t_all = time.perf_counter() - t0
+    run_sweep(spec, workers=1)
+    t_one = time.perf_counter() - t0
     t0 = time.perf_counter()
-    run_points([P.replace(omega=float(o), mu=float(m)) for m in mus[::4] for o in omegas],
-               workers=1)
-    t_one = (time.perf_counter() - t0) * 4
-    print(f'Fig. 10 map 60 x 40: {t_all:.2f} s wall on {ncpu} cores (target <= 30 s, aim 15 s);'
-          f' one core (1/4 of the rows, scaled) {t_one:.2f} s; parallel speed-up '
-          f'{t_one / t_all:.2f}x')
+    run_sweep(spec, workers=2)
+    t_two = time.perf_counter() - t0
+    print(f'Fig. 10 map {n_om} x {n_mu}: one worker {t_one:.2f} s, two workers {t_two:.2f} s, '
+          f'speed-up {t_one / t_two:.2f}x (target >= 1.8x; {len(os.sched_getaffinity(0))} '
+          'cores, shared)')
+    sweep_rates(*((10, 10, 5) if a.quick else (20, 20, 5)))
+    help_against_numpy()
     warm = startup_seconds(None)
     with tempfile.TemporaryDirectory() as d:
         cold = startup_seconds(d)

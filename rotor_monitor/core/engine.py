@@ -86,8 +86,9 @@ NPR = 13
 
 # Counters / results.
 (C_STATUS, C_NSTEP, C_NREJ, C_NFEV, C_NEVENT, C_NPERIOD, C_NSAMPLE, C_NRECOVER,
- C_H, C_T, C_MODE, C_ZENO, C_NGRAZE, C_NSECTION) = range(14)
-NC = 14
+ C_H, C_T, C_MODE, C_ZENO, C_NGRAZE, C_NSECTION, C_NDENSE_EVENT, C_NDENSE_PROBE,
+ C_NDENSE_RECORD) = range(17)
+NC = 17
 # Extremum records of R: time, R, ψ, φ', mode, the two quadratures, φ, +1 max / −1 min.
 SE_T, SE_R, SE_PSI, SE_DPHI, SE_MODE, SE_Q5, SE_Q6, SE_PHI, SE_KIND = range(9)
 NSE = 9
@@ -606,6 +607,72 @@ def _close_period(tr, tp, mode, y, periods, counters):
 
 
 @_jit
+def _extremum_time(mode, lo, hi, flo, fhi, t_old, h, y_old, F, ytmp):
+    """
+    Time of R' = 0 in [lo, hi] on the dense output (R' = flo, fhi of opposite signs).
+
+    Illinois (as :func:`_find_root`): a dozen dense evaluations where bisection to the
+    same 4 ulp needs about forty.
+    """
+    s = 1.0 if flo > 0.0 else -1.0
+    flo *= s
+    fhi *= s
+    side = 0
+    for _ in range(200):
+        t = (lo * fhi - hi * flo) / (fhi - flo)
+        if not (lo < t < hi):
+            t = 0.5 * (lo + hi)
+        _dense_eval(t, t_old, h, y_old, F, ytmp)
+        ft = s * _dradius(mode, ytmp)
+        if ft == 0.0:
+            return t
+        if ft < 0.0:
+            hi, fhi = t, ft
+            if side == -1:
+                flo *= 0.5
+            side = -1
+        else:
+            lo, flo = t, ft
+            if side == 1:
+                fhi *= 0.5
+            side = 1
+        if hi - lo <= 4e-16 * abs(hi) + 1e-300:
+            break
+    return 0.5 * (lo + hi)
+
+
+@_jit
+def _period_end_time(mode, lo, hi, flo, fhi, sign, target, tr, t_old, h, y_old, F, ytmp):
+    """
+    Time where ψ reaches ``target`` in [lo, hi] (flo < 0 ≤ fhi), Illinois on the dense output.
+
+    Returns the bracket end where ψ has passed the target, as the bisection it replaces.
+    """
+    side = 0
+    for _ in range(200):
+        if fhi == 0.0:
+            break
+        t = (lo * fhi - hi * flo) / (fhi - flo)
+        if not (lo < t < hi):
+            t = 0.5 * (lo + hi)
+        _dense_eval(t, t_old, h, y_old, F, ytmp)
+        ft = sign * (_psi_at(tr, mode, ytmp) - target)
+        if ft < 0.0:
+            lo, flo = t, ft
+            if side == -1:
+                fhi *= 0.5
+            side = -1
+        else:
+            hi, fhi = t, ft
+            if side == 1:
+                flo *= 0.5
+            side = 1
+        if hi - lo <= 4e-16 * abs(hi) + 1e-300:
+            break
+    return hi
+
+
+@_jit
 def _extremum(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, sections, counters):
     """
     Track min/max of R over [ta, tb]; record each interior extremum.
@@ -618,18 +685,7 @@ def _extremum(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, sections, c
     drb = _dradius(mode, yb)
     if not ((dra > 0.0 and drb < 0.0) or (dra < 0.0 and drb > 0.0)):
         return
-    lo, hi, flo = ta, tb, dra
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        _dense_eval(mid, t_old, h, y_old, F, ytmp)
-        fm = _dradius(mode, ytmp)
-        if (fm > 0.0) == (flo > 0.0):
-            lo, flo = mid, fm
-        else:
-            hi = mid
-        if hi - lo <= 4e-16 * abs(hi) + 1e-300:
-            break
-    tm = 0.5 * (lo + hi)
+    tm = _extremum_time(mode, ta, tb, dra, drb, t_old, h, y_old, F, ytmp)
     _dense_eval(tm, t_old, h, y_old, F, ytmp)
     r = _radius(mode, ytmp)
     _tracker_radius(tr, r)
@@ -665,6 +721,21 @@ def _needs_dense(mode, ya, yb, tr):
 
 
 @_jit
+def _plain_interval(mode, ta, tb, yb, tr):
+    """
+    Account for [ta, tb] without an extremum of R or a period end inside.
+
+    Exactly what :func:`_process_interval` does for such an interval, without its
+    searches: the radius range, the time in the mode and the continued φ.
+    """
+    _tracker_radius(tr, _radius(mode, yb))
+    _tracker_time(tr, mode, tb - ta)
+    phi = _phi_raw(mode, yb)
+    tr[T_PHI_CONT] = tr[T_PHI_CONT] + _wrap_pi(phi - tr[T_PHI_RAW])
+    tr[T_PHI_RAW] = phi
+
+
+@_jit
 def _process_interval(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, ytmp2, periods,
                       sections, counters):
     """
@@ -685,17 +756,9 @@ def _process_interval(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, ytm
             break
         sign = 1.0 if dpsi_b > 0 else -1.0
         target = tr[T_PSI_REF] + sign * TWO_PI
-        lo, hi = t_lo, tb
-        for _ in range(80):
-            mid = 0.5 * (lo + hi)
-            _dense_eval(mid, t_old, h, y_old, F, ytmp)
-            if sign * (_psi_at(tr, mode, ytmp) - target) < 0.0:
-                lo = mid
-            else:
-                hi = mid
-            if hi - lo <= 4e-16 * abs(hi) + 1e-300:
-                break
-        tp = hi
+        tp = _period_end_time(mode, t_lo, tb, sign * (_psi_at(tr, mode, ytmp2) - target),
+                              sign * (dpsi_b - target + tr[T_PSI_REF]), sign, target, tr,
+                              t_old, h, y_old, F, ytmp)
         _dense_eval(tp, t_old, h, y_old, F, ytmp)
         if mode == MODE_STICK:
             ytmp[3] = -ytmp[Y_OMEGA] * p[P_RD] / ytmp[0]
@@ -838,14 +901,17 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
     counters[C_NFEV] += 1
     seg_start = t
     zeno = 0
+    carried = False  # whether g_old, gd_old hold the values at y (from the last step)
     while t < t_end:
         # Keep angles and quadratures bounded for precision: θ and φ enter only through
         # sin/cos, the quadratures only through differences (the tracker shifts alike).
         if abs(y[4]) > 1e3:
+            carried = False  # the event values of the shifted state are recomputed
             shift = TWO_PI * math.floor(y[4] / TWO_PI)
             y[4] -= shift
             tr[T_PSI_REF] -= shift
         if mode != MODE_FREE and abs(y[2]) > 1e3:
+            carried = False
             y[2] -= TWO_PI * math.floor(y[2] / TWO_PI)
         if abs(y[5]) > 1e6:
             tr[T_Q5] -= y[5]
@@ -856,7 +922,8 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
             tr[T_Q6OFF] += y[6]
             y[6] = 0.0
         ne = n_events(mode)
-        event_values(mode, y, p, g_old)
+        if not carried:
+            event_values(mode, y, p, g_old)
         h_abs = min(h_abs, max_step)
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
         if h_abs < min_step:
@@ -915,6 +982,7 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
             if g_new[i] <= 0.0:
                 if not dense_ready:
                     _dense_prepare(mode, t, y, h, y_new, f_new, p, K, ytmp, F)
+                    counters[C_NDENSE_EVENT] += 1
                     counters[C_NFEV] += N_STAGES_EXT - N_STAGES - 1
                     dense_ready = True
                 if not on_surface:
@@ -941,7 +1009,8 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
         # A surface touched and left within the step (both ends on the right side): the
         # cubic Hermite of g from its values and rates at the ends flags a dip, which the
         # dense output then confirms and locates.
-        event_rates(mode, y, f, p, gd_old)
+        if not carried:
+            event_rates(mode, y, f, p, gd_old)
         event_rates(mode, y_new, f_new, p, gd_new)
         for i in range(ne):
             if g_new[i] <= 0.0 or g_old[i] <= G_FLOOR:
@@ -955,6 +1024,7 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
                 continue
             if not dense_ready:
                 _dense_prepare(mode, t, y, h, y_new, f_new, p, K, ytmp, F)
+                counters[C_NDENSE_PROBE] += 1
                 counters[C_NFEV] += N_STAGES_EXT - N_STAGES - 1
                 dense_ready = True
             tm = t + smin * h
@@ -984,10 +1054,14 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
                 _dense_eval(t_ev, t, h, y, F, ystop)
                 if mode == MODE_STICK:
                     ystop[3] = -ystop[Y_OMEGA] * p[P_RD] / ystop[0]
+        # Most steps hold no extremum of R and no period end: their bookkeeping needs
+        # neither the dense output nor the root finders (see _plain_interval).
+        needs = dense_ready or _needs_dense(mode, y, ystop, tr)
         if not dense_ready and (
                 (k_sample < n_samples and t_sample0 + k_sample * dt_sample <= t_stop)
-                or _needs_dense(mode, y, ystop, tr)):
+                or needs):
             _dense_prepare(mode, t, y, h, y_new, f_new, p, K, ytmp, F)
+            counters[C_NDENSE_RECORD] += 1
             counters[C_NFEV] += N_STAGES_EXT - N_STAGES - 1
             dense_ready = True
         while k_sample < n_samples:
@@ -1002,7 +1076,9 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
                     ytmp2[3] = -ytmp2[Y_OMEGA] * p[P_RD] / ytmp2[0]
                 _write_sample(mode, ts, ytmp2, p, samples[k_sample])
             k_sample += 1
-        if t_stop > t:
+        if t_stop > t and not needs:
+            _plain_interval(mode, t, t_stop, ystop, tr)
+        elif t_stop > t:
             _process_interval(mode, t, t_stop, y, ystop, t, h, y, F, p, tr, ytmp, ytmp2,
                               periods, sections, counters)
             if counters[C_STATUS] != STATUS_OK:
@@ -1013,9 +1089,15 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
             for i in range(NY):
                 y[i] = y_new[i]
                 f[i] = f_new[i]
+            # The next step starts at y_new: its event values and rates are these.
+            for i in range(ne):
+                g_old[i] = g_new[i]
+                gd_old[i] = gd_new[i]
+            carried = True
             t = t_new
             h_abs = h_next
             continue
+        carried = False
         # An event: switch at t_ev and restart the segment from the new mode's state.
         new_mode, kind = _transition(mode, first, ystop, p, y)
         if t_ev - seg_start <= 1e-12 * max(1.0, abs(t_ev)):

@@ -435,6 +435,22 @@ class SweepWriter:
             os.fsync(fh.fileno())
 
 
+    def finish(self) -> None:
+        """Put a complete CSV in grid order (atomically; Parquet parts are in order)."""
+        if self.parquet or not os.path.exists(self.path):
+            return
+        rows = sorted(self.existing(), key=lambda r: r['point'])
+        tmp = f'{self.path}.{os.getpid()}.tmp'
+        with open(tmp, 'w', encoding='utf-8', newline='') as fh:
+            w = csv.writer(fh, lineterminator='\n')
+            w.writerow(ROW_COLUMNS)
+            for r in rows:
+                w.writerow([_csv_value(r[c]) for c in ROW_COLUMNS])
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, self.path)
+
+
 def read_sweep(path: str) -> List[Dict[str, Any]]:
     """Read the rows of a sweep output (.parquet folder or .csv), sorted by grid point."""
     if not os.path.exists(path):
@@ -600,6 +616,8 @@ def run_sweep(spec: SweepSpec, output: Optional[str] = None, workers: Optional[i
                 prog.update(len(chunk_rows))
         finally:
             prog.close()
+        if writer:
+            writer.finish()
     finally:
         if own is not None:
             own[0].close()
