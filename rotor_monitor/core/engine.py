@@ -22,9 +22,12 @@ The two quadratures give exact period means of R and of V_rel (over the contact 
 On Σs φ' is not integrated but set to −Ω Rd / R after every step, so H = Ω Rd + R φ' is
 zero to round-off and cannot drift.
 
-The DOP853 tableau, step-size control and dense output are those of
-``scipy.integrate.DOP853`` (same coefficients, same formulas), so that the plain-scipy
-reference in :mod:`rotor_monitor.core.reference` takes the same steps.
+The DOP853 tableau, error estimate and dense output are those of
+``scipy.integrate.DOP853`` (same coefficients, same formulas); the step-size control of
+accepted steps is a PI controller (scipy's is a plain one), which avoids most of the
+rejected steps scipy's controller makes on this system.  The plain-scipy reference in
+:mod:`rotor_monitor.core.reference` therefore takes other steps; both are compared at
+tight tolerances.
 """
 
 from __future__ import annotations
@@ -98,6 +101,12 @@ STATUS_OK, STATUS_EVENT_BUDGET, STATUS_ZENO, STATUS_STEP_TOO_SMALL, STATUS_DIVER
 
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
 ERROR_EXPONENT = -1.0 / 8.0
+#: PI controller of accepted steps: factor = SAFETY err^PI_EXPONENT err_prev^PI_MEMORY
+#: (Hairer's DOPRI form with β = 0.02; ERR_FLOOR keeps a zero estimate finite).
+PI_BETA = 0.02
+PI_EXPONENT = -(1.0 / 8.0 - 0.75 * PI_BETA)
+PI_MEMORY = PI_BETA
+ERR_FLOOR = 1e-4
 
 A = np.ascontiguousarray(_dop.A, dtype=np.float64)
 B = np.ascontiguousarray(_dop.B, dtype=np.float64)
@@ -902,6 +911,7 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
     seg_start = t
     zeno = 0
     carried = False  # whether g_old, gd_old hold the values at y (from the last step)
+    err_prev = 1.0   # error estimate of the last accepted step (PI control)
     while t < t_end:
         # Keep angles and quadratures bounded for precision: θ and φ enter only through
         # sin/cos, the quadratures only through differences (the tracker shifts alike).
@@ -948,12 +958,16 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
             counters[C_NFEV] += N_STAGES
             err = _error_norm(mode, K, h, y, y_new, rtol, atol)
             if err < 1.0:
-                if err == 0.0:
-                    factor = MAX_FACTOR
-                else:
-                    factor = min(MAX_FACTOR, SAFETY * err ** ERROR_EXPONENT)
+                # PI step control (Gustafsson; Hairer's Lund stabilisation): the error
+                # estimate of DOP853 passes through zero where the solution's high
+                # derivatives change sign, and the plain controller then grows the step
+                # up to 10x into a rejection (a quarter of all steps here).
+                e = max(err, ERR_FLOOR)
+                factor = min(MAX_FACTOR, max(MIN_FACTOR, SAFETY * e ** PI_EXPONENT
+                                             * err_prev ** PI_MEMORY))
                 if rejected:
                     factor = min(1.0, factor)
+                err_prev = e
                 h_next = h_abs * factor
                 accepted = True
             else:
