@@ -442,14 +442,31 @@ def _g_at(idx, mode, t, t_old, h, y_old, F, p, ytmp, g):
     return g[idx]
 
 
-@_jit
-def _find_root(idx, mode, lo, hi, flo, fhi, t_old, h, y_old, F, p, ytmp, g):
-    """
-    Root of event function ``idx`` on the dense output in [lo, hi] (flo > 0 ≥ fhi).
+#: What :func:`_bracket_root` finds: an event function, an extremum of R, a period end.
+ROOT_EVENT, ROOT_EXTREMUM, ROOT_PERIOD = 0, 1, 2
 
-    Illinois (modified regula falsi): bracketed, superlinear.  Returns the bracket end
-    where the event function has already switched (g ≤ 0), so that the state handed to
-    the transition is on or a round-off past the switching surface.
+
+@_jit
+def _root_value(what, idx, mode, t, t_old, h, y_old, F, p, tr, sign, target, ytmp, g):
+    """Value at t on the dense output of the function :func:`_bracket_root` brackets."""
+    if what == ROOT_EVENT:
+        return _g_at(idx, mode, t, t_old, h, y_old, F, p, ytmp, g)
+    _dense_eval(t, t_old, h, y_old, F, ytmp)
+    if what == ROOT_EXTREMUM:
+        return sign * _dradius(mode, ytmp)
+    return -sign * (_psi_at(tr, mode, ytmp) - target)
+
+
+@_jit
+def _bracket_root(what, idx, mode, lo, hi, flo, fhi, sign, target, t_old, h, y_old, F, p,
+                  tr, ytmp, g):
+    """
+    Root in [lo, hi] (flo > 0 ≥ fhi) of an event function, of ±R' or of ψ − target.
+
+    Illinois (modified regula falsi) on the dense output: bracketed, superlinear, a dozen
+    evaluations where bisection to the same 4 ulp needs forty.  Returns the bracket end
+    where the function has already switched (≤ 0), so that the state handed on is on or a
+    round-off past the surface, extremum or period end.
     """
     side = 0
     for _ in range(200):
@@ -458,7 +475,7 @@ def _find_root(idx, mode, lo, hi, flo, fhi, t_old, h, y_old, F, p, ytmp, g):
         t = (lo * fhi - hi * flo) / (fhi - flo)
         if not (lo < t < hi):
             t = 0.5 * (lo + hi)
-        ft = _g_at(idx, mode, t, t_old, h, y_old, F, p, ytmp, g)
+        ft = _root_value(what, idx, mode, t, t_old, h, y_old, F, p, tr, sign, target, ytmp, g)
         if ft <= 0.0:
             hi, fhi = t, ft
             if side == -1:
@@ -472,6 +489,13 @@ def _find_root(idx, mode, lo, hi, flo, fhi, t_old, h, y_old, F, p, ytmp, g):
         if hi - lo <= 4.0 * 2.220446049250313e-16 * abs(hi) + 1e-300:
             break
     return hi
+
+
+@_jit
+def _find_root(idx, mode, lo, hi, flo, fhi, t_old, h, y_old, F, p, ytmp, g):
+    """Root of event function ``idx`` on the dense output in [lo, hi] (flo > 0 ≥ fhi)."""
+    return _bracket_root(ROOT_EVENT, idx, mode, lo, hi, flo, fhi, 1.0, 0.0, t_old, h, y_old,
+                         F, p, g, ytmp, g)
 
 
 @_jit
@@ -616,72 +640,6 @@ def _close_period(tr, tp, mode, y, periods, counters):
 
 
 @_jit
-def _extremum_time(mode, lo, hi, flo, fhi, t_old, h, y_old, F, ytmp):
-    """
-    Time of R' = 0 in [lo, hi] on the dense output (R' = flo, fhi of opposite signs).
-
-    Illinois (as :func:`_find_root`): a dozen dense evaluations where bisection to the
-    same 4 ulp needs about forty.
-    """
-    s = 1.0 if flo > 0.0 else -1.0
-    flo *= s
-    fhi *= s
-    side = 0
-    for _ in range(200):
-        t = (lo * fhi - hi * flo) / (fhi - flo)
-        if not (lo < t < hi):
-            t = 0.5 * (lo + hi)
-        _dense_eval(t, t_old, h, y_old, F, ytmp)
-        ft = s * _dradius(mode, ytmp)
-        if ft == 0.0:
-            return t
-        if ft < 0.0:
-            hi, fhi = t, ft
-            if side == -1:
-                flo *= 0.5
-            side = -1
-        else:
-            lo, flo = t, ft
-            if side == 1:
-                fhi *= 0.5
-            side = 1
-        if hi - lo <= 4e-16 * abs(hi) + 1e-300:
-            break
-    return 0.5 * (lo + hi)
-
-
-@_jit
-def _period_end_time(mode, lo, hi, flo, fhi, sign, target, tr, t_old, h, y_old, F, ytmp):
-    """
-    Time where ψ reaches ``target`` in [lo, hi] (flo < 0 ≤ fhi), Illinois on the dense output.
-
-    Returns the bracket end where ψ has passed the target, as the bisection it replaces.
-    """
-    side = 0
-    for _ in range(200):
-        if fhi == 0.0:
-            break
-        t = (lo * fhi - hi * flo) / (fhi - flo)
-        if not (lo < t < hi):
-            t = 0.5 * (lo + hi)
-        _dense_eval(t, t_old, h, y_old, F, ytmp)
-        ft = sign * (_psi_at(tr, mode, ytmp) - target)
-        if ft < 0.0:
-            lo, flo = t, ft
-            if side == -1:
-                fhi *= 0.5
-            side = -1
-        else:
-            hi, fhi = t, ft
-            if side == 1:
-                flo *= 0.5
-            side = 1
-        if hi - lo <= 4e-16 * abs(hi) + 1e-300:
-            break
-    return hi
-
-
-@_jit
 def _extremum(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, sections, counters):
     """
     Track min/max of R over [ta, tb]; record each interior extremum.
@@ -694,7 +652,9 @@ def _extremum(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, sections, c
     drb = _dradius(mode, yb)
     if not ((dra > 0.0 and drb < 0.0) or (dra < 0.0 and drb > 0.0)):
         return
-    tm = _extremum_time(mode, ta, tb, dra, drb, t_old, h, y_old, F, ytmp)
+    s = 1.0 if dra > 0.0 else -1.0
+    tm = _bracket_root(ROOT_EXTREMUM, 0, mode, ta, tb, s * dra, s * drb, s, 0.0, t_old, h,
+                       y_old, F, p, tr, ytmp, ytmp)
     _dense_eval(tm, t_old, h, y_old, F, ytmp)
     r = _radius(mode, ytmp)
     _tracker_radius(tr, r)
@@ -765,9 +725,10 @@ def _process_interval(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, ytm
             break
         sign = 1.0 if dpsi_b > 0 else -1.0
         target = tr[T_PSI_REF] + sign * TWO_PI
-        tp = _period_end_time(mode, t_lo, tb, sign * (_psi_at(tr, mode, ytmp2) - target),
-                              sign * (dpsi_b - target + tr[T_PSI_REF]), sign, target, tr,
-                              t_old, h, y_old, F, ytmp)
+        tp = _bracket_root(ROOT_PERIOD, 0, mode, t_lo, tb,
+                           -sign * (_psi_at(tr, mode, ytmp2) - target),
+                           -sign * (dpsi_b - target + tr[T_PSI_REF]), sign, target, t_old, h,
+                           y_old, F, p, tr, ytmp, ytmp)
         _dense_eval(tp, t_old, h, y_old, F, ytmp)
         if mode == MODE_STICK:
             ytmp[3] = -ytmp[Y_OMEGA] * p[P_RD] / ytmp[0]

@@ -142,6 +142,11 @@ class _Verdict:
 _SCALED = ('tau_rel', 'contact_fraction', 'whirl', 'dphi')
 
 
+def _closer(best: _Verdict, k: int, miss: float, detail: str) -> _Verdict:
+    """Return the verdict that missed by less: ``best`` or this one."""
+    return _Verdict(k=k, miss=miss, detail=detail) if miss < best.miss else best
+
+
 def _ratio(num: float, den: float) -> float:
     """Return num / den as a miss ratio: 0 / 0 is 0, x / 0 is inf, NaN is inf."""
     if den > 0:
@@ -218,10 +223,8 @@ def _relative_period(rec: RunRecord, t_now: float, tol: float, regime_tol: float
              'whirl': mean_of(eng.PR_DPHI)}
         ratio, name = _spread(q, tol)
         if ratio > 1.0:
-            if ratio < best.miss:
-                best = _Verdict(k=k, miss=ratio, detail=(
-                    f'relative-angle periods still drift ({name} spread {ratio:.2g} × tol '
-                    f'over {ng * k} periods, k = {k})'))
+            best = _closer(best, k, ratio, f'relative-angle periods still drift ({name} spread '
+                                           f'{ratio:.2g} × tol over {ng * k} periods, k = {k})')
             continue
         flat = sel.reshape(-1, pr.shape[1])
         wf = flat[:, eng.PR_T]
@@ -317,10 +320,8 @@ def _section(rec: RunRecord, t_now: float, tol: float, regime_tol: float) -> _Ve
         if np.ptp(se[last, eng.SE_R]) <= 1e3 * tol * r[-1]:
             continue
         if ratio > 1.0:
-            if ratio < best.miss:
-                best = _Verdict(k=k, miss=ratio, detail=(
-                    f'maxima of R still drift ({name} spread {ratio:.2g} × tol over {ng} '
-                    f'returns, k = {k})'))
+            best = _closer(best, k, ratio, f'maxima of R still drift ({name} spread '
+                                           f'{ratio:.2g} × tol over {ng} returns, k = {k})')
             continue
         stats = _window_stats(rec, cols[:, 0], cols[:, -1], regime_tol)
         stats['period'] = float(returns.mean())

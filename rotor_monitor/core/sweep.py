@@ -434,7 +434,6 @@ class SweepWriter:
             fh.flush()
             os.fsync(fh.fileno())
 
-
     def finish(self) -> None:
         """Put a complete CSV in grid order (atomically; Parquet parts are in order)."""
         if self.parquet or not os.path.exists(self.path):
