@@ -113,6 +113,7 @@ def workdir(tmp_path_factory):
 
 
 def test_every_verb_and_flag_exits_0_or_with_one_line(workdir, monkeypatch):
+    monkeypatch.chdir(workdir)  # simulate's default output goes to the working folder
     # figures with valid arguments runs for minutes; its computation is tested by
     # test_figures_quick_writes_every_plot_and_table; here only what the CLI hands it.
     import rotor_monitor.core.figures as figures
