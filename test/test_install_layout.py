@@ -40,6 +40,9 @@ ROSDEP_KEYS: Dict[str, 'str | None'] = {
     'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis',
     'ament_flake8': 'ament_flake8', 'ament_pep257': 'ament_pep257',
     'rerun': None,
+    # Sweeps (rotor_monitor.core.sweep): tqdm has a rosdep key; Dask and pyarrow come
+    # from pip (requirements-dev.txt, setup.py).
+    'tqdm': 'python3-tqdm', 'distributed': None, 'pyarrow': None,
 }
 # Declared without an import: `ros2 launch` itself, for the installed launch file, and
 # std_msgs, whose Header every stamped message of the interface carries.
