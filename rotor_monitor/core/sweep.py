@@ -477,7 +477,15 @@ def _done_points(spec: SweepSpec, rows: List[Dict[str, Any]]) -> Dict[int, Dict[
 # --- Backends -----------------------------------------------------------------------
 
 def _chunks(todo: List[int], size: int) -> List[List[int]]:
-    return [todo[i:i + size] for i in range(0, len(todo), size)]
+    """
+    Split the points into chunks of about ``size``, each a stride through the grid.
+
+    Neighbouring grid points cost alike (an irregular region runs to the τ budget), so
+    strided chunks spread the expensive points over all workers instead of leaving one
+    worker with a chunk of them at the end.
+    """
+    n = max(1, math.ceil(len(todo) / size))
+    return [todo[j::n] for j in range(n) if todo[j::n]]
 
 
 def _serial(task, chunks) -> Iterator[List[Dict[str, Any]]]:
