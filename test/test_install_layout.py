@@ -46,6 +46,8 @@ ROSDEP_KEYS: Dict[str, 'str | None'] = {
     # lz4 come with mcap (its chunk compressions).
     'mcap': None, 'mcap_ros2': None, 'zstandard': None, 'lz4': None,
     'tqdm': 'python3-tqdm',
+    # Sweeps (rotor_monitor.core.sweep): Dask comes from pip (requirements-dev.txt).
+    'distributed': None,
 }
 # Declared without an import: `ros2 launch` itself, for the installed launch file, and
 # std_msgs, whose Header every stamped message of the interface carries.
