@@ -80,7 +80,7 @@ def test_round_trip_dry_whip_matches_the_sims_truth(tmp_path, capsys):
     assert 'sustained dry whip' in rows[-1]['status']
     # The recording carries the live detector's views.
     contents = recording_contents(tmp_path / 'whip.rrd')
-    for entity in ('/orbit/unfiltered', '/traces/probes', '/regime/stats/tau_rel',
+    for entity in ('/orbit/unfiltered', '/traces/probes', '/regime/stats',
                    '/speed/rotor', '/kinematics/vrel'):
         assert any(e.endswith(entity.lstrip('/')) for e in contents), (entity, contents)
 
