@@ -63,7 +63,7 @@ def test_rolling_radius_solves_its_quadratic_and_broadcasts():
 
 
 def test_mu_lim_values_of_the_paper():
-    # MODEL.md: μ_lim = 2ζ sqrt(β+1) + γ gives 0.102 and 0.222 for γ = 0 and 0.12
+    # docs/model.md: μ_lim = 2ζ sqrt(β+1) + γ gives 0.102 and 0.222 for γ = 0 and 0.12
     # (the paper's conclusion rounds them to 0.11 and 0.23).
     np.testing.assert_allclose(an.mu_lim(0.04, 0.05, np.array([0.0, 0.05, 0.12])),
                                [0.10198039, 0.15198039, 0.22198039], atol=1e-8)

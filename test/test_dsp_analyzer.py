@@ -106,7 +106,7 @@ def simulate_window(params, seed):
                                              (0.4, 0.2, Regime.STICK_SLIP),
                                              (0.9, 0.16, Regime.STICK_SLIP)])
 def test_against_the_exact_simulator(omega, mu, regime):
-    """Figure cases of MODEL.md: regime, τ_rel within 0.05, whirl within 1 % of the truth."""
+    """Figure cases of docs/model.md: regime, τ_rel within 0.05, whirl within 1 % of the truth."""
     tr, res = simulate_window(RotorParams(omega=omega, mu=mu, gamma=0.05), seed=7)
     truth_tau = float(np.mean(tr.mode == Mode.STICK))
     assert res.regime.regime == regime

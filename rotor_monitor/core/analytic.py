@@ -1,5 +1,5 @@
 """
-Closed-form results of the rotor/stator rubbing model (MODEL.md, paper Eqs. 6, 9, 18, 19).
+Closed-form results of the rotor/stator rubbing model (docs/model.md, paper Eqs. 6, 9, 18, 19).
 
 Every function broadcasts over numpy arrays.  The polar contact state is
 x = (x1, x2, x3, x4, θ) = (R, R', φ, φ', Ωτ mod 2π) along the last axis.

@@ -52,7 +52,7 @@ class _Parser(argparse.ArgumentParser):
 def _add_model(p: argparse.ArgumentParser, with_speed: bool = True, axes: bool = False
                ) -> None:
     d = RotorParams()
-    title = "model (nondimensional, MODEL.md; defaults: the paper's base set)"
+    title = "model (nondimensional, docs/model.md; defaults: the paper's base set)"
     if axes:
         title += '; each VALUE, START:STOP:COUNT or a comma list (grid axes)'
     g = p.add_argument_group(title)

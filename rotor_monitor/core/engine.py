@@ -11,12 +11,12 @@ State vector (``NY`` = 8 components), by mode:
 * FREE (R < R0): ``(X, Y, X', Y', θ, ∫R dτ, ∫V_rel dτ, Ω)``, Cartesian so that R = 0 is
   regular;
 * SLIP_POS / SLIP_NEG / STICK: ``(R, R', φ, φ', θ, ∫R dτ, ∫V_rel dτ, Ω)``, the polar form
-  of MODEL.md (R ≥ R0 > 0 there).
+  of docs/model.md (R ≥ R0 > 0 there).
 
 The speed Ω is a state with Ω' = α (``P_ALPHA``), so a linear run-up or coast-down is
 integrated exactly: θ' = Ω, the unbalance forcing is (Ω² − iΩ') e^{iθ} (the Ω' term is
 the tangential inertia of the eccentric mass), V_rel = Ω Rd + φ' R, and on Σs
-φ' = −Ω Rd / R follows the speed.  With α = 0 this is the model of MODEL.md.
+φ' = −Ω Rd / R follows the speed.  With α = 0 this is the model of docs/model.md.
 
 The two quadratures give exact period means of R and of V_rel (over the contact time).
 On Σs φ' is not integrated but set to −Ω Rd / R after every step, so H = Ω Rd + R φ' is

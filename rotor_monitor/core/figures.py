@@ -23,7 +23,7 @@ from rotor_monitor.core.steady import classify, tau_rel_threshold
 from rotor_monitor.core.sweep import grid, Progress, read_csv, run_points, write_csv
 from scipy.optimize import brentq
 
-#: The six figure cases of MODEL.md (γ = 0.05): (figure, Ω, μ, regime the paper reports).
+#: The six figure cases of docs/model.md (γ = 0.05): (figure, Ω, μ, regime the paper reports).
 FIGURE_CASES = [
     (2, 0.2, 0.2, 'pure rolling (τ_rel = 1)'),
     (3, 0.8, 0.3, 'pure rolling'),
@@ -375,7 +375,7 @@ def make_all(outdir: str, base: Optional[RotorParams] = None, quick: bool = Fals
 def summary_markdown(cases: List[Dict], thr: List[tuple], lims: List[Dict]) -> str:
     """Put the paper's claims next to this model's converged values, as Markdown."""
     out = ['# Paper results next to rotor_monitor\n',
-           'Exact event-driven Filippov simulation of the model in MODEL.md, backward start '
+           'Exact event-driven Filippov simulation of the model in docs/model.md, backward start '
            'on Σs at the rolling radius, τ_rel from located events (rtol 1e-12; the change '
            'from rtol 1e-10 is shown).\n',
            "| Fig. | Ω | μ | paper | this model | τ_rel | Δ(rtol) | mean φ' | R range |",

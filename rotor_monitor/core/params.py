@@ -1,7 +1,7 @@
 """
 Validated parameters of the nondimensional rotor/stator model and its physical scale.
 
-The model is the one of Lu et al. (Appl. Sci. 2024, 14, 7338), restated in MODEL.md:
+The model is the one of Lu et al. (Appl. Sci. 2024, 14, 7338), restated in docs/model.md:
 
     R'' + 2ζR' + βR − Rφ'² + Θ(R − R0)               = Ω² cos(Ωτ − φ)
     Rφ'' + 2ζRφ' + 2R'φ' − γR + Θμ(R − R0) sgn(V_rel) = Ω² sin(Ωτ − φ)

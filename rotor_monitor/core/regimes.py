@@ -6,7 +6,7 @@ from enum import Enum
 
 
 class Regime(str, Enum):
-    """Steady regimes of the rubbing rotor (MODEL.md, plus what a monitor needs)."""
+    """Steady regimes of the rubbing rotor (docs/model.md, plus what a monitor needs)."""
 
     NO_CONTACT = 'no_contact'                    #: R < R0 throughout
     INTERMITTENT_RUB = 'intermittent_rub'        #: contact lost and regained

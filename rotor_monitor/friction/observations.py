@@ -1,7 +1,7 @@
 """
 What one detector window tells about the friction coefficient μ (and γ).
 
-The closed forms used here are the paper's unbalance-free rolling analysis (MODEL.md):
+The closed forms used here are the paper's unbalance-free rolling analysis (docs/model.md):
 
 * steady pure rolling at Ω with radius R needs  μ (R − R0) ≥ 2ζ Ω Rd + γ R,
   a *lower bound* μ ≥ (2ζ Ω Rd + γ R) / (R − R0) (:func:`rolling_bound`);
@@ -46,7 +46,7 @@ def rolling_bound(omega: ArrayLike, radius: ArrayLike, machine: RotorParams,
     """
     Lower bound on μ from steady pure rolling at speed Ω with radius R.
 
-    μ ≥ (2ζ Ω Rd + γ R) / (R − R0), the rolling condition of MODEL.md solved for μ.
+    μ ≥ (2ζ Ω Rd + γ R) / (R − R0), the rolling condition of docs/model.md solved for μ.
 
     Parameters
     ----------
