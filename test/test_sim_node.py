@@ -19,6 +19,7 @@ from rotor_monitor.demo.processes import status_values
 from rotor_monitor.interface.messages import (Clock, DiagnosticArray, DiagnosticStatus,
                                               JointState, PointCloud2)
 from rotor_monitor.interface.probe_stream import decode_block, decode_rotor_state, FRAME_ID
+from rotor_monitor.sim.core import WARN_HOLD_S
 from rotor_monitor.sim.node import main, SimNode
 from rotor_monitor.sim.params import PARAMS, SimConfig
 from support.node_harness import (  # noqa: I100, I201 - the tests' helpers
@@ -260,24 +261,55 @@ def test_use_sim_time_subscribers_follow_the_clock(ctx):
     spin_until(executor, lambda: col.node.get_clock().now().nanoseconds == end_ns)
 
 
-def test_paced_faster_than_real_time(ctx):
-    """rate_factor 4: simulated time runs 4x the wall clock (within scheduling slack)."""
+class HandClock:
+    """Monotonic wall clock the test moves by hand (the pacing's injectable clock)."""
+
+    def __init__(self) -> None:
+        """Start at an arbitrary time."""
+        self.now = 50.0
+
+    def __call__(self) -> float:
+        """Return the current time [s]."""
+        return self.now
+
+
+def test_pacing_publishes_what_the_schedule_makes_due(ctx):
+    """rate_factor 4: each block goes out once its last sample is due; a stall is a lag."""
     context, executor = ctx
-    sim = make_sim(context, executor, rate_factor=4.0, block_size=200)
+    clock = HandClock()
+    params = {'rate_factor': 4.0, 'block_size': 200, 'reliable': True, 'qos_depth': 1000}
+    sim = SimNode('sim', wall_clock=clock, context=context,
+                  parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+    executor.add_node(sim)
     col = Collector(context, executor)
     spin_until(executor, lambda: sim.count_subscribers('probes') > 0)
-    start = len(col.blocks)
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < 1.0:
-        executor.spin_once(timeout_sec=0.005)
-    wall = time.monotonic() - t0
-    got = len(col.blocks) - start
-    expected = wall * 4.0 * 10_000 / 200  # about 200 blocks
-    assert 0.75 * expected <= got <= 1.1 * expected + 2, (got, expected)
-    blocks = [decode_block(m) for m in col.blocks]
-    assert all(b.stamp_ns == a.end_ns for a, b in zip(blocks, blocks[1:]))
+    # 4x real time at 10 kHz: 40 000 samples per second of wall time, 200 per block.
+    # Steps of 1/128 s (exact in binary) make 312.5 samples due each: blocks go out when
+    # due, not before.
+    published = []
+    for _ in range(128):
+        clock.now += 1.0 / 128
+        published.append(sim.pace())
+    assert sim.sample_index == 40_000 and sum(published) == 200
+    assert set(published) == {1, 2}
+    assert sim.pace() == 0  # nothing new is due while the clock stands
     assert sim.driver_status().level == DiagnosticStatus.OK
-
+    # A stall of one second: 200 blocks due at once; 8 go out, then a lag event, the
+    # schedule restarts from now and the stream stays continuous.
+    clock.now += 1.0
+    assert sim.pace() == 8
+    status = sim.driver_status()
+    assert status.level == DiagnosticStatus.WARN and 'cannot keep 4x' in status.message
+    assert status_values(status)['lag_events'] == '1'
+    clock.now += 1.0 / 128
+    assert sim.pace() == 1  # on the restarted schedule (312.5 samples due, 200 per block)
+    spin_until(executor, lambda: len(col.blocks) >= 209)
+    blocks = [decode_block(m) for m in col.blocks]
+    assert len(blocks) == 209
+    assert all(b.stamp_ns == a.end_ns for a, b in zip(blocks, blocks[1:]))
+    # The WARN holds for WARN_HOLD_S of wall time after the lag, then the status is OK.
+    clock.now += WARN_HOLD_S + 0.1
+    assert sim.driver_status().level == DiagnosticStatus.OK
 
 def test_real_time_default_stamps_on_the_system_clock(ctx):
     """rate_factor 1: stamps from now, ~block rate, no /clock publisher, best effort."""

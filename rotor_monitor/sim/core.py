@@ -25,14 +25,17 @@ import numpy as np
 from rotor_monitor.core.modes import Mode
 from rotor_monitor.core.regimes import Regime
 from rotor_monitor.core.simulate import Simulator
-from rotor_monitor.interface.diagnostics import ERROR, OK, Status, WARN
+from rotor_monitor.interface.diagnostics import ERROR, fmt, OK, Status, WARN
 from rotor_monitor.sim.params import PROFILE_PARAMS, SimConfig
 from rotor_monitor.sim.probes import ProbeModel
 from rotor_monitor.sim.speed import SpeedProfile
 from rotor_monitor.sim.truth import ground_truth
 
-#: How long a refused parameter change keeps the driver status at WARN [s of wall time].
-REJECTION_WARN_S = 5.0
+#: How long a refused parameter change, or a block published behind the pacing schedule,
+#: keeps the driver status at WARN [s of wall time].
+WARN_HOLD_S = 5.0
+#: Samples of the throwaway block that :meth:`SimCore.warm_up` simulates.
+WARM_UP_SAMPLES = 64
 
 
 @dataclass
@@ -115,7 +118,27 @@ class SimCore:
         self._rejected_wall = -math.inf
         self.refusals = 0
         self.lag_events = 0
+        self._lag_wall = -math.inf
         self._wall0 = clock()
+
+    @staticmethod
+    def warm_up(cfg: SimConfig) -> None:
+        """
+        Compile, or load from numba's cache, the JIT code that simulates a block.
+
+        A throwaway core of the same configuration simulates one short block, so the
+        state, the noise and the time base of the real core are untouched. The node calls
+        it before it takes its time origin: a first start after an install compiles for
+        tens of seconds, which must not count as time the stream has fallen behind.
+
+        Parameters
+        ----------
+        cfg : SimConfig
+            The node's configuration.
+
+        """
+        SimCore(cfg.replace(block_size=min(cfg.block_size, WARM_UP_SAMPLES),
+                            duration_s=0.0)).next_block()
 
     # -- time ---------------------------------------------------------------------------
     @property
@@ -149,6 +172,11 @@ class SimCore:
             self.profile = SpeedProfile(cfg, self.sim_time_s)
         if self.fault is not None:
             self._restart = True
+
+    def note_lag(self) -> None:
+        """Record that the pacing fell behind its schedule: WARN for a while, counted."""
+        self.lag_events += 1
+        self._lag_wall = self.clock()
 
     def note_refusal(self, reason: str) -> None:
         """Record a refused change: the driver status is WARN for a while and counts it."""
@@ -217,26 +245,36 @@ class SimCore:
 
     # -- status -------------------------------------------------------------------------
     def driver_status(self, name: str) -> Status:
-        """Return the driver's own status: OK, WARN (refused change) or ERROR (a fault)."""
+        """
+        Return the driver's own status: OK, WARN or ERROR (a fault).
+
+        WARN for :data:`WARN_HOLD_S` after a refused parameter change or after the
+        pacing fell behind its schedule (:meth:`note_lag`).
+        """
         cfg = self.cfg
         now = self.clock()
         wall = now - self._wall0
+        achieved = self.sim_time_s / wall if wall > 0 else math.nan
         level, message = OK, 'simulating'
         if self.fault is not None:
             level, message = ERROR, self.fault
-        elif now - self._rejected_wall < REJECTION_WARN_S:
+        elif now - self._rejected_wall < WARN_HOLD_S:
             level, message = WARN, f'refused parameter change: {self.rejected}'
+        elif now - self._lag_wall < WARN_HOLD_S:
+            level, message = WARN, (f'cannot keep {cfg.rate_factor:g}x real time (achieved '
+                                    f'{achieved:.3g}x, {self.lag_events} lag events): the '
+                                    'stamps fall behind the schedule')
         values = [
             ('blocks', str(self.sequence)),
-            ('sim_time_s', repr(self.sim_time_s)),
-            ('speed_rpm', repr(self.speed_rpm)),
+            ('sim_time_s', fmt(self.sim_time_s)),
+            ('speed_rpm', fmt(self.speed_rpm)),
             ('profile', cfg.profile),
-            ('rate_factor', repr(cfg.rate_factor)),
-            ('achieved_rate_factor', repr(self.sim_time_s / wall) if wall > 0 else 'nan'),
+            ('rate_factor', fmt(cfg.rate_factor)),
+            ('achieved_rate_factor', fmt(achieved)),
             ('lag_events', str(self.lag_events)),
             ('refused_changes', str(self.refusals)),
             ('last_refusal', self.rejected or ''),
-            ('sample_rate_hz', repr(cfg.sample_rate_hz)),
+            ('sample_rate_hz', fmt(cfg.sample_rate_hz)),
             ('block_size', str(cfg.block_size)),
             ('mode', Mode(self.sim.mode).name.lower()),
         ]

@@ -61,6 +61,9 @@ class SimNode(Node):
     ----------
     node_name : str
         Node name (default ``sim``, the key of config/sim.yaml).
+    wall_clock : callable, optional
+        Monotonic wall clock [s] of the pacing and the throttles (default
+        :attr:`wall_clock`, ``time.monotonic``); tests pass a clock they move by hand.
     **kwargs
         Passed to :class:`rclpy.node.Node` (e.g. ``parameter_overrides``, ``context``).
 
@@ -76,9 +79,12 @@ class SimNode(Node):
     #: one that stops between the slices, so the throttled work keeps its rate).
     wall_clock: Callable[[], float] = staticmethod(time.monotonic)
 
-    def __init__(self, node_name: str = 'sim', **kwargs: Any) -> None:
-        """Validate the parameters, declare them and create the publishers."""
+    def __init__(self, node_name: str = 'sim',
+                 wall_clock: Optional[Callable[[], float]] = None, **kwargs: Any) -> None:
+        """Validate the parameters, declare them, compile, create the publishers."""
         super().__init__(node_name, **NODE_OPTIONS, **kwargs)
+        if wall_clock is not None:
+            self.wall_clock = wall_clock
         cfg = declare_config(self, SimConfig)
         self.add_pre_set_parameters_callback(self._coerce_parameters)
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -94,11 +100,18 @@ class SimNode(Node):
         self.real_time = cfg.rate_factor == 1.0
         self._clock_pub = None if self.real_time else self.create_publisher(
             Clock, '/clock', clock_qos())
+        # Compile (or load) the JIT code before the time origin and the timers: a first
+        # start after an install compiles for tens of seconds, which would otherwise be
+        # counted as lag and leave the real-time stamps behind the wall clock for good.
+        wall0 = time.monotonic()
+        SimCore.warm_up(cfg)
+        self.get_logger().info(f'simulation code compiled (or loaded from the numba cache) '
+                               f'in {time.monotonic() - wall0:.1f} s')
         # Real time: stamps on the system clock from now; otherwise simulated time from 0,
         # announced on /clock so that use_sim_time subscribers follow it.
         epoch_ns = RosClock(clock_type=ClockType.SYSTEM_TIME).now().nanoseconds \
             if self.real_time else 0
-        self.core = SimCore(cfg, epoch_ns, log=self._log)
+        self.core = SimCore(cfg, epoch_ns, log=self._log, clock=self.wall_clock)
         # Messages reused per block: building a PointCloud2, a JointState and 25 KeyValues
         # anew costs more than integrating a few hundred samples.
         self._cloud = PointCloud2()
@@ -110,8 +123,7 @@ class SimNode(Node):
                                        values=self._truth_values)
         self._last_truth: Optional[DiagnosticStatus] = None
         self._last_diag_wall = -math.inf
-        self._sched_wall0 = self.wall_clock()
-        self._sched_index0 = 0
+        self._restart_schedule()
         self._next_spin = 0.0
         self._clock_msg = Clock()
         self._last_clock_wall = -math.inf
@@ -120,7 +132,7 @@ class SimNode(Node):
         steady = RosClock(clock_type=ClockType.STEADY_TIME)
         if self.paced:
             period = cfg.block_period_s / cfg.rate_factor
-            self._timer = self.create_timer(min(period, 0.05), self._on_timer, clock=steady)
+            self._timer = self.create_timer(min(period, 0.05), self.pace, clock=steady)
         if self._clock_pub is not None:
             # Publishes the last block's end if the throttle held it back.
             self._clock_timer = self.create_timer(2 * CLOCK_PERIOD_S, self._flush_clock,
@@ -269,30 +281,47 @@ class SimNode(Node):
             arr.status.append(self._last_truth)
         self._diag_pub.publish(arr)
 
-    def _on_timer(self) -> None:
+    def _restart_schedule(self) -> None:
+        # The pacing schedule: the next sample is due at the wall clock now.
+        self._sched_wall0 = self.wall_clock()
+        self._sched_index0 = self.core.sample_index
+
+    def pace(self) -> int:
+        """
+        Publish the blocks that are due at the wall clock now (the paced modes' timer).
+
+        A block is due once its last sample's time has passed on the schedule (wall time
+        × ``rate_factor``), as a real driver would publish it.  At most
+        :data:`MAX_CATCH_UP_BLOCKS` go out at once: beyond that the node cannot keep up,
+        counts a lag event (the driver status is WARN for a while), keeps the stream
+        continuous and restarts the schedule from now.
+
+        Returns
+        -------
+        int
+            Blocks published.
+
+        """
         cfg = self.core.cfg
         elapsed = self.wall_clock() - self._sched_wall0
-        # A block is due once its last sample's time has passed (as a real driver would).
         due = self._sched_index0 + int(elapsed * cfg.rate_factor * cfg.sample_rate_hz)
         blocks = 0
         while self.core.sample_index + cfg.block_size <= due and not self.done:
             if blocks >= MAX_CATCH_UP_BLOCKS:
-                # Cannot keep up: keep the stream continuous and restart the schedule.
-                self.core.lag_events += 1
+                self.core.note_lag()
                 self.get_logger().warn(
                     f'cannot keep {cfg.rate_factor:g}x real time; continuing slower',
                     throttle_duration_sec=10.0)
-                self._sched_wall0 = self.wall_clock()
-                self._sched_index0 = self.core.sample_index
+                self._restart_schedule()
                 break
             if not self.step():
                 break
             blocks += 1
         if self.core.fault is not None:
             # Time keeps running while the integrator is stopped: resume on schedule.
-            self._sched_wall0 = self.wall_clock()
-            self._sched_index0 = self.core.sample_index
+            self._restart_schedule()
             self._publish_diagnostics(force=False)
+        return blocks
 
     def run_fast(self, executor: Any, max_blocks: Optional[int] = None,
                  spin_period_s: float = 0.1) -> int:
