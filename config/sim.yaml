@@ -24,7 +24,8 @@ sim:
     ramp_rate_rpm_per_s: 300.0
     # probe sample rate [Hz]; range [1, 1e+07]
     sample_rate_hz: 10000.0
-    # samples per published block [samples]; range [1, 65536]
+    # samples per published block; with best-effort QoS at most 8192 (256 KiB messages), larger
+    # blocks need reliable [samples]; range [1, 65536]
     block_size: 2048
     # white Gaussian probe noise, rms per probe [m]; range [0, 1]
     noise_m_rms: 1.0e-06

@@ -21,7 +21,7 @@ from rotor_monitor.interface.messages import (Clock, DiagnosticArray, Diagnostic
 from rotor_monitor.interface.probe_stream import decode_block, decode_rotor_state, FRAME_ID
 from rotor_monitor.sim.core import WARN_HOLD_S
 from rotor_monitor.sim.node import main, SimNode
-from rotor_monitor.sim.params import PARAMS, SimConfig
+from rotor_monitor.sim.params import BEST_EFFORT_MAX_BLOCK_BYTES, PARAMS, SimConfig
 from support.node_harness import (  # noqa: I100, I201 - the tests' helpers
     kill_if_running, read_until, spin_until, start_node)
 
@@ -311,6 +311,7 @@ def test_pacing_publishes_what_the_schedule_makes_due(ctx):
     clock.now += WARN_HOLD_S + 0.1
     assert sim.driver_status().level == DiagnosticStatus.OK
 
+
 def test_real_time_default_stamps_on_the_system_clock(ctx):
     """rate_factor 1: stamps from now, ~block rate, no /clock publisher, best effort."""
     context, executor = ctx
@@ -436,11 +437,32 @@ def test_startup_with_invalid_parameters_exits_2_with_one_line(arg, needle, caps
 
 
 def test_help_prints_usage_and_parameters(capsys):
-    """`sim --help` lists the parameters and exits 0; an unknown option exits 2."""
+    """`sim --help` lists every parameter with its unit and range; unknown options exit 2."""
     assert main(['sim', '--help']) == 0
     out = capsys.readouterr().out
-    assert 'usage' in out and 'speed_rpm' in out and 'rate_factor' in out
+    assert 'usage' in out
+    lines = {ln.split(' = ')[0].strip(): ln for ln in out.splitlines() if ' = ' in ln}
+    for spec in PARAMS:
+        line = lines[spec.name]
+        if spec.lo is not None:
+            lo, hi = (int(spec.lo), int(spec.hi)) if isinstance(spec.lo, int) else (
+                f'{spec.lo:g}', f'{spec.hi:g}')
+            assert f'[{spec.unit}] [{lo}, {hi}]' in line if spec.unit else \
+                f'[{lo}, {hi}]' in line, line
+        if spec.choices:
+            assert 'one of ' + ', '.join(spec.choices) in line, line
+    assert 'speed_rpm = 2400.0 [rpm] [0, 1e+06] (run time)' in out
     assert main(['sim', '--bogus']) == 2
+
+
+def test_best_effort_refuses_blocks_it_would_lose(capsys):
+    """block_size beyond the best-effort limit: refused at start-up unless reliable."""
+    assert main(['sim', '--ros-args', '-p', 'block_size:=16384']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith('sim: invalid parameter block_size: '), err
+    assert '512 KiB' in err[0] and 'reliable:=true' in err[0]
+    assert SimConfig(block_size=16384, reliable=True).block_size == 16384
+    assert SimConfig(block_size=BEST_EFFORT_MAX_BLOCK_BYTES // 32).reliable is False
 
 
 @pytest.mark.slow

@@ -12,8 +12,9 @@ hold.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-import math
 from typing import Any, List, Optional, Sequence, Tuple
+
+import numpy as np
 
 from rotor_monitor.core.regimes import Regime
 
@@ -32,11 +33,18 @@ def level_byte(level: int) -> bytes:
 
 
 def fmt(value: Any) -> str:
-    """Format a value for a KeyValue: repr for floats ('nan', 'inf' kept), lower-case bools."""
-    if isinstance(value, bool):
+    """
+    Format a value for a KeyValue or a message: plain numbers, lower-case bools.
+
+    Floats (NumPy's too: ``repr(np.float64(1.5))`` is 'np.float64(1.5)' since NumPy 2)
+    are written as Python writes a float, '1.5', 'nan', 'inf', in full precision.
+    """
+    if isinstance(value, (bool, np.bool_)):
         return 'true' if value else 'false'
-    if isinstance(value, float):
-        return repr(value) if math.isfinite(value) else str(value)
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    if isinstance(value, np.integer):
+        return str(int(value))
     if isinstance(value, Regime):
         return value.value
     return str(value)

@@ -286,7 +286,7 @@ def decode_block(msg: Any, max_block_size: int = MAX_BLOCK_SIZE,
     finite = np.isfinite(cols)
     if not finite.all():
         i, k = np.argwhere(~finite)[0]
-        raise StreamError('non_finite', f'{FIELD_NAMES[i]}[{k}] is {cols[i, k]!r}; '
+        raise StreamError('non_finite', f'{FIELD_NAMES[i]}[{k}] is {float(cols[i, k])}; '
                                         f'{int((~finite).sum())} non-finite value(s)')
     t_offset, x, y, phase = cols
     if width > 1:
@@ -294,11 +294,11 @@ def decode_block(msg: Any, max_block_size: int = MAX_BLOCK_SIZE,
         if not (steps > 0.0).all():
             k = int(np.argmin(steps > 0.0))
             raise StreamError('t_offset', f't_offset must be strictly increasing; '
-                                          f't_offset[{k + 1}] = {t_offset[k + 1]!r} after '
-                                          f'{t_offset[k]!r}')
+                                          f't_offset[{k + 1}] = {float(t_offset[k + 1])} after '
+                                          f'{float(t_offset[k])}')
     if phase.min() < 0.0 or phase.max() > TWO_PI:
         k = int(np.argmax((phase < 0.0) | (phase > TWO_PI)))
-        raise StreamError('phase_range', f'phase[{k}] = {phase[k]!r} is outside [0, 2π]')
+        raise StreamError('phase_range', f'phase[{k}] = {float(phase[k])} is outside [0, 2π]')
     return ProbeBlock(stamp_ns=stamp_ns, t_offset=t_offset,
                       t=stamp_ns * 1e-9 + t_offset, x=x, y=y, phase=phase,
                       frame_id=frame_id)
@@ -327,7 +327,7 @@ def decode_rotor_state(msg: Any) -> tuple:
                                    f'{len(msg.velocity)} velocity value(s)')
     phase, speed = float(msg.position[0]), float(msg.velocity[0])
     if not (math.isfinite(phase) and math.isfinite(speed)):
-        raise StreamError('non_finite', f'rotor_state phase {phase!r}, speed {speed!r}')
+        raise StreamError('non_finite', f'rotor_state phase {phase}, speed {speed}')
     return stamp_to_ns(msg.header.stamp), phase, speed
 
 

@@ -17,13 +17,20 @@ from typing import ClassVar, Dict, FrozenSet, Optional, Tuple
 
 from rotor_monitor.core.machine import Machine
 from rotor_monitor.core.params import RotorParams
-from rotor_monitor.interface.probe_stream import MAX_BLOCK_SIZE
+from rotor_monitor.interface.probe_stream import MAX_BLOCK_SIZE, POINT_STEP
 from rotor_monitor.params.spec import ConfigError, param, ParamConfig, ParamSpec
 
 PROFILES = ('constant', 'ramp')
 INITIAL_WHIRL = ('backward', 'forward')
 #: Minimum samples per period of the fastest expected motion (f_n or the 1X speed).
 MIN_SAMPLES_PER_PERIOD = 4.0
+#: Largest probe message [bytes] the sim publishes with best-effort QoS. Between two
+#: processes on the development machine (Fast DDS, Jazzy defaults) best effort delivered
+#: 20 of 20 blocks up to 384 KiB, but 14 of 20 at 512 KiB, 11 at 1 MiB and 5 at 2 MiB
+#: (benchmarks/bench_best_effort_sizes.py): a message that no longer fits the transport's
+#: shared-memory segment is fragmented, and one lost fragment loses the whole block. The
+#: limit keeps a margin below the first loss; larger blocks need reliable QoS.
+BEST_EFFORT_MAX_BLOCK_BYTES = 256 * 1024
 #: Speed parameters: a change of one restarts the profile.
 PROFILE_PARAMS = frozenset({'profile', 'speed_rpm', 'ramp_start_rpm', 'ramp_end_rpm',
                             'ramp_rate_rpm_per_s'})
@@ -63,8 +70,10 @@ class SimConfig(Machine, ParamConfig):
     ramp_rate_rpm_per_s: float = param(300.0, 'rpm/s', 'ramp: rate of speed change (> 0)',
                                        0.0, 1.0e6, runtime=True)
     sample_rate_hz: float = param(10000.0, 'Hz', 'probe sample rate', 1.0, 1.0e7)
-    block_size: int = param(2048, 'samples', 'samples per published block', 1,
-                            MAX_BLOCK_SIZE)
+    block_size: int = param(2048, 'samples', 'samples per published block; with best-effort '
+                            f'QoS at most {BEST_EFFORT_MAX_BLOCK_BYTES // POINT_STEP} '
+                            f'({BEST_EFFORT_MAX_BLOCK_BYTES // 1024} KiB messages), larger '
+                            'blocks need reliable', 1, MAX_BLOCK_SIZE)
     noise_m_rms: float = param(1.0e-6, 'm', 'white Gaussian probe noise, rms per probe',
                                0.0, 1.0)
     noise_seed: int = param(0, '', 'seed of the noise generator (numpy default_rng)',
@@ -88,6 +97,15 @@ class SimConfig(Machine, ParamConfig):
         self._check_machine_rules()
         if self.ramp_rate_rpm_per_s <= 0.0:
             raise ConfigError('ramp_rate_rpm_per_s', 'must be > 0 rpm/s')
+        if not self.reliable and self.block_size * POINT_STEP > BEST_EFFORT_MAX_BLOCK_BYTES:
+            raise ConfigError('block_size', f'{self.block_size} samples make '
+                                            f'{self.block_size * POINT_STEP // 1024} KiB '
+                                            'messages, more than the '
+                                            f'{BEST_EFFORT_MAX_BLOCK_BYTES // 1024} KiB that '
+                                            'best-effort QoS delivers without losses between '
+                                            'processes; use reliable:=true or at most '
+                                            f'{BEST_EFFORT_MAX_BLOCK_BYTES // POINT_STEP} '
+                                            'samples')
         top_hz = max(self.natural_frequency_hz, self.max_speed_rpm / 60.0)
         if self.sample_rate_hz < MIN_SAMPLES_PER_PERIOD * top_hz:
             raise ConfigError('sample_rate_hz', f'{self.sample_rate_hz:g} Hz is below '
