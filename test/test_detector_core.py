@@ -18,14 +18,14 @@ import pytest
 
 from rotor_monitor.core.analytic import critical_speed
 from rotor_monitor.detector.core import DetectorCore
-from rotor_monitor.detector.params import DetectorConfig
+from rotor_monitor.detector.params import ConfigError, DetectorConfig
 from rotor_monitor.interface.diagnostics import ERROR, OK, STALE, WARN
 from rotor_monitor.interface.messages import (DiagnosticArray, DiagnosticStatus, JointState,
                                               PointCloud2, PointField, to_message)
 from rotor_monitor.interface.spectrum import decode_spectrum
 from rotor_monitor.rerun_log import RerunLogger
-from support.signals import (  # noqa: I100, I201 - the tests' helpers
-    E, FN, FS, pack, R0, rolling_orbit, stream, synchronous_orbit)
+from support.jit import signatures_before_and_after  # noqa: I100, I201 - the tests' helpers
+from support.signals import E, FN, FS, pack, R0, rolling_orbit, stream, synchronous_orbit
 
 
 class FakeClock:
@@ -50,9 +50,11 @@ class Harness:
         self.clock = FakeClock()
         self.out: List[Tuple[str, Any]] = []
         self.logs: List[Tuple[int, str]] = []
+        self.graph = ['/sim']  # the nodes that publish probes, as the ROS graph says
         self.core = DetectorCore(self.cfg, lambda t, m: self.out.append((t, to_message(m))),
                                  lambda lvl, txt: self.logs.append((lvl, txt)),
-                                 rerun=RerunLogger('off'), clock=self.clock)
+                                 rerun=RerunLogger('off'), clock=self.clock,
+                                 publishers=lambda: self.graph)
 
     def feed(self, msgs, dt: float = 0.01) -> int:
         """Pass messages to the core, ``dt`` seconds apart; return the windows analysed."""
@@ -470,3 +472,205 @@ def test_a_bug_inside_the_analysis_is_reported_and_the_detector_goes_on():
     assert 'analysis_error' in h.core.faults.records
     assert any('IndexError' in text for _, text in h.logs)
     assert h.core.status.last.regime.value == 'pure_rolling'
+
+
+# ------------------------------------------------------------- deployment faults (issue 13)
+
+def _dry_whip_error(h: Harness, seconds: float = 2.4576):
+    """Feed exact dry whip until the status is ERROR; return the messages fed."""
+    msgs = _good(seconds)
+    h.feed(msgs)
+    assert level(h.status()) == ERROR and 'sustained dry whip' in h.status().message
+    return msgs
+
+
+def test_diagnostics_keep_their_period_while_stale():
+    """STALE, before data and after the stream stopped: one status per period, not per tick."""
+    h = Harness(diagnostics_period_s=0.5, stale_timeout_s=1.0)
+    for _ in range(100):             # 10 s of 0.1 s timer ticks before any block
+        h.core.tick()
+        h.clock.now += 0.1
+    before = h.published('diagnostics')
+    assert all(level(a.status[0]) == STALE for a in before)
+    assert len(before) == 20         # every 0.5 s (the first at once)
+    h.feed(_good(1.2288))
+    n = len(h.published('diagnostics'))
+    for _ in range(100):             # the stream stopped: STALE after 1 s, then 9 s more
+        h.core.tick()
+        h.clock.now += 0.1
+    after = h.published('diagnostics')[n:]
+    assert level(after[-1].status[0]) == STALE
+    assert 19 <= len(after) <= 21    # the level change to STALE is published at once
+
+
+def test_a_standing_error_is_not_lowered_by_a_gap():
+    """Dry whip at ERROR, then blocks lost: still ERROR, both reasons in the message."""
+    h = Harness(diagnostics_period_s=0.0)
+    msgs = _dry_whip_error(h, 3.6864)
+    h.feed(_good(0.1024, start=(len(msgs) + 3) * 1024))   # 3 blocks lost: a gap
+    st_ = h.status()
+    assert level(st_) == ERROR
+    assert 'sustained dry whip' in st_.message and 'before the window restart' in st_.message
+    assert 'stamp_gap' in st_.message
+    assert h.values()['blocks_lost'] == '3'      # estimated from the stamp gap
+    # The next windows continue the count of pure-rolling windows: ERROR throughout.
+    h.feed(_good(1.2288, start=(len(msgs) + 4) * 1024))
+    levels = [level(a.status[0]) for a in h.published('diagnostics')]
+    assert levels[levels.index(ERROR):] == [ERROR] * (len(levels) - levels.index(ERROR))
+    assert 'before the window restart' not in h.status().message
+
+
+def test_lost_blocks_are_counted_from_the_publisher_sequence():
+    """With rclpy's message info, the count is the sequence numbers that never came."""
+    h = Harness(diagnostics_period_s=0.0)
+    msgs = _good(2.4576)
+    kept = [k for k in range(len(msgs)) if k not in (5, 6, 7, 8, 15)]
+    for k in kept:
+        h.core.on_probes(msgs[k], {'publication_sequence_number': 100 + k})
+        h.clock.now += 0.01
+    assert h.values()['blocks_lost'] == '5'
+    assert 'stamp_gap' in h.core.faults.records
+
+
+def test_a_restarted_stream_after_stale_counts_no_loss():
+    """A sim restart (sequence from 1 again, STALE in between) loses nothing."""
+    h = Harness(diagnostics_period_s=0.0, stale_timeout_s=1.0)
+    for k, m in enumerate(_good(1.2288)):
+        h.core.on_probes(m, {'publication_sequence_number': k + 1})
+    h.clock.now += 2.0
+    h.core.tick()
+    for k, m in enumerate(_good(1.2288, t0_ns=5_000_000_000)):
+        h.core.on_probes(m, {'publication_sequence_number': k + 1})
+    assert h.values()['blocks_lost'] == '0' and h.values()['regime'] == 'pure_rolling'
+
+
+def test_two_publishers_are_a_fault_and_the_followed_stream_goes_on():
+    """A second driver on probes: multiple_publishers; ERROR stays; its blocks dropped."""
+    h = Harness(diagnostics_period_s=0.0)
+    msgs = _dry_whip_error(h)
+    h.graph = ['/sim', '/sim2']
+    h.core.tick()
+    st_ = h.status()
+    assert level(st_) == ERROR and 'multiple_publishers' in st_.message
+    assert '2 publishers on probes (/sim, /sim2)' in st_.message
+    assert h.values()['probe_publishers'] == '2'
+    # Both streams interleaved: the second one's stamps are 0.35 s off the first one's.
+    first = _good(2.4576, start=len(msgs) * 1024)
+    other = _good(2.4576, t0_ns=350_000_000, start=len(msgs) * 1024)
+    windows, dropped = h.core.status.windows, h.core.dropped
+    for a, b in zip(first, other):
+        h.feed([a, b])
+    assert h.core.dropped - dropped == len(other)
+    assert h.core.status.windows - windows >= 4     # the followed stream is analysed
+    assert h.core.resets == 1                       # no restart from the interleaving
+    st_ = h.status()
+    assert level(st_) == ERROR and 'sustained dry whip' in st_.message
+    assert 'multiple_publishers' in st_.message and 'dropped' in st_.message
+    assert all(level(a.status[0]) == ERROR for a in h.published('diagnostics')[-20:])
+
+
+def test_a_block_in_another_frame_is_refused():
+    """header.frame_id other than rotor_probe_plane: ERROR malformed_frame_id, dropped."""
+    h = Harness(diagnostics_period_s=0.0)
+    msgs = _good(1.2288)
+    h.feed(msgs[:4])
+    base = pack(4 * 1024 * 100_000, np.arange(1024) / FS, np.zeros(1024), np.zeros(1024),
+                np.zeros(1024), frame_id='base_link')
+    assert h.core.on_probes(base) == 0 and h.core.dropped == 1
+    st_ = h.status()
+    assert level(st_) == ERROR and 'malformed_frame_id' in st_.message
+    assert "'base_link'" in st_.message and "'rotor_probe_plane'" in st_.message
+
+
+def test_fault_texts_write_numbers_plainly():
+    """A NaN sample is named as 'nan', never as a NumPy repr."""
+    h = Harness(diagnostics_period_s=0.0)
+    x = np.zeros(1024)
+    x[7] = np.nan
+    h.core.on_probes(pack(0, np.arange(1024) / FS, x, np.zeros(1024), np.zeros(1024)))
+    st_ = h.status()
+    assert 'x[7] is nan' in st_.message and 'np.' not in st_.message
+    assert not any('np.' in kv.value for kv in st_.values)
+
+
+def test_while_compiling_the_status_says_starting_at_its_period():
+    """Before it listens, the detector reports 'starting: compiling analysis code' (STALE)."""
+    h = Harness(diagnostics_period_s=0.5)
+    h.core.starting_since = h.clock.now
+    for _ in range(30):              # 3 s of ticks
+        h.core.tick()
+        h.clock.now += 0.1
+    arrays = h.published('diagnostics')
+    assert len(arrays) == 6
+    for a in arrays:
+        assert level(a.status[0]) == STALE
+        assert a.status[0].message.startswith('starting: compiling analysis code')
+    h.core.started()
+    assert 'no probe data received yet' in h.status().message
+
+
+def test_an_unusable_recording_path_names_rerun_path(tmp_path):
+    """rerun_path under a regular file: ConfigError for rerun_path, not rerun_mode."""
+    blocker = tmp_path / 'file'
+    blocker.write_text('')
+    cfg = DetectorConfig(rerun_mode='save', rerun_path=str(blocker / 'rec.rrd'))
+    with pytest.raises(ConfigError, match='^rerun_path: cannot start Rerun'):
+        DetectorCore(cfg, lambda t, m: None, lambda lvl, txt: None)
+
+
+@pytest.mark.slow
+def test_warm_up_compiles_everything_the_analysis_needs():
+    """After DetectorCore.warm_up, windows of the sim's regimes compile nothing more."""
+    before, after = signatures_before_and_after("""
+        from rotor_monitor.detector.core import DetectorCore
+        from rotor_monitor.detector.params import DetectorConfig
+        from rotor_monitor.interface.probe_stream import ProbeBlock
+        from rotor_monitor.rerun_log import RerunLogger
+        from rotor_monitor.sim.core import SimCore
+        from rotor_monitor.sim.params import SimConfig
+        # The sim's streams first (its own compile is not the detector's business).
+        streams = []
+        for params in ({}, {'speed_rpm': 4800.0, 'mu': 0.3}, {'speed_rpm': 3000.0,
+                       'initial_whirl': 'forward'}, {'speed_rpm': 600.0, 'mu': 0.05}):
+            sim, blocks = SimCore(SimConfig(**params, rate_factor=0.0)), []
+            for _ in range(8):
+                b = sim.next_block()
+                rows = b.rows.copy()
+                t = b.stamp_ns * 1e-9 + rows[:, 0]
+                blocks.append(ProbeBlock(b.stamp_ns, rows[:, 0], t, rows[:, 1], rows[:, 2],
+                                         rows[:, 3]))
+            streams.append(blocks)
+        core = DetectorCore(DetectorConfig(rerun_mode='off'), lambda t, m: None,
+                            lambda lvl, txt: None, rerun=RerunLogger('off'))
+        core.warm_up()
+    """, """
+        regimes = set()
+        for blocks in streams:
+            core.checker.reset()
+            for blk in blocks:
+                core.take_block(blk, 0.0)
+            regimes.add(core.status.last.regime.value)
+        assert len(regimes) >= 3, regimes
+    """)
+    theirs = ('rotor_monitor.sim.', 'rotor_monitor.core.')
+    before = {k: v for k, v in before.items() if not k.startswith(theirs)}
+    after = {k: v for k, v in after.items() if k in before}
+    compiled = {name for name, sigs in before.items() if sigs}
+    assert len(compiled) >= 3 and all(n.startswith('rotor_monitor.dsp.') for n in compiled)
+    assert after == before
+
+
+def test_a_long_analysis_is_no_stale_stream():
+    """A window that holds the executor for longer than stale_timeout_s: no false STALE."""
+    h = Harness(diagnostics_period_s=0.0, stale_timeout_s=2.0)
+    real = h.core.analyzer.analyze
+
+    def slow(*args, **kwargs):
+        h.clock.now += 30.0          # e.g. a compile on the first window
+        return real(*args, **kwargs)
+
+    h.core.analyzer.analyze = slow
+    h.feed(_good(0.4096))            # one window
+    h.core.tick()
+    assert level(h.status()) != STALE and h.values()['stream'] == 'ok'
+    assert not any('stale' in text for _, text in h.logs)

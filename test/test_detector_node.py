@@ -142,7 +142,18 @@ def test_main_exits_2_with_a_clear_message(capsys):
     err = capsys.readouterr().err
     assert 'invalid parameter mu:' in err
     assert main(['detector', '--help']) == 0
-    assert 'window_length' in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert 'window_length = 4096 [samples] [16, 1048576] (run time)' in out
+    assert 'rerun_mode = ' in out and 'one of off, save, spawn, connect, serve' in out
+
+
+def test_an_unusable_recording_path_is_named_as_such(capsys, tmp_path):
+    """rerun_path under a regular file: exit 2, 'invalid parameter rerun_path'."""
+    blocker = tmp_path / 'not_a_directory'
+    blocker.write_text('')
+    assert main(['detector', '--ros-args', '-p', f'rerun_path:={blocker / "rec.rrd"}']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith('detector: invalid parameter rerun_path: '), err
 
 
 @pytest.mark.slow

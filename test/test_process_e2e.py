@@ -196,3 +196,98 @@ def test_sim_restart_detector_goes_stale_then_resynchronises(rig: Rig):
     _assert_clean_exit(rig.procs[-1])
     _assert_clean_exit(detector, signal.SIGTERM)
     _assert_recording_complete(rig.recording)
+
+
+# -- deployment faults (issue 13) -------------------------------------------------------
+
+def _detector_records(rig: Rig, since: int = 0) -> List[Dict[str, Any]]:
+    return [r for r in rig.listener.snapshot()[since:]
+            if r['hardware_id'] == MACHINE and r['topic'] == '/diagnostics'
+            and r['name'] == f'detector: {MACHINE}']
+
+
+def _log_stamp_ns(output: str, needle: str) -> int:
+    """ROS log time [ns] of the first line with ``needle`` ('[INFO] [sec.nsec] [...]')."""
+    line = next(ln for ln in output.splitlines() if needle in ln)
+    sec, nsec = line.split('] [')[1].split('.')
+    return int(sec) * 1_000_000_000 + int(nsec)
+
+
+@pytest.mark.slow
+@pytest.mark.e2e
+def test_cold_start_compiles_before_the_clock_starts_and_reports_starting(
+        rig: Rig, tmp_path: Path):
+    """
+    Empty numba cache (a first start after an install), both nodes at once, real time.
+
+    The detector says 'starting: compiling analysis code' on /diagnostics meanwhile, then
+    analyses without a false STALE or a resynchronisation; the sim takes its time origin
+    after its compile (its stamps do not start tens of seconds in the past).
+    """
+    rig.env['NUMBA_CACHE_DIR'] = str(tmp_path / 'empty_numba_cache')
+    omega, mu = 0.4, 0.2
+    expected = core_regime(omega, mu).value
+    detector = rig.start_detector(mu)
+    sim = rig.start_sim(omega, mu)
+    assert rig.wait_regime(expected, timeout=600.0), _outputs(rig)
+    records = _detector_records(rig)
+    starting = [r for r in records if r['message'].startswith(
+        'starting: compiling analysis code')]
+    assert starting, f'no starting status: {[r["message"] for r in records]}'
+    assert all(r['level'] == STALE_LEVEL for r in starting)
+    # After the first analysed window nothing is STALE: the stream never stopped.
+    first = next(i for i, r in enumerate(records) if r['values'].get('windows', '0') != '0')
+    assert all(r['level'] != STALE_LEVEL for r in records[first:]), [
+        r['message'] for r in records[first:] if r['level'] == STALE_LEVEL]
+    det_out = detector.output()
+    assert 'analysis code compiled' in det_out and 'resynchronised' not in det_out, det_out
+    assert 'probe stream stale' not in det_out, det_out
+    # The sim's time origin (the stamp of its sample 0) follows its compile.
+    truth = next(r['values'] for r in rig.listener.snapshot() if r['topic'] == 'sim/ground_truth')
+    ns_per_sample = 100_000  # the sim's default 10 kHz
+    samples_before = int(truth['sequence']) * int(truth['samples'])
+    epoch_ns = int(truth['stamp_ns']) - samples_before * ns_per_sample
+    assert epoch_ns > _log_stamp_ns(sim.output(), 'simulation code compiled'), sim.output()
+    _assert_clean_exit(sim)
+    _assert_clean_exit(detector)
+
+
+@pytest.mark.slow
+@pytest.mark.e2e
+def test_interrupt_while_compiling_exits_cleanly(rig: Rig, tmp_path: Path):
+    """SIGINT while the detector still compiles (empty cache): exit 0, no traceback."""
+    rig.env['NUMBA_CACHE_DIR'] = str(tmp_path / 'empty_numba_cache')
+    detector = rig.start_detector(0.2)
+    assert rig.listener.wait_for(
+        lambda r: r['hardware_id'] == MACHINE and r['message'].startswith('starting:'),
+        120.0) is not None, detector.output()
+    _assert_clean_exit(detector)
+
+
+@pytest.mark.slow
+@pytest.mark.e2e
+def test_a_second_sim_is_reported_and_does_not_lower_the_dry_whip_error(rig: Rig):
+    """Dry whip at ERROR, then a second sim on probes: multiple_publishers, still ERROR."""
+    omega, mu = 0.8, 0.3                      # the paper's Fig. 3: pure rolling
+    detector = rig.start_detector(mu)
+    sim = rig.start_sim(omega, mu)
+    error = rig.listener.wait_for(
+        lambda r: r['hardware_id'] == MACHINE and 'sustained dry whip' in r['message'],
+        90.0)
+    assert error is not None, _outputs(rig)
+    mark = len(rig.listener.snapshot())
+    second = rig.start_sim(omega, mu)
+    fault = rig.listener.wait_for(
+        lambda r: r['hardware_id'] == MACHINE and 'multiple_publishers' in r['message'],
+        60.0, since=mark)
+    assert fault is not None, _outputs(rig)
+    assert '2 publishers on probes' in fault['message']
+    start = rig.listener.snapshot().index(fault)
+    assert rig.wait_windows(int(fault['values']['windows']) + 6, 60.0), _outputs(rig)
+    after = _detector_records(rig, since=mark)
+    assert all(r['level'] == 2 for r in after), [(r['level'], r['message']) for r in after]
+    later = _detector_records(rig, since=start)
+    assert later and all('sustained dry whip' in r['message'] for r in later)
+    _assert_clean_exit(second)
+    _assert_clean_exit(sim)
+    _assert_clean_exit(detector)

@@ -11,6 +11,7 @@ from rotor_monitor.interface.probe_stream import check_rows
 from rotor_monitor.sim.core import SimCore
 from rotor_monitor.sim.params import SimConfig
 from rotor_monitor.sim.truth import TRUTH_KEYS
+from support.jit import signatures_before_and_after  # noqa: I100 - the tests' helpers
 
 TWO_PI = 2.0 * math.pi
 
@@ -107,3 +108,24 @@ def test_refusals_warn_and_duration_ends_the_run():
     assert core.driver_status('sim: driver').level == OK
     assert core.next_block() is not None and core.next_block() is not None
     assert core.done and core.next_block() is None  # 2 blocks of 0.05 s
+
+
+@pytest.mark.slow
+def test_warm_up_compiles_everything_a_block_needs():
+    """After SimCore.warm_up, simulating (constant, ramp, forward start) compiles nothing."""
+    before, after = signatures_before_and_after("""
+        from rotor_monitor.sim.core import SimCore
+        from rotor_monitor.sim.params import SimConfig
+        SimCore.warm_up(SimConfig())
+    """, """
+        for cfg in (SimConfig(), SimConfig(profile='ramp', initial_whirl='forward',
+                                           ramp_start_rpm=100.0, ramp_end_rpm=3000.0,
+                                           ramp_rate_rpm_per_s=20000.0, runout_m=1e-6)):
+            core = SimCore(cfg)
+            for _ in range(5):
+                assert core.next_block() is not None
+    """)
+    compiled = {name.rsplit('.', 1)[0] for name, sigs in before.items() if sigs}
+    assert compiled == {'rotor_monitor.core.engine', 'rotor_monitor.sim.probes',
+                        'rotor_monitor.sim.truth'}
+    assert after == before

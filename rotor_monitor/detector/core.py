@@ -16,18 +16,22 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, Callable, Optional
+from typing import Any, Callable, Iterator, Mapping, Optional, Sequence, Tuple
 
+import numpy as np
+
+from rotor_monitor.core.analytic import rolling_radius
 from rotor_monitor.detector.faults import FaultTracker
 from rotor_monitor.detector.params import DetectorConfig
 from rotor_monitor.detector.report import build_report, whirl_status, window_view
 from rotor_monitor.detector.status import StatusBuilder
 from rotor_monitor.detector.stream_checks import StreamChecker
 from rotor_monitor.dsp import SlidingWindows, WindowAnalyzer
+from rotor_monitor.dsp.synthetic import rubbing_orbit
 from rotor_monitor.interface.diagnostics import (DiagnosticsReport, fmt, level_name, OK,
                                                  Status, WARN)
-from rotor_monitor.interface.probe_stream import (decode_block, decode_rotor_state,
-                                                  StreamError)
+from rotor_monitor.interface.probe_stream import (decode_block, decode_rotor_state, FRAME_ID,
+                                                  ProbeBlock, StreamError)
 from rotor_monitor.interface.spectrum import Spectrum
 from rotor_monitor.params.spec import ConfigError
 from rotor_monitor.rerun_log import RerunLogger
@@ -61,6 +65,9 @@ class DetectorCore:
     stamp_clock : callable, optional
         Current time [ns] for the /diagnostics header (the node's ROS clock); default:
         the stamp of the last sample received.
+    publishers : callable, optional
+        ``publishers()``: the names of the nodes publishing ``probes`` (the ROS graph);
+        more than one is the fault 'multiple_publishers'.  Default: unknown (no check).
 
     """
 
@@ -69,7 +76,8 @@ class DetectorCore:
                  rerun: Optional[RerunLogger] = None,
                  clock: Callable[[], float] = time.monotonic,
                  wants: Optional[Callable[[str], bool]] = None,
-                 stamp_clock: Optional[Callable[[], int]] = None) -> None:
+                 stamp_clock: Optional[Callable[[], int]] = None,
+                 publishers: Optional[Callable[[], Sequence[str]]] = None) -> None:
         """Build the analysis pipeline, the status and the Rerun logger."""
         self.publish = publish
         self.wants = wants or (lambda topic: True)
@@ -77,12 +85,16 @@ class DetectorCore:
         self.log = log
         self.node_name = node_name
         self.clock = clock
+        self.publishers = publishers
         if rerun is None:
             try:
                 rerun = cfg.rerun_logger()
             except Exception as exc:  # noqa: B902 - the SDK raises many kinds; name the cause
-                raise ConfigError('rerun_mode', f'cannot start Rerun in mode '
-                                                f'{cfg.rerun_mode!r}: {exc}') from exc
+                # The parameter the mode reads is the one to fix (a path that cannot be
+                # written, an address that cannot be parsed).
+                name = RERUN_MODE_PARAM.get(cfg.rerun_mode, 'rerun_mode')
+                raise ConfigError(name, f'cannot start Rerun in mode {cfg.rerun_mode!r}: '
+                                        f'{exc}') from exc
         self.rerun = rerun
         self.cfg = cfg
         self.faults = FaultTracker(cfg.fault_hold_s, cfg.log_throttle_s)
@@ -90,7 +102,13 @@ class DetectorCore:
                                     cfg.dry_whip_windows, cfg.stale_timeout_s)
         self.blocks = 0            #: good blocks accepted
         self.dropped = 0           #: blocks refused or dropped
+        self.lost = 0              #: blocks sent but never received (sequence or stamp gap)
         self.resets = 0            #: window restarts after a fault
+        #: Monotonic time the compilation of the analysis code started, while it runs
+        #: (the node sets it around :meth:`warm_up`); None once the detector listens.
+        self.starting_since: Optional[float] = None
+        self.probe_publishers: Tuple[str, ...] = ()   # from the graph, at each tick
+        self._last_sequence: Optional[int] = None
         self.analysis_s = 0.0      #: CPU time spent in the DSP pipeline [s]
         self.last_block: Optional[float] = None   # monotonic time of the last good block
         self.last_stamp_s: float = 0.0
@@ -98,7 +116,7 @@ class DetectorCore:
         self._stale = True
         self._published_level: Optional[int] = None
         self._published_regime: Optional[str] = None
-        self._last_publish = -math.inf
+        self._next_publish = -math.inf   # when the period makes the next status due
         self._logged_kin_until = -math.inf
         self._build(cfg, cfg.sample_rate_hz)
 
@@ -137,11 +155,13 @@ class DetectorCore:
             self.rerun.log_event(self.last_stamp_s, line, level_name(level))
 
     def _restart(self) -> None:
+        # The verdict stays until the next window (status.hold): no window spans a hole,
+        # but a hole in the data is no evidence that the machine's state changed.
         self.windows.reset()
-        self.status.reset()
+        self.status.hold()
         self.resets += 1
 
-    def on_probes(self, msg: Any) -> int:
+    def on_probes(self, msg: Any, info: Optional[Mapping[str, Any]] = None) -> int:
         """
         Take one probe-stream message.
 
@@ -149,6 +169,10 @@ class DetectorCore:
         ----------
         msg : sensor_msgs.msg.PointCloud2
             The message (anything else is reported as malformed).
+        info : mapping, optional
+            rclpy's message info; its ``publication_sequence_number`` (per publisher)
+            counts the blocks lost on the way exactly.  Without it they are estimated
+            from stamp gaps.
 
         Returns
         -------
@@ -157,8 +181,12 @@ class DetectorCore:
 
         """
         now = self.clock()
+        sequence = None if info is None else info.get('publication_sequence_number')
+        if sequence is not None:
+            self._count_lost(int(sequence))
         try:
-            blk = decode_block(msg, max_block_size=self.cfg.max_block_size)
+            blk = decode_block(msg, max_block_size=self.cfg.max_block_size,
+                               expected_frame_id=FRAME_ID)
         except StreamError as exc:
             self.dropped += 1
             self._fault(f'malformed_{exc.kind}', exc.message, now)
@@ -169,14 +197,51 @@ class DetectorCore:
             self._fault('malformed_type', f'undecodable message: {exc!r}', now)
             self._maybe_publish(now)
             return 0
+        return self.take_block(blk, now, exact_loss=sequence is not None)
+
+    def _count_lost(self, sequence: int) -> None:
+        # A publisher numbers its messages 1, 2, ...: a jump forward is messages lost on
+        # the way (in DDS or in the full subscription queue), whatever the stamps say; a
+        # step back is a restarted publisher. Two publishers interleave their numbers, so
+        # nothing is counted then.
+        last, self._last_sequence = self._last_sequence, sequence
+        if last is not None and sequence > last + 1 and len(self.probe_publishers) <= 1:
+            self.lost += sequence - last - 1
+
+    def take_block(self, blk: ProbeBlock, now: float, exact_loss: bool = False) -> int:
+        """
+        Take one decoded probe block: check its time base, then analyse what it completes.
+
+        Parameters
+        ----------
+        blk : ProbeBlock
+            The block.
+        now : float
+            Monotonic time it arrived [s].
+        exact_loss : bool
+            Whether lost blocks are counted from sequence numbers (else from stamp gaps).
+
+        Returns
+        -------
+        int
+            Number of windows analysed from it.
+
+        """
         if self._stale:
             # First block after start-up or a stale stream: resynchronise, no gap fault.
-            self.checker.reset()
-            self._restart()
             if self.last_block is not None:
                 self.log(OK, 'probe stream resumed; resynchronised')
                 self.rerun.log_event(blk.stamp_ns * 1e-9, 'probe stream resumed', 'OK')
+            self.checker.reset()
+            self._restart()
             self._stale = False
+        elif len(self.probe_publishers) > 1 and not self.checker.continues(blk):
+            # Two drivers interleave two streams: analyse the one already followed.
+            self.dropped += 1
+            self._fault('multiple_publishers', f'{self._publishers_text()}; a block that '
+                        'does not continue the analysed stream was dropped', now)
+            self._maybe_publish(now)
+            return 0
         fault = self.checker.check(blk)
         if fault is not None:
             self._fault(fault.kind, fault.detail, now)
@@ -186,17 +251,25 @@ class DetectorCore:
                 return 0
             if fault.new_rate_hz is not None:
                 self._rebuild_rate(fault.new_rate_hz, now)
+            if not exact_loss:
+                self.lost += int(round(fault.missing_blocks))
             self._restart()
         self.blocks += 1
-        self.last_block = now
         self.last_stamp_s = float(blk.t[-1])
         self.rerun.log_block(blk.t, blk.x, blk.y, blk.phase)
         n = 0
         for w in self.windows.push(blk.t, blk.x, blk.y, blk.phase):
             self._analyse(w, now)
             n += 1
-        self._maybe_publish(now)
+        # The block's time is when it was taken in: a long analysis (or a first compile)
+        # holds the executor, while the blocks behind it wait in the queue, not missing.
+        self.last_block = self.clock()
+        self._maybe_publish(self.last_block)
         return n
+
+    def _publishers_text(self) -> str:
+        names = ', '.join(self.probe_publishers)
+        return f'{len(self.probe_publishers)} publishers on probes ({names})'
 
     def _rebuild_rate(self, rate_hz: float, now: float) -> None:
         try:
@@ -229,7 +302,7 @@ class DetectorCore:
             self.analysis_s += time.process_time() - c0
             text = str(exc) if isinstance(exc, ValueError) else f'{type(exc).__name__}: {exc}'
             self._fault('analysis_error', text, now)
-            self.status.reset()
+            self.status.hold()
             return
         self.analysis_s += time.process_time() - c0
         report = build_report(res, self.machine, w.t)
@@ -254,27 +327,34 @@ class DetectorCore:
         extra = [
             ('blocks', str(self.blocks)),
             ('blocks_dropped', str(self.dropped)),
+            ('blocks_lost', str(self.lost)),
+            ('probe_publishers', str(len(self.probe_publishers))),
             ('window_restarts', str(self.resets)),
             ('input_faults', str(self.faults.total())),
             ('sample_rate_hz', fmt(self.rate_hz)),
             ('rotor_state_speed_rpm', fmt(self.rotor_state_rpm)),
         ]
+        if self.starting_since is not None:
+            return self.status.starting(now - self.starting_since, extra)
         return self.status.status(now, self.last_block, self.faults.active(now), extra)
 
     def _maybe_publish(self, now: float, force: bool = False) -> None:
-        st = None
-        level, _ = self.status.regime_level()
         last = self.status.last
         regime = last.regime.value if last is not None else ''
         changed = regime != self._published_regime
-        if not (force or changed or now - self._last_publish >= self.cfg.diagnostics_period_s):
-            # Cheap check first: a level change from faults also forces a publication.
-            act = self.faults.active(now)
-            top = max([level] + [f.level for f in act])
-            if top == self._published_level:
+        period = self.cfg.diagnostics_period_s
+        due = now >= self._next_publish
+        if not (force or changed or due):
+            # Cheap check first: only a change of the level forces a publication (while
+            # stale or starting the level stays; the period applies).
+            if self.starting_since is not None or self._published_level == self.status.level(
+                    now, self.last_block, self.faults.active(now)):
                 return
         st = self.current_status(now)
-        self._last_publish = now
+        # On a grid of the period, so that a timer tick a little early costs no period;
+        # a publication out of turn (a change) starts the grid afresh.
+        on_grid = due and now - self._next_publish < period
+        self._next_publish = (self._next_publish if on_grid else now) + period
         if st.level != self._published_level and self._published_level is not None:
             self.log(st.level if st.level != OK else OK,
                      f'status {level_name(self._published_level)} -> '
@@ -287,8 +367,14 @@ class DetectorCore:
         self.publish('diagnostics', DiagnosticsReport(self.stamp_clock(), [st]))
 
     def tick(self) -> None:
-        """Timer: detect a stale stream and publish the status at the configured period."""
+        """Timer: check the publishers, detect a stale stream, publish the status."""
         now = self.clock()
+        if self.publishers is not None:
+            self.probe_publishers = tuple(self.publishers())
+            if len(self.probe_publishers) > 1 and not any(
+                    f.kind == 'multiple_publishers' for f in self.faults.active(now)):
+                # The graph alone (no block needed): once per hold time while it lasts.
+                self._fault('multiple_publishers', self._publishers_text(), now)
         age = math.inf if self.last_block is None else now - self.last_block
         if age > self.cfg.stale_timeout_s and not self._stale:
             self._stale = True
@@ -299,6 +385,67 @@ class DetectorCore:
             self.rerun.log_event(self.last_stamp_s, msg, 'STALE')
         self._maybe_publish(now)
 
+    def warm_up(self) -> None:
+        """
+        Compile, or load from numba's cache, the analysis code before the stream comes.
+
+        A throwaway core of the same configuration (Rerun off, outputs dropped) takes a
+        synthetic stream through the same path as the real one (checks, windows, DSP,
+        report, status): a rolling rub in contact, then a synchronous orbit without
+        contact.  Nothing of this core's state changes, so the node may run it in a
+        thread while its executor publishes the starting status.
+        """
+        cfg = self.cfg.replace(rerun_mode='off')
+        core = DetectorCore(cfg, lambda topic, payload: None, lambda level, text: None,
+                            rerun=RerunLogger('off'), clock=self.clock,
+                            wants=lambda topic: False)
+        for blk in warm_up_blocks(cfg):
+            core.take_block(blk, self.clock())
+
+    def started(self) -> None:
+        """End the starting phase (the node listens now): publish the status at once."""
+        self.starting_since = None
+        self._maybe_publish(self.clock(), force=True)
+
     def close(self) -> None:
         """Flush and close the Rerun recording."""
         self.rerun.close()
+
+
+#: The parameter a Rerun mode reads, named when the logger cannot start in that mode.
+RERUN_MODE_PARAM = {'save': 'rerun_path', 'connect': 'rerun_address',
+                    'serve': 'rerun_web_port'}
+
+
+def warm_up_blocks(cfg: DetectorConfig) -> Iterator[ProbeBlock]:
+    """
+    Yield a synthetic probe stream for :meth:`DetectorCore.warm_up`: two windows each.
+
+    First a stick–slip rub in full contact on the rolling radius (sticking on half of
+    each relative turn: the folded sticking analysis), then a forward 1X circle inside
+    the clearance (no contact), read by the configured probes at the configured rate,
+    with a little noise.
+    """
+    fs, n = cfg.sample_rate_hz, cfg.window_length
+    block = max(1, min(cfg.max_block_size, n))
+    omega = 0.4
+    radius = max(float(rolling_radius(omega, cfg.beta, cfg.r0, cfg.rd)), 1.05 * cfg.r0)
+
+    def stick_slip(psi: np.ndarray) -> np.ndarray:
+        q = np.mod(psi, 2.0 * math.pi)
+        return np.where(q < math.pi, 0.5 * q ** 2 * (math.pi - q), 0.0)
+
+    rub = rubbing_orbit(2 * n, fs, omega, radius, stick_slip, rd=cfg.rd, scale=cfg.scale)
+    t = np.arange(4 * n) / fs
+    w_rotor = omega * cfg.omega2
+    z = np.concatenate([rub.x_m + 1j * rub.y_m,
+                        0.5 * cfg.clearance_m * np.exp(1j * w_rotor * t[2 * n:])])
+    z = z + 5e-3 * cfg.clearance_m * np.random.default_rng(0).standard_normal(t.size)
+    px, py = cfg.probes.to_probes(z.real, z.imag)
+    phase = np.concatenate([rub.phase, np.mod(w_rotor * t[2 * n:], 2.0 * math.pi)])
+    for i0 in range(0, t.size - block + 1, block):
+        sl = slice(i0, i0 + block)
+        t_offset = t[sl] - t[i0]
+        stamp_ns = int(round(t[i0] * 1e9))
+        yield ProbeBlock(stamp_ns=stamp_ns, t_offset=t_offset, t=stamp_ns * 1e-9 + t_offset,
+                         x=px[sl], y=py[sl], phase=phase[sl])

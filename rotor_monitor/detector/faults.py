@@ -23,6 +23,7 @@ FAULT_LEVELS: Dict[str, int] = {
     'stamp_gap': WARN,           # blocks missing: the window restarts after the gap
     'sample_rate_change': WARN,  # spacing differs from the expected rate: re-configured
     'rotor_state': WARN,         # a rotor_state message that cannot be used
+    'multiple_publishers': ERROR,  # two or more drivers on probes: whose data is it?
     'malformed_non_finite': ERROR,  # NaN or inf samples
     'malformed_empty': ERROR,
     'malformed_too_large': ERROR,

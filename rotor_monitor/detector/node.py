@@ -19,6 +19,7 @@ Here are only the subscriptions, publishers and parameter callbacks; the paramet
 from __future__ import annotations
 
 import sys
+import threading
 from typing import Any, List, Optional, Sequence
 
 from rcl_interfaces.msg import SetParametersResult
@@ -79,13 +80,22 @@ class DetectorNode(Node):
         }
         self.core = DetectorCore(cfg, self._publish, self._log, self.get_name(),
                                  rerun=rerun, wants=self._wanted,
-                                 stamp_clock=lambda: self.get_clock().now().nanoseconds)
-        self.create_subscription(PointCloud2, 'probes', self.core.on_probes, qos)
-        self.create_subscription(JointState, 'rotor_state', self.core.on_rotor_state,
-                                 qos)
+                                 stamp_clock=lambda: self.get_clock().now().nanoseconds,
+                                 publishers=self._probe_publishers)
+        self._qos = qos
+        self._probe_sub = None
+        # The analysis code is compiled (or loaded from numba's cache) in a thread before
+        # the subscriptions exist: a first start after an install compiles for tens of
+        # seconds, during which the timer keeps /diagnostics at its period with
+        # 'starting: compiling analysis code', and no block can queue up and be lost.
+        # (Compiling in __init__ instead would leave /diagnostics silent meanwhile.)
+        self._warmed = threading.Event()
+        self._warm_up_error: Optional[BaseException] = None
+        self.core.starting_since = self.core.clock()
+        threading.Thread(target=self._warm_up, name='detector_warm_up', daemon=True).start()
         # Staleness is judged on the wall clock: simulated time stops with the stream.
         self._timer = self.create_timer(
-            min(0.1, max(cfg.diagnostics_period_s, 0.01)), self.core.tick,
+            min(0.1, max(cfg.diagnostics_period_s, 0.01)), self._tick,
             clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f'monitoring {cfg.machine_name}: f_n {cfg.natural_frequency_hz:g} Hz, '
@@ -101,6 +111,45 @@ class DetectorNode(Node):
                 'rerun_max_file_mb is 0: the recording never rotates, so the file and the '
                 'memory the Rerun SDK keeps for its footer (about 3 MB per minute at real '
                 'time) grow without bound')
+
+    def _warm_up(self) -> None:
+        try:
+            self.core.warm_up()
+        except Exception as exc:  # noqa: B902 - reported; the first window compiles then
+            self._warm_up_error = exc
+        self._warmed.set()
+
+    @property
+    def listening(self) -> bool:
+        """Whether the analysis code is ready and the probe subscriptions exist."""
+        return self._probe_sub is not None
+
+    def _tick(self) -> None:
+        if self._probe_sub is None and self._warmed.is_set():
+            self._subscribe()
+        self.core.tick()
+
+    def _subscribe(self) -> None:
+        seconds = self.core.clock() - self.core.starting_since
+        if self._warm_up_error is not None:
+            self.get_logger().error(f'compiling the analysis code failed ({seconds:.1f} s): '
+                                    f'{self._warm_up_error!r}; listening anyway')
+        else:
+            self.get_logger().info(f'analysis code compiled (or loaded from the numba cache) '
+                                   f'in {seconds:.1f} s; listening on probes')
+        # Two parameters: rclpy then passes the message info (sequence numbers) too.
+        self._probe_sub = self.create_subscription(
+            PointCloud2, 'probes', lambda msg, info: self.core.on_probes(msg, info), self._qos)
+        self.create_subscription(JointState, 'rotor_state', self.core.on_rotor_state,
+                                 self._qos)
+        self.core.started()
+
+    def _probe_publishers(self) -> List[str]:
+        # Names of the nodes that publish probes (the ROS graph).
+        if self._probe_sub is None:
+            return []
+        return [f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+                for i in self.get_publishers_info_by_topic(self._probe_sub.topic_name)]
 
     @property
     def config(self) -> DetectorConfig:

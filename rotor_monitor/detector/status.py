@@ -20,8 +20,11 @@ undetermined                              WARN (the reason is in the message)
 ========================================  ====================================================
 
 Input faults (:class:`FaultTracker`) raise the level to their own (WARN for stream timing,
-ERROR for unusable data) for ``hold_s`` after their last occurrence; a stream without
-blocks for ``stale_timeout_s`` is STALE.
+ERROR for unusable data) for ``hold_s`` after their last occurrence; the level is the
+higher of the machine's and the fault's, and the message names both. A window restart
+forced by an input fault (a gap, a step back, a refused window) keeps the last verdict
+(:meth:`StatusBuilder.hold`): a gap in the data is no evidence that a dry whip stopped.
+A stream without blocks for ``stale_timeout_s`` is STALE.
 """
 
 from __future__ import annotations
@@ -34,6 +37,9 @@ from rotor_monitor.detector.faults import FaultRecord
 from rotor_monitor.detector.report import WindowReport
 from rotor_monitor.interface.diagnostics import ERROR, fmt, OK, STALE, Status, WARN
 
+#: Message of the status while the detector compiles its analysis code (or loads it
+#: from numba's cache) before it subscribes to the probe stream.
+STARTING_TEXT = 'starting: compiling analysis code'
 #: Level of each regime before the dry-whip persistence rule.
 REGIME_LEVELS: Dict[Regime, int] = {
     Regime.NO_CONTACT: OK,
@@ -89,6 +95,8 @@ class StatusBuilder:
         self.dry_whip_windows = int(dry_whip_windows)
         self.stale_timeout_s = float(stale_timeout_s)
         self.last: Optional[WindowReport] = None
+        #: Whether ``last`` is the verdict from before a window restart (:meth:`hold`).
+        self.held = False
         self.rolling_run = 0  #: consecutive pure-rolling windows
         self.windows = 0  #: windows analysed since the start
         self.regime_counts: Dict[str, int] = {}
@@ -96,6 +104,7 @@ class StatusBuilder:
     def update(self, report: WindowReport) -> None:
         """Take the report of a new window."""
         self.last = report
+        self.held = False
         self.windows += 1
         key = report.regime.value
         self.regime_counts[key] = self.regime_counts.get(key, 0) + 1
@@ -107,7 +116,18 @@ class StatusBuilder:
     def reset(self) -> None:
         """Forget the current regime (after a gap or a stale stream: no stale verdict)."""
         self.last = None
+        self.held = False
         self.rolling_run = 0
+
+    def hold(self) -> None:
+        """
+        Keep the last verdict through a window restart forced by an input fault.
+
+        The level and the consecutive pure-rolling count stay until the next window
+        replaces them; the message says that the verdict is the one from before the
+        restart.
+        """
+        self.held = self.last is not None
 
     def regime_level(self) -> Tuple[int, str]:
         """Level and text of the current regime alone (OK before the first window)."""
@@ -129,7 +149,16 @@ class StatusBuilder:
             text = f'{text}, tau_rel {s.tau_rel:.2f}'
         elif s.regime == Regime.UNDETERMINED:
             text = f'{text}: {s.reason}'
+        if self.held:
+            text += ' (last window, before the window restart)'
         return level, text
+
+    def level(self, now: float, last_block: Optional[float],
+              faults: Sequence[FaultRecord] = ()) -> int:
+        """Return the level :meth:`status` would report (without building it)."""
+        if last_block is None or now - last_block > self.stale_timeout_s:
+            return STALE
+        return max([self.regime_level()[0]] + [f.level for f in faults])
 
     def status(self, now: float, last_block: Optional[float],
                faults: Sequence[FaultRecord] = (), extra: Sequence[Tuple[str, str]] = ()
@@ -153,15 +182,13 @@ class StatusBuilder:
         Status
 
         """
-        level, text = self.regime_level()
+        _, text = self.regime_level()
         age = math.inf if last_block is None else now - last_block
         stale = age > self.stale_timeout_s
         if stale:
-            level = STALE
             text = ('no probe data received yet' if last_block is None else
                     f'probe stream stale: no block for {age:.1f} s')
-        for f in faults:
-            level = max(level, f.level) if level != STALE else level
+        level = self.level(now, last_block, faults)
         if faults:
             f = faults[0]
             text += f'; input fault {f.kind}: {f.detail}'
@@ -172,6 +199,24 @@ class StatusBuilder:
             values.append((f'fault_{f.kind}', f'{f.episode_count}x: {f.detail}'))
         values.extend(extra)
         return Status(level, self.name, text, self.machine, values)
+
+    def starting(self, seconds: float, extra: Sequence[Tuple[str, str]] = ()) -> Status:
+        """
+        Build the status of a detector that compiles its analysis code (not listening yet).
+
+        STALE: nothing is known about the machine yet; the message says why.
+
+        Parameters
+        ----------
+        seconds : float
+            Time since the compilation started [s].
+        extra : sequence of (str, str)
+            More key/values to append (counters of the node).
+
+        """
+        values = [('regime', ''), ('stream', 'starting'), ('starting_s', fmt(seconds))]
+        return Status(STALE, self.name, f'{STARTING_TEXT} ({seconds:.0f} s)', self.machine,
+                      values + list(extra))
 
     def key_values(self, stale: bool, age: float) -> List[Tuple[str, str]]:
         """Key/values of the current window (empty strings before the first one)."""

@@ -35,6 +35,8 @@ class StreamFault:
         Whether the block must be dropped (True) or starts a fresh window (False).
     new_rate_hz : float or None
         For 'sample_rate_change': the stream's rate, to re-configure the analysis.
+    missing_blocks : float
+        For 'stamp_gap': the missing samples in blocks of this block's size.
 
     """
 
@@ -42,6 +44,7 @@ class StreamFault:
     detail: str
     drop: bool = False
     new_rate_hz: Optional[float] = None
+    missing_blocks: float = 0.0
 
 
 class StreamChecker:
@@ -102,7 +105,7 @@ class StreamChecker:
                 return StreamFault('sample_rate_change', detail, new_rate_hz=rate)
         fault = None
         if self.next_ns is not None:
-            tol_ns = self.max_gap_samples * self.dt_s * 1e9
+            tol_ns = self._tolerance_ns
             diff_ns = blk.stamp_ns - self.next_ns
             if blk.stamp_ns == self.prev_stamp_ns:
                 return StreamFault('stamp_repeated', f'block stamp {blk.stamp_ns} ns repeats '
@@ -115,9 +118,19 @@ class StreamChecker:
                 missing = diff_ns * 1e-9 / (n * self.dt_s)
                 fault = StreamFault('stamp_gap', f'{diff_ns * 1e-9:.6g} s of samples missing '
                                     f'(about {missing:.3g} blocks of {n}) before stamp '
-                                    f'{blk.stamp_ns} ns; window restarted')
+                                    f'{blk.stamp_ns} ns; window restarted',
+                                    missing_blocks=missing)
         self._accept(blk, self.dt_s)
         return fault
+
+    def continues(self, blk: ProbeBlock) -> bool:
+        """Whether a block continues the stream seen so far (True before the first one)."""
+        return self.next_ns is None or abs(blk.stamp_ns - self.next_ns) <= self._tolerance_ns
+
+    @property
+    def _tolerance_ns(self) -> float:
+        # The stamp deviation from the expected next sample that is still a continuation.
+        return self.max_gap_samples * self.dt_s * 1e9
 
     def _accept(self, blk: ProbeBlock, dt_s: float) -> None:
         self.prev_stamp_ns = blk.stamp_ns
