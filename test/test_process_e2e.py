@@ -255,13 +255,20 @@ def test_cold_start_compiles_before_the_clock_starts_and_reports_starting(
 @pytest.mark.slow
 @pytest.mark.e2e
 def test_interrupt_while_compiling_exits_cleanly(rig: Rig, tmp_path: Path):
-    """SIGINT while the detector still compiles (empty cache): exit 0, no traceback."""
+    """SIGINT/SIGTERM while the nodes still compile (empty cache): exit 0, no traceback."""
     rig.env['NUMBA_CACHE_DIR'] = str(tmp_path / 'empty_numba_cache')
     detector = rig.start_detector(0.2)
+    sim = rig.start_sim(0.4, 0.2)
     assert rig.listener.wait_for(
         lambda r: r['hardware_id'] == MACHINE and r['message'].startswith('starting:'),
         120.0) is not None, detector.output()
+    deadline = time.monotonic() + 120.0
+    while 'compiling the simulation code' not in sim.output():
+        assert time.monotonic() < deadline and sim.running(), sim.output()
+        time.sleep(0.1)
+    _assert_clean_exit(sim, signal.SIGTERM)
     _assert_clean_exit(detector)
+    assert 'simulation code compiled' not in sim.output()  # it was still compiling
 
 
 @pytest.mark.slow

@@ -21,13 +21,14 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 import time
 from typing import Any, Callable, List, Optional, Sequence
 
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.clock import Clock as RosClock, ClockType
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -104,7 +105,9 @@ class SimNode(Node):
         # start after an install compiles for tens of seconds, which would otherwise be
         # counted as lag and leave the real-time stamps behind the wall clock for good.
         wall0 = time.monotonic()
-        SimCore.warm_up(cfg)
+        self.get_logger().info('compiling the simulation code (or loading it from the numba '
+                               'cache)')
+        self._warm_up(cfg)
         self.get_logger().info(f'simulation code compiled (or loaded from the numba cache) '
                                f'in {time.monotonic() - wall0:.1f} s')
         # Real time: stamps on the system clock from now; otherwise simulated time from 0,
@@ -143,6 +146,26 @@ class SimNode(Node):
             f'gamma {cfg.gamma:g}, {cfg.profile} profile from {self.speed_rpm:g} rpm; '
             f'{cfg.sample_rate_hz:g} Hz in blocks of {cfg.block_size}, '
             + ('as fast as possible' if not self.paced else f'{cfg.rate_factor:g}x real time'))
+
+    def _warm_up(self, cfg: SimConfig) -> None:
+        # In a thread, so that SIGINT/SIGTERM (which shut the context down) end a long
+        # first compile at once instead of after it; the node has no timers yet.
+        failure: List[BaseException] = []
+
+        def compile_block() -> None:
+            try:
+                SimCore.warm_up(cfg)
+            except BaseException as exc:  # noqa: B902 - re-raised in the node's thread
+                failure.append(exc)
+
+        thread = threading.Thread(target=compile_block, name='sim_warm_up', daemon=True)
+        thread.start()
+        while thread.is_alive():
+            thread.join(0.1)
+            if not self.context.ok():
+                raise ExternalShutdownException()
+        if failure:
+            raise failure[0]
 
     # ---------------------------------------------------------------- the core's state
 
