@@ -122,22 +122,19 @@ def warm_up() -> None:
     Compile, or load from numba's cache, the JIT code the nodes run.
 
     Run once in a child process of the installed package before the nodes start, so that
-    a fresh install's first compile does not stall the detector behind a real-time sim.
+    the two do not both compile a fresh install's code at once (each node also warms up
+    itself before it starts its clock or subscribes: ``SimCore.warm_up``,
+    ``DetectorCore.warm_up``).
     """
-    import numpy as np
+    from rotor_monitor.detector.core import DetectorCore
+    from rotor_monitor.detector.params import DetectorConfig
+    from rotor_monitor.rerun_log import RerunLogger
+    from rotor_monitor.sim.core import SimCore
+    from rotor_monitor.sim.params import SimConfig
 
-    from rotor_monitor.core.params import MachineScale, RotorParams
-    from rotor_monitor.core.simulate import Simulator
-    from rotor_monitor.dsp.analyzer import AnalyzerConfig, WindowAnalyzer
-    from rotor_monitor.dsp.geometry import ProbePair
-
-    cfg = AnalyzerConfig()
-    scale = MachineScale()
-    sim = Simulator(RotorParams())
-    n = cfg.window.length
-    tr = sim.advance(n, scale.omega2 / cfg.sample_rate_hz, omega_end=0.401)
-    px, py = ProbePair().to_probes(scale.eccentricity_m * tr.x, scale.eccentricity_m * tr.y)
-    WindowAnalyzer(cfg).analyze(np.arange(n) / cfg.sample_rate_hz, px, py, tr.theta)
+    SimCore.warm_up(SimConfig())
+    DetectorCore(DetectorConfig(rerun_mode='off'), lambda topic, payload: None,
+                 lambda level, text: None, rerun=RerunLogger('off')).warm_up()
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
