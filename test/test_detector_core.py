@@ -567,6 +567,24 @@ def test_two_publishers_are_a_fault_and_the_followed_stream_goes_on():
     assert level(st_) == ERROR and 'sustained dry whip' in st_.message
     assert 'multiple_publishers' in st_.message and 'dropped' in st_.message
     assert all(level(a.status[0]) == ERROR for a in h.published('diagnostics')[-20:])
+    assert h.values()['blocks_lost'] == '0'
+
+
+def test_interleaved_sequence_numbers_of_two_publishers_are_no_loss():
+    """Two publishers' numbers interleave (1000, 50, 1001, 51, ...): nothing is lost."""
+    h = Harness(diagnostics_period_s=0.0)
+    first, other = _good(1.2288), _good(1.2288, t0_ns=350_000_000)
+    h.graph = ['/sim', '/sim2']
+    h.core.tick()
+    for k, (a, b) in enumerate(zip(first[:6], other[:6])):
+        h.core.on_probes(a, {'publication_sequence_number': 1000 + k})
+        h.core.on_probes(b, {'publication_sequence_number': 50 + k})
+    h.graph = ['/sim']               # the second one left
+    h.core.tick()
+    for k, a in enumerate(first[6:]):
+        h.core.on_probes(a, {'publication_sequence_number': 1006 + k})
+    assert h.values()['blocks_lost'] == '0'
+    assert h.core.dropped == 6 and h.values()['regime'] == 'pure_rolling'
 
 
 def test_a_block_in_another_frame_is_refused():

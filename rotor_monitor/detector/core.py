@@ -203,9 +203,12 @@ class DetectorCore:
         # A publisher numbers its messages 1, 2, ...: a jump forward is messages lost on
         # the way (in DDS or in the full subscription queue), whatever the stamps say; a
         # step back is a restarted publisher. Two publishers interleave their numbers, so
-        # nothing is counted then.
+        # nothing is counted then, and the count starts afresh after them.
+        if len(self.probe_publishers) > 1:
+            self._last_sequence = None
+            return
         last, self._last_sequence = self._last_sequence, sequence
-        if last is not None and sequence > last + 1 and len(self.probe_publishers) <= 1:
+        if last is not None and sequence > last + 1:
             self.lost += sequence - last - 1
 
     def take_block(self, blk: ProbeBlock, now: float, exact_loss: bool = False) -> int:
