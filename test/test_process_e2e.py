@@ -69,11 +69,11 @@ class Rig:
         self.procs.append(proc)
         return proc
 
-    def start_detector(self, mu: float) -> NodeProcess:
+    def start_detector(self, mu: float, **params: Any) -> NodeProcess:
         """Start the detector for the test machine, saving its recording."""
         return self.start('detector', {
             'machine_name': MACHINE, 'mu': mu, 'gamma': BASE['gamma'],
-            'rerun_mode': 'save', 'rerun_path': str(self.recording)})
+            'rerun_mode': 'save', 'rerun_path': str(self.recording), **params})
 
     def start_sim(self, omega: float, mu: float) -> NodeProcess:
         """Start the sim at constant speed from backward whirl."""
@@ -227,7 +227,8 @@ def test_cold_start_compiles_before_the_clock_starts_and_reports_starting(
     rig.env['NUMBA_CACHE_DIR'] = str(tmp_path / 'empty_numba_cache')
     omega, mu = 0.4, 0.2
     expected = core_regime(omega, mu).value
-    detector = rig.start_detector(mu)
+    # A stale timeout far above a loaded machine's hiccups, far below a first compile.
+    detector = rig.start_detector(mu, stale_timeout_s=10.0)
     sim = rig.start_sim(omega, mu)
     assert rig.wait_regime(expected, timeout=600.0), _outputs(rig)
     records = _detector_records(rig)
