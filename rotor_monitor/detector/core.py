@@ -394,9 +394,9 @@ class DetectorCore:
 
         A throwaway core of the same configuration (Rerun off, outputs dropped) takes a
         synthetic stream through the same path as the real one (checks, windows, DSP,
-        report, status): a rolling rub in contact, then a synchronous orbit without
-        contact.  Nothing of this core's state changes, so the node may run it in a
-        thread while its executor publishes the starting status.
+        report, status): :func:`warm_up_blocks`, a stick–slip rub in full contact, then a
+        synchronous orbit without contact.  Nothing of this core's state changes, so the
+        node may run it in a thread while its executor publishes the starting status.
         """
         cfg = self.cfg.replace(rerun_mode='off')
         core = DetectorCore(cfg, lambda topic, payload: None, lambda level, text: None,

@@ -125,7 +125,7 @@ class DetectorNode(Node):
         return self._probe_sub is not None
 
     def _tick(self) -> None:
-        if self._probe_sub is None and self._warmed.is_set():
+        if not self.listening and self._warmed.is_set():
             self._subscribe()
         self.core.tick()
 
