@@ -685,7 +685,7 @@ def test_warm_up_compiles_everything_the_analysis_needs():
         from rotor_monitor.detector.core import DetectorCore
         from rotor_monitor.detector.params import DetectorConfig
         from rotor_monitor.interface.probe_stream import ProbeBlock
-        from rotor_monitor.rerun_log import RerunLogger
+        from rotor_monitor.viz import RerunLogger
         from rotor_monitor.sim.core import SimCore
         from rotor_monitor.sim.params import SimConfig
         # The sim's streams first (its own compile is not the detector's business).

@@ -16,7 +16,7 @@ ROS_FREE = ['rotor_monitor.core', 'rotor_monitor.core.machine', 'rotor_monitor.d
             'rotor_monitor.sim.core', 'rotor_monitor.detector.core',
             'rotor_monitor.interface.probe_stream', 'rotor_monitor.interface.spectrum',
             'rotor_monitor.interface.diagnostics', 'rotor_monitor.params.files',
-            'rotor_monitor.demo.summary', 'rotor_monitor.rerun_log', 'rotor_monitor.viz',
+            'rotor_monitor.demo.summary', 'rotor_monitor.viz',
             'rotor_monitor.viz.screenshot']
 # A meta path finder that refuses ROS: what an interpreter without ROS would do.
 PROBE = r"""

@@ -13,7 +13,7 @@ from rotor_monitor.interface.diagnostics import level_name
 from rotor_monitor.interface.messages import (DiagnosticArray, DiagnosticStatus,
                                               encode_rows, KeyValue, make_rotor_state,
                                               status_message)
-from rotor_monitor.rerun_log import RerunLogger
+from rotor_monitor.viz import RerunLogger
 from rotor_monitor.sim.core import SimCore
 from rotor_monitor.sim.params import PARAM_BY_NAME as SIM_PARAMS
 from rotor_monitor.sim.params import SimConfig

@@ -128,7 +128,7 @@ def warm_up() -> None:
     """
     from rotor_monitor.detector.core import DetectorCore
     from rotor_monitor.detector.params import DetectorConfig
-    from rotor_monitor.rerun_log import RerunLogger
+    from rotor_monitor.viz import RerunLogger
     from rotor_monitor.sim.core import SimCore
     from rotor_monitor.sim.params import SimConfig
 
