@@ -33,12 +33,12 @@ from dataclasses import dataclass, fields
 import math
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
+from rotor_monitor.bag.commands import PROBES_TOPIC, ROTOR_STATE_TOPIC, TRUTH_TOPIC
 from rotor_monitor.bag.project import (DetectorConfig, DetectorCore, level_name, Report,
                                        RerunLogger)
 from rotor_monitor.bag.reader import BagMessage, qualified
 
-#: Topics the detector node subscribes to, as a recorder names them.
-PROBES_TOPIC, ROTOR_STATE_TOPIC, TRUTH_TOPIC = '/probes', '/rotor_state', '/sim/ground_truth'
+#: The node whose analysis ``analyze`` replays (its name in status names and logs).
 NODE_NAME = 'detector'
 
 

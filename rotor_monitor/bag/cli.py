@@ -21,14 +21,13 @@ import sys
 import time
 from typing import Any, Dict, List, Mapping, Optional, Sequence
 
-from rotor_monitor.bag.analyze import (BagAnalysis, COLUMNS, LogLine, PROBES_TOPIC,
-                                       ROTOR_STATE_TOPIC, row_values, TRUTH_TOPIC, WindowRow)
+from rotor_monitor.bag.analyze import BagAnalysis, COLUMNS, LogLine, row_values, WindowRow
 from rotor_monitor.bag.project import (agreement, DETECTOR_PARAMS, DetectorConfig,
                                        format_segments, regime_segments, SIM_PARAMS,
                                        SimConfig)
 from rotor_monitor.bag.reader import BagError, MessageStream, open_bag
 from rotor_monitor.bag.sim_recording import record_sim, select_topics
-from rotor_monitor.bag.writer import BagExistsError, COMPRESSIONS
+from rotor_monitor.bag.writer import BagExistsError
 from rotor_monitor.core.cli import UsageError
 
 #: Sim parameters that make no sense for a recording (it is stamped as a real-time run).
@@ -353,42 +352,3 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         lines.append(f'    {kind:<24} {f["level"]:<5} {f["count"]:6d}x  last: {f["detail"]}')
     print('\n'.join(lines))
     return 0
-
-
-def add_commands(sub: Any) -> None:
-    """Register ``record-sim`` and ``analyze`` on the subparsers of ``rotor-monitor``."""
-    p = sub.add_parser('record-sim', help="write a rosbag2 (MCAP) recording of the sim's "
-                       'topics, from the exact core')
-    p.add_argument('output', help='bag directory to create (must not exist)')
-    p.add_argument('--duration', type=float, default=60.0,
-                   help='seconds of signal (%(default)s)')
-    p.add_argument('-p', '--param', action='append', default=[], metavar='NAME=VALUE',
-                   help='a sim parameter (docs/sim.md), e.g. -p mu=0.3 -p profile=ramp')
-    p.add_argument('--start-ns', type=int, default=None,
-                   help='stamp of the first sample [ns since the epoch] (default: now)')
-    p.add_argument('--topics', nargs='+', default=None, metavar='TOPIC',
-                   help="record only these of the sim's topics (default: all), as "
-                        '`ros2 bag record TOPIC...`')
-    p.add_argument('--compression', choices=sorted(COMPRESSIONS), default='none',
-                   help="chunk compression (%(default)s, rosbag2's default)")
-    p.add_argument('-q', '--quiet', action='store_true', help='no progress bar')
-    p.add_argument('--json', action='store_true', help='print a JSON summary')
-    p.set_defaults(func=cmd_record_sim)
-
-    p = sub.add_parser('analyze', help="run the detector's analysis on a rosbag2 (MCAP) "
-                       'recording: per-window report, Rerun recording, regime summary')
-    p.add_argument('bag', help='a rosbag2 directory (metadata.yaml) or one .mcap file')
-    p.add_argument('-o', '--output', default=None,
-                   help='per-window report, .csv or .parquet (default: <bag>_windows.csv)')
-    p.add_argument('--rerun', default=None, help='Rerun recording to write (default: '
-                   '<bag>.rrd)')
-    p.add_argument('--no-rerun', action='store_true', help='write no Rerun recording')
-    p.add_argument('--probes-topic', default=PROBES_TOPIC, help='(%(default)s)')
-    p.add_argument('--rotor-state-topic', default=ROTOR_STATE_TOPIC, help='(%(default)s)')
-    p.add_argument('--truth-topic', default=TRUTH_TOPIC,
-                   help="the sim's ground truth, if recorded (%(default)s)")
-    p.add_argument('-p', '--param', action='append', default=[], metavar='NAME=VALUE',
-                   help='a detector parameter (docs/detector.md), e.g. -p mu=0.3')
-    p.add_argument('-q', '--quiet', action='store_true', help='no progress bar, no log')
-    p.add_argument('--json', action='store_true', help='print one JSON object')
-    p.set_defaults(func=cmd_analyze)

@@ -13,11 +13,11 @@ from rotor_monitor.interface.diagnostics import level_name
 from rotor_monitor.interface.messages import (DiagnosticArray, DiagnosticStatus,
                                               encode_rows, KeyValue, make_rotor_state,
                                               status_message)
-from rotor_monitor.viz import RerunLogger
 from rotor_monitor.sim.core import SimCore
 from rotor_monitor.sim.params import PARAM_BY_NAME as SIM_PARAMS
 from rotor_monitor.sim.params import SimConfig
 from rotor_monitor.sim.truth import TRUTH_KEYS
+from rotor_monitor.viz import RerunLogger
 
 __all__ = [
     'agreement', 'DETECTOR_PARAMS', 'DetectorConfig', 'DetectorCore', 'DiagnosticArray',

@@ -26,6 +26,7 @@ from typing import Any, Dict, Mapping, Optional, Sequence
 from mcap.writer import CompressionType, Writer
 import yaml
 
+from rotor_monitor.bag.commands import COMPRESSION_NAMES  # noqa: I100 - as below
 from rotor_monitor.bag.schemas import (  # noqa: I100 - ament counts it as third party
     message_definition, MESSAGE_ENCODING, OfferedQos, qos_profiles_yaml, SCHEMA_ENCODING,
     type_hash)
@@ -35,8 +36,8 @@ METADATA_VERSION = 9
 METADATA_FILE = 'metadata.yaml'
 #: Chunk size of libmcap's writer, which the rosbag2 MCAP plugin keeps [bytes].
 CHUNK_SIZE = 768 * 1024
-COMPRESSIONS = {'none': CompressionType.NONE, 'zstd': CompressionType.ZSTD,
-                'lz4': CompressionType.LZ4}
+COMPRESSIONS = dict(zip(COMPRESSION_NAMES,
+                        (CompressionType.NONE, CompressionType.ZSTD, CompressionType.LZ4)))
 
 
 class BagExistsError(FileExistsError):

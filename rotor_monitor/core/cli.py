@@ -390,7 +390,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--json', action='store_true', help='print a JSON summary')
     p.set_defaults(func=cmd_figures)
 
-    from rotor_monitor.bag.cli import add_commands  # record-sim, analyze (recorded data)
+    from rotor_monitor.bag.commands import add_commands  # record-sim, analyze (recorded data)
     add_commands(sub)
     return top
 
