@@ -61,10 +61,10 @@ class StampTimeline:
             rec.set_time(TIMELINE, duration=np.timedelta64(ns, 'ns'))
 
 
-def decimation_mask(t: np.ndarray, columns: Sequence[np.ndarray], bucket_s: float
+def decimation_rows(t: np.ndarray, columns: Sequence[np.ndarray], bucket_s: float
                     ) -> Optional[np.ndarray]:
     """
-    Rows that keep the minimum and maximum of each column in every ``bucket_s`` bucket.
+    Indices (ascending) of the rows that keep each column's minimum and maximum per bucket.
 
     A line through the kept rows covers the same vertical extent per bucket as one
     through every row.  None (keep every row) if a bucket holds fewer than three samples.
@@ -81,10 +81,10 @@ def decimation_mask(t: np.ndarray, columns: Sequence[np.ndarray], bucket_s: floa
     starts = np.arange(0, m, per)
     for col in columns:
         blocks = col[:m].reshape(-1, per)
-        keep[starts + np.argmin(blocks, axis=1)] = True
-        keep[starts + np.argmax(blocks, axis=1)] = True
+        keep[starts + blocks.argmin(axis=1)] = True
+        keep[starts + blocks.argmax(axis=1)] = True
     keep[m:] = True  # the tail shorter than a bucket is kept whole
-    return keep
+    return np.flatnonzero(keep)
 
 
 def min_max_decimate(t: np.ndarray, v: np.ndarray, bucket_s: float
@@ -93,11 +93,11 @@ def min_max_decimate(t: np.ndarray, v: np.ndarray, bucket_s: float
     Keep the minimum and maximum of each ``bucket_s`` bucket, in time order.
 
     ``v`` is (n,) or (n, k) for k series sharing the time column; see
-    :func:`decimation_mask`.
+    :func:`decimation_rows`.
     """
     vv = v.reshape(len(t), -1)
-    keep = decimation_mask(t, [vv[:, c] for c in range(vv.shape[1])], bucket_s)
-    return (t, v) if keep is None else (t[keep], v[keep])
+    rows = decimation_rows(t, [vv[:, c] for c in range(vv.shape[1])], bucket_s)
+    return (t, v) if rows is None else (t[rows], v[rows])
 
 
 class ColumnQueue:
@@ -156,13 +156,20 @@ class ColumnQueue:
         t = np.concatenate([p[0] for p in parts])
         cols = [np.concatenate([p[1][c] for p in parts]) for c in range(len(parts[0][1]))]
         bucket, scale = self._how[path]
-        keep = decimation_mask(t, cols, bucket)
-        if keep is not None:
-            t = t[keep]
-            cols = [c[keep] for c in cols]
-        v = (np.column_stack(cols) if len(cols) > 1 else cols[0]).astype(np.float64)
+        rows = decimation_rows(t, cols, bucket)
+        if rows is not None:
+            t = t[rows]
+        # One float64 array (rows, series), filled in place: no intermediate copies.
+        v = np.empty((len(t), len(cols)))
+        for c, col in enumerate(cols):
+            if rows is None:
+                v[:, c] = col
+            else:
+                np.take(col, rows, out=v[:, c])
         if scale != 1.0:
             v *= scale
+        if len(cols) == 1:
+            v = v[:, 0]
         self._ready.setdefault(path, []).append((t, v))
 
     def point(self, path: str, stamp: float, values: tuple, rpm: float) -> None:

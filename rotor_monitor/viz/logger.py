@@ -122,6 +122,8 @@ class RerunLogger:
         self.status.log_static(rec)
         self.orbit.log_static(rec)
         self.shaft.log_static(rec)
+        self.spectrum.log_static(rec)
+        self.cascade.log_static(rec)
 
     # -- columns ---------------------------------------------------------------------------
     def flush_columns(self) -> None:

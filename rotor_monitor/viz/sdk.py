@@ -179,3 +179,18 @@ def cli_supports_bind() -> bool:
     except (OSError, subprocess.SubprocessError):
         return False
     return '--bind' in out.stdout
+
+
+def log_style(rec: Any, path: str, archetype: str, **fields: Any) -> None:
+    """
+    Log the fixed look of an entity (colours, radii, labels, draw order) once, static.
+
+    The per-view data then goes with :func:`log_fields` alone: the SDK converts and
+    sends only what changes (about a third of the cost of a full archetype per call).
+    """
+    rec.log(path, getattr(rr(), archetype).from_fields(**fields), static=True)
+
+
+def log_fields(rec: Any, path: str, archetype: str, **fields: Any) -> None:
+    """Log some components of an archetype at the stream's current time (see log_style)."""
+    rec.log(path, getattr(rr(), archetype).from_fields(**fields))

@@ -63,31 +63,32 @@ class OrbitPanel:
         # Unlabelled: a rolling orbit is many clearances wide, the label would sit on the
         # 1X marker at the centre; the shaft-position panel names r0.
         log_clearance(rec, 'orbit', self.settings.clearance_m, label=False)
+        sdk.log_style(rec, 'orbit/unfiltered', 'LineStrips2D', colors=[style.ORBIT],
+                      radii=[-0.75], draw_order=2.0)
+        sdk.log_style(rec, 'orbit/ellipse_1x', 'LineStrips2D', colors=[style.ONE_X],
+                      radii=[-1.5], draw_order=3.0)
+        sdk.log_style(rec, 'orbit/keyphasor', 'Points2D', colors=[style.KEYPHASOR],
+                      radii=[-4.0], labels=['1X at keyphasor'], draw_order=4.0)
 
     def log(self, rec: Any, view: WindowView) -> None:
         """Log one window's orbit (at the stream's current time)."""
-        rr = sdk.rr()
         ox = np.asarray(view.orbit_x, dtype=float) * UM
         oy = np.asarray(view.orbit_y, dtype=float) * UM
         if ox.size:
-            rec.log('orbit/unfiltered', rr.LineStrips2D(
-                [np.column_stack([ox, -oy])], colors=[style.ORBIT], radii=[-0.75],
-                draw_order=2.0))
+            sdk.log_fields(rec, 'orbit/unfiltered', 'LineStrips2D',
+                           strips=[np.column_stack([ox, -oy])])
             clr = self.settings.clearance_m * UM if math.isfinite(
                 self.settings.clearance_m) else 0.0
-            lim = 1.2 * max(float(np.max(np.hypot(ox, oy))), clr, 1e-6)
+            lim = 1.2 * max(math.sqrt(float(np.max(ox * ox + oy * oy))), clr, 1e-6)
             # Redrawn only when the orbit size changes by more than 20 %.
             if self._scale is None or abs(lim / self._scale - 1.0) > 0.2:
                 self._log_scale(rec, lim)
         if view.fwd_1x is not None and view.bwd_1x is not None:
             pts = ellipse_points(view.fwd_1x * UM, view.bwd_1x * UM)
             pts[:, 1] *= -1.0
-            rec.log('orbit/ellipse_1x', rr.LineStrips2D(
-                [pts], colors=[style.ONE_X], radii=[-1.5], draw_order=3.0))
+            sdk.log_fields(rec, 'orbit/ellipse_1x', 'LineStrips2D', strips=[pts])
             kp = (view.fwd_1x + view.bwd_1x) * UM  # 1X position at the keyphasor mark
-            rec.log('orbit/keyphasor', rr.Points2D(
-                [(kp.real, -kp.imag)], colors=[style.KEYPHASOR], radii=[-4.0],
-                labels=['1X at keyphasor'], draw_order=4.0))
+            sdk.log_fields(rec, 'orbit/keyphasor', 'Points2D', positions=[(kp.real, -kp.imag)])
 
     def _log_scale(self, rec: Any, lim: float) -> None:
         """Probe axes, frame axes and scale rings reaching ``lim`` µm."""
@@ -126,6 +127,7 @@ class ShaftPositionPanel:
         """Start with an empty trail."""
         self.settings = settings
         self._trail: Deque[Tuple[float, float]] = deque(maxlen=SHAFT_TRAIL)
+        self._weights: Optional[np.ndarray] = None  # normalised Hann weights of the mean
 
     def reset(self) -> None:
         """Keep the trail (it is history), nothing else to forget."""
@@ -139,20 +141,24 @@ class ShaftPositionPanel:
         rec.log('shaft/frame', rr.LineStrips2D(
             [[(-1.15 * r, 0.0), (1.15 * r, 0.0)], [(0.0, -1.15 * r), (0.0, 1.15 * r)]],
             colors=[style.GRID], radii=[-0.5], draw_order=0.1), static=True)
+        sdk.log_style(rec, 'shaft/trail', 'LineStrips2D', colors=[style.ORBIT], radii=[-0.75],
+                      draw_order=2.0)
+        sdk.log_style(rec, 'shaft/position', 'Points2D', colors=[style.KEYPHASOR],
+                      radii=[-4.0], draw_order=3.0)
 
     def log(self, rec: Any, view: WindowView) -> None:
         """Log the window's mean position and the trail of the last ones."""
         ox = np.asarray(view.orbit_x, dtype=float)
         if ox.size < 4:
             return
-        rr = sdk.rr()
-        w = np.hanning(ox.size + 2)[1:-1]
-        mx = float(np.dot(w, ox) / w.sum()) * UM
-        my = float(np.dot(w, np.asarray(view.orbit_y, dtype=float)) / w.sum()) * UM
+        if self._weights is None or self._weights.size != ox.size:
+            w = np.hanning(ox.size + 2)[1:-1]
+            self._weights = w / w.sum()
+        w = self._weights
+        mx = float(np.dot(w, ox)) * UM
+        my = float(np.dot(w, np.asarray(view.orbit_y, dtype=float))) * UM
         self._trail.append((mx, -my))
         if len(self._trail) > 1:
-            rec.log('shaft/trail', rr.LineStrips2D(
-                [np.array(self._trail)], colors=[style.ORBIT], radii=[-0.75], draw_order=2.0))
-        rec.log('shaft/position', rr.Points2D(
-            [(mx, -my)], colors=[style.KEYPHASOR], radii=[-4.0],
-            labels=[f'({mx:+.0f}, {my:+.0f}) µm'], draw_order=3.0))
+            sdk.log_fields(rec, 'shaft/trail', 'LineStrips2D', strips=[np.array(self._trail)])
+        sdk.log_fields(rec, 'shaft/position', 'Points2D', positions=[(mx, -my)],
+                       labels=[f'({mx:+.0f}, {my:+.0f}) µm'])

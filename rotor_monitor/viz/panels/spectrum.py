@@ -42,6 +42,16 @@ def line_label(freq_hz: float, amp_um: float, unit: str) -> str:
         f'{freq_hz:+.1f} Hz: {amp_um:.2g} {unit}'
 
 
+def colour_rows(a_um: np.ndarray) -> np.ndarray:
+    """Colours of cascade rows on the fixed scale :data:`CASCADE_DB` (NaN: black)."""
+    lo, hi = CASCADE_DB
+    with np.errstate(divide='ignore', invalid='ignore'):
+        db = 20.0 * np.log10(np.maximum(a_um, 1e-12))
+    rgb = style.viridis((db - lo) / (hi - lo))
+    rgb[np.isnan(a_um)] = 0
+    return rgb
+
+
 class SpectrumPanel:
     """Stem plot of the full spectrum within ±spectrum_max_hz, with labelled lines."""
 
@@ -53,12 +63,20 @@ class SpectrumPanel:
         self._colours: Optional[np.ndarray] = None
 
     def reset(self) -> None:
-        """Forget the logged axes (a new file starts)."""
+        """Forget the logged axes and stem colours (a new file starts)."""
         self._axes = None
+        self._colours = None
+
+    def log_static(self, rec: Any) -> None:
+        """The look of the stems and of the labelled lines."""
+        sdk.log_style(rec, 'spectrum/stems', 'LineStrips2D', radii=[-1.0], draw_order=2.0)
+        sdk.log_style(rec, 'spectrum/lines', 'Points2D', radii=[-3.0],
+                      colors=[style.KEYPHASOR], draw_order=3.0)
+        sdk.log_style(rec, 'spectrum/line_labels', 'Points2D', radii=[0.01],
+                      colors=[style.KEYPHASOR], draw_order=3.0)
 
     def log(self, rec: Any, view: WindowView, f: np.ndarray, a_um: np.ndarray) -> None:
         """Log the cut spectrum ``f`` [Hz], ``a_um`` [µm, display convention]."""
-        rr = sdk.rr()
         fmax = float(np.max(np.abs(f)))
         ymax = plot2d.nice_ceil(1.1 * float(np.max(a_um)) if a_um.size else 1.0)
         if self._axes != (fmax, ymax):
@@ -68,13 +86,14 @@ class SpectrumPanel:
         tops = frame.to_scene(f, a_um)
         base = tops.copy()
         base[:, 1] = frame.top + frame.height
-        # One stem per bin, red backward and blue forward: one entity, one call.
+        # One stem per bin, red backward and blue forward: one entity, one call; the
+        # colours are static, logged again only when the bins change.
         if self._colours is None or len(self._colours) != f.size:
             self._colours = np.where((f < 0)[:, None], np.array(style.BACKWARD, np.uint8),
                                      np.array(style.FORWARD, np.uint8)).astype(np.uint8)
-        rec.log('spectrum/stems', rr.LineStrips2D(
-            np.stack([base, tops], axis=1), colors=self._colours, radii=[-1.0],
-            draw_order=2.0))
+            sdk.log_style(rec, 'spectrum/stems', 'LineStrips2D', colors=self._colours)
+        sdk.log_fields(rec, 'spectrum/stems', 'LineStrips2D',
+                       strips=np.stack([base, tops], axis=1))
         self._log_lines(rec, view, frame, f, a_um)
 
     def _log_axes(self, rec: Any, fmax: float, ymax: float) -> None:
@@ -90,7 +109,6 @@ class SpectrumPanel:
     def _log_lines(self, rec: Any, view: WindowView, frame: plot2d.Frame, f: np.ndarray,
                    a_um: np.ndarray) -> None:
         """Labels of the dominant backward and forward lines (window-corrected)."""
-        rr = sdk.rr()
         k = self.settings.amplitude_factor * UM
         pts: List[Tuple[float, float]] = []
         labels: List[str] = []
@@ -108,13 +126,12 @@ class SpectrumPanel:
                 continue  # a line in the noise floor: no label to read as a finding
             pts.append(tuple(frame.to_scene([hz], [min(amp, frame.y1)])[0]))
             labels.append(line_label(hz, amp, self.unit) + tag)
-        rec.log('spectrum/lines', rr.Points2D(pts, radii=[-3.0], colors=[style.KEYPHASOR],
-                                              draw_order=3.0))
+        sdk.log_fields(rec, 'spectrum/lines', 'Points2D', positions=np.array(pts).reshape(-1, 2))
         # The texts above the marked tops, never over the frequency axis.
         above = [(x, max(min(y - 0.07 * plot2d.HEIGHT, 0.85 * plot2d.HEIGHT),
                          0.03 * plot2d.HEIGHT)) for x, y in pts]
-        rec.log('spectrum/line_labels', rr.Points2D(
-            above, radii=[0.01], colors=[style.KEYPHASOR], labels=labels, draw_order=3.0))
+        sdk.log_fields(rec, 'spectrum/line_labels', 'Points2D',
+                       positions=np.array(above).reshape(-1, 2), labels=labels)
 
 
 class CascadePanel:
@@ -124,7 +141,9 @@ class CascadePanel:
         """Start with an empty ring buffer."""
         self.settings = settings
         self.rows = settings.cascade_rows
-        self._img: Optional[np.ndarray] = None
+        self._img: Optional[np.ndarray] = None  # amplitudes [µm], one row per spectrum
+        self._rgb: Optional[np.ndarray] = None  # the rows in colour, each coloured once
+        self._uncoloured = np.zeros(self.rows, dtype=bool)  # rows added since the last image
         self._rpm = np.full(self.rows, np.nan)
         self._freqs = np.zeros(0)
         self._next = 0
@@ -134,17 +153,25 @@ class CascadePanel:
         """Log the axis again with the next image (a new file starts)."""
         self._axis_logged = False
 
+    def log_static(self, rec: Any) -> None:
+        """The look of the row labels."""
+        sdk.log_style(rec, 'cascade/rows', 'Points2D', radii=[0.01], colors=[style.GRID],
+                      draw_order=5.0)
+
     def add(self, f: np.ndarray, a_um: np.ndarray, rpm: float) -> None:
         """Append one cut spectrum (display convention, µm) and its speed."""
         cf = self._freqs
         if self._img is None or cf.size != f.size or cf[0] != f[0] or cf[-1] != f[-1]:
             self._img = np.full((self.rows, f.size), np.nan)
+            self._rgb = np.zeros((self.rows, f.size, 3), dtype=np.uint8)
+            self._uncoloured[:] = False
             self._rpm = np.full(self.rows, np.nan)
             self._freqs = f.copy()
             self._next = 0
             self._axis_logged = False
         # Ring buffer: row _next is the oldest; the image is rolled when drawn.
         self._img[self._next] = a_um
+        self._uncoloured[self._next] = True
         self._rpm[self._next] = rpm
         self._next = (self._next + 1) % self.rows
 
@@ -160,17 +187,17 @@ class CascadePanel:
         rr = sdk.rr()
         if not self._axis_logged:
             self._log_axis(rec)
-        rows = np.roll(self._img, -self._next, axis=0)  # oldest row first
+        new = np.flatnonzero(self._uncoloured)
+        if new.size:  # coloured at the view rate, in one call, not per window
+            self._rgb[new] = colour_rows(self._img[new])
+            self._uncoloured[:] = False
         rpm = np.roll(self._rpm, -self._next)
-        lo, hi = CASCADE_DB
-        with np.errstate(divide='ignore', invalid='ignore'):
-            db = 20.0 * np.log10(np.maximum(rows, 1e-12))
-        rgb = style.viridis((db - lo) / (hi - lo))
-        rgb[np.isnan(rows)] = 0
         k = self.stretch
+        # Oldest row first, each stretched k times: one copy of the colour rows.
+        order = np.roll(np.arange(self.rows), -self._next)
+        rgb = self._rgb[np.repeat(order, k)]
         # JPEG: the image is the largest item (147 KB raw for 120 x 410), ~10x smaller so.
-        rec.log('cascade/image', rr.Image(np.repeat(rgb, k, axis=0)).compress(
-            jpeg_quality=85))
+        rec.log('cascade/image', rr.Image(rgb).compress(jpeg_quality=85))
         # Row labels from the newest row up, evenly spaced over the image's height.
         gap = max(1, self.rows // CASCADE_ROW_LABELS)
         pick = [i for i in range(self.rows - 1, -1, -gap) if math.isfinite(rpm[i])]
@@ -178,9 +205,9 @@ class CascadePanel:
             # Inside the image's left edge (the far backward band, usually empty): outside,
             # the auto-fitted view would cut the labels off.
             x = 0.12 * self._freqs.size
-            rec.log('cascade/rows', rr.Points2D(
-                [(x, (i + 0.5) * k) for i in pick], radii=[0.01], colors=[style.GRID],
-                labels=[f'{rpm[i]:.0f} rpm' for i in pick], draw_order=5.0))
+            sdk.log_fields(rec, 'cascade/rows', 'Points2D',
+                           positions=[(x, (i + 0.5) * k) for i in pick],
+                           labels=[f'{rpm[i]:.0f} rpm' for i in pick])
 
     def _log_axis(self, rec: Any) -> None:
         """Frequency ticks, the 0 Hz line and the colour legend, in image pixels."""
