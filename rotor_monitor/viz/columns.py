@@ -64,7 +64,7 @@ class StampTimeline:
 def decimation_rows(t: np.ndarray, columns: Sequence[np.ndarray], bucket_s: float
                     ) -> Optional[np.ndarray]:
     """
-    Indices (ascending) of the rows that keep each column's minimum and maximum per bucket.
+    Return the rows (ascending indices) that keep each column's minimum and maximum per bucket.
 
     A line through the kept rows covers the same vertical extent per bucket as one
     through every row.  None (keep every row) if a bucket holds fewer than three samples.

@@ -43,7 +43,7 @@ def line_label(freq_hz: float, amp_um: float, unit: str) -> str:
 
 
 def colour_rows(a_um: np.ndarray) -> np.ndarray:
-    """Colours of cascade rows on the fixed scale :data:`CASCADE_DB` (NaN: black)."""
+    """Return the colours of cascade rows on the fixed scale :data:`CASCADE_DB` (NaN: black)."""
     lo, hi = CASCADE_DB
     with np.errstate(divide='ignore', invalid='ignore'):
         db = 20.0 * np.log10(np.maximum(a_um, 1e-12))
