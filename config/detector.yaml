@@ -72,13 +72,27 @@ detector:
     rerun_spectrum_max_hz: 500.0
     # spectra kept in the cascade image [windows]; range [2, 4096]
     rerun_cascade_rows: 120
-    # log the cascade image with every n-th view [views]; range [1, 100000]
-    rerun_cascade_every: 5
-    # log every n-th probe sample and every 2n-th V_rel sample (display decimation; the analysis
-    # uses all) [samples]; range [1, 100000]
+    # log the cascade image with every n-th view (1: with every view, so it follows the time
+    # cursor) [views]; range [1, 100000]
+    rerun_cascade_every: 1
+    # display density of the probe traces and V_rel: each min/max pair sent stands for at least 2n
+    # samples (and for one third of a pixel column of a 350-px panel), so every peak is kept; 1:
+    # every sample (the analysis uses all) [samples]; range [1, 100000]
     rerun_trace_stride: 5
     # highest wall-clock rate of the orbit, spectrum and cascade views and, live, of sending queued
     # series (0: every window; mode save sends every 2 s) [Hz]; range [0, 1000]
     rerun_view_rate_hz: 5.0
+    # listen address of mode 'serve' (web viewer and gRPC); 127.0.0.1: this machine only; any other
+    # address exposes the live data to the network without access control (a warning)
+    rerun_bind: '127.0.0.1'
+    # amplitude convention of the spectrum, 1X, Bode, polar and cascade displays: 'pk-pk' (whirl-
+    # circle diameter, monitoring screens) or '0-pk' (radius); one of pk-pk, 0-pk
+    rerun_amplitude: 'pk-pk'
+    # Alert setpoint of the orbit size (largest orbit radius / clearance_m): at or above it the
+    # status is at least WARN; range [0.01, 100]
+    orbit_alert_ratio: 0.8
+    # Danger setpoint of the orbit size (largest orbit radius / clearance_m, above
+    # orbit_alert_ratio): at or above it the status is ERROR; range [0.01, 100]
+    orbit_danger_ratio: 1.0
     # newest samples of a window drawn as the unfiltered orbit [samples]; range [16, 1048576]
     rerun_orbit_points: 1024

@@ -43,16 +43,20 @@ class FakeClock:
 class Harness:
     """A DetectorCore with captured outputs and a fake clock."""
 
-    def __init__(self, **params: Any) -> None:
-        """Build the core with parameters (Rerun off unless given)."""
+    def __init__(self, rerun: Any = None, **params: Any) -> None:
+        """Build the core (Rerun off and orbit setpoints out of reach unless given)."""
         params.setdefault('rerun_mode', 'off')
+        # The regime rules are tested on their own; the orbit-size setpoints (whose default
+        # Danger, 1.0, every contact reaches) are tested in test_orbit_setpoints_*.
+        params.setdefault('orbit_alert_ratio', 99.0)
+        params.setdefault('orbit_danger_ratio', 100.0)
         self.cfg = DetectorConfig(**params)
         self.clock = FakeClock()
         self.out: List[Tuple[str, Any]] = []
         self.logs: List[Tuple[int, str]] = []
         self.core = DetectorCore(self.cfg, lambda t, m: self.out.append((t, to_message(m))),
                                  lambda lvl, txt: self.logs.append((lvl, txt)),
-                                 rerun=RerunLogger('off'), clock=self.clock)
+                                 rerun=rerun or RerunLogger('off'), clock=self.clock)
 
     def feed(self, msgs, dt: float = 0.01) -> int:
         """Pass messages to the core, ``dt`` seconds apart; return the windows analysed."""
@@ -162,6 +166,58 @@ def test_forward_synchronous_rub_is_a_warning():
     h.feed(stream(synchronous_orbit(omega, 1.3), omega, 1.2288, noise_m=1e-6))
     assert h.values()['regime'] == 'forward_rub'
     assert level(h.status()) == WARN
+
+
+@pytest.mark.parametrize('alert,danger,want,named', [
+    (0.8, 1.0, ERROR, 'at or above Danger 1'),     # the defaults: R = 1.25 r0 is Danger
+    (1.2, 1.5, WARN, 'at or above Alert 1.2'),     # Alert only: WARN, named
+    (2.0, 3.0, WARN, None),                        # below both: the regime's own WARN
+])
+def test_orbit_setpoints_raise_the_level_alert_warn_danger_error(alert, danger, want, named):
+    """Orbit max / clearance against Alert → WARN, Danger → ERROR (machinery practice)."""
+    omega = 0.3
+    h = Harness(orbit_alert_ratio=alert, orbit_danger_ratio=danger)
+    h.feed(stream(synchronous_orbit(omega, 1.3), omega, 1.2288, noise_m=1e-6))
+    v = h.values()
+    ratio = float(v['orbit_max_over_clearance'])
+    assert ratio == pytest.approx(1.3 / R0, rel=0.02)  # the orbit's known size: 1.25 r0
+    assert float(v['orbit_alert_ratio']) == alert and float(v['orbit_danger_ratio']) == danger
+    assert v['orbit_setpoint'] == ({ERROR: 'danger', WARN: 'alert'}[want] if named else 'ok')
+    st_ = h.status()
+    assert level(st_) == want
+    if named:
+        assert named in st_.message
+    else:
+        assert 'setpoint' not in st_.message and 'Alert' not in st_.message
+
+
+def test_published_levels_with_faults_and_stale_are_the_recorded_status_series(tmp_path):
+    """Every /diagnostics level, input-fault ERROR and STALE included, is in the recording."""
+    pytest.importorskip('rerun')
+    from support.recordings import rows  # noqa: I100, I201 - the tests' helpers
+
+    path = tmp_path / 'status.rrd'
+    lg = RerunLogger('save', path=str(path))
+    h = Harness(rerun=lg, diagnostics_period_s=0.0)
+    msgs = _good(2.4576)
+    h.feed(msgs[:8])
+    h.feed([_sample(1, math.nan)(msgs[8])])  # malformed: ERROR (input fault)
+    h.feed(msgs[9:])
+    h.clock.now += h.cfg.stale_timeout_s + h.cfg.fault_hold_s + 1.0
+    h.core.tick()
+    lg.close()
+    published = [level(a.status[0]) for a in h.published('diagnostics')]
+    assert ERROR in published and published[-1] == STALE
+    names = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR', STALE: 'STALE'}
+    for lv in set(published):
+        got = rows(path, f'/status/level/{names[lv]}', 'scalars')
+        assert len(got) == published.count(lv), names[lv]
+    texts = [v[0] if isinstance(v, list) else v for _, v in rows(path, '/events', 'text')]
+    # The window after the fault is 1/3 pure rolling (WARN by the regime): the published
+    # ERROR is held by the input fault, and the recording says so.
+    assert any(t.startswith('ERROR') and '(1/3 windows); input fault malformed_non_finite'
+               in t for t in texts)
+    assert sum('-> STALE' in t for t in texts) == 1
 
 
 # ------------------------------------------------------------------------ bad input

@@ -31,6 +31,9 @@ def make_detector(context, executor, **params):
     params.setdefault('reliable', True)
     params.setdefault('qos_depth', 1000)
     params.setdefault('diagnostics_period_s', 0.0)
+    # The regime rules are under test here; the default Danger (1.0) every contact reaches.
+    params.setdefault('orbit_alert_ratio', 99.0)
+    params.setdefault('orbit_danger_ratio', 100.0)
     node = DetectorNode('detector', rerun=RerunLogger('off'), context=context,
                         parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
     executor.add_node(node)

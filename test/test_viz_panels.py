@@ -9,8 +9,7 @@ ROS-free; runs with rerun-sdk 0.23.1 and 0.46 (scripts/test).  Truths: the probe
 
 import math
 from pathlib import Path
-from typing import Dict, List, Tuple
-import warnings
+from typing import Dict
 
 import numpy as np
 import pytest
@@ -20,48 +19,12 @@ rr = pytest.importorskip('rerun')
 from rotor_monitor.viz import (probe_1x, RerunLogger, RPM_TIMELINE, TIMELINE,  # noqa: E402
                                VizSettings, WindowView)
 from rotor_monitor.viz.columns import min_max_decimate  # noqa: E402
+from support.recordings import rows  # noqa: E402, I100, I201 - the tests' helpers
 
 EPOCH = 1.7e9
 
 
 # ---------------------------------------------------------------------------- reading back
-
-SUFFIXES = {'scalars': ('scalars', ':Scalar'), 'labels': ('labels', ':Text'),
-            'text': ('text', ':Text'), 'positions': ('positions', ':Position2D'),
-            '': ('',)}
-
-
-def rows(path: Path, entity: str, suffix: str) -> List[Tuple[int, list]]:
-    """Return (stamp ns, values) of the column of ``entity`` named like ``suffix``."""
-    ends = SUFFIXES[suffix]
-    out: List[Tuple[int, list]] = []
-    if hasattr(rr, 'dataframe') and hasattr(rr.dataframe, 'load_recording'):
-        rec = rr.dataframe.load_recording(str(path))
-        with warnings.catch_warnings():
-            warnings.simplefilter('ignore')
-            tbl = rec.view(index=TIMELINE, contents=entity).select().read_all()
-        cols = [n for n in tbl.schema.names if n.startswith(entity + ':')
-                and n.endswith(ends)]
-        if not cols or tbl.num_rows == 0:
-            return out
-        t = tbl.column(TIMELINE).to_numpy().astype('int64')
-        for ti, v in zip(t, tbl.column(cols[0]).to_pylist()):
-            if v is not None:
-                out.append((int(ti), v))
-        return out
-    from rerun.chunk import RrdReader
-    for ch in RrdReader(str(path)).stream():
-        if ch.entity_path != entity or ch.is_static or TIMELINE not in ch.timeline_names:
-            continue
-        rb = ch.to_record_batch()
-        cols = [n for n in rb.schema.names if n.endswith(ends) and ':' in n]
-        if not cols:
-            continue
-        t = rb.column(TIMELINE).to_numpy().astype('int64')
-        out += [(int(ti), v) for ti, v in zip(t, rb.column(cols[0]).to_pylist())
-                if v is not None]
-    return sorted(out, key=lambda r: r[0])
-
 
 def timelines_of(path: Path, entity: str) -> set:
     """Return the timelines that hold data of ``entity`` (None: the SDK cannot tell)."""

@@ -87,7 +87,8 @@ class DetectorCore:
         self.cfg = cfg
         self.faults = FaultTracker(cfg.fault_hold_s, cfg.log_throttle_s)
         self.status = StatusBuilder(cfg.machine_name, f'{node_name}: {cfg.machine_name}',
-                                    cfg.dry_whip_windows, cfg.stale_timeout_s)
+                                    cfg.dry_whip_windows, cfg.stale_timeout_s,
+                                    (cfg.orbit_alert_ratio, cfg.orbit_danger_ratio))
         self.blocks = 0            #: good blocks accepted
         self.dropped = 0           #: blocks refused or dropped
         self.resets = 0            #: window restarts after a fault
@@ -279,7 +280,13 @@ class DetectorCore:
             self.log(st.level if st.level != OK else OK,
                      f'status {level_name(self._published_level)} -> '
                      f'{level_name(st.level)}: {st.message}')
-        if regime != self._published_regime and last is not None:
+        # The published status is the recording's level series: with input faults and
+        # STALE; its level changes are the events (one line each), so a regime change
+        # at the same level is the only other line.
+        self.rerun.log_status(self.last_stamp_s, level_name(st.level), st.message,
+                              last.speed_rpm if last is not None else math.nan)
+        if regime != self._published_regime and last is not None and \
+                st.level == self._published_level:
             self.rerun.log_event(last.stamp_s, f'{level_name(st.level)}: {st.message}',
                                  level_name(st.level))
         self._published_level = st.level

@@ -95,6 +95,8 @@ class DetectorNode(Node):
             f'{cfg.window_overlap:g}) at {cfg.sample_rate_hz:g} Hz; rerun '
             f'{cfg.rerun_mode}' + (f' -> {cfg.rerun_path}' if cfg.rerun_mode == 'save'
                                    else ''))
+        for text in self.core.rerun.startup_warnings:  # e.g. serving beyond loopback
+            self.get_logger().warn(text)
         if cfg.rerun_mode == 'save' and cfg.rerun_max_file_mb <= 0.0:
             # The SDK keeps metadata of every chunk in memory until the file closes.
             self.get_logger().warn(

@@ -18,7 +18,7 @@ from rotor_monitor.core.params import RotorParams
 from rotor_monitor.dsp import AnalyzerConfig, ProbePair, WINDOW_NAMES, WindowSpec
 from rotor_monitor.interface.probe_stream import MAX_BLOCK_SIZE
 from rotor_monitor.params.spec import ConfigError, param, ParamConfig, ParamSpec
-from rotor_monitor.viz import DEFAULT_ADDRESS, MODES, RerunLogger
+from rotor_monitor.viz import AMPLITUDES, DEFAULT_ADDRESS, is_bind_address, MODES, RerunLogger
 
 #: Minimum samples per period of the natural frequency f_n (the whirl lines lie near it).
 MIN_SAMPLES_PER_FN = 4.0
@@ -98,14 +98,29 @@ class DetectorConfig(Machine, ParamConfig):
     rerun_spectrum_max_hz: float = param(500.0, 'Hz', 'frequency span ±f of the spectrum and '
                                          'cascade views', 1.0, 1.0e7)
     rerun_cascade_rows: int = param(120, 'windows', 'spectra kept in the cascade image', 2, 4096)
-    rerun_cascade_every: int = param(5, 'views', 'log the cascade image with every n-th view',
+    rerun_cascade_every: int = param(1, 'views', 'log the cascade image with every n-th view '
+                                     '(1: with every view, so it follows the time cursor)',
                                      1, 100000)
-    rerun_trace_stride: int = param(5, 'samples', 'log every n-th probe sample and every 2n-th '
-                                    'V_rel sample (display decimation; the analysis uses all)',
-                                    1, 100000)
+    rerun_trace_stride: int = param(5, 'samples', 'display density of the probe traces and '
+                                    'V_rel: each min/max pair sent stands for at least 2n '
+                                    'samples (and for one third of a pixel column of a 350-px '
+                                    'panel), so every peak is kept; 1: every sample (the '
+                                    'analysis uses all)', 1, 100000)
     rerun_view_rate_hz: float = param(5.0, 'Hz', 'highest wall-clock rate of the orbit, spectrum '
                                       'and cascade views and, live, of sending queued series (0: '
                                       'every window; mode save sends every 2 s)', 0.0, 1000.0)
+    rerun_bind: str = param('127.0.0.1', '', "listen address of mode 'serve' (web viewer and "
+                            'gRPC); 127.0.0.1: this machine only; any other address exposes the '
+                            'live data to the network without access control (a warning)')
+    rerun_amplitude: str = param('pk-pk', '', 'amplitude convention of the spectrum, 1X, Bode, '
+                                 "polar and cascade displays: 'pk-pk' (whirl-circle diameter, "
+                                 "monitoring screens) or '0-pk' (radius)", choices=AMPLITUDES)
+    orbit_alert_ratio: float = param(0.8, '', 'Alert setpoint of the orbit size (largest orbit '
+                                     'radius / clearance_m): at or above it the status is at '
+                                     'least WARN', 0.01, 100.0)
+    orbit_danger_ratio: float = param(1.0, '', 'Danger setpoint of the orbit size (largest orbit '
+                                      'radius / clearance_m, above orbit_alert_ratio): at or '
+                                      'above it the status is ERROR', 0.01, 100.0)
     rerun_orbit_points: int = param(1024, 'samples', 'newest samples of a window drawn as the '
                                     'unfiltered orbit', 16, 1 << 20)
 
@@ -131,6 +146,13 @@ class DetectorConfig(Machine, ParamConfig):
                                                 f'{self.natural_frequency_hz:g} Hz')
         if self.rerun_mode == 'save' and not self.rerun_path.strip():
             raise ConfigError('rerun_path', "must name a file when rerun_mode is 'save'")
+        if self.orbit_danger_ratio <= self.orbit_alert_ratio:
+            raise ConfigError('orbit_danger_ratio', f'{self.orbit_danger_ratio:g} must be above '
+                                                    f'orbit_alert_ratio '
+                                                    f'{self.orbit_alert_ratio:g}')
+        if not is_bind_address(self.rerun_bind):
+            raise ConfigError('rerun_bind', f'must be an IP address (127.0.0.1, 0.0.0.0, ::) '
+                                            f'or localhost; got {self.rerun_bind!r}')
         if self.rerun_mode == 'connect' and not self.rerun_address.strip():
             raise ConfigError('rerun_address', "must be set when rerun_mode is 'connect'")
 
@@ -166,7 +188,9 @@ class DetectorConfig(Machine, ParamConfig):
             spectrum_max_hz=self.rerun_spectrum_max_hz, cascade_rows=self.rerun_cascade_rows,
             cascade_every=self.rerun_cascade_every, trace_stride=self.rerun_trace_stride,
             view_rate_hz=self.rerun_view_rate_hz, window_function=self.window_function,
-            web_port=self.rerun_web_port or None, grpc_port=self.rerun_grpc_port or None)
+            web_port=self.rerun_web_port or None, grpc_port=self.rerun_grpc_port or None,
+            bind=self.rerun_bind, amplitude=self.rerun_amplitude,
+            alert_ratio=self.orbit_alert_ratio, danger_ratio=self.orbit_danger_ratio)
 
 
 #: Every parameter of the detector node, by name, and the ones it can change at run time.

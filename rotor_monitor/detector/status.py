@@ -19,6 +19,10 @@ pure_rolling                              WARN, then ERROR ("sustained dry whip"
 undetermined                              WARN (the reason is in the message)
 ========================================  ====================================================
 
+The orbit-size setpoints (``orbit_alert_ratio``, ``orbit_danger_ratio``: the largest orbit
+radius of the window over the clearance) raise the level as machinery protection does:
+at or above Alert at least WARN, at or above Danger ERROR; the message says so.
+
 Input faults (:class:`FaultTracker`) raise the level to their own (WARN for stream timing,
 ERROR for unusable data) for ``hold_s`` after their last occurrence; a stream without
 blocks for ``stale_timeout_s`` is STALE.
@@ -72,11 +76,14 @@ class StatusBuilder:
         Consecutive pure-rolling windows after which the level is ERROR.
     stale_timeout_s : float
         Time without probe blocks after which the status is STALE [s].
+    orbit_setpoints : (float, float) or None
+        Alert and Danger setpoints of the orbit size over the clearance (None: none).
 
     """
 
     def __init__(self, machine: str, name: str, dry_whip_windows: int = 3,
-                 stale_timeout_s: float = 2.0) -> None:
+                 stale_timeout_s: float = 2.0,
+                 orbit_setpoints: Optional[Tuple[float, float]] = None) -> None:
         """Start before the first window."""
         if int(dry_whip_windows) != dry_whip_windows or dry_whip_windows < 1:
             raise ValueError(f'dry_whip_windows must be an integer >= 1, got '
@@ -88,6 +95,7 @@ class StatusBuilder:
         self.name = name
         self.dry_whip_windows = int(dry_whip_windows)
         self.stale_timeout_s = float(stale_timeout_s)
+        self.orbit_setpoints = orbit_setpoints
         self.last: Optional[WindowReport] = None
         self.rolling_run = 0  #: consecutive pure-rolling windows
         self.windows = 0  #: windows analysed since the start
@@ -129,6 +137,17 @@ class StatusBuilder:
             text = f'{text}, tau_rel {s.tau_rel:.2f}'
         elif s.regime == Regime.UNDETERMINED:
             text = f'{text}: {s.reason}'
+        return self._orbit_level(s, level, text)
+
+    def _orbit_level(self, s: WindowReport, level: int, text: str) -> Tuple[int, str]:
+        """Raise the level by the orbit-size setpoints: Alert → WARN, Danger → ERROR."""
+        state = self.orbit_state(s.max_over_clearance)
+        if state in ('alert', 'danger'):
+            name, setpoint = (('Danger', self.orbit_setpoints[1]) if state == 'danger' else
+                              ('Alert', self.orbit_setpoints[0]))
+            level = ERROR if state == 'danger' else max(level, WARN)
+            text = (f'{text}; orbit {s.max_over_clearance:.2f} of the clearance, at or above '
+                    f'{name} {setpoint:g}')
         return level, text
 
     def status(self, now: float, last_block: Optional[float],
@@ -173,6 +192,13 @@ class StatusBuilder:
         values.extend(extra)
         return Status(level, self.name, text, self.machine, values)
 
+    def orbit_state(self, ratio: float) -> str:
+        """Return 'danger', 'alert', 'ok' for an orbit size over the clearance ('' unknown)."""
+        if self.orbit_setpoints is None or not math.isfinite(ratio):
+            return ''
+        alert, danger = self.orbit_setpoints
+        return 'danger' if ratio >= danger else 'alert' if ratio >= alert else 'ok'
+
     def key_values(self, stale: bool, age: float) -> List[Tuple[str, str]]:
         """Key/values of the current window (empty strings before the first one)."""
         s = self.last
@@ -211,6 +237,11 @@ class StatusBuilder:
             ('analytic', s.analytic_note),
             ('orbit_radius_max_m', fmt(s.radius_max_m)),
             ('orbit_max_over_clearance', fmt(s.max_over_clearance)),
+            ('orbit_setpoint', self.orbit_state(s.max_over_clearance)),
+            ('orbit_alert_ratio', fmt(self.orbit_setpoints[0]) if self.orbit_setpoints
+             else 'nan'),
+            ('orbit_danger_ratio', fmt(self.orbit_setpoints[1]) if self.orbit_setpoints
+             else 'nan'),
             ('window_stamp_s', fmt(s.stamp_s)),
         ] + kv
         return kv

@@ -20,14 +20,15 @@ module                 holds
 from rotor_monitor.viz.columns import RPM_TIMELINE, TIMELINE
 from rotor_monitor.viz.logger import MAX_BUFFERED, RerunLogger
 from rotor_monitor.viz.sdk import sdk_version, version_tuple
-from rotor_monitor.viz.settings import (AMPLITUDES, DEFAULT_ADDRESS, is_loopback, MODES,
-                                        validate_settings, VizSettings)
+from rotor_monitor.viz.settings import (AMPLITUDES, DEFAULT_ADDRESS, is_bind_address,
+                                        is_loopback, MODES, validate_settings, VizSettings)
 from rotor_monitor.viz.sink import APPLICATION_ID, rotated_path, SAVE_FLUSH_S
 from rotor_monitor.viz.style import viridis
 from rotor_monitor.viz.view import ellipse_points, probe_1x, WindowView
 
 __all__ = [
-    'AMPLITUDES', 'APPLICATION_ID', 'DEFAULT_ADDRESS', 'ellipse_points', 'is_loopback',
+    'AMPLITUDES', 'APPLICATION_ID', 'DEFAULT_ADDRESS', 'ellipse_points', 'is_bind_address',
+    'is_loopback',
     'MAX_BUFFERED', 'MODES', 'probe_1x', 'RerunLogger', 'rotated_path', 'RPM_TIMELINE',
     'SAVE_FLUSH_S', 'sdk_version', 'TIMELINE', 'validate_settings', 'version_tuple',
     'viridis', 'VizSettings', 'WindowView',

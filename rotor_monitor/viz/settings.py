@@ -32,6 +32,19 @@ def is_loopback(host: str) -> bool:
         return False
 
 
+def is_bind_address(host: object) -> bool:
+    """Whether ``host`` is an address a server can listen on (an IP address or localhost)."""
+    if not isinstance(host, str):
+        return False
+    if host.strip().lower() == 'localhost':
+        return True
+    try:
+        ipaddress.ip_address(host.strip())
+    except ValueError:
+        return False
+    return True
+
+
 def _is_int(value: object) -> bool:
     return not isinstance(value, bool) and isinstance(value, (int, float)) and \
         math.isfinite(value) and int(value) == value
@@ -160,25 +173,14 @@ class VizSettings:
             ('grpc_port', self.grpc_port is None or (_is_int(self.grpc_port)
                                                      and 0 < self.grpc_port < 65536),
              'a TCP port in [1, 65535] or unset'),
-            ('bind', self._bind_ok(), 'an IP address (e.g. 127.0.0.1, 0.0.0.0, ::) or '
-                                      'localhost'),
+            ('bind', is_bind_address(self.bind),
+             'an IP address (e.g. 127.0.0.1, 0.0.0.0, ::) or localhost'),
         )
         for name, ok, what in checks:
             if not ok:
                 raise ValueError(f'rerun_{name} must be {what}; got {getattr(self, name)!r}')
         if len(self.probe_angles_rad) != 2:
             raise ValueError('probe_angles_rad must hold two angles (X and Y probes)')
-
-    def _bind_ok(self) -> bool:
-        if not isinstance(self.bind, str):
-            return False
-        if self.bind.strip().lower() == 'localhost':
-            return True
-        try:
-            ipaddress.ip_address(self.bind.strip())
-        except ValueError:
-            return False
-        return True
 
     @property
     def view_period_s(self) -> float:

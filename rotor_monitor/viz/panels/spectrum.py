@@ -68,7 +68,7 @@ class SpectrumPanel:
         self._colours = None
 
     def log_static(self, rec: Any) -> None:
-        """The look of the stems and of the labelled lines."""
+        """Log the look of the stems and of the labelled lines (static)."""
         sdk.log_style(rec, 'spectrum/stems', 'LineStrips2D', radii=[-1.0], draw_order=2.0)
         sdk.log_style(rec, 'spectrum/lines', 'Points2D', radii=[-3.0],
                       colors=[style.KEYPHASOR], draw_order=3.0)
@@ -154,7 +154,7 @@ class CascadePanel:
         self._axis_logged = False
 
     def log_static(self, rec: Any) -> None:
-        """The look of the row labels."""
+        """Log the look of the row labels (static)."""
         sdk.log_style(rec, 'cascade/rows', 'Points2D', radii=[0.01], colors=[style.GRID],
                       draw_order=5.0)
 

@@ -113,7 +113,8 @@ class StatusPanel:
             # A stale stream is a level of its own: plotted, and the change is the event.
             old = self.level or 'START'
             self.level = 'STALE'
-            self._level_point(queue, stamp, 'STALE', float('nan'))
+            if not self._external:  # otherwise log_status plots the published STALE
+                self._level_point(queue, stamp, 'STALE', float('nan'))
             text = f'{old} -> STALE: {text}'
         self._write(rec, timeline, stamp, text, level)
 
