@@ -428,29 +428,30 @@ def wait_for_port(port: int, timeout: float = 20.0) -> bool:
     return False
 
 
-@pytest.mark.slow
-def test_connect_mode_streams_to_a_running_viewer_server(tmp_path: Path) -> None:
-    """'connect' sends everything to a viewer's gRPC server (here one that saves it)."""
-    port = free_port()
-    out = tmp_path / 'received.rrd'
-    # Its own process group: the rerun launcher may run the viewer binary as a child.
-    server = subprocess.Popen([rerun_cli(), '--port', str(port), '--save', str(out)],
-                              stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL, start_new_session=True)
-    try:
+class SavingServer:
+    """A rerun gRPC server (the CLI) that saves what it receives to ``out``."""
+
+    def __init__(self, port: int, out: Path) -> None:
+        """Start it and wait until it listens."""
+        # Its own process group: the rerun launcher may run the viewer binary as a child.
+        self.proc = subprocess.Popen([rerun_cli(), '--port', str(port), '--save', str(out)],
+                                     stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                     stderr=subprocess.DEVNULL, start_new_session=True)
         assert wait_for_port(port), 'the rerun gRPC server did not start'
-        logger = RerunLogger('connect', address=f'rerun+http://127.0.0.1:{port}/proxy',
-                             clearance_m=0.21e-3)
-        t, x = log_run(logger, EPOCH, blocks=3, n=512)
-        logger.close()
-        time.sleep(1.0)  # let the server write what it received
-    finally:
-        os.killpg(server.pid, signal.SIGINT)
+
+    def stop(self) -> None:
+        """Let it write what it received, then stop it."""
+        time.sleep(1.0)
+        os.killpg(self.proc.pid, signal.SIGINT)
         try:
-            server.wait(timeout=20)
+            self.proc.wait(timeout=20)
         except subprocess.TimeoutExpired:
-            os.killpg(server.pid, signal.SIGKILL)
-            server.wait()
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            self.proc.wait()
+
+
+def assert_received(out: Path, t: np.ndarray, x: np.ndarray) -> None:
+    """The server's file holds the orbit and exactly these probe samples."""
     # The file is the server's (it gets no footer when the CLI is interrupted), so it is
     # read back rather than verified: what matters is that the data arrived.
     _, scalars, on_stamp = read_recording(out)
@@ -458,6 +459,54 @@ def test_connect_mode_streams_to_a_running_viewer_server(tmp_path: Path) -> None
     st, sv = scalars['/traces/probes']
     np.testing.assert_array_equal(st, np.round(t * 1e9).astype(np.int64))
     np.testing.assert_allclose(sv, x * 1e6, rtol=1e-12)
+
+
+@pytest.mark.slow
+def test_connect_mode_streams_to_a_running_viewer_server(tmp_path: Path) -> None:
+    """'connect' sends everything to a viewer's gRPC server (here one that saves it)."""
+    port = free_port()
+    out = tmp_path / 'received.rrd'
+    server = SavingServer(port, out)
+    try:
+        logger = RerunLogger('connect', address=f'rerun+http://127.0.0.1:{port}/proxy',
+                             clearance_m=0.21e-3)
+        assert logger.startup_warnings == [] and logger.viewer_problem() is None
+        t, x = log_run(logger, EPOCH, blocks=3, n=512)
+        logger.close()
+    finally:
+        server.stop()
+    assert_received(out, t, x)
+
+
+@pytest.mark.slow
+def test_connect_mode_without_a_viewer_warns_keeps_the_data_and_closes_at_once(
+        tmp_path: Path) -> None:
+    """No viewer: a warning; one that starts later gets everything; close never hangs."""
+    port = free_port()
+    address = f'rerun+http://127.0.0.1:{port}/proxy'
+    logger = RerunLogger('connect', address=address, clearance_m=0.21e-3)
+    assert len(logger.startup_warnings) == 1 and address in logger.startup_warnings[0]
+    assert address in logger.viewer_problem()
+    t1, x1 = log_run(logger, EPOCH, blocks=2, n=512)
+    out = tmp_path / 'late.rrd'
+    server = SavingServer(port, out)
+    try:
+        deadline = time.monotonic() + 30.0
+        while logger.viewer_problem() is not None and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert logger.viewer_problem() is None, 'the viewer was not found'
+        t2, x2 = log_run(logger, EPOCH + 1.0, blocks=2, n=512)
+        logger.close()
+    finally:
+        server.stop()
+    assert_received(out, np.concatenate([t1, t2]), np.concatenate([x1, x2]))
+    # A logger whose viewer never comes closes without the SDK's retries (6 s and a
+    # RuntimeError from the final flush before this fix).
+    lonely = RerunLogger('connect', address=f'rerun+http://127.0.0.1:{free_port()}/proxy')
+    log_run(lonely, EPOCH, blocks=1, n=256)
+    t0 = time.monotonic()
+    lonely.close()
+    assert time.monotonic() - t0 < 30.0  # a hang guard, not a speed figure
 
 
 @pytest.mark.slow

@@ -33,6 +33,10 @@ from rotor_monitor.params.spec import ConfigError
 from rotor_monitor.viz import RerunLogger
 
 
+#: Interval [s] of the repeated warning while the viewer of mode 'connect' is unreachable.
+VIEWER_WARN_PERIOD_S = 30.0
+
+
 class DetectorCore:
     """
     The detector without ROS: blocks in, statuses, spectra, whirl summaries out.
@@ -101,6 +105,9 @@ class DetectorCore:
         self._published_regime: Optional[str] = None
         self._last_publish = -math.inf
         self._logged_kin_until = -math.inf
+        # The node logs the start-up warning; the tick repeats it while it holds.
+        self._viewer_problem = self.rerun.viewer_problem()
+        self._viewer_warned = self.clock()
         self._build(cfg, cfg.sample_rate_hz)
 
     # -- configuration -----------------------------------------------------------------
@@ -260,6 +267,8 @@ class DetectorCore:
             ('sample_rate_hz', fmt(self.rate_hz)),
             ('rotor_state_speed_rpm', fmt(self.rotor_state_rpm)),
         ]
+        if self.cfg.rerun_mode == 'connect':
+            extra.append(('rerun_viewer', self._viewer_problem or 'reachable'))
         return self.status.status(now, self.last_block, self.faults.active(now), extra)
 
     def _maybe_publish(self, now: float, force: bool = False) -> None:
@@ -304,7 +313,19 @@ class DetectorCore:
             msg = f'probe stream stale: no block for {age:.1f} s'
             self.log(WARN, msg)
             self.rerun.log_event(self.last_stamp_s, msg, 'STALE')
+        self._watch_viewer(now)
         self._maybe_publish(now)
+
+    def _watch_viewer(self, now: float) -> None:
+        """Log that the viewer of mode 'connect' is unreachable: on change, then every 30 s."""
+        problem = self.rerun.viewer_problem()
+        if problem is not None and (problem != self._viewer_problem
+                                    or now - self._viewer_warned >= VIEWER_WARN_PERIOD_S):
+            self.log(WARN, f'Rerun: {problem}')
+            self._viewer_warned = now
+        elif problem is None and self._viewer_problem is not None:
+            self.log(OK, f'Rerun: the viewer at {self.cfg.rerun_address} listens; streaming')
+        self._viewer_problem = problem
 
     def close(self) -> None:
         """Flush and close the Rerun recording."""

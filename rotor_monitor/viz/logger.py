@@ -110,6 +110,10 @@ class RerunLogger:
         """Warnings of the start (e.g. serving beyond loopback), for the node's log."""
         return self.sink.warnings
 
+    def viewer_problem(self) -> Optional[str]:
+        """Why the viewer of mode 'connect' gets no data now (None: it listens, or no viewer)."""
+        return self.sink.watch.problem() if self.sink.watch is not None else None
+
     def blueprint(self) -> Any:
         """Build (once) and return the monitoring-screen blueprint."""
         if self._blueprint is None:

@@ -75,6 +75,14 @@ def batcher_kwargs(flush_s: float) -> Dict[str, Any]:
     return {}
 
 
+def flush(rec: Any, timeout_s: float) -> None:
+    """Flush ``rec``, waiting at most ``timeout_s`` where the SDK takes a timeout (0.24+)."""
+    if _accepts(rec.flush, 'timeout_sec'):
+        rec.flush(timeout_sec=timeout_s)
+    else:  # 0.23: the gRPC sink bounds its own flush (connect_grpc's flush_timeout_sec, 2 s)
+        rec.flush()
+
+
 def cleanup_orphaned_streams() -> None:
     """
     Free dropped recording streams now.
