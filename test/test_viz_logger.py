@@ -451,7 +451,7 @@ class SavingServer:
 
 
 def assert_received(out: Path, t: np.ndarray, x: np.ndarray) -> None:
-    """The server's file holds the orbit and exactly these probe samples."""
+    """Check that the server's file holds the orbit and exactly these probe samples."""
     # The file is the server's (it gets no footer when the CLI is interrupted), so it is
     # read back rather than verified: what matters is that the data arrived.
     _, scalars, on_stamp = read_recording(out)
