@@ -55,7 +55,8 @@ detector:
     # Rerun output: 'save' (rerun_path), 'spawn' a viewer, 'connect' (rerun_address), 'serve' the
     # web viewer, or 'off'; one of off, save, spawn, connect, serve
     rerun_mode: 'save'
-    # recording file of mode 'save'
+    # recording file of mode 'save'; if a previous run recorded there, it is kept and this run
+    # records to name_<UTC start>.rrd
     rerun_path: 'recordings/rotor_monitor.rrd'
     # viewer address of mode 'connect'
     rerun_address: 'rerun+http://127.0.0.1:9876/proxy'

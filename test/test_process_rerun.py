@@ -65,3 +65,52 @@ def test_connect_without_a_viewer_warns_and_exits_0_on_sigint(tmp_path: Path) ->
             proc.kill()
             listener.close()
     assert f'no Rerun viewer listens at {address}' in out
+
+
+@pytest.mark.slow
+@pytest.mark.e2e
+def test_a_restarted_detector_keeps_the_previous_recording(tmp_path: Path) -> None:
+    """Two runs on the same rerun_path: two complete recordings, the first untouched."""
+    import hashlib
+
+    from rotor_monitor.demo import recording_contents, report_source, verify_recording
+
+    path = tmp_path / 'recordings' / 'rotor_monitor.rrd'
+
+    def windows_at_least(n: int):
+        return lambda r: (r['hardware_id'] == MACHINE and report_source(r) == 'detector'
+                          and int(r['values'].get('windows', '0') or 0) >= n)
+
+    with reserve_domain_id() as domain_id:
+        listener = DiagnosticsListener(domain_id, 'rerun_listener')
+        sim = NodeProcess(resolve_executable('sim'), ros_args({'machine_name': MACHINE}),
+                          child_env(domain_id), tmp_path / 'sim.log')
+        procs = [sim]
+        try:
+            digest = None
+            for run in range(2):
+                since = len(listener.snapshot())
+                det = start_detector(domain_id, tmp_path / f'detector{run}.log',
+                                     {'rerun_mode': 'save', 'rerun_path': str(path)})
+                procs.append(det)
+                got = listener.wait_for(windows_at_least(3), timeout=120.0,
+                                        since=since)
+                assert got is not None, det.output() + sim.output()
+                stop_cleanly(det)
+                if run == 0:
+                    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        finally:
+            for p in procs:
+                p.kill()
+            listener.close()
+    files = sorted(path.parent.glob('*.rrd'))
+    assert len(files) == 2, files
+    assert hashlib.sha256(path.read_bytes()).hexdigest() == digest  # run 1 untouched
+    second = next(f for f in files if f != path)
+    assert second.stem.startswith('rotor_monitor_') and second.stem.endswith('Z')
+    assert 'holds a previous run' in (tmp_path / 'detector1.log').read_text()
+    for f in files:
+        ok, out = verify_recording(f)
+        assert ok, out
+        # Read back with the SDK: each holds probe data of its own run.
+        assert recording_contents(f).get('/traces/probes', {}).get('stamp', 0) > 0, f

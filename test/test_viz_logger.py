@@ -287,6 +287,42 @@ def test_size_cap_rotates_files_and_keeps_the_newest(tmp_path: Path) -> None:
     assert '/orbit/clearance' in entities
 
 
+def test_a_second_run_on_the_same_path_overwrites_and_deletes_nothing(tmp_path: Path) -> None:
+    """Run 2 records under a name of its own; its rotation never touches run 1's files."""
+    import hashlib
+
+    path = tmp_path / 'cap.rrd'
+
+    def digests() -> Dict[str, str]:
+        return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
+                for p in tmp_path.glob('*.rrd')}
+
+    first = RerunLogger('save', path=str(path), max_file_mb=0.25, max_files=2,
+                        view_rate_hz=0.0)
+    log_run(first, EPOCH, blocks=48, n=1024)
+    first.close()
+    assert first.path == str(path) and len(first.files) == 2  # it rotated (cap.rrd gone)
+    before = digests()
+    second = RerunLogger('save', path=str(path), max_file_mb=0.25, max_files=2,
+                         view_rate_hz=0.0)
+    assert second.path != str(path) and 'holds a previous run' in second.startup_warnings[0]
+    log_run(second, EPOCH + 100.0, blocks=48, n=1024)
+    second.close()
+    stem = Path(second.path).stem
+    assert stem.startswith('cap_') and stem.endswith('Z')  # cap_<UTC start>Z
+    assert len(second.files) == 2 and all(Path(f).name.startswith(stem + '.')
+                                          for f in second.files)  # rotated, own names
+    after = digests()
+    assert {k: after[k] for k in before} == before  # run 1's files: all there, unchanged
+    assert set(after) == set(before) | {Path(f).name for f in second.files}
+    for name in after:
+        verify(tmp_path / name)
+    # Each file holds the samples of its own run only.
+    for f, t0 in [(first.files[-1], EPOCH), (second.files[-1], EPOCH + 100.0)]:
+        st, _ = read_recording(Path(f))[1]['/traces/probes']
+        assert t0 * 1e9 <= st.min() and st.max() < (t0 + 50.0) * 1e9
+
+
 def _threads() -> int:
     return len(os.listdir('/proc/self/task'))
 

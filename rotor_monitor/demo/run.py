@@ -35,6 +35,7 @@ from rotor_monitor.demo.processes import (child_env, DEMO_DOMAIN_ID, Diagnostics
 from rotor_monitor.demo.recording import verify_recording
 from rotor_monitor.demo.summary import (agreement, format_segments, regime_segments,
                                         split_reports)
+from rotor_monitor.viz.sink import run_files
 
 #: Parameters of the scenarios (names of config/machine.yaml and config/sim.yaml).
 SCENARIOS: Dict[str, Dict[str, Any]] = {
@@ -174,8 +175,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
     recording = args.recording.resolve()
     recording.parent.mkdir(parents=True, exist_ok=True)
-    if recording.exists():
-        recording.unlink()
+    # The demo replaces its own previous output, rotations included: otherwise the
+    # detector would keep it and record this run under a name of its own (viz.sink).
+    for old in run_files(str(recording)):
+        old.unlink()
     env = child_env(args.domain_id)
     print('demo: compiling (or loading the cached) JIT code of the nodes ...', flush=True)
     t_warm = time.monotonic()

@@ -93,8 +93,8 @@ class DetectorNode(Node):
             f'{cfg.disk_radius_m:g} m, mu {cfg.mu:g}, gamma {cfg.gamma:g}; windows of '
             f'{cfg.window_length} samples ({cfg.window_function}, overlap '
             f'{cfg.window_overlap:g}) at {cfg.sample_rate_hz:g} Hz; rerun '
-            f'{cfg.rerun_mode}' + (f' -> {cfg.rerun_path}' if cfg.rerun_mode == 'save'
-                                   else ''))
+            f'{cfg.rerun_mode}' + (f' -> {self.core.rerun.path or cfg.rerun_path}'
+                                   if cfg.rerun_mode == 'save' else ''))
         for text in self.core.rerun.startup_warnings:  # e.g. serving beyond loopback
             self.get_logger().warn(text)
         if cfg.rerun_mode == 'save' and cfg.rerun_max_file_mb <= 0.0:

@@ -84,7 +84,9 @@ class DetectorConfig(Machine, ParamConfig):
     rerun_mode: str = param('save', '', "Rerun output: 'save' (rerun_path), 'spawn' a viewer, "
                             "'connect' (rerun_address), 'serve' the web viewer, or 'off'",
                             choices=MODES)
-    rerun_path: str = param('recordings/rotor_monitor.rrd', '', "recording file of mode 'save'")
+    rerun_path: str = param('recordings/rotor_monitor.rrd', '', "recording file of mode 'save'; "
+                            'if a previous run recorded there, it is kept and this run records '
+                            'to name_<UTC start>.rrd')
     rerun_address: str = param(DEFAULT_ADDRESS, '', "viewer address of mode 'connect'")
     rerun_web_port: int = param(0, '', "web viewer (HTTP) port of mode 'serve' (0: the SDK "
                                 'default)', 0, 65535)

@@ -101,6 +101,11 @@ class RerunLogger:
         return self.sink.files
 
     @property
+    def path(self) -> Optional[str]:
+        """Return the first file of this run (mode 'save'; see :func:`sink.fresh_path`)."""
+        return self.sink.path
+
+    @property
     def url(self) -> Optional[str]:
         """Return the gRPC URL of the server of mode 'serve'."""
         return self.sink.url

@@ -6,6 +6,7 @@ One ``RecordingStream`` per file or connection; mode 'save' rotates size-capped 
 
 from __future__ import annotations
 
+from datetime import datetime, timezone
 import logging
 import os
 from pathlib import Path
@@ -57,6 +58,38 @@ def is_listening(host: str, port: int, timeout_s: float = 0.3) -> bool:
             return True
     except OSError:
         return False
+
+
+def run_files(path: str) -> List[Path]:
+    """Return the files of the run recorded at ``path``: itself and its rotations."""
+    p = Path(path)
+    suffix = p.suffix or '.rrd'
+    found = [p] if p.exists() else []
+    for q in sorted(p.parent.glob(f'{p.stem}.[0-9][0-9][0-9][0-9]{suffix}')):
+        found.append(q)
+    return found
+
+
+def fresh_path(path: str, start: Optional[datetime] = None) -> str:
+    """
+    Return ``path`` if no run recorded there yet, else a name of this run's own.
+
+    A restart never overwrites the previous recording nor mixes its rotated files with
+    it: when ``path`` or one of its rotations (``name.0001.rrd``, ...) exists, this run
+    records to ``name_<UTC start, YYYYMMDDTHHMMSSZ>.rrd`` (``-2``, ``-3``, ... appended
+    should that exist too), and its rotations are named after that.
+    """
+    if not run_files(path):
+        return str(path)
+    p = Path(path)
+    stamp = (start or datetime.now(timezone.utc)).strftime('%Y%m%dT%H%M%SZ')
+    suffix = p.suffix or '.rrd'
+    for k in range(1, 10000):
+        name = f'{p.stem}_{stamp}' + (f'-{k}' if k > 1 else '') + suffix
+        candidate = p.with_name(name)
+        if not run_files(str(candidate)):
+            return str(candidate)
+    raise RuntimeError(f'no free recording name next to {path}')
 
 
 class ViewerWatch:
@@ -131,6 +164,9 @@ class Sink:
         self.blueprint = blueprint
         self.recording_id = recording_id
         self.files: List[str] = []  #: recording files written and kept (mode 'save')
+        #: The first file of this run (mode 'save'): ``settings.path``, or a name of its own
+        #: when a previous run recorded there (see :func:`fresh_path`).
+        self.path: Optional[str] = None
         self.url: Optional[str] = None  #: gRPC URL of the server in mode 'serve'
         self.web_url: Optional[str] = None  #: web viewer URL in mode 'serve'
         self.server: Optional[ViewerServer] = None
@@ -149,6 +185,13 @@ class Sink:
             self.watch = ViewerWatch(settings.address, self._connect_when_reachable)
             text = self.watch.problem()
             if text is not None:
+                self.warnings.append(text)
+                _log.warning(text)
+        if settings.mode == 'save':
+            self.path = fresh_path(settings.path)
+            if self.path != str(settings.path):
+                text = (f'rerun_path {settings.path} holds a previous run: this run records '
+                        f'to {self.path} (nothing is overwritten)')
                 self.warnings.append(text)
                 _log.warning(text)
         if settings.mode != 'off':
@@ -173,7 +216,7 @@ class Sink:
         rec = rr.RecordingStream(APPLICATION_ID, recording_id=self.recording_id, **batching)
         bp = self.blueprint
         if mode == 'save':
-            target = rotated_path(self.settings.path, file_index)
+            target = rotated_path(self.path, file_index)
             Path(target).parent.mkdir(parents=True, exist_ok=True)
             if not sdk.save_with_blueprint_stream(self._bp_holder, rec, target, bp,
                                                   APPLICATION_ID):
