@@ -37,6 +37,10 @@ from rotor_monitor.params.spec import ConfigError
 from rotor_monitor.viz import RerunLogger
 
 
+#: Interval [s] of the repeated warning while the viewer of mode 'connect' is unreachable.
+VIEWER_WARN_PERIOD_S = 30.0
+
+
 class DetectorCore:
     """
     The detector without ROS: blocks in, statuses, spectra, whirl summaries out.
@@ -99,7 +103,8 @@ class DetectorCore:
         self.cfg = cfg
         self.faults = FaultTracker(cfg.fault_hold_s, cfg.log_throttle_s)
         self.status = StatusBuilder(cfg.machine_name, f'{node_name}: {cfg.machine_name}',
-                                    cfg.dry_whip_windows, cfg.stale_timeout_s)
+                                    cfg.dry_whip_windows, cfg.stale_timeout_s,
+                                    (cfg.orbit_alert_ratio, cfg.orbit_danger_ratio))
         self.blocks = 0            #: good blocks accepted
         self.dropped = 0           #: blocks refused or dropped
         self.lost = 0              #: blocks sent but never received (sequence or stamp gap)
@@ -119,6 +124,9 @@ class DetectorCore:
         self._next_publish = -math.inf   # when the period makes the next status due
         self._logged_kin_until = -math.inf
         self._runout_key: Optional[tuple] = None
+        # The node logs the start-up warning; the tick repeats it while it holds.
+        self._viewer_problem = self.rerun.viewer_problem()
+        self._viewer_warned = self.clock()
         self._build(cfg, cfg.sample_rate_hz)
 
     # -- configuration -----------------------------------------------------------------
@@ -349,6 +357,8 @@ class DetectorCore:
         ]
         if self.starting_since is not None:
             return self.status.starting(now - self.starting_since, extra)
+        if self.cfg.rerun_mode == 'connect':
+            extra.append(('rerun_viewer', self._viewer_problem or 'reachable'))
         return self.status.status(now, self.last_block, self.faults.active(now), extra)
 
     def _maybe_publish(self, now: float, force: bool = False) -> None:
@@ -372,7 +382,13 @@ class DetectorCore:
             self.log(st.level if st.level != OK else OK,
                      f'status {level_name(self._published_level)} -> '
                      f'{level_name(st.level)}: {st.message}')
-        if regime != self._published_regime and last is not None:
+        # The published status is the recording's level series: with input faults and
+        # STALE; its level changes are the events (one line each), so a regime change
+        # at the same level is the only other line.
+        self.rerun.log_status(self.last_stamp_s, level_name(st.level), st.message,
+                              last.speed_rpm if last is not None else math.nan)
+        if regime != self._published_regime and last is not None and \
+                st.level == self._published_level:
             self.rerun.log_event(last.stamp_s, f'{level_name(st.level)}: {st.message}',
                                  level_name(st.level))
         self._published_level = st.level
@@ -396,6 +412,7 @@ class DetectorCore:
             msg = f'probe stream stale: no block for {age:.1f} s'
             self.log(WARN, msg)
             self.rerun.log_event(self.last_stamp_s, msg, 'STALE')
+        self._watch_viewer(now)
         self._maybe_publish(now)
 
     def warm_up(self) -> None:
@@ -419,6 +436,17 @@ class DetectorCore:
         """End the starting phase (the node listens now): publish the status at once."""
         self.starting_since = None
         self._maybe_publish(self.clock(), force=True)
+
+    def _watch_viewer(self, now: float) -> None:
+        """Log that the viewer of mode 'connect' is unreachable: on change, then every 30 s."""
+        problem = self.rerun.viewer_problem()
+        if problem is not None and (problem != self._viewer_problem
+                                    or now - self._viewer_warned >= VIEWER_WARN_PERIOD_S):
+            self.log(WARN, f'Rerun: {problem}')
+            self._viewer_warned = now
+        elif problem is None and self._viewer_problem is not None:
+            self.log(OK, f'Rerun: the viewer at {self.cfg.rerun_address} listens; streaming')
+        self._viewer_problem = problem
 
     def close(self) -> None:
         """Flush and close the Rerun recording."""

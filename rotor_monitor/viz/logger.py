@@ -101,6 +101,11 @@ class RerunLogger:
         return self.sink.files
 
     @property
+    def path(self) -> Optional[str]:
+        """Return the first file of this run (mode 'save'; see :func:`sink.fresh_path`)."""
+        return self.sink.path
+
+    @property
     def url(self) -> Optional[str]:
         """Return the gRPC URL of the server of mode 'serve'."""
         return self.sink.url
@@ -109,6 +114,10 @@ class RerunLogger:
     def startup_warnings(self) -> List[str]:
         """Warnings of the start (e.g. serving beyond loopback), for the node's log."""
         return self.sink.warnings
+
+    def viewer_problem(self) -> Optional[str]:
+        """Why the viewer of mode 'connect' gets no data now (None: it listens, or no viewer)."""
+        return self.sink.watch.problem() if self.sink.watch is not None else None
 
     def blueprint(self) -> Any:
         """Build (once) and return the monitoring-screen blueprint."""
@@ -122,6 +131,8 @@ class RerunLogger:
         self.status.log_static(rec)
         self.orbit.log_static(rec)
         self.shaft.log_static(rec)
+        self.spectrum.log_static(rec)
+        self.cascade.log_static(rec)
 
     # -- columns ---------------------------------------------------------------------------
     def flush_columns(self) -> None:

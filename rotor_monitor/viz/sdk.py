@@ -75,6 +75,14 @@ def batcher_kwargs(flush_s: float) -> Dict[str, Any]:
     return {}
 
 
+def flush(rec: Any, timeout_s: float) -> None:
+    """Flush ``rec``, waiting at most ``timeout_s`` where the SDK takes a timeout (0.24+)."""
+    if _accepts(rec.flush, 'timeout_sec'):
+        rec.flush(timeout_sec=timeout_s)
+    else:  # 0.23: the gRPC sink bounds its own flush (connect_grpc's flush_timeout_sec, 2 s)
+        rec.flush()
+
+
 def cleanup_orphaned_streams() -> None:
     """
     Free dropped recording streams now.
@@ -179,3 +187,18 @@ def cli_supports_bind() -> bool:
     except (OSError, subprocess.SubprocessError):
         return False
     return '--bind' in out.stdout
+
+
+def log_style(rec: Any, path: str, archetype: str, **fields: Any) -> None:
+    """
+    Log the fixed look of an entity (colours, radii, labels, draw order) once, static.
+
+    The per-view data then goes with :func:`log_fields` alone: the SDK converts and
+    sends only what changes (about a third of the cost of a full archetype per call).
+    """
+    rec.log(path, getattr(rr(), archetype).from_fields(**fields), static=True)
+
+
+def log_fields(rec: Any, path: str, archetype: str, **fields: Any) -> None:
+    """Log some components of an archetype at the stream's current time (see log_style)."""
+    rec.log(path, getattr(rr(), archetype).from_fields(**fields))
