@@ -215,10 +215,12 @@ def test_published_levels_with_faults_and_stale_are_the_recorded_status_series(t
         got = rows(path, f'/status/level/{names[lv]}', 'scalars')
         assert len(got) == published.count(lv), names[lv]
     texts = [v[0] if isinstance(v, list) else v for _, v in rows(path, '/events', 'text')]
-    # The window after the fault is 1/3 pure rolling (WARN by the regime): the published
-    # ERROR is held by the input fault, and the recording says so.
-    assert any(t.startswith('ERROR') and '(1/3 windows); input fault malformed_non_finite'
-               in t for t in texts)
+    # The dry whip is ERROR before the fault, and the window restart the fault forces keeps
+    # that verdict (a hole in the data is no evidence that the whip stopped): the level
+    # stays ERROR, and the recording names the fault in its own event line.
+    assert any(t.startswith('WARN -> ERROR: sustained dry whip') for t in texts)
+    assert any(t.startswith('input fault malformed_non_finite: x[512] is nan') for t in texts)
+    assert not any(t.startswith('ERROR -> WARN') for t in texts)
     assert sum('-> STALE' in t for t in texts) == 1
 
 

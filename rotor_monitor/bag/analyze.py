@@ -170,6 +170,15 @@ class ReportTap:
         if self.rerun is not None:
             self.rerun.log_event(stamp, text, level)
 
+    def log_status(self, *args: Any) -> None:
+        """Forward a published status (the recorded status series)."""
+        if self.rerun is not None:
+            self.rerun.log_status(*args)
+
+    def viewer_problem(self) -> Optional[str]:
+        """Return why the viewer cannot be reached (None: a file needs no viewer)."""
+        return None if self.rerun is None else self.rerun.viewer_problem()
+
     def close(self) -> None:
         """Close the recording."""
         if self.rerun is not None:
