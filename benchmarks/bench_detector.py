@@ -12,7 +12,9 @@ status, spectrum and whirl messages), alternately with Rerun off and with Rerun 
 a file, in interleaved rounds so that the load of the shared machine hits both alike.
 CPU time is the process's (all threads, so the Rerun SDK's encoder and writer threads
 count).  Printed: median per-window time of the DSP pipeline and of the whole detector,
-the real-time factor (signal seconds per CPU second), and Rerun's CPU overhead.
+the real-time factor (signal seconds per CPU second), and Rerun's CPU overhead.  A third
+run per round has the friction estimator (rotor_monitor.detector.friction, on by
+default: its thread and the core columns count) switched off, both with Rerun off.
 
 Part 2, over DDS: the detector runs as its own process (scripts/detector, as ``ros2 run``
 starts it) and this process publishes the same messages on ``probes`` (reliable, deep
@@ -84,14 +86,22 @@ class Clock:
         return self.t
 
 
-def run_core(msgs: List[Any], rerun: str, path: str) -> Dict[str, float]:
-    """Feed all messages to a fresh DetectorCore; return CPU/wall time and counters."""
-    cfg = DetectorConfig(rerun_mode=rerun, rerun_path=path, rerun_max_file_mb=0.0)
+def run_core(msgs: List[Any], rerun: str, path: str, friction: bool = True
+             ) -> Dict[str, float]:
+    """
+    Feed all messages to a fresh DetectorCore; return CPU/wall time and counters.
+
+    With ``friction`` the μ estimator runs in its thread (the default configuration); its
+    queue is drained and its core columns finished before the CPU time is read, so all
+    of its work counts.  ``thread_cpu`` is the detector's own thread (its hot path).
+    """
+    cfg = DetectorConfig(rerun_mode=rerun, rerun_path=path, rerun_max_file_mb=0.0,
+                         friction_estimation=friction)
     logger = cfg.rerun_logger()
     core = DetectorCore(cfg, lambda topic, msg: None, lambda level, text: None,
                         rerun=logger, clock=Clock())
     per_window: List[float] = []
-    c0, w0 = time.process_time(), time.perf_counter()
+    c0, w0, t0 = time.process_time(), time.perf_counter(), time.thread_time()
     windows = 0
     for m in msgs:
         b0 = time.perf_counter()
@@ -100,8 +110,15 @@ def run_core(msgs: List[Any], rerun: str, path: str) -> Dict[str, float]:
             per_window.append((time.perf_counter() - b0) / n)
         windows += n
     logger.close()  # flushing the recording is part of Rerun's cost
+    t1 = time.thread_time()
+    dropped = 0.0
+    if core.friction is not None:
+        core.friction.sync()
+        dropped = core.friction.latest.dropped
     c1, w1 = time.process_time(), time.perf_counter()
-    return {'cpu': c1 - c0, 'wall': w1 - w0, 'windows': windows,
+    core.close()
+    return {'cpu': c1 - c0, 'wall': w1 - w0, 'windows': windows, 'thread_cpu': t1 - t0,
+            'friction_dropped': dropped,
             'dsp_cpu': core.analysis_s, 'per_window_median': statistics.median(per_window),
             'faults': core.faults.total(), 'regime': core.status.last.regime.value}
 
@@ -231,15 +248,30 @@ def main() -> int:
           f'{dsp * 1e3:.3f} ms per window (target <= 0.5 ms)')
     ok &= dsp <= 0.5e-3
 
-    res: Dict[str, List[Dict[str, float]]] = {'off': [], 'save': []}
+    res: Dict[str, List[Dict[str, float]]] = {'off': [], 'save': [], 'nofriction': []}
     for r in range(args.rounds):
-        for mode in ('off', 'save') if r % 2 == 0 else ('save', 'off'):
-            res[mode].append(run_core(msgs, mode, os.path.join(tmp, f'core_{r}.rrd')))
-    for mode in ('off', 'save'):
+        order = ('off', 'save', 'nofriction') if r % 2 == 0 else ('nofriction', 'save', 'off')
+        for mode in order:
+            res[mode].append(run_core(msgs, 'off' if mode == 'nofriction' else mode,
+                                      os.path.join(tmp, f'core_{r}.rrd'),
+                                      friction=mode != 'nofriction'))
+    # The friction estimator (issue 16) side by side, both with Rerun off.
+    rtf = {m: signal_s / statistics.median(x['cpu'] for x in res[m])
+           for m in ('off', 'nofriction')}
+    hot = {m: signal_s / statistics.median(x['thread_cpu'] for x in res[m])
+           for m in ('off', 'nofriction')}
+    fr = [a['cpu'] / b['cpu'] for a, b in zip(res['off'], res['nofriction'])]
+    print(f'friction estimation, rerun off: process {rtf["off"]:6.1f}x real time with, '
+          f'{rtf["nofriction"]:6.1f}x without (CPU ratio per round '
+          f'{", ".join(f"{x:.3f}" for x in fr)}); detector thread alone {hot["off"]:6.1f}x '
+          f'with, {hot["nofriction"]:6.1f}x without; observations dropped '
+          f'{int(max(x["friction_dropped"] for x in res["off"]))}')
+    for mode in ('off', 'save', 'nofriction'):
         cpu = statistics.median(x['cpu'] for x in res[mode])
         pw = statistics.median(x['per_window_median'] for x in res[mode])
         w = res[mode][0]['windows']
-        print(f'detector core, rerun {mode:4s}: {w} windows, {pw * 1e3:.3f} ms median per '
+        label = 'off, friction estimation off' if mode == 'nofriction' else mode
+        print(f'detector core, rerun {label:4s}: {w} windows, {pw * 1e3:.3f} ms median per '
               f'window (wall, whole detector), CPU {cpu:.2f} s for {signal_s:.1f} s of '
               f'signal = {signal_s / cpu:6.1f}x real time; last regime '
               f'{res[mode][0]["regime"]}, {int(res[mode][0]["faults"])} input faults')

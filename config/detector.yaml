@@ -54,6 +54,12 @@ detector:
     # wall-time interval of /diagnostics (level and regime changes are published at once; 0: after
     # every window) [s]; range [0, 60] (run time)
     diagnostics_period_s: 0.5
+    # estimate the rub friction mu from the windows (in its own thread); the model check uses the
+    # estimate once the data bound it on both sides, else the typed mu (run time)
+    friction_estimation: true
+    # estimate gamma jointly with mu (needs a coast-down onset besides stick-slip windows; costs 16
+    # core columns per speed) instead of taking the typed gamma (run time)
+    estimate_gamma: false
     # publish the full spectrum of every window on full_spectrum
     publish_spectrum: true
     # publish the whirl/orbit summary of every window on whirl

@@ -14,16 +14,21 @@ restarts on the next good block; a gap resets the window instead of stitching ac
 
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 import time
-from typing import Any, Callable, Optional
+from typing import Any, Callable, Optional, Tuple
 
 from rotor_monitor.detector.faults import FaultTracker
+from rotor_monitor.detector.friction import (friction_values, FrictionSetup, FrictionTracker,
+                                             mu_choice)
 from rotor_monitor.detector.params import DetectorConfig
 from rotor_monitor.detector.report import build_report, whirl_status, window_view
 from rotor_monitor.detector.status import StatusBuilder
 from rotor_monitor.detector.stream_checks import StreamChecker
 from rotor_monitor.dsp import SlidingWindows, WindowAnalyzer
+from rotor_monitor.dsp.regime import analytic_check
+from rotor_monitor.friction import WindowObservation
 from rotor_monitor.interface.diagnostics import (DiagnosticsReport, fmt, level_name, OK,
                                                  Status, WARN)
 from rotor_monitor.interface.probe_stream import (decode_block, decode_rotor_state,
@@ -101,6 +106,7 @@ class DetectorCore:
         self._last_publish = -math.inf
         self._logged_kin_until = -math.inf
         self._runout_key: Optional[tuple] = None
+        self.friction: Optional[FrictionTracker] = None   #: μ estimator (own thread)
         self._build(cfg, cfg.sample_rate_hz)
 
     # -- configuration -----------------------------------------------------------------
@@ -118,6 +124,21 @@ class DetectorCore:
         self.windows = SlidingWindows(cfg.window, rate_hz,
                                       max_gap_factor=1.0 + cfg.max_gap_samples)
         self.checker = StreamChecker(rate_hz, cfg.max_gap_samples)
+        self._build_friction(cfg)
+
+    def _build_friction(self, cfg: DetectorConfig) -> None:
+        # The tracker rebuilds its estimator only when the machine, scale or γ changed
+        # (a new sample rate or window keeps the posterior: μ is the machine's).
+        if not cfg.friction_estimation:
+            if self.friction is not None:
+                self.friction.close()
+                self.friction = None
+            return
+        setup = FrictionSetup.of(cfg.model, cfg.scale, cfg.estimate_gamma)
+        if self.friction is None:
+            self.friction = FrictionTracker(setup, cfg.mu)
+        else:
+            self.friction.configure(setup, cfg.mu)
 
     def reconfigure(self, cfg: DetectorConfig) -> None:
         """
@@ -242,7 +263,9 @@ class DetectorCore:
             self.status.reset()
             return
         self.analysis_s += time.process_time() - c0
+        res, mu_used, source = self._model_check(res)
         report = build_report(res, self.machine, w.t)
+        report.mu_used, report.mu_source = mu_used, source
         self.status.update(report)
         if self.cfg.publish_spectrum and self.wants('full_spectrum'):
             self.publish('full_spectrum', Spectrum(report.window_stamp_ns, report.freqs_hz,
@@ -257,6 +280,23 @@ class DetectorCore:
             self._logged_kin_until = report.stamp_s
             self.rerun.log_window(view)
 
+    def _model_check(self, res: Any) -> Tuple[Any, float, str]:
+        """Queue the window for the μ estimator; redo the model check with the chosen μ."""
+        typed = self.cfg.mu
+        if self.friction is None:
+            return res, typed, 'typed'
+        self.friction.submit(WindowObservation.from_window(res))
+        est = self.friction.latest.estimate
+        mu, source = mu_choice(typed, est)
+        model = self.cfg.model
+        if source == 'estimate':
+            model = replace(model, mu=mu, gamma=est.gamma if self.cfg.estimate_gamma
+                            else model.gamma)
+            chk = analytic_check(model, res.kinematics.omega_mean, res.regime.regime)
+            res = replace(res, analytic=chk)
+        note = f'mu {mu:.3f} ({source}): {res.analytic.note}'
+        return replace(res, analytic=replace(res.analytic, note=note)), mu, source
+
     # -- status --------------------------------------------------------------------------
     def current_status(self, now: Optional[float] = None) -> Status:
         """Return the machine's status now."""
@@ -269,7 +309,14 @@ class DetectorCore:
             ('sample_rate_hz', fmt(self.rate_hz)),
             ('rotor_state_speed_rpm', fmt(self.rotor_state_rpm)),
         ]
-        return self.status.status(now, self.last_block, self.faults.active(now), extra)
+        warnings = []
+        if self.friction is not None:
+            values, warning = friction_values(self.friction.latest)
+            extra.extend(values)
+            if warning:
+                warnings.append(warning)
+        return self.status.status(now, self.last_block, self.faults.active(now), extra,
+                                  warnings)
 
     def _maybe_publish(self, now: float, force: bool = False) -> None:
         st = None
@@ -310,5 +357,8 @@ class DetectorCore:
         self._maybe_publish(now)
 
     def close(self) -> None:
-        """Flush and close the Rerun recording."""
+        """Stop the friction estimator; flush and close the Rerun recording."""
+        if self.friction is not None:
+            self.friction.close()
+            self.friction = None
         self.rerun.close()

@@ -84,6 +84,13 @@ class DetectorConfig(Machine, ParamConfig):
     diagnostics_period_s: float = param(0.5, 's', 'wall-time interval of /diagnostics (level and '
                                         'regime changes are published at once; 0: after every '
                                         'window)', 0.0, 60.0, runtime=True)
+    friction_estimation: bool = param(True, '', 'estimate the rub friction mu from the windows '
+                                      '(in its own thread); the model check uses the estimate '
+                                      'once the data bound it on both sides, else the typed mu',
+                                      runtime=True)
+    estimate_gamma: bool = param(False, '', 'estimate gamma jointly with mu (needs a coast-down '
+                                 'onset besides stick-slip windows; costs 16 core columns per '
+                                 'speed) instead of taking the typed gamma', runtime=True)
     publish_spectrum: bool = param(True, '', 'publish the full spectrum of every window on '
                                    'full_spectrum')
     publish_whirl: bool = param(True, '', 'publish the whirl/orbit summary of every window on '

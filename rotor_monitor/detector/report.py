@@ -48,6 +48,9 @@ class WindowReport:
         Ω_c of Eq. (19) (NaN: μ ≤ μ_lim), Ω / Ω_c, Ω_c in rpm, μ_lim.
     rolling_possible, rolling_observed, disagreement, analytic_note
         The analytic check and its summary text.
+    mu_used, mu_source : float, str
+        μ of the analytic check and where it came from: 'estimate' (the friction
+        estimator, bounded on both sides) or 'typed' (the parameter ``mu``).
     forward_1x_m, backward_1x_m : float
         1X forward and backward lines of the full spectrum (0-pk) [m].
     backward_hz, backward_amp_m, forward_hz, forward_amp_m : float
@@ -107,6 +110,8 @@ class WindowReport:
     rolling_observed: bool = False
     disagreement: bool = False
     analytic_note: str = ''
+    mu_used: float = math.nan
+    mu_source: str = 'typed'
     forward_1x_m: float = math.nan
     backward_1x_m: float = math.nan
     backward_hz: float = math.nan

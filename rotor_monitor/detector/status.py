@@ -137,8 +137,8 @@ class StatusBuilder:
         return level, text
 
     def status(self, now: float, last_block: Optional[float],
-               faults: Sequence[FaultRecord] = (), extra: Sequence[Tuple[str, str]] = ()
-               ) -> Status:
+               faults: Sequence[FaultRecord] = (), extra: Sequence[Tuple[str, str]] = (),
+               warnings: Sequence[str] = ()) -> Status:
         """
         Build the status at time ``now``.
 
@@ -152,6 +152,9 @@ class StatusBuilder:
             Active input faults (:meth:`FaultTracker.active`).
         extra : sequence of (str, str)
             More key/values to append (counters of the node).
+        warnings : sequence of str
+            Clauses that raise the level to at least WARN and are appended to the
+            message (e.g. a typed μ far outside the friction estimate).
 
         Returns
         -------
@@ -167,6 +170,9 @@ class StatusBuilder:
                     f'probe stream stale: no block for {age:.1f} s')
         for f in faults:
             level = max(level, f.level) if level != STALE else level
+        for w in warnings:
+            level = max(level, WARN) if level != STALE else level
+            text += f'; {w}'
         if faults:
             f = faults[0]
             text += f'; input fault {f.kind}: {f.detail}'
@@ -218,6 +224,8 @@ class StatusBuilder:
             ('rolling_observed', fmt(s.rolling_observed)),
             ('disagreement', fmt(s.disagreement)),
             ('analytic', s.analytic_note),
+            ('mu_source', s.mu_source),
+            ('mu_used', fmt(s.mu_used)),
             ('orbit_radius_max_m', fmt(s.radius_max_m)),
             ('orbit_max_over_clearance', fmt(s.max_over_clearance)),
             ('window_stamp_s', fmt(s.stamp_s)),

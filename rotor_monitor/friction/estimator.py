@@ -347,6 +347,22 @@ class FrictionEstimator:
             If ``obs`` is not a WindowObservation.
 
         """
+        self.add(obs)
+        return self.estimate()
+
+    def add(self, obs: WindowObservation) -> None:
+        """
+        Take one window without summarising (:meth:`update` is this plus :meth:`estimate`).
+
+        A caller with several windows waiting (a worker behind the detector) adds them all
+        and summarises once: the summary is most of the per-window cost.
+
+        Raises
+        ------
+        TypeError
+            If ``obs`` is not a WindowObservation.
+
+        """
         if not isinstance(obs, WindowObservation):
             raise TypeError(f'friction estimator: expected a WindowObservation, got '
                             f'{type(obs).__name__}')
@@ -375,7 +391,6 @@ class FrictionEstimator:
                 self._add_onset(CoastDownOnset(lo, hi + self._lag(last), obs.stamp_s))
             run.clear()
         self._fold_ready()
-        return self.estimate()
 
     def close(self) -> None:
         """Stop the core thread of the estimator's own surrogate (before replacing it)."""

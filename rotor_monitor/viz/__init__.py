@@ -10,7 +10,7 @@ module                 holds
 ``blueprint``          the screen layout, a pure function of the settings
 ``columns``            the ``stamp``/``rpm`` timelines and the column queue
 ``panels/*``           one module per group of panels (orbit, spectrum, machinery,
-                       status, trends)
+                       status, trends, friction)
 ``plot2d``             plots with labelled axes in 2D views (spectrum, Bode, polar)
 ``logger``             :class:`RerunLogger`, the facade the detector calls
 ``screenshot``         ``python -m rotor_monitor.viz.screenshot``: pictures of a recording
@@ -24,10 +24,11 @@ from rotor_monitor.viz.settings import (AMPLITUDES, DEFAULT_ADDRESS, is_loopback
                                         validate_settings, VizSettings)
 from rotor_monitor.viz.sink import APPLICATION_ID, rotated_path, SAVE_FLUSH_S
 from rotor_monitor.viz.style import viridis
-from rotor_monitor.viz.view import ellipse_points, probe_1x, WindowView
+from rotor_monitor.viz.view import ellipse_points, FrictionView, probe_1x, WindowView
 
 __all__ = [
-    'AMPLITUDES', 'APPLICATION_ID', 'DEFAULT_ADDRESS', 'ellipse_points', 'is_loopback',
+    'AMPLITUDES', 'APPLICATION_ID', 'DEFAULT_ADDRESS', 'ellipse_points', 'FrictionView',
+    'is_loopback',
     'MAX_BUFFERED', 'MODES', 'probe_1x', 'RerunLogger', 'rotated_path', 'RPM_TIMELINE',
     'SAVE_FLUSH_S', 'sdk_version', 'TIMELINE', 'validate_settings', 'version_tuple',
     'viridis', 'VizSettings', 'WindowView',

@@ -10,7 +10,8 @@ trends (tabs)          Bode                   polar                  events
 =====================  =====================  =====================  =====================
 
 The trend tabs hold the direct and 1X amplitudes per probe (shown), the slip speed, the
-regime statistics, the speed against Ω_c and the whirl frequency and ratio.
+regime statistics, the speed against Ω_c and the whirl frequency and ratio, and the
+friction estimate (its margin is in the Ω/Ω_c view, its Ω_c in the speed tab).
 """
 
 from __future__ import annotations
@@ -83,6 +84,7 @@ def build_blueprint(settings: VizSettings) -> Any:
         ts(origin='/regime/stats', name='τ_rel, contact fraction, confidence'),
         ts(origin='/speed', name='Rotor speed vs critical speed Ω_c [rpm]'),
         ts(origin='/whirl', name='Whirl frequency, 1X [Hz]; backward/forward'),
+        ts(origin='/friction', name='Friction μ estimate, 95 % interval, typed μ'),
         active_tab=0)
     row3 = rrb.Horizontal(
         trends,

@@ -9,6 +9,39 @@ from typing import Optional, Tuple
 import numpy as np
 
 
+@dataclass(frozen=True)
+class FrictionView:
+    """
+    The friction estimate at a window (rotor_monitor.friction), drawn as trends.
+
+    Parameters
+    ----------
+    mu, mu_lo, mu_hi : float
+        Estimated μ and its 95 % interval.
+    typed_mu : float
+        The μ typed into the detector.
+    speed_ratio, speed_ratio_lo, speed_ratio_hi : float
+        Speed / Ω_c from the estimate, and its interval.
+    omega_c_rpm, omega_c_lo_rpm, omega_c_hi_rpm : float
+        Ω_c from the estimate and its interval [rpm] (inf: no dry whip at any speed).
+    rpm_to_omega_c : float
+        Ω_c − speed [rpm] (negative: above Ω_c).
+
+    """
+
+    mu: float
+    mu_lo: float
+    mu_hi: float
+    typed_mu: float = math.nan
+    speed_ratio: float = math.nan
+    speed_ratio_lo: float = math.nan
+    speed_ratio_hi: float = math.nan
+    omega_c_rpm: float = math.nan
+    omega_c_lo_rpm: float = math.nan
+    omega_c_hi_rpm: float = math.nan
+    rpm_to_omega_c: float = math.nan
+
+
 @dataclass
 class WindowView:
     """
@@ -55,6 +88,8 @@ class WindowView:
         amplitude [m]) interpolated between bins, free of the window's scalloping loss
         (the detector's :meth:`FullSpectrumAnalyzer.peak`); None: the tallest bin is
         labelled instead, marked '(bin)'.
+    friction : FrictionView or None
+        The friction estimate and the margin to dry whip (None: no estimator).
 
     """
 
@@ -86,6 +121,7 @@ class WindowView:
     probe_pkpk_m: Optional[Tuple[float, float]] = None
     backward_line: Optional[Tuple[float, float]] = None
     forward_line: Optional[Tuple[float, float]] = None
+    friction: Optional[FrictionView] = None
 
 
 def ellipse_points(fwd: complex, bwd: complex, n: int = 129) -> np.ndarray:

@@ -17,6 +17,7 @@ import numpy as np
 
 from rotor_monitor.viz import sdk, style
 from rotor_monitor.viz.columns import ColumnQueue, WindowTable
+from rotor_monitor.viz.panels.friction import friction_groups
 from rotor_monitor.viz.settings import VizSettings
 from rotor_monitor.viz.view import probe_1x, WindowView
 
@@ -86,7 +87,7 @@ def groups(settings: VizSettings) -> Tuple[Group, ...]:
                                      ('Y direct [µm pk-pk]', style.PROBE_Y),
                                      (f'X 1X [µm {amp}]', (90, 170, 230)),
                                      (f'Y 1X [µm {amp}]', (240, 170, 90))), _amplitudes),
-    )
+    ) + friction_groups(settings)
 
 
 class TrendPanel:
