@@ -12,15 +12,16 @@ the typed μ too high and one too low.
 """
 
 import math
+from types import SimpleNamespace
 from typing import Any, Dict, List, Tuple
 
 import numpy as np
 import pytest
 
 from rotor_monitor.core.analytic import critical_speed
+from rotor_monitor.core.regimes import Regime
 from rotor_monitor.core.simulate import Simulator
 from rotor_monitor.detector.core import DetectorCore
-from rotor_monitor.core.regimes import Regime
 from rotor_monitor.detector.friction import FrictionSetup, FrictionTracker, mu_choice
 from rotor_monitor.detector.params import DetectorConfig
 from rotor_monitor.friction import WindowObservation
@@ -33,9 +34,10 @@ EPOCH_NS = 1_700_000_000_000_000_000
 
 #: (machine parameters, true μ, typed μ): typed twice the truth, and half of it.
 CASES = [
-    (dict(), 0.25, 0.5),
-    (dict(natural_frequency_hz=60.0, beta=0.08, zeta=0.04, gamma=0.02,
-          probe_x_angle_deg=0.0, probe_y_angle_deg=90.0, sample_rate_hz=6000.0), 0.3, 0.15),
+    ({}, 0.25, 0.5),
+    ({'natural_frequency_hz': 60.0, 'beta': 0.08, 'zeta': 0.04, 'gamma': 0.02,
+      'probe_x_angle_deg': 0.0, 'probe_y_angle_deg': 90.0, 'sample_rate_hz': 6000.0},
+     0.3, 0.15),
 ]
 
 
@@ -190,5 +192,12 @@ def test_tracker_drops_the_oldest_when_behind_and_counts():
         snap = tr.latest
         assert (snap.queued, snap.dropped, snap.windows) == (0, 8, 4)
         assert snap.estimate is not None and snap.estimate.windows == 4
+        # A window the estimator cannot take (reversed keyphasor: Ω < 0) is counted.
+        kin = SimpleNamespace(r=np.ones(8), omega=-np.ones(8), omega_mean=-1.0,
+                              noise_sigma=0.0, stick_fraction=0.0)
+        bad = SimpleNamespace(stamp_s=5.0, duration_s=0.4, kinematics=kin,
+                              regime=SimpleNamespace(regime=Regime.NO_CONTACT))
+        assert not tr.submit_window(bad)
+        assert tr.latest.skipped == 1 and tr.latest.queued == 0
     finally:
         tr.close()

@@ -57,6 +57,19 @@ def test_stale_and_faults_in_the_status():
     assert st.value('fault_malformed_non_finite') == '1x: x[3] is nan'
 
 
+def test_warning_clauses_raise_ok_to_warn_but_not_stale_or_error():
+    """A warning (e.g. the typed-μ check) lifts OK to WARN and is named; never lowers."""
+    sb = StatusBuilder('m', 'detector: m', stale_timeout_s=2.0)
+    sb.update(_summary(Regime.NO_CONTACT, mu_used=0.25, mu_source='estimate'))
+    st = sb.status(10.0, 9.9, warnings=['typed mu 0.500 is far outside'])
+    assert st.level == WARN and st.message.endswith('; typed mu 0.500 is far outside')
+    assert st.value('mu_source') == 'estimate' and st.value('mu_used') == '0.25'
+    assert sb.status(10.0, 5.0, warnings=['w']).level == STALE
+    ft = FaultTracker()
+    ft.report('malformed_non_finite', 'x[3] is nan', 10.0)
+    assert sb.status(10.0, 9.9, ft.active(10.0), warnings=['w']).level == ERROR
+
+
 def test_diagnostic_array_assembly():
     """to_message: stamp, bytes levels from the message constants, key/values."""
     sb = StatusBuilder('pump', 'detector: pump')

@@ -28,7 +28,6 @@ from rotor_monitor.detector.status import StatusBuilder
 from rotor_monitor.detector.stream_checks import StreamChecker
 from rotor_monitor.dsp import SlidingWindows, WindowAnalyzer
 from rotor_monitor.dsp.regime import analytic_check
-from rotor_monitor.friction import WindowObservation
 from rotor_monitor.interface.diagnostics import (DiagnosticsReport, fmt, level_name, OK,
                                                  Status, WARN)
 from rotor_monitor.interface.probe_stream import (decode_block, decode_rotor_state,
@@ -285,7 +284,7 @@ class DetectorCore:
         typed = self.cfg.mu
         if self.friction is None:
             return res, typed, 'typed'
-        self.friction.submit(WindowObservation.from_window(res))
+        self.friction.submit_window(res)
         est = self.friction.latest.estimate
         mu, source = mu_choice(typed, est)
         model = self.cfg.model

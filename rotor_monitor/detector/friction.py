@@ -21,7 +21,7 @@ from collections import deque
 from dataclasses import dataclass, replace
 import threading
 import time
-from typing import Deque, List, Optional, Tuple
+from typing import Any, Deque, List, Optional, Tuple
 
 from rotor_monitor.core.params import MachineScale, RotorParams
 from rotor_monitor.friction import (FrictionConfig, FrictionEstimate, FrictionEstimator,
@@ -82,6 +82,8 @@ class FrictionSnapshot:
         Observations taken by the current estimator.
     dropped : int
         Observations dropped because the worker fell behind (since the start).
+    skipped : int
+        Windows the estimator cannot take (negative or undefined speed; since the start).
     queued : int
         Observations waiting now.
     rebuilds : int
@@ -95,6 +97,7 @@ class FrictionSnapshot:
     check: Optional[TypedMuCheck] = None
     windows: int = 0
     dropped: int = 0
+    skipped: int = 0
     queued: int = 0
     rebuilds: int = 0
     error: str = ''
@@ -149,11 +152,34 @@ class FrictionTracker:
         self._stop = False
         self._built: Optional[FrictionSetup] = None        # setup of the current estimator
         self._dropped = 0
+        self._skipped = 0
         self._snapshot = FrictionSnapshot()
         self._thread = threading.Thread(target=self._run, name='friction', daemon=True)
         self._thread.start()
 
     # -- detector side -----------------------------------------------------------------
+    def submit_window(self, result: Any) -> bool:
+        """
+        Queue the observation of an analysed window (``rotor_monitor.dsp.WindowResult``).
+
+        A window the estimator cannot take (a negative or undefined speed from a
+        reversed or broken keyphasor) is skipped and counted, never raised.
+
+        Returns
+        -------
+        bool
+            Whether the window was queued.
+
+        """
+        try:
+            obs = WindowObservation.from_window(result)
+        except ValueError:
+            with self._cv:
+                self._skipped += 1
+            return False
+        self.submit(obs)
+        return True
+
     def submit(self, obs: WindowObservation) -> None:
         """Queue one window's observation (never blocks; drops the oldest when full)."""
         with self._cv:
@@ -182,9 +208,10 @@ class FrictionTracker:
 
     @property
     def latest(self) -> FrictionSnapshot:
-        """The worker's latest snapshot (with the current queue length and drops)."""
+        """Return the worker's latest snapshot (with the current queue length and drops)."""
         with self._cv:
-            return replace(self._snapshot, queued=len(self._queue), dropped=self._dropped)
+            return replace(self._snapshot, queued=len(self._queue), dropped=self._dropped,
+                           skipped=self._skipped)
 
     def sync(self, timeout: Optional[float] = None) -> bool:
         """
@@ -302,6 +329,7 @@ def friction_values(snap: FrictionSnapshot) -> Tuple[List[Tuple[str, str]], str]
         ('friction_windows', str(snap.windows)),
         ('friction_queue', str(snap.queued)),
         ('friction_dropped', str(snap.dropped)),
+        ('friction_skipped', str(snap.skipped)),
         ('friction_rebuilds', str(snap.rebuilds)),
         ('friction_error', snap.error),
     ]

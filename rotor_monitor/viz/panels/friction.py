@@ -52,4 +52,3 @@ def friction_groups(settings: VizSettings) -> tuple:
                                             ('rpm to Ω_c (estimate)', style.ALERT)),
          _get(('omega_c_rpm', 'omega_c_lo_rpm', 'omega_c_hi_rpm', 'rpm_to_omega_c'))),
     )
-
