@@ -17,8 +17,8 @@ import pytest
 
 rr = pytest.importorskip('rerun')
 
-from rotor_monitor.viz import (probe_1x, RerunLogger, RPM_TIMELINE, TIMELINE,  # noqa: E402
-                               VizSettings, WindowView)
+from rotor_monitor.viz import (FrictionView, probe_1x, RerunLogger,  # noqa: E402
+                               RPM_TIMELINE, TIMELINE, VizSettings, WindowView)
 from rotor_monitor.viz.columns import min_max_decimate  # noqa: E402
 
 EPOCH = 1.7e9
@@ -191,6 +191,33 @@ def test_standard_plots_setpoints_and_rpm_rows_are_recorded(tmp_path: Path) -> N
     tl = timelines_of(path, '/margin/ratio')
     if tl is not None:
         assert {TIMELINE, RPM_TIMELINE} <= tl
+
+
+def test_friction_estimate_and_margin_series(tmp_path: Path) -> None:
+    """μ with its interval, the estimate's Ω/Ω_c and Ω_c read back as logged."""
+    path = tmp_path / 'friction.rrd'
+    lg = RerunLogger('save', path=str(path), view_rate_hz=0.0)
+    lg.log_window(view(EPOCH + 0.2))   # no estimate yet: nothing logged for it
+    fr = [FrictionView(mu=0.25 + 0.01 * k, mu_lo=0.24, mu_hi=0.27 + k * 0.001, typed_mu=0.5,
+                       speed_ratio=1.5 - 0.1 * k, speed_ratio_lo=1.4, speed_ratio_hi=1.6,
+                       omega_c_rpm=430.0, omega_c_lo_rpm=414.0,
+                       omega_c_hi_rpm=math.inf if k == 2 else 443.0,
+                       rpm_to_omega_c=-215.0 + k) for k in range(3)]
+    for k, f in enumerate(fr):
+        v = view(EPOCH + 0.4 + 0.2 * k)
+        v.friction = f
+        lg.log_window(v)
+    lg.close()
+    mu = rows(path, '/friction/mu', 'scalars')
+    assert [v for _, v in mu] == [[pytest.approx(f.mu), 0.24, pytest.approx(f.mu_hi), 0.5]
+                                  for f in fr]
+    margin = rows(path, '/margin/estimate', 'scalars')
+    assert [v for _, v in margin] == [[pytest.approx(f.speed_ratio), 1.4, 1.6] for f in fr]
+    oc = rows(path, '/speed/critical_estimate', 'scalars')
+    assert [v[:2] for _, v in oc] == [[430.0, 414.0]] * 3
+    assert [v[3] for _, v in oc] == [f.rpm_to_omega_c for f in fr]
+    # Ω_c = inf (no dry whip at any speed) is no point: NaN, never a huge number.
+    assert oc[1][1][2] == 443.0 and (oc[2][1][2] is None or math.isnan(oc[2][1][2]))
 
 
 def test_zero_to_peak_convention_halves_the_displays(tmp_path: Path) -> None:

@@ -20,8 +20,8 @@ import time
 from typing import Any, Callable, Optional, Tuple
 
 from rotor_monitor.detector.faults import FaultTracker
-from rotor_monitor.detector.friction import (friction_values, FrictionSetup, FrictionTracker,
-                                             mu_choice)
+from rotor_monitor.detector.friction import (friction_values, friction_view, FrictionSetup,
+                                             FrictionTracker, mu_choice)
 from rotor_monitor.detector.params import DetectorConfig
 from rotor_monitor.detector.report import build_report, whirl_status, window_view
 from rotor_monitor.detector.status import StatusBuilder
@@ -277,6 +277,8 @@ class DetectorCore:
             view = window_view(report, level_name(level), self._logged_kin_until,
                                self.cfg.rerun_orbit_points, why, self.cfg.probe_angles_rad)
             self._logged_kin_until = report.stamp_s
+            if self.friction is not None:
+                view.friction = friction_view(self.friction.latest, self.cfg.mu, self.cfg.scale)
             self.rerun.log_window(view)
 
     def _model_check(self, res: Any) -> Tuple[Any, float, str]:

@@ -27,6 +27,7 @@ from rotor_monitor.core.params import MachineScale, RotorParams
 from rotor_monitor.friction import (FrictionConfig, FrictionEstimate, FrictionEstimator,
                                     TypedMuCheck, WindowObservation)
 from rotor_monitor.interface.diagnostics import fmt
+from rotor_monitor.viz import FrictionView
 
 #: Observations waiting for the worker before the oldest is dropped (about 50 s of
 #: windows at the default 10 kHz, 4096 samples, 50 % overlap).
@@ -334,6 +335,21 @@ def friction_values(snap: FrictionSnapshot) -> Tuple[List[Tuple[str, str]], str]
         ('friction_error', snap.error),
     ]
     return kv, chk.text if chk is not None and chk.flagged else ''
+
+
+def friction_view(snap: FrictionSnapshot, typed_mu: float, scale: MachineScale
+                  ) -> Optional[FrictionView]:
+    """Return what the Rerun screen draws of the latest estimate (None before one)."""
+    e = snap.estimate
+    if e is None:
+        return None
+    return FrictionView(
+        mu=float(e.mu), mu_lo=float(e.mu_lo), mu_hi=float(e.mu_hi), typed_mu=float(typed_mu),
+        speed_ratio=float(e.speed_ratio), speed_ratio_lo=float(e.speed_ratio_lo),
+        speed_ratio_hi=float(e.speed_ratio_hi), omega_c_rpm=float(e.omega_c_rpm),
+        omega_c_lo_rpm=float(scale.speed_rpm(e.omega_c_lo)),
+        omega_c_hi_rpm=float(scale.speed_rpm(e.omega_c_hi)),
+        rpm_to_omega_c=float(e.rpm_to_omega_c))
 
 
 #: Fields of FrictionEstimate published as ``friction_<field>`` (docs/detector.md).
