@@ -10,6 +10,7 @@ import pytest
 from rotor_monitor.demo import (agreement, regime_segments, Report, ros_args, split_reports,
                                 STALE_LEVEL)
 from rotor_monitor.demo.run import critical_speed_rpm, SCENARIOS
+from rotor_monitor.demo.summary import friction_line
 
 MACHINE = 'e2e_rotor'
 
@@ -83,6 +84,25 @@ def test_split_reports_sorts_detector_truth_and_other_machines():
     assert detector[0] == Report(0.5, 'pure_rolling', 4800.0, 0.98)
     assert detector[1][:3] == (1.0, 'stale', 4800.0)
     assert detector[2][:3] == (1.5, 'no_window_yet', 4800.0) and len(detector) == 3
+
+
+def test_friction_line_reads_the_latest_detector_estimate():
+    """The live friction line: the detector's latest estimate, none before its first window."""
+    def rec(values, wall, hw=MACHINE):
+        return {'topic': '/diagnostics', 'name': 'detector: demo', 'hardware_id': hw,
+                'level': 1, 'values': values, 'wall': wall, 'message': '', 'stamp': None}
+
+    est = {'friction_windows': '30', 'friction_mu': '0.201', 'friction_text': 'mu 0.201 [..]',
+           'friction_speed_ratio': '0.73', 'friction_speed_ratio_lo': '0.71',
+           'friction_speed_ratio_hi': '0.75', 'friction_rpm_to_omega_c': '207.4',
+           'speed_rpm': '557.0', 'mu_used': '0.201', 'mu_source': 'estimate',
+           'typed_mu_check': 'flagged: typed mu 0.400 is far outside'}
+    assert friction_line([rec({'friction_windows': '0'}, 10.0)], 10.0, MACHINE) is None
+    records = [rec(est, 24.0), rec({'regime': 'x', 'friction_windows': '9',
+                                    'friction_mu': '0.9'}, 25.0, hw='other')]
+    line = friction_line(records, 10.0, MACHINE)
+    assert line == (' 14.0 s    557 rpm  mu 0.201 [..]; speed/Omega_c 0.73 [0.71, 0.75], 207 '
+                    'rpm to Omega_c; model check: mu 0.201 (estimate); TYPED MU FLAGGED')
 
 
 def test_scenario_critical_speeds_are_eq_19_on_the_machine():

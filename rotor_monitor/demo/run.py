@@ -33,8 +33,8 @@ from rotor_monitor.core.machine import Machine
 from rotor_monitor.demo.processes import (child_env, DEMO_DOMAIN_ID, DiagnosticsListener,
                                           NodeProcess, resolve_executable)
 from rotor_monitor.demo.recording import verify_recording
-from rotor_monitor.demo.summary import (agreement, format_segments, regime_segments,
-                                        split_reports)
+from rotor_monitor.demo.summary import (agreement, format_segments, friction_line,
+                                        regime_segments, split_reports)
 
 #: Parameters of the scenarios (names of config/machine.yaml and config/sim.yaml).
 SCENARIOS: Dict[str, Dict[str, Any]] = {
@@ -167,6 +167,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                         help='ROS_DOMAIN_ID of the demo (default %(default)s)')
     parser.add_argument('--recording', type=Path, default=RECORDING,
                         help='where the detector saves the Rerun recording')
+    parser.add_argument('--typed-mu', type=float, default=None,
+                        help='the mu typed into the detector (default: the sim\'s); the '
+                             'detector estimates mu from the windows and flags a typed mu '
+                             'far from it')
     parser.add_argument('--log-dir', type=Path, default=Path('recordings') / 'logs',
                         help='where the node outputs are written')
     args = parser.parse_args(argv)
@@ -201,6 +205,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     # One machine for both nodes, as config/machine.yaml gives it to both.
     machine_params = {n: v for n, v in scenario.items() if n in Machine.field_names()}
     det_params = dict(machine_params, rerun_mode='save', rerun_path=str(recording))
+    if args.typed_mu is not None:
+        det_params['mu'] = float(args.typed_mu)
     sim_params = dict(scenario, duration_s=0.0)
     procs: Dict[str, NodeProcess] = {}
     codes: Dict[str, int] = {}
@@ -221,6 +227,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 raise RuntimeError('sim exited at start-up:\n' + procs['sim'].output())
         t0 = first['wall']
         shown = ''
+        shown_friction, last_friction = '', -1.0
         while time.monotonic() - t0 < args.duration:
             for name, proc in procs.items():
                 if not proc.running():
@@ -230,6 +237,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 t, shown, rpm, _ = detector[-1]
                 print(f'demo: {t:5.1f} s  {rpm:5.0f} rpm  detector: {shown}'
                       f"  (sim: {truth[-1].regime if truth else '?'})", flush=True)
+            # The friction estimate and the margin to dry whip, every 2 s of the run.
+            if time.monotonic() - last_friction >= 2.0:
+                line = friction_line(listener.snapshot(), t0, machine)
+                if line is not None and line != shown_friction:
+                    print(f'demo: {line}', flush=True)
+                    shown_friction, last_friction = line, time.monotonic()
             time.sleep(0.2)
     except KeyboardInterrupt:
         print('demo: interrupted', file=sys.stderr)
@@ -262,6 +275,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                              regime_segments(detector))
     lines += format_segments('Ground truth of the sim (sim/ground_truth):',
                              regime_segments(truth))
+    line = friction_line(records, start, machine)
+    if line is not None:
+        lines.append(f'Friction estimate at the end: {line}')
     if share is not None:
         lines.append(f'Detector agrees with the ground truth in {100 * share:.0f}% of its '
                      f'{len(detector)} reports')

@@ -235,3 +235,44 @@ def format_segments(title: str, segments: Sequence[Segment]) -> List[str]:
         lines.append(f'    {s.start:5.1f} s - {s.end:5.1f} s  {s.regime:<20} '
                      f'{s.reports:4d} reports  {a:>5} -> {b:>5} rpm{tau}')
     return lines
+
+
+def friction_line(records: Sequence[Dict[str, Any]], t0: float, machine: str
+                  ) -> Optional[str]:
+    """
+    Summarise the detector's latest friction estimate and margin (None before one).
+
+    Parameters
+    ----------
+    records : sequence of dict
+        :attr:`DiagnosticsListener.records`.
+    t0 : float
+        Wall time of the run's start [s].
+    machine : str
+        hardware_id of the detector's status.
+
+    Returns
+    -------
+    str or None
+        e.g. ``' 14.0 s   557 rpm  mu 0.201 [0.197, 0.203], dry whip possible from
+        ...; speed/Omega_c 0.73 [0.71, 0.75], 207 rpm to Omega_c; model check: mu 0.201
+        (estimate); TYPED MU FLAGGED'``.
+
+    """
+    for rec in reversed(records):
+        v = rec['values']
+        if (rec['hardware_id'] != machine or report_source(rec) != 'detector'
+                or 'friction_windows' not in v):
+            continue
+        if 'friction_mu' not in v or v['friction_windows'] == '0':
+            return None
+        line = (f"{rec['wall'] - t0:5.1f} s  {_speed_rpm(v):5.0f} rpm  {v['friction_text']}; "
+                f"speed/Omega_c {_float(v['friction_speed_ratio']):.2f} "
+                f"[{_float(v['friction_speed_ratio_lo']):.2f}, "
+                f"{_float(v['friction_speed_ratio_hi']):.2f}], "
+                f"{_float(v['friction_rpm_to_omega_c']):.0f} rpm to Omega_c; model check: mu "
+                f"{_float(v.get('mu_used', 'nan')):.3f} ({v.get('mu_source', '?')})")
+        if v.get('typed_mu_check', '').startswith('flagged'):
+            line += '; TYPED MU FLAGGED'
+        return line
+    return None
