@@ -168,7 +168,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument('--recording', type=Path, default=RECORDING,
                         help='where the detector saves the Rerun recording')
     parser.add_argument('--typed-mu', type=float, default=None,
-                        help='the mu typed into the detector (default: the sim\'s); the '
+                        help="the mu typed into the detector (default: the sim's); the "
                              'detector estimates mu from the windows and flags a typed mu '
                              'far from it')
     parser.add_argument('--log-dir', type=Path, default=Path('recordings') / 'logs',

@@ -258,8 +258,10 @@ class FrictionTracker:
                         self._built = setup
                     # Everything waiting in one batch, summarised once: behind a detector
                     # running faster than real time the summary is most of the cost.
+                    # (A rebuild first: what came after configure() is for the new one.)
                     batch = list(self._queue) if setup is None else []
-                    self._queue.clear()
+                    if batch:
+                        self._queue.clear()
                     typed = self._typed_mu
                     retyped, self._typed_changed = self._typed_changed, False
                     sync = (setup is None and not batch
