@@ -11,29 +11,56 @@ State vector (``NY`` = 8 components), by mode:
 * FREE (R < R0): ``(X, Y, X', Y', θ, ∫R dτ, ∫V_rel dτ, Ω)``, Cartesian so that R = 0 is
   regular;
 * SLIP_POS / SLIP_NEG / STICK: ``(R, R', φ, φ', θ, ∫R dτ, ∫V_rel dτ, Ω)``, the polar form
-  of MODEL.md (R ≥ R0 > 0 there).
+  of docs/model.md (R ≥ R0 > 0 there).
 
 The speed Ω is a state with Ω' = α (``P_ALPHA``), so a linear run-up or coast-down is
 integrated exactly: θ' = Ω, the unbalance forcing is (Ω² − iΩ') e^{iθ} (the Ω' term is
 the tangential inertia of the eccentric mass), V_rel = Ω Rd + φ' R, and on Σs
-φ' = −Ω Rd / R follows the speed.  With α = 0 this is the model of MODEL.md.
+φ' = −Ω Rd / R follows the speed.  With α = 0 this is the model of docs/model.md.
 
 The two quadratures give exact period means of R and of V_rel (over the contact time).
 On Σs φ' is not integrated but set to −Ω Rd / R after every step, so H = Ω Rd + R φ' is
 zero to round-off and cannot drift.
 
-The DOP853 tableau, step-size control and dense output are those of
-``scipy.integrate.DOP853`` (same coefficients, same formulas), so that the plain-scipy
-reference in :mod:`rotor_monitor.core.reference` takes the same steps.
+The DOP853 tableau, error estimate and dense output are those of
+``scipy.integrate.DOP853`` (same coefficients, same formulas); the step-size control of
+accepted steps is a PI controller (scipy's is a plain one), which avoids most of the
+rejected steps scipy's controller makes on this system.  The plain-scipy reference in
+:mod:`rotor_monitor.core.reference` therefore takes other steps; both are compared at
+tight tolerances.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import os
 
 import numba as nb
 import numpy as np
-from scipy.integrate._ivp import dop853_coefficients as _dop
+
+
+def _load_dop853_coefficients():
+    """
+    Return scipy's DOP853 tableau module without importing scipy.integrate.
+
+    The module holds only numpy arrays, but importing it through its package loads all of
+    scipy.integrate (about 1.5 s); loading the file by itself costs nothing.  If scipy's
+    layout ever changes, the ordinary import is the fallback.
+    """
+    spec = importlib.util.find_spec('scipy')
+    path = os.path.join(os.path.dirname(spec.origin), 'integrate', '_ivp',
+                        'dop853_coefficients.py') if spec and spec.origin else ''
+    if os.path.isfile(path):
+        fspec = importlib.util.spec_from_file_location('_rotor_monitor_dop853', path)
+        mod = importlib.util.module_from_spec(fspec)
+        fspec.loader.exec_module(mod)
+        return mod
+    from scipy.integrate._ivp import dop853_coefficients  # pragma: no cover
+    return dop853_coefficients  # pragma: no cover
+
+
+_dop = _load_dop853_coefficients()
 
 NY = 8
 # Parameter vector layout (P_UNB: 1 with unbalance, 0 without; P_ALPHA: dΩ/dτ).
@@ -62,8 +89,9 @@ NPR = 13
 
 # Counters / results.
 (C_STATUS, C_NSTEP, C_NREJ, C_NFEV, C_NEVENT, C_NPERIOD, C_NSAMPLE, C_NRECOVER,
- C_H, C_T, C_MODE, C_ZENO, C_NGRAZE, C_NSECTION) = range(14)
-NC = 14
+ C_H, C_T, C_MODE, C_ZENO, C_NGRAZE, C_NSECTION, C_NDENSE_EVENT, C_NDENSE_PROBE,
+ C_NDENSE_RECORD) = range(17)
+NC = 17
 # Extremum records of R: time, R, ψ, φ', mode, the two quadratures, φ, +1 max / −1 min.
 SE_T, SE_R, SE_PSI, SE_DPHI, SE_MODE, SE_Q5, SE_Q6, SE_PHI, SE_KIND = range(9)
 NSE = 9
@@ -73,6 +101,12 @@ STATUS_OK, STATUS_EVENT_BUDGET, STATUS_ZENO, STATUS_STEP_TOO_SMALL, STATUS_DIVER
 
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
 ERROR_EXPONENT = -1.0 / 8.0
+#: PI controller of accepted steps: factor = SAFETY err^PI_EXPONENT err_prev^PI_MEMORY
+#: (Hairer's DOPRI form with β = 0.02; ERR_FLOOR keeps a zero estimate finite).
+PI_BETA = 0.02
+PI_EXPONENT = -(1.0 / 8.0 - 0.75 * PI_BETA)
+PI_MEMORY = PI_BETA
+ERR_FLOOR = 1e-4
 
 A = np.ascontiguousarray(_dop.A, dtype=np.float64)
 B = np.ascontiguousarray(_dop.B, dtype=np.float64)
@@ -331,12 +365,22 @@ def _rk_step(mode, y, f, h, p, K, ytmp, y_new, f_new):
 
 
 @_jit
-def _error_norm(K, h, y, y_new, rtol, atol):
+def _error_norm(mode, K, h, y, y_new, rtol, atol):
+    """
+    Return scipy's DOP853 error norm, except for ∫R dτ in free flight.
+
+    That quadrature is scaled by its increment over the step, not by its running total:
+    R = |z| has a near-cusp where the orbit passes close to the centre, and a scale that
+    grows with the total would let its error through unchecked (1e-4 of ∫R per cycle).
+    """
     n = y.shape[0]
     e5 = 0.0
     e3 = 0.0
     for i in range(n):
-        sc = atol + max(abs(y[i]), abs(y_new[i])) * rtol
+        if i == 5 and mode == MODE_FREE:
+            sc = atol + abs(y_new[i] - y[i]) * rtol
+        else:
+            sc = atol + max(abs(y[i]), abs(y_new[i])) * rtol
         a5 = 0.0
         a3 = 0.0
         for j in range(N_STAGES + 1):
@@ -398,14 +442,31 @@ def _g_at(idx, mode, t, t_old, h, y_old, F, p, ytmp, g):
     return g[idx]
 
 
-@_jit
-def _find_root(idx, mode, lo, hi, flo, fhi, t_old, h, y_old, F, p, ytmp, g):
-    """
-    Root of event function ``idx`` on the dense output in [lo, hi] (flo > 0 ≥ fhi).
+#: What :func:`_bracket_root` finds: an event function, an extremum of R, a period end.
+ROOT_EVENT, ROOT_EXTREMUM, ROOT_PERIOD = 0, 1, 2
 
-    Illinois (modified regula falsi): bracketed, superlinear.  Returns the bracket end
-    where the event function has already switched (g ≤ 0), so that the state handed to
-    the transition is on or a round-off past the switching surface.
+
+@_jit
+def _root_value(what, idx, mode, t, t_old, h, y_old, F, p, tr, sign, target, ytmp, g):
+    """Value at t on the dense output of the function :func:`_bracket_root` brackets."""
+    if what == ROOT_EVENT:
+        return _g_at(idx, mode, t, t_old, h, y_old, F, p, ytmp, g)
+    _dense_eval(t, t_old, h, y_old, F, ytmp)
+    if what == ROOT_EXTREMUM:
+        return sign * _dradius(mode, ytmp)
+    return -sign * (_psi_at(tr, mode, ytmp) - target)
+
+
+@_jit
+def _bracket_root(what, idx, mode, lo, hi, flo, fhi, sign, target, t_old, h, y_old, F, p,
+                  tr, ytmp, g):
+    """
+    Root in [lo, hi] (flo > 0 ≥ fhi) of an event function, of ±R' or of ψ − target.
+
+    Illinois (modified regula falsi) on the dense output: bracketed, superlinear, a dozen
+    evaluations where bisection to the same 4 ulp needs forty.  Returns the bracket end
+    where the function has already switched (≤ 0), so that the state handed on is on or a
+    round-off past the surface, extremum or period end.
     """
     side = 0
     for _ in range(200):
@@ -414,7 +475,7 @@ def _find_root(idx, mode, lo, hi, flo, fhi, t_old, h, y_old, F, p, ytmp, g):
         t = (lo * fhi - hi * flo) / (fhi - flo)
         if not (lo < t < hi):
             t = 0.5 * (lo + hi)
-        ft = _g_at(idx, mode, t, t_old, h, y_old, F, p, ytmp, g)
+        ft = _root_value(what, idx, mode, t, t_old, h, y_old, F, p, tr, sign, target, ytmp, g)
         if ft <= 0.0:
             hi, fhi = t, ft
             if side == -1:
@@ -428,6 +489,13 @@ def _find_root(idx, mode, lo, hi, flo, fhi, t_old, h, y_old, F, p, ytmp, g):
         if hi - lo <= 4.0 * 2.220446049250313e-16 * abs(hi) + 1e-300:
             break
     return hi
+
+
+@_jit
+def _find_root(idx, mode, lo, hi, flo, fhi, t_old, h, y_old, F, p, ytmp, g):
+    """Root of event function ``idx`` on the dense output in [lo, hi] (flo > 0 ≥ fhi)."""
+    return _bracket_root(ROOT_EVENT, idx, mode, lo, hi, flo, fhi, 1.0, 0.0, t_old, h, y_old,
+                         F, p, g, ytmp, g)
 
 
 @_jit
@@ -584,18 +652,9 @@ def _extremum(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, sections, c
     drb = _dradius(mode, yb)
     if not ((dra > 0.0 and drb < 0.0) or (dra < 0.0 and drb > 0.0)):
         return
-    lo, hi, flo = ta, tb, dra
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        _dense_eval(mid, t_old, h, y_old, F, ytmp)
-        fm = _dradius(mode, ytmp)
-        if (fm > 0.0) == (flo > 0.0):
-            lo, flo = mid, fm
-        else:
-            hi = mid
-        if hi - lo <= 4e-16 * abs(hi) + 1e-300:
-            break
-    tm = 0.5 * (lo + hi)
+    s = 1.0 if dra > 0.0 else -1.0
+    tm = _bracket_root(ROOT_EXTREMUM, 0, mode, ta, tb, s * dra, s * drb, s, 0.0, t_old, h,
+                       y_old, F, p, tr, ytmp, ytmp)
     _dense_eval(tm, t_old, h, y_old, F, ytmp)
     r = _radius(mode, ytmp)
     _tracker_radius(tr, r)
@@ -631,6 +690,21 @@ def _needs_dense(mode, ya, yb, tr):
 
 
 @_jit
+def _plain_interval(mode, ta, tb, yb, tr):
+    """
+    Account for [ta, tb] without an extremum of R or a period end inside.
+
+    Exactly what :func:`_process_interval` does for such an interval, without its
+    searches: the radius range, the time in the mode and the continued φ.
+    """
+    _tracker_radius(tr, _radius(mode, yb))
+    _tracker_time(tr, mode, tb - ta)
+    phi = _phi_raw(mode, yb)
+    tr[T_PHI_CONT] = tr[T_PHI_CONT] + _wrap_pi(phi - tr[T_PHI_RAW])
+    tr[T_PHI_RAW] = phi
+
+
+@_jit
 def _process_interval(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, ytmp2, periods,
                       sections, counters):
     """
@@ -651,17 +725,10 @@ def _process_interval(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, ytm
             break
         sign = 1.0 if dpsi_b > 0 else -1.0
         target = tr[T_PSI_REF] + sign * TWO_PI
-        lo, hi = t_lo, tb
-        for _ in range(80):
-            mid = 0.5 * (lo + hi)
-            _dense_eval(mid, t_old, h, y_old, F, ytmp)
-            if sign * (_psi_at(tr, mode, ytmp) - target) < 0.0:
-                lo = mid
-            else:
-                hi = mid
-            if hi - lo <= 4e-16 * abs(hi) + 1e-300:
-                break
-        tp = hi
+        tp = _bracket_root(ROOT_PERIOD, 0, mode, t_lo, tb,
+                           -sign * (_psi_at(tr, mode, ytmp2) - target),
+                           -sign * (dpsi_b - target + tr[T_PSI_REF]), sign, target, t_old, h,
+                           y_old, F, p, tr, ytmp, ytmp)
         _dense_eval(tp, t_old, h, y_old, F, ytmp)
         if mode == MODE_STICK:
             ytmp[3] = -ytmp[Y_OMEGA] * p[P_RD] / ytmp[0]
@@ -804,14 +871,18 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
     counters[C_NFEV] += 1
     seg_start = t
     zeno = 0
+    carried = False  # whether g_old, gd_old hold the values at y (from the last step)
+    err_prev = 1.0   # error estimate of the last accepted step (PI control)
     while t < t_end:
         # Keep angles and quadratures bounded for precision: θ and φ enter only through
         # sin/cos, the quadratures only through differences (the tracker shifts alike).
         if abs(y[4]) > 1e3:
+            carried = False  # the event values of the shifted state are recomputed
             shift = TWO_PI * math.floor(y[4] / TWO_PI)
             y[4] -= shift
             tr[T_PSI_REF] -= shift
         if mode != MODE_FREE and abs(y[2]) > 1e3:
+            carried = False
             y[2] -= TWO_PI * math.floor(y[2] / TWO_PI)
         if abs(y[5]) > 1e6:
             tr[T_Q5] -= y[5]
@@ -822,7 +893,8 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
             tr[T_Q6OFF] += y[6]
             y[6] = 0.0
         ne = n_events(mode)
-        event_values(mode, y, p, g_old)
+        if not carried:
+            event_values(mode, y, p, g_old)
         h_abs = min(h_abs, max_step)
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
         if h_abs < min_step:
@@ -845,14 +917,18 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
             h_abs = abs(h)
             _rk_step(mode, y, f, h, p, K, ytmp, y_new, f_new)
             counters[C_NFEV] += N_STAGES
-            err = _error_norm(K, h, y, y_new, rtol, atol)
+            err = _error_norm(mode, K, h, y, y_new, rtol, atol)
             if err < 1.0:
-                if err == 0.0:
-                    factor = MAX_FACTOR
-                else:
-                    factor = min(MAX_FACTOR, SAFETY * err ** ERROR_EXPONENT)
+                # PI step control (Gustafsson; Hairer's Lund stabilisation): the error
+                # estimate of DOP853 passes through zero where the solution's high
+                # derivatives change sign, and the plain controller then grows the step
+                # up to 10x into a rejection (a quarter of all steps here).
+                e = max(err, ERR_FLOOR)
+                factor = min(MAX_FACTOR, max(MIN_FACTOR, SAFETY * e ** PI_EXPONENT
+                                             * err_prev ** PI_MEMORY))
                 if rejected:
                     factor = min(1.0, factor)
+                err_prev = e
                 h_next = h_abs * factor
                 accepted = True
             else:
@@ -881,6 +957,7 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
             if g_new[i] <= 0.0:
                 if not dense_ready:
                     _dense_prepare(mode, t, y, h, y_new, f_new, p, K, ytmp, F)
+                    counters[C_NDENSE_EVENT] += 1
                     counters[C_NFEV] += N_STAGES_EXT - N_STAGES - 1
                     dense_ready = True
                 if not on_surface:
@@ -907,7 +984,8 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
         # A surface touched and left within the step (both ends on the right side): the
         # cubic Hermite of g from its values and rates at the ends flags a dip, which the
         # dense output then confirms and locates.
-        event_rates(mode, y, f, p, gd_old)
+        if not carried:
+            event_rates(mode, y, f, p, gd_old)
         event_rates(mode, y_new, f_new, p, gd_new)
         for i in range(ne):
             if g_new[i] <= 0.0 or g_old[i] <= G_FLOOR:
@@ -921,6 +999,7 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
                 continue
             if not dense_ready:
                 _dense_prepare(mode, t, y, h, y_new, f_new, p, K, ytmp, F)
+                counters[C_NDENSE_PROBE] += 1
                 counters[C_NFEV] += N_STAGES_EXT - N_STAGES - 1
                 dense_ready = True
             tm = t + smin * h
@@ -950,10 +1029,14 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
                 _dense_eval(t_ev, t, h, y, F, ystop)
                 if mode == MODE_STICK:
                     ystop[3] = -ystop[Y_OMEGA] * p[P_RD] / ystop[0]
+        # Most steps hold no extremum of R and no period end: their bookkeeping needs
+        # neither the dense output nor the root finders (see _plain_interval).
+        needs = dense_ready or _needs_dense(mode, y, ystop, tr)
         if not dense_ready and (
                 (k_sample < n_samples and t_sample0 + k_sample * dt_sample <= t_stop)
-                or _needs_dense(mode, y, ystop, tr)):
+                or needs):
             _dense_prepare(mode, t, y, h, y_new, f_new, p, K, ytmp, F)
+            counters[C_NDENSE_RECORD] += 1
             counters[C_NFEV] += N_STAGES_EXT - N_STAGES - 1
             dense_ready = True
         while k_sample < n_samples:
@@ -968,7 +1051,9 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
                     ytmp2[3] = -ytmp2[Y_OMEGA] * p[P_RD] / ytmp2[0]
                 _write_sample(mode, ts, ytmp2, p, samples[k_sample])
             k_sample += 1
-        if t_stop > t:
+        if t_stop > t and not needs:
+            _plain_interval(mode, t, t_stop, ystop, tr)
+        elif t_stop > t:
             _process_interval(mode, t, t_stop, y, ystop, t, h, y, F, p, tr, ytmp, ytmp2,
                               periods, sections, counters)
             if counters[C_STATUS] != STATUS_OK:
@@ -979,9 +1064,15 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
             for i in range(NY):
                 y[i] = y_new[i]
                 f[i] = f_new[i]
+            # The next step starts at y_new: its event values and rates are these.
+            for i in range(ne):
+                g_old[i] = g_new[i]
+                gd_old[i] = gd_new[i]
+            carried = True
             t = t_new
             h_abs = h_next
             continue
+        carried = False
         # An event: switch at t_ev and restart the segment from the new mode's state.
         new_mode, kind = _transition(mode, first, ystop, p, y)
         if t_ev - seg_start <= 1e-12 * max(1.0, abs(t_ev)):
