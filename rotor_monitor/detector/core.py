@@ -14,19 +14,23 @@ restarts on the next good block; a gap resets the window instead of stitching ac
 
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 import time
-from typing import Any, Callable, Iterator, Mapping, Optional, Sequence, Tuple
+from typing import Any, Callable, Iterator, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
 from rotor_monitor.core.analytic import rolling_radius
 from rotor_monitor.detector.faults import FaultTracker
+from rotor_monitor.detector.friction import (friction_values, friction_view, FrictionSetup,
+                                             FrictionTracker, mu_choice)
 from rotor_monitor.detector.params import DetectorConfig
 from rotor_monitor.detector.report import build_report, whirl_status, window_view
 from rotor_monitor.detector.status import StatusBuilder
 from rotor_monitor.detector.stream_checks import StreamChecker
 from rotor_monitor.dsp import SlidingWindows, WindowAnalyzer
+from rotor_monitor.dsp.regime import analytic_check
 from rotor_monitor.dsp.synthetic import rubbing_orbit
 from rotor_monitor.interface.diagnostics import (DiagnosticsReport, fmt, level_name, OK,
                                                  Status, WARN)
@@ -127,6 +131,7 @@ class DetectorCore:
         # The node logs the start-up warning; the tick repeats it while it holds.
         self._viewer_problem = self.rerun.viewer_problem()
         self._viewer_warned = self.clock()
+        self.friction: Optional[FrictionTracker] = None   #: μ estimator (own thread)
         self._build(cfg, cfg.sample_rate_hz)
 
     # -- configuration -----------------------------------------------------------------
@@ -144,6 +149,21 @@ class DetectorCore:
         self.windows = SlidingWindows(cfg.window, rate_hz,
                                       max_gap_factor=1.0 + cfg.max_gap_samples)
         self.checker = StreamChecker(rate_hz, cfg.max_gap_samples)
+        self._build_friction(cfg)
+
+    def _build_friction(self, cfg: DetectorConfig) -> None:
+        # The tracker rebuilds its estimator only when the machine, scale or γ changed
+        # (a new sample rate or window keeps the posterior: μ is the machine's).
+        if not cfg.friction_estimation:
+            if self.friction is not None:
+                self.friction.close()
+                self.friction = None
+            return
+        setup = FrictionSetup.of(cfg.model, cfg.scale, cfg.estimate_gamma)
+        if self.friction is None:
+            self.friction = FrictionTracker(setup, cfg.mu)
+        else:
+            self.friction.configure(setup, cfg.mu)
 
     def reconfigure(self, cfg: DetectorConfig) -> None:
         """
@@ -326,7 +346,9 @@ class DetectorCore:
             self.status.hold()
             return
         self.analysis_s += time.process_time() - c0
+        res, mu_used, source = self._model_check(res)
         report = build_report(res, self.machine, w.t)
+        report.mu_used, report.mu_source = mu_used, source
         self.status.update(report)
         if self.cfg.publish_spectrum and self.wants('full_spectrum'):
             self.publish('full_spectrum', Spectrum(report.window_stamp_ns, report.freqs_hz,
@@ -339,7 +361,26 @@ class DetectorCore:
             view = window_view(report, level_name(level), self._logged_kin_until,
                                self.cfg.rerun_orbit_points, why, self.cfg.probe_angles_rad)
             self._logged_kin_until = report.stamp_s
+            if self.friction is not None:
+                view.friction = friction_view(self.friction.latest, self.cfg.mu, self.cfg.scale)
             self.rerun.log_window(view)
+
+    def _model_check(self, res: Any) -> Tuple[Any, float, str]:
+        """Queue the window for the μ estimator; redo the model check with the chosen μ."""
+        typed = self.cfg.mu
+        if self.friction is None:
+            return res, typed, 'typed'
+        self.friction.submit_window(res)
+        est = self.friction.latest.estimate
+        mu, source = mu_choice(typed, est)
+        model = self.cfg.model
+        if source == 'estimate':
+            model = replace(model, mu=mu, gamma=est.gamma if self.cfg.estimate_gamma
+                            else model.gamma)
+            chk = analytic_check(model, res.kinematics.omega_mean, res.regime.regime)
+            res = replace(res, analytic=chk)
+        note = f'mu {mu:.3f} ({source}): {res.analytic.note}'
+        return replace(res, analytic=replace(res.analytic, note=note)), mu, source
 
     # -- status --------------------------------------------------------------------------
     def current_status(self, now: Optional[float] = None) -> Status:
@@ -359,7 +400,21 @@ class DetectorCore:
             return self.status.starting(now - self.starting_since, extra)
         if self.cfg.rerun_mode == 'connect':
             extra.append(('rerun_viewer', self._viewer_problem or 'reachable'))
-        return self.status.status(now, self.last_block, self.faults.active(now), extra)
+        warnings: List[str] = []
+        if self.friction is not None:
+            values, warning = friction_values(self.friction.latest)
+            extra.extend(values)
+            if warning:
+                warnings.append(warning)
+        return self.status.status(now, self.last_block, self.faults.active(now), extra,
+                                  warnings)
+
+    def _warnings(self) -> List[str]:
+        """Status clauses at WARN besides faults: a typed μ far outside the estimate."""
+        if self.friction is None:
+            return []
+        chk = self.friction.latest.check
+        return [chk.text] if chk is not None and chk.flagged else []
 
     def _maybe_publish(self, now: float, force: bool = False) -> None:
         last = self.status.last
@@ -371,7 +426,7 @@ class DetectorCore:
             # Cheap check first: only a change of the level forces a publication (while
             # stale or starting the level stays; the period applies).
             if self.starting_since is not None or self._published_level == self.status.level(
-                    now, self.last_block, self.faults.active(now)):
+                    now, self.last_block, self.faults.active(now), self._warnings()):
                 return
         st = self.current_status(now)
         # On a grid of the period, so that a timer tick a little early costs no period;
@@ -425,12 +480,17 @@ class DetectorCore:
         synchronous orbit without contact.  Nothing of this core's state changes, so the
         node may run it in a thread while its executor publishes the starting status.
         """
-        cfg = self.cfg.replace(rerun_mode='off')
+        # Without the friction estimator: its columns are computed in its own thread
+        # when needed, and a throwaway one would only start (and leave) threads.
+        cfg = self.cfg.replace(rerun_mode='off', friction_estimation=False)
         core = DetectorCore(cfg, lambda topic, payload: None, lambda level, text: None,
                             rerun=RerunLogger('off'), clock=self.clock,
                             wants=lambda topic: False)
-        for blk in warm_up_blocks(cfg):
-            core.take_block(blk, self.clock())
+        try:
+            for blk in warm_up_blocks(cfg):
+                core.take_block(blk, self.clock())
+        finally:
+            core.close()
 
     def started(self) -> None:
         """End the starting phase (the node listens now): publish the status at once."""
@@ -449,7 +509,10 @@ class DetectorCore:
         self._viewer_problem = problem
 
     def close(self) -> None:
-        """Flush and close the Rerun recording."""
+        """Stop the friction estimator; flush and close the Rerun recording."""
+        if self.friction is not None:
+            self.friction.close()
+            self.friction = None
         self.rerun.close()
 
 

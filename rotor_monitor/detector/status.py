@@ -178,15 +178,16 @@ class StatusBuilder:
         return level, text
 
     def level(self, now: float, last_block: Optional[float],
-              faults: Sequence[FaultRecord] = ()) -> int:
+              faults: Sequence[FaultRecord] = (), warnings: Sequence[str] = ()) -> int:
         """Return the level :meth:`status` would report (without building it)."""
         if last_block is None or now - last_block > self.stale_timeout_s:
             return STALE
-        return max([self.regime_level()[0]] + [f.level for f in faults])
+        return max([self.regime_level()[0]] + [f.level for f in faults]
+                   + [WARN for _ in warnings])
 
     def status(self, now: float, last_block: Optional[float],
-               faults: Sequence[FaultRecord] = (), extra: Sequence[Tuple[str, str]] = ()
-               ) -> Status:
+               faults: Sequence[FaultRecord] = (), extra: Sequence[Tuple[str, str]] = (),
+               warnings: Sequence[str] = ()) -> Status:
         """
         Build the status at time ``now``.
 
@@ -200,6 +201,9 @@ class StatusBuilder:
             Active input faults (:meth:`FaultTracker.active`).
         extra : sequence of (str, str)
             More key/values to append (counters of the node).
+        warnings : sequence of str
+            Clauses that raise the level to at least WARN and are appended to the
+            message (e.g. a typed μ far outside the friction estimate).
 
         Returns
         -------
@@ -212,7 +216,9 @@ class StatusBuilder:
         if stale:
             text = ('no probe data received yet' if last_block is None else
                     f'probe stream stale: no block for {age:.1f} s')
-        level = self.level(now, last_block, faults)
+        level = self.level(now, last_block, faults, warnings)
+        for w in warnings:
+            text += f'; {w}'
         if faults:
             f = faults[0]
             text += f'; input fault {f.kind}: {f.detail}'
@@ -289,6 +295,8 @@ class StatusBuilder:
             ('rolling_observed', fmt(s.rolling_observed)),
             ('disagreement', fmt(s.disagreement)),
             ('analytic', s.analytic_note),
+            ('mu_source', s.mu_source),
+            ('mu_used', fmt(s.mu_used)),
             ('orbit_radius_max_m', fmt(s.radius_max_m)),
             ('orbit_max_over_clearance', fmt(s.max_over_clearance)),
             ('orbit_setpoint', self.orbit_state(s.max_over_clearance)),

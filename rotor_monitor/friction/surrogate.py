@@ -40,6 +40,11 @@ from rotor_monitor.friction.observations import critical_mu
 #: Column classes: the core's regime from the backward start, reduced to what matters.
 NO_BACKWARD, STICK_SLIP, ROLLING = 0, 1, 2
 
+#: The core's steady-state criterion for the surrogate's runs: τ_rel to about 1e-5, far
+#: below the detector's τ_rel error (median 0.006), and irregular motion judged from
+#: τ = 500 (only its regime class matters here); 1.3-3x cheaper than the defaults.
+SURROGATE_STEADY = {'tol': 1e-5, 'stat_min_time': 500.0}
+
 
 def regime_class(regime: str) -> int:
     """Class of a core regime: rolling, stick–slip or no (full-contact) backward whirl."""
@@ -161,7 +166,8 @@ def compute_column(machine: RotorParams, gamma: float, omega: float,
     def run(mu: float) -> Tuple[int, float]:
         if mu not in samples:
             res = classify(machine.replace(mu=float(mu), gamma=float(gamma),
-                                           omega=float(omega)), max_time=config.max_time)
+                                           omega=float(omega)), max_time=config.max_time,
+                           **SURROGATE_STEADY)
             samples[mu] = (regime_class(res.regime), float(res.tau_rel))
         return samples[mu]
 
