@@ -110,6 +110,6 @@ detector:
     orbit_alert_ratio: 0.8
     # Danger setpoint of the orbit size (largest orbit radius / clearance_m, above
     # orbit_alert_ratio): at or above it the status is ERROR; range [0.01, 100]
-    orbit_danger_ratio: 2.0
+    orbit_danger_ratio: 3.0
     # newest samples of a window drawn as the unfiltered orbit [samples]; range [16, 1048576]
     rerun_orbit_points: 1024

@@ -60,8 +60,10 @@ def test_round_trip_dry_whip_matches_the_sims_truth(tmp_path, capsys):
     assert main(['record-sim', str(bag), '--duration', '6', '-q', '--start-ns', '0',
                  '-p', 'speed_rpm=4800.0', '-p', 'mu=0.3']) == 0
     capsys.readouterr()
-    summary, rows = run_json(capsys, bag, tmp_path, '-p', 'mu=0.3', '--rerun',
-                             str(tmp_path / 'whip.rrd'))
+    # The Danger setpoint out of reach: this checks the regime rule (ERROR once the pure
+    # rolling is sustained), not the orbit-size trip.
+    summary, rows = run_json(capsys, bag, tmp_path, '-p', 'mu=0.3', '-p',
+                             'orbit_danger_ratio=100', '--rerun', str(tmp_path / 'whip.rrd'))
     assert summary['faults'] == {} and summary['blocks'] == 30
     truth = summary['truth_segments']
     assert [s['regime'] for s in truth] == ['pure_rolling']

@@ -138,7 +138,7 @@ class DetectorConfig(Machine, ParamConfig):
     orbit_alert_ratio: float = param(0.8, '', 'Alert setpoint of the orbit size (largest orbit '
                                      'radius / clearance_m): at or above it the status is at '
                                      'least WARN', 0.01, 100.0)
-    orbit_danger_ratio: float = param(2.0, '', 'Danger setpoint of the orbit size (largest orbit '
+    orbit_danger_ratio: float = param(3.0, '', 'Danger setpoint of the orbit size (largest orbit '
                                       'radius / clearance_m, above orbit_alert_ratio): at or '
                                       'above it the status is ERROR', 0.01, 100.0)
     rerun_orbit_points: int = param(1024, 'samples', 'newest samples of a window drawn as the '

@@ -130,7 +130,7 @@ class VizSettings:
     kinematics_seconds: float = 1.0
     amplitude: str = 'pk-pk'
     alert_ratio: float = 0.8
-    danger_ratio: float = 2.0
+    danger_ratio: float = 3.0
     window_function: str = 'hann'
 
     def __post_init__(self) -> None:
