@@ -3,13 +3,15 @@
 """
 A real colcon build of the package in a temporary workspace, used as ``ros2 run`` would.
 
-colcon comes from PyPI (requirements-dev.txt) and builds with this interpreter.
+colcon comes from PyPI (requirements-dev.txt) and builds with this interpreter; the build
+is the README's own ``colcon build`` command line, read from the README.
 catkin_pkg refuses a package.xml it finds invalid and colcon then silently treats the
 package as plain python, so the package type colcon identifies is asserted too.
 """
 
 import os
 from pathlib import Path
+import re
 import shlex
 import shutil
 import subprocess
@@ -30,6 +32,13 @@ NOT_SOURCES = shutil.ignore_patterns(
 pytestmark = pytest.mark.slow
 
 
+def readme_colcon_build() -> list:
+    """Return the `colcon build ...` command of the README's ros2 run section, split."""
+    lines = re.findall(r'^colcon build\b.*$', (REPO / 'README.md').read_text(), re.M)
+    assert len(lines) == 1, f'expected one colcon build line in README.md, got {lines}'
+    return shlex.split(lines[0].split('#')[0])
+
+
 @pytest.fixture(scope='module')
 def workspace(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Build a colcon workspace holding a copy of the package, and return its root."""
@@ -39,10 +48,13 @@ def workspace(tmp_path_factory: pytest.TempPathFactory) -> Path:
     shutil.copytree(REPO, ws / 'src' / 'rotor_monitor', ignore=NOT_SOURCES)
     env = child_env(int(os.environ['ROS_DOMAIN_ID']))
     env.pop('AMENT_PREFIX_PATH')  # the workspace must not lean on the venv's install
+    command = readme_colcon_build()
     build = subprocess.run(
-        [str(COLCON), 'build', '--event-handlers', 'console_direct+'], cwd=ws, env=env,
-        capture_output=True, text=True, timeout=300, stdin=subprocess.DEVNULL)
-    assert build.returncode == 0, build.stdout + build.stderr
+        [str(COLCON), *command[1:]], cwd=ws, env=env, capture_output=True, text=True,
+        timeout=300, stdin=subprocess.DEVNULL)
+    logs = '\n'.join(p.read_text(errors='replace')
+                     for p in sorted(ws.glob('log/latest_build/*/stdout_stderr.log')))
+    assert build.returncode == 0, f'{shlex.join(command)}:\n{build.stdout}{build.stderr}{logs}'
     return ws
 
 
