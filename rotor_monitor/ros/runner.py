@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from typing import Any, Callable, Iterable, List, Optional, Sequence, Tuple, Type
 
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
@@ -25,6 +27,31 @@ def log_at(logger: Any, level: int, text: str) -> None:
         logger.warn(text)
     else:
         logger.info(text)
+
+
+#: Where in rcl's sources an error was raised (``, at /path/arguments.c:352``).
+_RCL_SOURCE_LOCATION = re.compile(r',?\s*at \S+\.c:\d+')
+
+
+def rcl_error_line(exc: BaseException) -> str:
+    """
+    Return rcl's reason for refusing the ROS arguments, as one line for the user.
+
+    rcl's text repeats a generic prefix, names its C source lines and can span lines
+    (a YAML error); the rule or file it could not parse and why stay.
+
+    Examples
+    --------
+    >>> rcl_error_line(RuntimeError(
+    ...     "Failed to parse ROS arguments: Couldn't parse trailing -p flag. No parameter "
+    ...     'override rule found., at /project/src/rcl/arguments.c:356'))
+    "Couldn't parse trailing -p flag. No parameter override rule found"
+
+    """
+    text = _RCL_SOURCE_LOCATION.sub('', str(exc))
+    text = text.replace('Failed to parse ROS arguments:', '').replace(
+        'Error: error not set', '')
+    return ' '.join(text.split()).rstrip(' ,.')
 
 
 def parse_cli(argv: Sequence[str], prog: str, description: str,
@@ -89,13 +116,19 @@ def run_node(name: str, args: Optional[Sequence[str]], parse_cli: Callable[[List
     """
     argv = list(sys.argv if args is None else args)
     try:
-        parse_cli(remove_ros_args(argv)[1:])
+        # rcl parses every ROS argument here (rules, parameter files, log levels).
+        own_args = remove_ros_args(argv)[1:]
+    except _rclpy.RCLError as exc:
+        print(f'{name}: invalid ROS arguments: {rcl_error_line(exc)}', file=sys.stderr)
+        return 2
+    try:
+        parse_cli(own_args)
     except SystemExit as exc:  # --help or an unknown argument
         return int(exc.code or 0)
     try:
         rclpy.init(args=argv)
-    except Exception as exc:  # noqa: B902 - rcl reports bad --ros-args as RCLError
-        print(f'{name}: invalid ROS arguments: {exc}', file=sys.stderr)
+    except _rclpy.RCLError as exc:  # e.g. an invalid ROS_DOMAIN_ID
+        print(f'{name}: cannot start ROS: {rcl_error_line(exc)}', file=sys.stderr)
         return 2
     node: Optional[Node] = None
     status = 0
