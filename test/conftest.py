@@ -39,3 +39,15 @@ def ros_domain_id():
     """Reserve a DDS domain id for one process-level test (see reserve_domain_id)."""
     with reserve_domain_id() as domain_id:
         yield domain_id
+
+
+@pytest.fixture
+def rig(tmp_path):
+    """Yield sim/detector processes and a /diagnostics listener in a reserved domain."""
+    from support.rig import Rig
+    with reserve_domain_id() as domain_id:
+        processes = Rig(domain_id, tmp_path)
+        try:
+            yield processes
+        finally:
+            processes.close()

@@ -9,33 +9,16 @@ test; the test listens on /diagnostics in-process. The regime the detector must 
 is the one the core integrator predicts for the same machine, run here independently.
 """
 
-from pathlib import Path
 import signal
-import time
-from typing import Any, Dict, List
 
 import pytest
 
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.core.regimes import Regime, regime_from_stats
 from rotor_monitor.core.simulate import Simulator
-from rotor_monitor.demo import (recording_contents, regime_segments, report_source, ros_args,
-                                split_reports, verify_recording)
-from rotor_monitor.demo.processes import (child_env, DiagnosticsListener, NodeProcess,
-                                          resolve_executable)
-from support.domains import reserve_domain_id  # noqa: I100 - the tests' helpers
-
-MACHINE = 'e2e_rotor'
-# The paper's base set (MODEL.md) on f_n = 100 Hz: Ω = 1 is 6000 rpm.
-BASE = {'beta': 0.04, 'zeta': 0.05, 'gamma': 0.05, 'r0': 1.05, 'rd': 21.0}
-RPM_PER_OMEGA = 6000.0
-STALE_LEVEL = 3  # diagnostic_msgs/DiagnosticStatus.STALE
-# Entities (or entity trees, ending in '/') of the detector's recording that must hold
-# data on the stamp timeline (rotor_monitor/rerun_log.py; the spectrum's entities depend
-# on the rerun-sdk version).
-ENTITIES = ('/traces/probes', '/cascade/image', '/orbit/unfiltered', '/spectrum/',
-            '/cascade/', '/kinematics/vrel', '/regime/state', '/speed/rotor',
-            '/speed/critical')
+from rotor_monitor.demo import regime_segments
+from support.rig import (assert_clean_exit, assert_recording_complete, BASE,  # noqa: I100
+                         MACHINE, outputs, Rig, STALE_LEVEL)
 
 
 def core_regime(omega: float, mu: float) -> Regime:
@@ -45,107 +28,6 @@ def core_regime(omega: float, mu: float) -> Regime:
     p = sim.last_period
     return regime_from_stats(p.contact_fraction[-1], p.tau_rel[-1], int(p.crossings[-1]),
                              p.vrel_mean[-1])
-
-
-# -- sim and detector as processes ------------------------------------------------------
-
-class Rig:
-    """Sim and detector processes plus a /diagnostics listener in one DDS domain."""
-
-    def __init__(self, domain_id: int, tmp_path: Path) -> None:
-        """Resolve the executables and start listening."""
-        self.domain_id = domain_id
-        self.tmp = tmp_path
-        self.env = child_env(domain_id)
-        self.exe = {n: resolve_executable(n) for n in ('sim', 'detector')}
-        self.listener = DiagnosticsListener(domain_id, 'e2e_listener')
-        self.procs: List[NodeProcess] = []
-        self.recording = tmp_path / 'recording.rrd'
-
-    def start(self, name: str, params: Dict[str, Any]) -> NodeProcess:
-        """Start a node with `--ros-args -p` parameters; output goes to tmp_path."""
-        log = self.tmp / f'{name}{len(self.procs)}.log'
-        proc = NodeProcess(self.exe[name], ros_args(params), self.env, log)
-        self.procs.append(proc)
-        return proc
-
-    def start_detector(self, mu: float) -> NodeProcess:
-        """Start the detector for the test machine, saving its recording."""
-        return self.start('detector', {
-            'machine_name': MACHINE, 'mu': mu, 'gamma': BASE['gamma'],
-            'rerun_mode': 'save', 'rerun_path': str(self.recording)})
-
-    def start_sim(self, omega: float, mu: float) -> NodeProcess:
-        """Start the sim at constant speed from backward whirl."""
-        return self.start('sim', {
-            'machine_name': MACHINE, 'profile': 'constant', 'initial_whirl': 'backward',
-            'speed_rpm': omega * RPM_PER_OMEGA, 'mu': mu, 'gamma': BASE['gamma']})
-
-    def detector_reports(self, since: int = 0):
-        """(time, regime, rpm) of the detector's statuses received since record `since`."""
-        records = self.listener.snapshot()[since:]
-        return split_reports(records, 0.0, MACHINE)[0]
-
-    def wait_regime(self, regime: str, timeout: float, since: int = 0,
-                    consecutive: int = 3) -> bool:
-        """Wait until the detector names `regime` in `consecutive` reports in a row."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            names = [r.regime for r in self.detector_reports(since)]
-            run = 0
-            for name in names:
-                run = run + 1 if name == regime else 0
-                if run >= consecutive:
-                    return True
-            if any(p.crashed() for p in self.procs):
-                return False
-            time.sleep(0.2)
-        return False
-
-    def wait_windows(self, count: int, timeout: float) -> bool:
-        """Wait until the detector reports at least `count` analysed windows."""
-        def enough(rec: Dict[str, Any]) -> bool:
-            return (rec['hardware_id'] == MACHINE and report_source(rec) == 'detector'
-                    and int(rec['values'].get('windows', '0') or 0) >= count)
-        return self.listener.wait_for(enough, timeout) is not None
-
-    def close(self) -> None:
-        """Kill whatever still runs and stop listening."""
-        for proc in self.procs:
-            proc.kill()
-        self.listener.close()
-
-
-@pytest.fixture
-def rig(tmp_path: Path):
-    """Yield a Rig in a DDS domain reserved for this test."""
-    with reserve_domain_id() as domain_id:
-        rig = Rig(domain_id, tmp_path)
-        try:
-            yield rig
-        finally:
-            rig.close()
-
-
-def _outputs(rig: Rig) -> str:
-    return '\n'.join(f'--- {p.argv[0]} ---\n{p.output()}' for p in rig.procs)
-
-
-def _assert_clean_exit(proc: NodeProcess, sig: int = signal.SIGINT) -> None:
-    code = proc.stop(sig, timeout=20.0)
-    out = proc.output()
-    assert code == 0, f'{proc.argv[0]} exited {code} after {sig!r}:\n{out}'
-    assert 'Traceback' not in out, out
-
-
-def _assert_recording_complete(path: Path) -> None:
-    ok, out = verify_recording(path)
-    assert ok, out
-    contents = recording_contents(path)
-    for entity in ENTITIES:
-        rows = sum(c.get('stamp', 0) for path, c in contents.items()
-                   if path == entity or (entity.endswith('/') and path.startswith(entity)))
-        assert rows > 0, f'{entity} has no data on the stamp timeline: {sorted(contents)}'
 
 
 @pytest.mark.slow
@@ -163,12 +45,12 @@ def test_detector_reports_the_regime_the_core_predicts(rig: Rig, omega: float, m
     sim = rig.start_sim(omega, mu)
     assert rig.wait_regime(expected.value, timeout=60.0), (
         f'detector never reported {expected.value} 3 times in a row; reports: '
-        f'{regime_segments(rig.detector_reports())}\n{_outputs(rig)}')
+        f'{regime_segments(rig.detector_reports())}\n{outputs(rig)}')
     # Enough windows for every view of the recording (the cascade is logged every 5th).
-    assert rig.wait_windows(12, timeout=30.0), _outputs(rig)
-    _assert_clean_exit(sim)
-    _assert_clean_exit(detector)
-    _assert_recording_complete(rig.recording)
+    assert rig.wait_windows(12, timeout=30.0), outputs(rig)
+    assert_clean_exit(sim)
+    assert_clean_exit(detector)
+    assert_recording_complete(rig.recording)
 
 
 @pytest.mark.slow
@@ -179,20 +61,20 @@ def test_sim_restart_detector_goes_stale_then_resynchronises(rig: Rig):
     expected = core_regime(omega, mu).value
     detector = rig.start_detector(mu)
     sim = rig.start_sim(omega, mu)
-    assert rig.wait_regime(expected, timeout=60.0), _outputs(rig)
-    _assert_clean_exit(sim, signal.SIGTERM)
+    assert rig.wait_regime(expected, timeout=60.0), outputs(rig)
+    assert_clean_exit(sim, signal.SIGTERM)
     mark = len(rig.listener.snapshot())
     stale = rig.listener.wait_for(
         lambda r: r['hardware_id'] == MACHINE and r['level'] == STALE_LEVEL
         and r['topic'] == '/diagnostics' and 'detector' in r['name'], 30.0, since=mark)
-    assert stale is not None, f'no STALE report after the sim stopped\n{_outputs(rig)}'
+    assert stale is not None, f'no STALE report after the sim stopped\n{outputs(rig)}'
     assert detector.running()
     after_stale = rig.listener.snapshot().index(stale)
     rig.start_sim(omega, mu)
     assert rig.wait_regime(expected, timeout=60.0, since=after_stale), (
         f'detector did not resynchronise: {regime_segments(rig.detector_reports(mark))}\n'
-        f'{_outputs(rig)}')
+        f'{outputs(rig)}')
     assert len([p for p in rig.procs if p.argv[0].endswith('detector')]) == 1
-    _assert_clean_exit(rig.procs[-1])
-    _assert_clean_exit(detector, signal.SIGTERM)
-    _assert_recording_complete(rig.recording)
+    assert_clean_exit(rig.procs[-1])
+    assert_clean_exit(detector, signal.SIGTERM)
+    assert_recording_complete(rig.recording)

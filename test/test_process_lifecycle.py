@@ -11,11 +11,16 @@ parse, and signals repeated while the node shuts down (a Ctrl-C in the terminal 
 
 import os
 from pathlib import Path
+import signal
 import subprocess
+import time
 
 import pytest
 
-from rotor_monitor.demo.processes import child_env, resolve_executable
+from rotor_monitor.demo import report_source
+from rotor_monitor.demo.processes import child_env, NodeProcess, resolve_executable
+from rotor_monitor.demo.recording import series_stamps, verify_recording
+from support.rig import MACHINE, outputs, Rig, STALE_LEVEL  # noqa: I100 - tests' helpers
 
 pytestmark = pytest.mark.slow
 
@@ -66,3 +71,68 @@ def test_valid_params_file_is_not_refused(tmp_path: Path, ros_domain_id: int):
     assert proc.returncode == 0, proc.stderr
     assert 'usage' in proc.stdout.lower()
     assert os.fspath(good) not in proc.stderr
+
+
+# -- a stop signal during the start-up -------------------------------------------------
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_signal_during_start_up_exits_0_quietly(tmp_path: Path, ros_domain_id: int,
+                                                sig: int):
+    """A Ctrl-C a second after the start (the imports take seconds): exit 0, no output."""
+    proc = NodeProcess(resolve_executable('sim'), [], child_env(ros_domain_id),
+                       tmp_path / 'sim.log')
+    time.sleep(1.0)
+    code = proc.stop(sig, timeout=30.0)
+    assert code == 0, proc.output()
+    assert 'Traceback' not in proc.output(), proc.output()
+
+
+# -- a signal repeated during the shutdown ---------------------------------------------
+
+def _signal_twice(proc: NodeProcess, sig: int, gap_s: float, timeout: float = 30.0) -> int:
+    """Send `sig`, then again `gap_s` later (if it still runs); return the exit status."""
+    proc.popen.send_signal(sig)
+    time.sleep(gap_s)
+    if proc.running():
+        proc.popen.send_signal(sig)
+    return proc.stop(sig, timeout)
+
+
+@pytest.mark.e2e
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+@pytest.mark.parametrize('gap_s', [0.05, 0.2])
+def test_signal_repeated_during_shutdown_exits_0_with_a_complete_recording(
+        rig: Rig, sig: int, gap_s: float):
+    """
+    Each node gets the signal twice, `gap_s` apart: exit 0, no traceback, nothing lost.
+
+    The detector's STALE report after the sim stopped (every block analysed) counts its
+    windows; the recording read back must hold a row of each per-window series for each
+    of them, up to the last window stamp it reported, and the probe trace up to there.
+    """
+    detector = rig.start('detector', {
+        'machine_name': MACHINE, 'rerun_mode': 'save', 'rerun_path': str(rig.recording)})
+    sim = rig.start('sim', {'machine_name': MACHINE, 'profile': 'constant',
+                            'speed_rpm': 2400.0, 'rate_factor': 4.0})
+    assert rig.wait_windows(20, timeout=90.0), outputs(rig)
+    mark = len(rig.listener.snapshot())
+    code = _signal_twice(sim, sig, gap_s)
+    assert code == 0 and 'Traceback' not in sim.output(), outputs(rig)
+    final = rig.listener.wait_for(
+        lambda r: r['hardware_id'] == MACHINE and r['level'] == STALE_LEVEL
+        and report_source(r) == 'detector' and 'windows' in r['values'], 30.0, since=mark)
+    assert final is not None, f'no STALE report after the sim stopped\n{outputs(rig)}'
+    stamps = [float(r['values']['window_stamp_s']) for r in rig.listener.snapshot()
+              if r['hardware_id'] == MACHINE and r['values'].get('window_stamp_s')]
+    code = _signal_twice(detector, sig, gap_s)
+    assert code == 0 and 'Traceback' not in detector.output(), outputs(rig)
+
+    ok, text = verify_recording(rig.recording)
+    assert ok, text
+    windows = int(final['values']['windows'])
+    for entity in ('/speed/rotor', '/regime/stats/confidence'):  # one row per window
+        rows = series_stamps(rig.recording, entity)
+        assert len(rows) == windows, (entity, len(rows), windows)
+        assert rows[-1] >= max(stamps) - 1e-6, (entity, rows[-1], max(stamps))
+    probes = series_stamps(rig.recording, '/traces/probes')
+    assert probes[-1] >= max(stamps) - 0.01, (probes[-1], max(stamps))

@@ -6,7 +6,9 @@ from pathlib import Path
 import shutil
 import subprocess
 import sys
-from typing import Dict, Optional, Tuple
+from typing import Any, Dict, Optional, Tuple
+
+import numpy as np
 
 
 def verify_recording(path: Path, rerun: Optional[str] = None) -> Tuple[bool, str]:
@@ -79,3 +81,51 @@ def recording_contents(path: Path) -> Dict[str, Dict[str, int]]:
                                    ).select().read_all()
             counts[timeline] = max(counts.get(timeline, 0), table.num_rows)
     return out
+
+
+def series_stamps(path: Path, entity: str, timeline: str = 'stamp') -> np.ndarray:
+    """
+    Read back the times at which an entity of an .rrd file holds data on a timeline.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The recording (one file of a rotated set).
+    entity : str
+        Entity path, e.g. ``'/speed/rotor'`` (one row per analysis window).
+    timeline : str
+        Timeline name (the detector logs on ``stamp``).
+
+    Returns
+    -------
+    numpy.ndarray
+        The times [s] in increasing order (timestamps as seconds since the epoch,
+        durations as seconds), one per row.
+
+    """
+    try:
+        from rerun.chunk import RrdReader
+    except ImportError:
+        RrdReader = None  # noqa: N806 - the class, when this rerun has it
+    parts = []
+    if RrdReader is not None:
+        for chunk in RrdReader(str(path)).stream().to_chunks():
+            if chunk.entity_path == entity and not chunk.is_static and \
+                    timeline in chunk.timeline_names:
+                parts.append(_ns(chunk.to_record_batch().column(timeline)))
+    else:  # rerun-sdk 0.23
+        import rerun.dataframe as rdf
+
+        table = rdf.load_recording(str(path)).view(index=timeline, contents=entity
+                                                   ).select().read_all()
+        parts.append(_ns(table.column(timeline)))
+    ns = np.sort(np.concatenate(parts)) if parts else np.zeros(0, dtype=np.int64)
+    return ns * 1e-9
+
+
+def _ns(column: Any) -> np.ndarray:
+    """Return an Arrow timestamp or duration column as int64 nanoseconds."""
+    # Arrow gives datetime64[ns] or timedelta64[ns]; a table's column is chunked.
+    values = column.to_numpy() if hasattr(column, 'num_chunks') else \
+        column.to_numpy(zero_copy_only=False)
+    return np.asarray(values).astype(np.int64)

@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import _thread
 import argparse
+import os
 import re
+import signal
 import sys
-from typing import Any, Callable, Iterable, List, Optional, Sequence, Tuple, Type
+import threading
+import time
+from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tuple, Type
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -86,12 +91,135 @@ def parse_cli(argv: Sequence[str], prog: str, description: str,
     parser.parse_args(list(argv))
 
 
+#: The signals that stop a node (Ctrl-C, and what ``ros2 launch`` sends after a timeout).
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: How long a stop signal repeated during the shutdown is ignored [s]: longer than a
+#: recording takes to close, and as long as ``ros2 launch`` waits before its SIGKILL.
+SHUTDOWN_GRACE_S = 10.0
+#: How long the callback that runs at a stop signal may take to return [s] before it is
+#: interrupted (a JIT compilation takes tens of seconds).
+CALLBACK_GRACE_S = 2.0
+
+
+class StopSignals:
+    """
+    SIGINT/SIGTERM of a node process: the first one stops it, repeats wait for a clean exit.
+
+    A Ctrl-C in the terminal of ``ros2 launch`` reaches each node twice, from the terminal
+    and again from launch; a second KeyboardInterrupt used to land in the shutdown (the
+    detector's final flush of its recording) and end it with a traceback. These handlers
+    are installed before ``rclpy.init``, whose own handlers shut the ROS context down
+    and then call them:
+
+    - during start-up (before the node spins) the first signal raises KeyboardInterrupt,
+      so that a long start-up (JIT compilation) stops at once;
+    - while the node spins it lets the callback that runs finish (the context is shut
+      down, so the executor returns after it) and interrupts it only if it has not
+      returned after ``callback_grace_s``;
+    - any further signal, and any signal once the shutdown began, is ignored for
+      ``grace_s`` seconds from the first (with a line on stderr); after that the process
+      exits at once with status 1, so that a shutdown that hangs can still be ended.
+
+    Parameters
+    ----------
+    name : str
+        Executable name for the messages.
+    grace_s : float
+        How long repeated signals are ignored [s].
+    callback_grace_s : float
+        How long a callback may run on after the first signal [s].
+    clock : callable
+        Monotonic clock [s] of ``grace_s``.
+
+    """
+
+    def __init__(self, name: str, grace_s: float = SHUTDOWN_GRACE_S,
+                 callback_grace_s: float = CALLBACK_GRACE_S,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        """Prepare the handlers (:meth:`install` installs them)."""
+        self.name = name
+        self.grace_s = grace_s
+        self.callback_grace_s = callback_grace_s
+        self._clock = clock
+        self._previous: Dict[int, Any] = {}
+        self._phase = 'starting'  # then 'spinning', then 'stopping'
+        self._interrupt_due = False
+        self._timer: Optional[threading.Timer] = None
+        #: Clock reading at the first stop signal or at the start of the shutdown.
+        self.stop_since: Optional[float] = None
+
+    def install(self) -> None:
+        """Install the handlers for STOP_SIGNALS (main thread only), keeping the old ones."""
+        for sig in STOP_SIGNALS:
+            self._previous[sig] = signal.signal(sig, self._on_signal)
+
+    def restore(self) -> None:
+        """Put back the handlers that were installed before :meth:`install`."""
+        self._cancel_timer()
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous = {}
+
+    def spinning(self) -> None:
+        """Mark the start of spinning: a first signal no longer raises at once."""
+        self._phase = 'spinning'
+
+    def stopping(self) -> None:
+        """Mark the start of the shutdown: every signal from now on is a repeat."""
+        self._phase = 'stopping'
+        self._cancel_timer()
+        if self.stop_since is None:
+            self.stop_since = self._clock()
+
+    def _cancel_timer(self) -> None:
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
+
+    def _interrupt_callback(self) -> None:
+        """Interrupt the main thread if it still spins (from a timer thread)."""
+        if self._phase == 'spinning' and self._previous:
+            self._interrupt_due = True
+            _thread.interrupt_main(signal.SIGINT)  # runs _on_signal in the main thread
+
+    def _on_signal(self, signum: int, frame: Any) -> None:
+        if self._interrupt_due:
+            self._interrupt_due = False
+            if self._phase == 'spinning':
+                raise KeyboardInterrupt  # the callback did not return in time
+            return  # it did, just before the interrupt
+        now = self._clock()
+        if self.stop_since is None:
+            self.stop_since = now
+            if self._phase == 'starting':
+                raise KeyboardInterrupt
+            self._timer = threading.Timer(self.callback_grace_s, self._interrupt_callback)
+            self._timer.daemon = True
+            self._timer.start()
+            return
+        what = signal.Signals(signum).name
+        waited = now - self.stop_since
+        if waited < self.grace_s:
+            print(f'{self.name}: {what} during the shutdown ignored (finishing it; a signal '
+                  f'after {self.grace_s:g} s ends the process at once)', file=sys.stderr,
+                  flush=True)
+            return
+        print(f'{self.name}: {what} after {waited:.0f} s of shutdown: exiting now (status 1); '
+              'a recording may be incomplete', file=sys.stderr, flush=True)
+        os._exit(1)
+
+
 def run_node(name: str, args: Optional[Sequence[str]], parse_cli: Callable[[List[str]], None],
              make_node: Callable[[], Node],
              spin: Callable[[Node, SingleThreadedExecutor], None],
              config_errors: Tuple[Type[Exception], ...]) -> int:
     """
     Run a node process until SIGINT/SIGTERM or until ``spin`` returns.
+
+    SIGINT and SIGTERM are handled by :class:`StopSignals` throughout. With ``args`` None
+    (the process's own command line, see :mod:`rotor_monitor.ros.executable`) its
+    handlers stay installed after the return, for the process's exit; otherwise (a call
+    from a test) the previous handlers are put back.
 
     Parameters
     ----------
@@ -115,6 +243,21 @@ def run_node(name: str, args: Optional[Sequence[str]], parse_cli: Callable[[List
 
     """
     argv = list(sys.argv if args is None else args)
+    signals = StopSignals(name)
+    signals.install()
+    try:
+        return _run(name, argv, parse_cli, make_node, spin, config_errors, signals)
+    except KeyboardInterrupt:  # a stop signal before the node spins
+        return 0
+    finally:
+        if args is not None:
+            signals.restore()
+
+
+def _run(name: str, argv: List[str], parse_cli: Callable[[List[str]], None],
+         make_node: Callable[[], Node], spin: Callable[[Node, SingleThreadedExecutor], None],
+         config_errors: Tuple[Type[Exception], ...], signals: StopSignals) -> int:
+    """Run the node of :func:`run_node` with the stop signals handled by ``signals``."""
     try:
         # rcl parses every ROS argument here (rules, parameter files, log levels).
         own_args = remove_ros_args(argv)[1:]
@@ -125,17 +268,18 @@ def run_node(name: str, args: Optional[Sequence[str]], parse_cli: Callable[[List
         parse_cli(own_args)
     except SystemExit as exc:  # --help or an unknown argument
         return int(exc.code or 0)
-    try:
-        rclpy.init(args=argv)
-    except _rclpy.RCLError as exc:  # e.g. an invalid ROS_DOMAIN_ID
-        print(f'{name}: cannot start ROS: {rcl_error_line(exc)}', file=sys.stderr)
-        return 2
     node: Optional[Node] = None
     status = 0
     try:
+        try:
+            rclpy.init(args=argv)
+        except _rclpy.RCLError as exc:  # e.g. an invalid ROS_DOMAIN_ID
+            print(f'{name}: cannot start ROS: {rcl_error_line(exc)}', file=sys.stderr)
+            return 2
         node = make_node()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        signals.spinning()
         spin(node, executor)
     except config_errors as exc:
         print(f'{name}: invalid parameter {exc}', file=sys.stderr)
@@ -149,6 +293,7 @@ def run_node(name: str, args: Optional[Sequence[str]], parse_cli: Callable[[List
         if rclpy.ok():
             raise
     finally:
+        signals.stopping()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
