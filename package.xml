@@ -26,6 +26,8 @@
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>ros2launch</exec_depend>
+  <!-- rotor_monitor/ros/launch_args.py: the launch file's check of its parameter files. -->
+  <exec_depend>python3-yaml</exec_depend>
   <!-- rerun-sdk has no rosdep key: it is installed with pip (see README). -->
 
   <test_depend>ament_flake8</test_depend>
@@ -33,7 +35,6 @@
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-catkin-pkg</test_depend>
-  <test_depend>python3-yaml</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -9,17 +9,38 @@ their own config/<node>.yaml.
     ros2 launch rotor_monitor monitor.launch.py
     ros2 launch rotor_monitor monitor.launch.py with_sim:=false   # a real probe driver
     ros2 launch rotor_monitor monitor.launch.py machine_params:=/path/to/my_machine.yaml
+
+Every argument is checked before either node starts (a boolean that is not true or false,
+a parameter file that is missing or not one): launch then stops with the problems named.
 """
 
 import os
+from typing import List
 
 from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch import LaunchContext, LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
+from rotor_monitor.ros.launch_args import launch_argument_problems
+
+
+def check_arguments(context: LaunchContext) -> List:
+    """
+    Refuse the launch before any node starts if an argument is invalid.
+
+    Raises
+    ------
+    RuntimeError
+        Naming each invalid argument and its value; launch reports it and exits 1.
+
+    """
+    problems = launch_argument_problems(context.launch_configurations)
+    if problems:
+        raise RuntimeError('invalid launch arguments: ' + '; '.join(problems))
+    return []
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -30,7 +51,7 @@ def generate_launch_description() -> LaunchDescription:
     -------
     launch.LaunchDescription
         The arguments ``machine_params``, ``sim_params``, ``detector_params``,
-        ``with_sim`` and ``use_sim_time``, and the two nodes.
+        ``with_sim`` and ``use_sim_time``, their check, and the two nodes.
 
     """
     config = os.path.join(get_package_share_directory('rotor_monitor'), 'config')
@@ -52,6 +73,7 @@ def generate_launch_description() -> LaunchDescription:
             'use_sim_time', default_value='false',
             description='Detector follows /clock (set when the sim runs faster than real '
                         'time)'),
+        OpaqueFunction(function=check_arguments),
         Node(
             package='rotor_monitor', executable='sim', name='sim', output='screen',
             parameters=[LaunchConfiguration('machine_params'),
