@@ -212,6 +212,9 @@ class DiagnosticsListener:
         Name of the listening node.
     ground_truth : bool
         Also subscribe to ``sim/ground_truth`` (one status per block).
+    block_stamps : bool
+        Also subscribe to ``rotor_state`` (one message per block, stamped like the block)
+        and keep its stamps (:meth:`block_stamps_ns`).
 
     Attributes
     ----------
@@ -223,7 +226,7 @@ class DiagnosticsListener:
     """
 
     def __init__(self, domain_id: int, node_name: str = 'rotor_monitor_listener',
-                 ground_truth: bool = True) -> None:
+                 ground_truth: bool = True, block_stamps: bool = False) -> None:
         """Create the node and start spinning."""
         import rclpy
         from rclpy.context import Context
@@ -234,6 +237,7 @@ class DiagnosticsListener:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
         self.records: List[Dict[str, Any]] = []
+        self._stamps_ns: List[int] = []
         self._lock = threading.Lock()
         self._context = Context()
         # No signal handlers: Ctrl-C belongs to the orchestrating program.
@@ -246,6 +250,9 @@ class DiagnosticsListener:
         if ground_truth:
             self._node.create_subscription(
                 DiagnosticStatus, 'sim/ground_truth', self._on_truth, qos)
+        if block_stamps:
+            from sensor_msgs.msg import JointState
+            self._node.create_subscription(JointState, 'rotor_state', self._on_state, qos)
         self._executor = SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self._node)
         self._stop = threading.Event()
@@ -272,6 +279,16 @@ class DiagnosticsListener:
 
     def _on_truth(self, msg: Any) -> None:
         self._add('sim/ground_truth', msg, None)
+
+    def _on_state(self, msg: Any) -> None:
+        with self._lock:
+            self._stamps_ns.append(msg.header.stamp.sec * 1_000_000_000
+                                   + msg.header.stamp.nanosec)
+
+    def block_stamps_ns(self) -> List[int]:
+        """Return the distinct ``rotor_state`` stamps received so far [ns], sorted."""
+        with self._lock:
+            return sorted(set(self._stamps_ns))
 
     def snapshot(self) -> List[Dict[str, Any]]:
         """Return a copy of the records received so far."""
