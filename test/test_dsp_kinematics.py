@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from rotor_monitor.core.params import MachineScale
-from rotor_monitor.dsp.kinematics import (clean_runs, count_crossings, KinematicsEstimator,
-                                          noise_sigma, SavitzkyGolay)
+from rotor_monitor.dsp.kinematics import KinematicsEstimator, SavitzkyGolay
+from rotor_monitor.dsp.kinematics_samples import clean_runs, count_crossings, noise_sigma
 from rotor_monitor.dsp.sticking import fold_sticking
 from rotor_monitor.dsp.synthetic import rubbing_orbit
 
@@ -196,7 +196,7 @@ def test_shaft_at_rest_is_valid_data():
 
 def test_circular_runs():
     """Runs wrap around the end of the profile; all-True is a single run."""
-    from rotor_monitor.dsp.sticking import _runs_circular
+    from rotor_monitor.dsp.folded_profile import _runs_circular
     assert _runs_circular([True, False, False, True, True]) == [(3, 6)]
     assert _runs_circular([False, True, True, False]) == [(1, 3)]
     assert _runs_circular([True, True]) == [(0, 2)]
@@ -205,7 +205,7 @@ def test_circular_runs():
 
 def test_unwrap_matches_numpy():
     """The fast unwrap equals numpy.unwrap on wrapped random walks of either sign."""
-    from rotor_monitor.dsp.kinematics import unwrap
+    from rotor_monitor.dsp.kinematics_samples import unwrap
     rng = np.random.default_rng(9)
     for drift in (0.3, -0.3, 0.0):
         p = np.cumsum(drift + rng.normal(0, 0.5, 2000))

@@ -1,0 +1,243 @@
+"""
+The per-sample arithmetic of the contact kinematics, and the stick-run masks.
+
+:class:`rotor_monitor.dsp.kinematics.KinematicsEstimator` calls the compiled kernels
+here (angle steps, the slope fit's span, the MAD of fourth differences) and the run
+cleaning and crossing count of the ``'threshold'`` sticking estimator; :func:`unwrap`
+and :func:`noise_sigma` are their plain numpy counterparts.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Tuple
+
+import numba as nb
+import numpy as np
+
+
+TWO_PI = 2.0 * math.pi
+
+#: Factor from the MAD of a 4th difference of white noise to its σ: 1.4826 / sqrt(70).
+_MAD4_TO_SIGMA = 1.482602218505602 / math.sqrt(70.0)
+
+# The per-sample arithmetic of a window, compiled into one pass: the same scalar
+# operations in the same order as the numpy expressions they replace (no fast-math, so
+# no reassociation or fused multiply-adds), hence bit-identical results.  Reductions
+# whose numpy order (pairwise sums, BLAS dots) matters for the results stay in numpy.
+_jit = nb.njit(cache=True, nogil=True)
+_INV_TWO_PI = 1.0 / TWO_PI
+
+
+@_jit
+def _angle_steps(th, phi):  # pragma: no cover - compiled
+    """
+    Return the wrapped steps of θ and φ and their sums (compiled).
+
+    Returns (dth, dphi_steps, Σ dth, Σ dphi_steps).
+    """
+    n = th.size
+    dth = np.empty(n - 1)
+    dps = np.empty(n - 1)
+    s_th = 0.0
+    s_ps = 0.0
+    for i in range(n - 1):
+        d = th[i + 1] - th[i]
+        d -= TWO_PI * np.rint(d * _INV_TWO_PI)
+        dth[i] = d
+        s_th += d
+        d = phi[i + 1] - phi[i]
+        d -= TWO_PI * np.rint(d * _INV_TWO_PI)
+        dps[i] = d
+        s_ps += d
+    return dth, dps, s_th, s_ps
+
+
+@_jit
+def _per_sample_span(xs, ys, dth, dps, th, phi, k, h, rd, r0):  # pragma: no cover
+    """
+    Return the per-sample kinematics of one window with a derivative half-span k.
+
+    φ' is the least-squares slope of the unwrapped whirl angle over the 2k + 1 samples
+    centred on each sample (a first-order Savitzky–Golay derivative of the angle, which
+    is nearly linear in time: no bias from the whirl itself, only from its
+    modulation), R the mean radius over the same samples; the span shrinks
+    symmetrically at the window's ends (one-sided steps at the first and last sample).
+    Returns (omega, r, dphi, vrel, psi, contact, n_contact, finite, mean φ'², raw R,
+    mean Ω, mean V_rel).
+    """
+    n = xs.size
+    cum = np.empty(n)
+    cum[0] = 0.0
+    for i in range(n - 1):
+        cum[i + 1] = cum[i] + dps[i]
+    rraw = np.empty(n)
+    for i in range(n):
+        rraw[i] = math.sqrt(xs[i] * xs[i] + ys[i] * ys[i])
+    omega = np.empty(n)
+    r = np.empty(n)
+    dphi = np.empty(n)
+    vrel = np.empty(n)
+    psi = np.empty(n)
+    contact = np.empty(n, np.bool_)
+    n_contact = 0
+    r_sum = 0.0
+    v_sum = 0.0
+    om_sum = 0.0
+    d2 = 0.0
+    for i in range(n):
+        if i == 0:
+            om = dth[0] / h
+        elif i == n - 1:
+            om = dth[n - 2] / h
+        else:
+            om = (dth[i - 1] + dth[i]) * (0.5 / h)
+        omega[i] = om
+        kk = k
+        if i < kk:
+            kk = i
+        if n - 1 - i < kk:
+            kk = n - 1 - i
+        if kk == 0:
+            d = (dps[0] if i == 0 else dps[n - 2]) / h
+            rs = rraw[i]
+        else:
+            num = 0.0
+            rs = rraw[i]
+            for j in range(1, kk + 1):
+                num += j * (cum[i + j] - cum[i - j])
+                rs += rraw[i + j] + rraw[i - j]
+            d = num / (h * (kk * (kk + 1) * (2 * kk + 1) / 3.0))
+            rs /= 2 * kk + 1
+        dphi[i] = d
+        d2 += d * d
+        r[i] = rs
+        v = om * rd + d * rs
+        vrel[i] = v
+        # ψ = θ − φ, unwrapped (from the wrapped steps of both angles).
+        psi[i] = th[0] - phi[0] if i == 0 else psi[i - 1] + dth[i - 1] - dps[i - 1]
+        c = rs >= r0
+        contact[i] = c
+        n_contact += c
+        r_sum += rs
+        v_sum += v
+        om_sum += om
+    finite = math.isfinite(r_sum) and math.isfinite(v_sum)
+    return (omega, r, dphi, vrel, psi, contact, n_contact, finite, d2 / n, rraw, om_sum / n,
+            v_sum / n)
+
+
+@_jit
+def _mad4(a, stride):  # pragma: no cover - compiled
+    """Return the middle order statistic of |Δ⁴a| (every stride-th) per row of a 2-D a."""
+    rows, n = a.shape
+    m = (n - 4 + stride - 1) // stride
+    out = np.empty(rows)
+    d4 = np.empty(m)
+    for j in range(rows):
+        for i in range(m):
+            k = i * stride
+            d4[i] = abs(a[j, k + 4] - 4.0 * a[j, k + 3] + 6.0 * a[j, k + 2]
+                        - 4.0 * a[j, k + 1] + a[j, k])
+        out[j] = np.partition(d4, m // 2)[m // 2]
+    return out
+
+
+def unwrap(p: np.ndarray) -> np.ndarray:
+    """
+    Unwrap an angle sequence (like numpy.unwrap with the default period 2π, but faster).
+
+    Steps larger than π are taken as wraps of ±2π.
+    """
+    p = np.asarray(p, dtype=float)
+    d = np.diff(p)
+    d -= TWO_PI * np.round(d * (1.0 / TWO_PI))
+    out = np.empty_like(p)
+    out[0] = p[0]
+    np.cumsum(d, out=out[1:])
+    out[1:] += p[0]
+    return out
+
+
+def noise_sigma(a: np.ndarray, stride: int = 1) -> np.ndarray:
+    """
+    Robust σ of white noise on a smooth, well-sampled signal (MAD of 4th differences).
+
+    A sinusoid with P samples per cycle and amplitude A contributes about A (2π/P)⁴ to a
+    4th difference, far below the noise for P ≳ 20; isolated kinks and spikes barely move
+    the median.
+
+    Parameters
+    ----------
+    a : numpy.ndarray
+        Samples along the last axis, shape (..., n).
+    stride : int
+        Use every ``stride``-th fourth difference for the median (cheaper; the MAD of
+        n / stride values is still within a few per cent for n / stride ≳ 500).
+
+    Returns
+    -------
+    numpy.ndarray or float
+        σ per row (0 for fewer than 5 samples).
+
+    """
+    a = np.asarray(a, dtype=float)
+    if a.shape[-1] < 5:
+        return np.zeros(a.shape[:-1]) if a.ndim > 1 else 0.0
+    n = a.shape[-1]
+    s = slice(0, n - 4, stride)
+
+    def at(k: int) -> np.ndarray:
+        return a[..., k:n - 4 + k:stride]
+
+    d4 = np.abs(at(4) - 4.0 * at(3) + 6.0 * at(2) - 4.0 * at(1) + a[..., s])
+    # The middle order statistic (np.partition is much cheaper than np.median here).
+    k = d4.shape[-1] // 2
+    out = _MAD4_TO_SIGMA * np.partition(d4, k, axis=-1)[..., k]
+    return float(out) if a.ndim == 1 else out
+
+
+def _runs(mask: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """Start and end (exclusive) indices of the runs of True in a 1-D bool array."""
+    d = np.diff(np.concatenate(([0], mask.view(np.int8), [0])))
+    return np.flatnonzero(d == 1), np.flatnonzero(d == -1)
+
+
+def clean_runs(mask: np.ndarray, min_true: int, min_false: int) -> np.ndarray:
+    """
+    Fill short False gaps between True runs, then drop short True runs.
+
+    Gaps shorter than ``min_false`` samples are filled, then True runs shorter than
+    ``min_true`` are dropped.  Gaps at the ends of the array are kept.
+    """
+    mask = np.asarray(mask, dtype=bool).copy()
+    if mask.size == 0:
+        return mask
+    if min_false > 1:
+        starts, ends = _runs(~mask)
+        for s, e in zip(starts, ends):
+            if s > 0 and e < mask.size and e - s < min_false:
+                mask[s:e] = True
+    if min_true > 1:
+        starts, ends = _runs(mask)
+        for s, e in zip(starts, ends):
+            if e - s < min_true:
+                mask[s:e] = False
+    return mask
+
+
+def count_crossings(vrel: np.ndarray, band: float, stick: np.ndarray,
+                    valid: np.ndarray) -> int:
+    """
+    Count zero crossings of V_rel that do not stick.
+
+    A crossing is a change between V_rel > band and V_rel < −band with only samples
+    inside the band (not sticking) between; passing through a stick run, or out of
+    contact (``valid`` False), does not count.
+    """
+    lab = np.where(stick | ~valid, 2, np.where(vrel > band, 1, np.where(vrel < -band, -1, 0)))
+    seq = lab[lab != 0]
+    if seq.size < 2:
+        return 0
+    a, b = seq[:-1], seq[1:]
+    return int(np.count_nonzero((a * b) == -1))
