@@ -6,8 +6,9 @@ import pytest
 
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.core.steady import classify
-from rotor_monitor.core.sweep import (read_sweep, ROW_COLUMNS, run_sweep, SweepOutputError,
-                                      SweepSpec, SweepWriter)
+from rotor_monitor.core.sweep import run_sweep
+from rotor_monitor.core.sweep_output import read_sweep, SweepOutputError, SweepWriter
+from rotor_monitor.core.sweep_spec import ROW_COLUMNS, SweepSpec
 
 # A small grid over three axes with a short budget (fast, and the same for every backend).
 SPEC = SweepSpec(RotorParams(), {'omega': (0.3, 0.6), 'mu': (0.15, 0.3), 'zeta': (0.05, 0.08)},
@@ -55,18 +56,19 @@ def test_streamed_output_reads_back_bit_identical_and_resumes(serial, tmp_path, 
         with open(out, 'a') as fh:
             fh.write('5,0.6,0.3,0.05,0.04')
     calls = []
-    import rotor_monitor.core.sweep as sw
-    real = sw.classify_chunk
+    # The serial backend looks classify_chunk up in its own module.
+    import rotor_monitor.core.sweep_backends as backends
+    real = backends.classify_chunk
 
     def counting(task, points):
         calls.extend(points)
         return real(task, points)
 
-    sw.classify_chunk = counting
+    backends.classify_chunk = counting
     try:
         rows = run_sweep(SPEC, output=out, workers=1, chunk_size=2)
     finally:
-        sw.classify_chunk = real
+        backends.classify_chunk = real
     assert sorted(calls) == [5, 6, 7]  # only the missing points
     same_rows(rows, serial)
     same_rows(read_sweep(out), serial)
@@ -96,8 +98,7 @@ def test_local_dask_cluster_rows_equal_serial_and_resume_after_a_kill(serial, tm
             distributed.Client(cluster) as client:
         # Kill half-way: stop consuming after the first chunks (the generator is closed as
         # by Ctrl-C), then run again against the same output.
-        import rotor_monitor.core.sweep as sw
-        real = sw.SweepWriter.write
+        real = SweepWriter.write
         written = []
 
         def write_then_stop(self, rows):
@@ -106,12 +107,12 @@ def test_local_dask_cluster_rows_equal_serial_and_resume_after_a_kill(serial, tm
             if len(written) >= 4:
                 raise KeyboardInterrupt
 
-        sw.SweepWriter.write = write_then_stop
+        SweepWriter.write = write_then_stop
         try:
             with pytest.raises(KeyboardInterrupt):
                 run_sweep(SPEC, output=out, client=client, chunk_size=2)
         finally:
-            sw.SweepWriter.write = real
+            SweepWriter.write = real
         assert 4 <= len(read_sweep(out)) < len(SPEC)
         rows = run_sweep(SPEC, output=out, client=client, chunk_size=2)
     same_rows(rows, serial)

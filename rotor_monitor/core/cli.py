@@ -284,9 +284,11 @@ def cmd_sweep(a: argparse.Namespace) -> int:
         raise UsageError(f'--scheduler: expected local or an address such as '
                          f'tcp://HOST:8786, got {scheduler!r}')
     from rotor_monitor.core import sweep as sw
-    spec = sw.SweepSpec(base=_params(a, **firsts),
-                        axes={k: tuple(v) for k, v in axes.items()}, start=a.start,
-                        tol=a.tol, max_time=a.max_time)
+    from rotor_monitor.core.sweep_backends import SchedulerError
+    from rotor_monitor.core.sweep_output import SweepOutputError
+    from rotor_monitor.core.sweep_spec import SweepSpec
+    spec = SweepSpec(base=_params(a, **firsts), axes={k: tuple(v) for k, v in axes.items()},
+                     start=a.start, tol=a.tol, max_time=a.max_time)
     _positive('--connect-timeout', a.connect_timeout)
     quiet = a.quiet or a.json or not sys.stderr.isatty()
     collect = a.json or not a.output  # a sweep to a file keeps memory flat
@@ -294,9 +296,9 @@ def cmd_sweep(a: argparse.Namespace) -> int:
         rows = sw.run_sweep(spec, output=a.output, workers=workers, scheduler=scheduler,
                             chunk_size=a.chunk_size, quiet=quiet,
                             connect_timeout=a.connect_timeout, collect=collect)
-    except sw.SweepOutputError as err:
+    except SweepOutputError as err:
         raise UsageError(f'--output: {err}') from None
-    except sw.SchedulerError as err:
+    except SchedulerError as err:
         raise UsageError(f'--scheduler: {err}') from None
     if not collect:
         print(f'{len(spec)} points in {a.output}')
