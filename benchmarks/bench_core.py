@@ -34,8 +34,8 @@ sys.path.insert(0, str(REPO / 'benchmarks'))
 from plain_dop853 import run_plain  # noqa: E402, I100
 from rotor_monitor.core.params import RotorParams  # noqa: E402
 from rotor_monitor.core.reference import simulate_reference  # noqa: E402
-from rotor_monitor.core.simulate import _full, initial_state, param_vector  # noqa: E402
 from rotor_monitor.core.simulate import Simulator  # noqa: E402
+from rotor_monitor.core.state import _full, initial_state, param_vector  # noqa: E402
 from rotor_monitor.core.sweep import run_sweep  # noqa: E402
 from rotor_monitor.core.sweep_spec import SweepSpec  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402, I100

@@ -100,7 +100,7 @@ if __name__ == '__main__':  # pragma: no cover
     import time
 
     from rotor_monitor.core.params import RotorParams
-    from rotor_monitor.core.simulate import _full, initial_state, param_vector
+    from rotor_monitor.core.state import _full, initial_state, param_vector
 
     p = RotorParams(omega=0.4, mu=0.2, gamma=0.05)
     st = initial_state(p)

@@ -10,7 +10,8 @@ from rotor_monitor.core import analytic as an
 from rotor_monitor.core.modes import EventKind, Mode
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.core.reference import simulate_reference
-from rotor_monitor.core.simulate import FilippovError, simulate, Simulator, State
+from rotor_monitor.core.simulate import FilippovError, simulate, Simulator
+from rotor_monitor.core.state import State
 
 FIGURE_CASES = [(0.2, 0.2), (0.8, 0.3), (0.9, 0.16), (0.8, 0.16), (0.4, 0.2), (0.9, 0.2)]
 

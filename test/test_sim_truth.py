@@ -8,7 +8,8 @@ import pytest
 from rotor_monitor.core.analytic import critical_speed, rolling_radius, rolling_whirl_speed
 from rotor_monitor.core.modes import EventKind, Mode
 from rotor_monitor.core.regimes import Regime
-from rotor_monitor.core.simulate import Events, Simulator, Trajectory
+from rotor_monitor.core.simulate import Simulator, Trajectory
+from rotor_monitor.core.trajectory import Events
 from rotor_monitor.sim.params import SimConfig
 from rotor_monitor.sim.truth import block_stats, ground_truth, TRUTH_KEYS
 

@@ -8,7 +8,7 @@ from rotor_monitor.core.analytic import rolling_radius
 from rotor_monitor.core.modes import Mode
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.core.regimes import Regime
-from rotor_monitor.core.simulate import State
+from rotor_monitor.core.state import State
 from rotor_monitor.core.steady import classify
 
 #: Relative offset of the starting radius from the analytic rolling radius: the orbit has

@@ -18,8 +18,9 @@ import numpy as np
 
 from rotor_monitor.core import engine as eng
 from rotor_monitor.core.params import RotorParams
-from rotor_monitor.core.simulate import (Events, FilippovError, initial_state, param_vector,
-                                         StartSpec, Trajectory)
+from rotor_monitor.core.simulate import FilippovError
+from rotor_monitor.core.state import initial_state, param_vector, StartSpec
+from rotor_monitor.core.trajectory import Events, Trajectory
 from scipy.integrate import solve_ivp
 
 _rhs = eng.rhs.py_func
@@ -48,7 +49,7 @@ def simulate_reference(params: RotorParams, t_end: float, dt: float,
     t_end, dt : float
         End time and sample interval; samples at k·dt < t_end.
     start : {'backward', 'forward'} or State
-        Initial state (see :func:`rotor_monitor.core.simulate.initial_state`).
+        Initial state (see :func:`rotor_monitor.core.state.initial_state`).
     rtol, atol, max_step : float
         solve_ivp settings.
     max_events : int

@@ -16,7 +16,8 @@ from typing import Dict, Tuple
 import numpy as np
 
 from rotor_monitor.core.modes import EventKind, Mode
-from rotor_monitor.core.simulate import Periods, Sections, Simulator, Trajectory
+from rotor_monitor.core.simulate import Simulator
+from rotor_monitor.core.trajectory import Periods, Sections, Trajectory
 
 
 class _Rows:

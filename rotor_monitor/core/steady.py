@@ -51,7 +51,8 @@ from rotor_monitor.core.params import RotorParams
 from rotor_monitor.core.regimes import Regime, regime_from_stats
 from rotor_monitor.core.run_record import (CK_DPHI, CK_DR, CK_INT_R, CK_INT_VREL, CK_MODE,
                                            CK_PHI, CK_R, CK_T, EV_T, RunRecord)
-from rotor_monitor.core.simulate import Simulator, StartSpec
+from rotor_monitor.core.simulate import Simulator
+from rotor_monitor.core.state import StartSpec
 
 #: Fewest cycles (groups of k periods or returns) in a converged stretch.
 MIN_CYCLES = 8
