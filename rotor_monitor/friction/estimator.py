@@ -24,243 +24,26 @@ surrogate's thread); :meth:`FrictionEstimator.update` returns at once and folds 
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import replace
 import math
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 from rotor_monitor.core.analytic import critical_speed, mu_lim, rolling_radius
 from rotor_monitor.core.params import MachineScale, RotorParams
 from rotor_monitor.core.regimes import Regime
+from rotor_monitor.friction.config import FrictionConfig
+from rotor_monitor.friction.estimate import FrictionEstimate, TypedMuCheck
 from rotor_monitor.friction.observations import (CoastDownOnset, LOST_REGIMES,
                                                  rolling_bound, rolling_bound_slope,
                                                  WindowObservation)
 from rotor_monitor.friction.surrogate import SurrogateConfig, TauRelSurrogate
+from rotor_monitor.friction.terms import _RollingBound, _TauBin
 from scipy.ndimage import maximum_filter1d
 from scipy.special import log_ndtr, ndtr
 
 #: Grid rows of core columns kept (each n_mu floats).
 ROW_CACHE = 64
-
-
-@dataclass(frozen=True)
-class FrictionConfig:
-    """
-    Prior, grid and error model of :class:`FrictionEstimator`.
-
-    Parameters
-    ----------
-    mu_range : (float, float)
-        Uniform prior of μ.
-    n_mu : int
-        μ grid points.
-    gamma : float or None
-        γ of the machine when known; None estimates it jointly over ``gamma_range``.
-    gamma_range : (float, float)
-        Uniform prior of γ when it is estimated.
-    n_gamma : int
-        γ grid points when it is estimated.
-    tau_sys_sigma : float
-        Systematic error of the detector's τ_rel, shared by all windows of a speed bin.
-    outlier : float
-        Weight of a uniform outlier density on τ_rel (misread windows).
-    bound_rel_tol : float
-        Relative model tolerance of the closed-form rolling bound (the unbalance it
-        neglects).
-    onset_rel_tol : float
-        Relative tolerance of the coast-down onset speed against Eq. (19) (on slow
-        coast-downs the core loses the last sticking 0.1–0.3 % above Ω_c).
-    lag_tau : float
-        Longest time (τ) backward whirl outlives Ω_c on a falling speed: on a ramp the
-        rotor still sticks for up to ~47 τ below Ω_c in the core's coast-downs
-        (docs/friction.md).  Onset brackets and rolling bounds are widened upward by the
-        window's ramp rate times this.
-    max_gap : float
-        Largest start-to-start distance of two windows, in window lengths, that still
-        counts as consecutive for an onset.
-    min_backward_run : int
-        Consecutive backward-whirl windows needed before a loss counts as an onset (a
-        single misread window is no dry whip to lose).
-    rolling_reads_from : float
-        Lowest true τ_rel the detector may report as pure rolling (0: any backward
-        whirl).  The detector reads a window as rolling whenever its slips stay below
-        its slip-speed resolution (about 0.04–0.07 with 1 µm probe noise): through the
-        real WindowAnalyzer stick–slip of τ_rel 0.78–0.89 read as rolling, and just
-        above Ω_c, where slip speeds scale with Ω Rd, stick–slip of τ_rel 0.36–0.49 did
-        in the core-truth benchmark (docs/friction.md).  A rolling reading therefore
-        only says that backward whirl exists at that speed.
-    tau_common_sigma : float
-        Part of the detector's τ_rel error common to all speed bins (a method bias);
-        marginalised exactly (Gaussian), so many bins do not average it away.
-    level : float
-        Credibility of the reported intervals.
-    edge_points : int
-        Half-width (grid points) of the dilation over μ of a rolling reading's
-        likelihood: the class edges of the columns at the two ends of a speed bin are
-        interpolated by the nearer one.
-    reference_mu : float or None
-        μ of the "dry whip possible above N rpm if μ ≥ M" text while μ has no upper
-        bound from the data (usually the μ typed into the detector).
-
-    """
-
-    mu_range: Tuple[float, float] = (0.0, 1.0)
-    n_mu: int = 2001
-    gamma: Optional[float] = 0.05
-    gamma_range: Tuple[float, float] = (0.0, 0.15)
-    n_gamma: int = 16
-    tau_sys_sigma: float = 0.01
-    outlier: float = 0.01
-    bound_rel_tol: float = 0.01
-    onset_rel_tol: float = 0.005
-    lag_tau: float = 60.0
-    max_gap: float = 1.6
-    min_backward_run: int = 3
-    rolling_reads_from: float = 0.0
-    tau_common_sigma: float = 0.01
-    level: float = 0.95
-    edge_points: int = 3
-    reference_mu: Optional[float] = None
-
-    def __post_init__(self) -> None:
-        lo, hi = self.mu_range
-        if not (0.0 <= lo < hi and math.isfinite(hi)) or self.n_mu < 11:
-            raise ValueError(f'friction config: mu_range must satisfy 0 <= lo < hi < inf and '
-                             f'n_mu >= 11, got {self.mu_range!r}, {self.n_mu!r}')
-        if self.gamma is not None and not (math.isfinite(self.gamma) and self.gamma >= 0):
-            raise ValueError(f'friction config: gamma must be >= 0 or None, got '
-                             f'{self.gamma!r}')
-        if not 0.0 < self.level < 1.0:
-            raise ValueError(f'friction config: level must be in (0, 1), got {self.level!r}')
-        if self.tau_sys_sigma < 0 or not 0.0 <= self.outlier < 1.0:
-            raise ValueError('friction config: tau_sys_sigma >= 0 and 0 <= outlier < 1')
-
-
-@dataclass(frozen=True)
-class FrictionEstimate:
-    """
-    The friction estimate after the windows seen so far (nondimensional unless [rpm]).
-
-    Attributes
-    ----------
-    mu, mu_lo, mu_hi : float
-        Posterior median of μ and its interval (``level``).
-    mu_min, mu_max : float
-        The range of μ the data allow: where the posterior density is at least 0.1 % of
-        its peak (with a one-sided bound, mu_lo and mu_hi are set by the prior).
-    mu_lower_bounded, mu_upper_bounded : bool
-        Whether the data (not the prior) bound μ from below / above.
-    gamma, gamma_lo, gamma_hi : float
-        γ (the given value three times when γ is known).
-    mu_lim, mu_lim_lo, mu_lim_hi : float
-        μ_lim = 2ζ sqrt(β + 1) + γ and its interval.
-    omega_c, omega_c_lo, omega_c_hi : float
-        Critical speed Ω_c (Eq. 19) median and interval; inf where μ ≤ μ_lim (no rolling
-        at any speed).
-    omega : float
-        Speed of the latest window.
-    speed_ratio, speed_ratio_lo, speed_ratio_hi : float
-        Ω / Ω_c (0 when Ω_c is inf); lo uses Ω_c_hi.
-    omega_c_rpm, rpm_to_omega_c, rpm_to_omega_c_lo, rpm_to_omega_c_hi : float
-        Ω_c in rpm and (Ω_c − Ω) in rpm with its interval (negative: above Ω_c).
-    p_whip_possible : float
-        Posterior probability that Ω ≥ Ω_c at the current speed (dry whip can be held).
-    windows, backward_windows, onsets, pending_columns : int
-        Windows seen, of them with backward whirl, coast-down onsets found, core columns
-        still being computed (their windows are not in the estimate yet).
-    text : str
-        One-line summary for /diagnostics.
-
-    """
-
-    mu: float
-    mu_lo: float
-    mu_hi: float
-    mu_min: float
-    mu_max: float
-    mu_lower_bounded: bool
-    mu_upper_bounded: bool
-    gamma: float
-    gamma_lo: float
-    gamma_hi: float
-    mu_lim: float
-    mu_lim_lo: float
-    mu_lim_hi: float
-    omega_c: float
-    omega_c_lo: float
-    omega_c_hi: float
-    omega: float
-    speed_ratio: float
-    speed_ratio_lo: float
-    speed_ratio_hi: float
-    omega_c_rpm: float
-    rpm_to_omega_c: float
-    rpm_to_omega_c_lo: float
-    rpm_to_omega_c_hi: float
-    p_whip_possible: float
-    windows: int
-    backward_windows: int
-    onsets: int
-    pending_columns: int
-    text: str
-
-    def as_dict(self) -> Dict[str, Any]:
-        """Return a plain dict (floats, ints, bools and the text)."""
-        return asdict(self)
-
-
-@dataclass(frozen=True)
-class TypedMuCheck:
-    """
-    A typed μ against the estimate.
-
-    Attributes
-    ----------
-    mu : float
-        The typed value.
-    tail_probability : float
-        Posterior probability of μ beyond the typed value on the side away from the
-        median (small: the typed μ is implausible).
-    flagged : bool
-        The typed μ is far outside the interval: tail probability < 1e-3 and more than
-        10 % (relative) outside it.
-    text : str
-        One line for /diagnostics.
-
-    """
-
-    mu: float
-    tail_probability: float
-    flagged: bool
-    text: str
-
-
-@dataclass
-class _TauBin:
-    """The backward-whirl windows of one speed bin (stick–slip, or rolling)."""
-
-    rolling: bool
-    n: int = 0
-    omega_sum: float = 0.0
-    tau_sum: float = 0.0
-    var_sum: float = 0.0
-    loglik: Optional[np.ndarray] = None
-    s1: Optional[np.ndarray] = None
-    s0: Optional[np.ndarray] = None
-
-    @property
-    def omega(self) -> float:
-        """Mean speed of the bin's windows."""
-        return self.omega_sum / self.n
-
-
-@dataclass
-class _RollingBound:
-    """The strongest closed-form rolling bound so far (per γ node) and its term."""
-
-    bound: np.ndarray
-    sigma: np.ndarray
-    loglik: np.ndarray = field(repr=False)
 
 
 class FrictionEstimator:
