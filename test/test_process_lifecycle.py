@@ -130,7 +130,7 @@ def test_signal_repeated_during_shutdown_exits_0_with_a_complete_recording(
     ok, text = verify_recording(rig.recording)
     assert ok, text
     windows = int(final['values']['windows'])
-    for entity in ('/speed/rotor', '/regime/stats/confidence'):  # one row per window
+    for entity in ('/speed/rotor', '/regime/stats'):  # one row per window
         rows = series_stamps(rig.recording, entity)
         assert len(rows) == windows, (entity, len(rows), windows)
         assert rows[-1] >= max(stamps) - 1e-6, (entity, rows[-1], max(stamps))
