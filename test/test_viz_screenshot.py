@@ -103,9 +103,6 @@ EXPECTED: Dict[str, Tuple[Tuple[int, int, int], ...]] = {
 MIN_PIXELS = 20
 
 
-@pytest.mark.xfail(reason='the cascade colour check fails in a fresh clone (2 of 2 .ci/run '
-                   'runs) while it passes in the development tree: not understood yet, '
-                   'left visible as xfail', strict=False)
 def test_every_panel_draws_its_data_headless(tmp_path: Path) -> None:
     """At the dry-whip moment each view shows its data's colours; the cascade has rows."""
     from matplotlib.image import imread
@@ -127,21 +124,13 @@ def test_every_panel_draws_its_data_headless(tmp_path: Path) -> None:
             count = near(img, colour)
             assert count >= MIN_PIXELS, f'{names[0]}: {count} pixels of {colour}'
     # The cascade: its 40 filled rows (of 120) in colours of the fixed viridis scale, from
-    # the noise floor to the lines (several colours of the scale, not one flat fill).
-    # The viewer decodes the cascade image (a JPEG) after the other views have drawn, and
-    # a capture can precede it (seen once in several runs on a loaded machine): up to two
-    # more captures of the same moment, each judged by the same thresholds.
-    for attempt in range(3):
-        casc = [n for n in views if n.startswith('Cascade')]
-        assert casc
-        img = (imread(str(views[casc[0]])) * 255).astype(np.uint8)
-        counts = [near(img, tuple(int(c) for c in rgb), 25.0)
-                  for rgb in style.viridis(np.linspace(0, 1, 16))]
-        drawn = (sum(counts) > 0.03 * img.shape[0] * img.shape[1]
-                 and sum(c >= MIN_PIXELS for c in counts) >= 4)
-        if drawn or attempt == 2:
-            break
-        views = screenshot.take(rec, [end], tmp_path / f'again{attempt}.png',
-                                views_dir=tmp_path / f'again{attempt}')[0].views
-    assert sum(counts) > 0.03 * img.shape[0] * img.shape[1], counts
-    assert sum(c >= MIN_PIXELS for c in counts) >= 4, counts
+    # the noise floor to the lines (several colours of the scale, not one flat fill).  It
+    # sits in the top-right corner, where the viewer's notices appear: this also checks
+    # that none covers it (a refused hidden-tab view's notice did, in some view orders).
+    casc = [n for n in views if n.startswith('Cascade')]
+    assert casc
+    img = (imread(str(views[casc[0]])) * 255).astype(np.uint8)
+    counts = [near(img, tuple(int(c) for c in rgb), 25.0)
+              for rgb in style.viridis(np.linspace(0, 1, 16))]
+    assert sum(counts) > 0.1 * img.shape[0] * img.shape[1], counts
+    assert sum(c >= MIN_PIXELS for c in counts) >= 12, counts

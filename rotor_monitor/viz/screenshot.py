@@ -43,6 +43,9 @@ LOAD_TIMEOUT_S = 60.0
 #: How long the viewer shows its start-up notification (top right) [s].
 TOAST_S = 5.0
 
+#: How long a "view not found for screenshot" notice stays (seen: ~7 s on 0.46.1) [s].
+NOTICE_S = 10.0
+
 
 @dataclass
 class Shot:
@@ -150,7 +153,22 @@ def take(recording: Path, moments: Sequence[float], out: Path, absolute: bool = 
 
 def _save_views(viewer: Any, stamp: Any, shots: List[Shot], views_dir: Path,
                 absolute: bool, settle_s: float) -> None:
-    refused: set = set()
+    # A view on a tab that is not shown cannot be captured: the viewer refuses it and posts
+    # a notice in the top-right corner for ~7 s, over whatever view is captured next (the
+    # cascade sits there). Which views those are is learnt by a first, discarded pass; the
+    # pictures are taken once the notices have gone, and no view is refused then.
+    refused = set()
+    _seek(viewer, stamp, shots[0].at_s, absolute)
+    time.sleep(settle_s)
+    for view in viewer.get_state().views:
+        if view.visible:
+            try:
+                viewer.save_screenshot(str(views_dir / '.probe.png'), view_id=view.view_id)
+            except ConnectionError:
+                refused.add(view.view_id)
+    (views_dir / '.probe.png').unlink(missing_ok=True)
+    if refused:
+        time.sleep(NOTICE_S)
     for shot in shots:
         _seek(viewer, stamp, shot.at_s, absolute)
         time.sleep(settle_s)
@@ -160,9 +178,8 @@ def _save_views(viewer: Any, stamp: Any, shots: List[Shot], views_dir: Path,
             vp = views_dir / f'{shot.path.stem}-{_slug(view.name)}.png'
             try:
                 viewer.save_screenshot(str(vp), view_id=view.view_id)
-            except ConnectionError:
-                refused.add(view.view_id)  # on a tab that is not shown: no picture
-                continue
+            except ConnectionError as exc:
+                raise RuntimeError(f'the viewer refused view {view.name!r}: {exc}') from exc
             shot.views[view.name] = vp
 
 
