@@ -44,6 +44,42 @@ def _all_finite(a, b, c):  # pragma: no cover - compiled
     return True
 
 
+@_jit
+def _orbit_front(dx, dy, th, m, inv_e, fft_weights):  # pragma: no cover - compiled
+    """
+    Turn probe readings into the orbit and everything the stages read from it, in one pass.
+
+    Returns (x, y [m], X and Y = (x, y) / e as a (2, n) array, the windowed complex
+    orbit for the FFT (x + i y) · w, min θ, max θ): the same scalar operations as the
+    numpy expressions they replace, without their temporaries.
+    """
+    n = dx.size
+    x = np.empty(n)
+    y = np.empty(n)
+    xy = np.empty((2, n))
+    zw = np.empty(n, np.complex128)
+    m00 = m[0, 0]
+    m01 = m[0, 1]
+    m10 = m[1, 0]
+    m11 = m[1, 1]
+    th_min = th[0]
+    th_max = th[0]
+    for i in range(n):
+        xi = m00 * dx[i] + m01 * dy[i]
+        yi = m10 * dx[i] + m11 * dy[i]
+        x[i] = xi
+        y[i] = yi
+        xy[0, i] = xi * inv_e
+        xy[1, i] = yi * inv_e
+        wi = fft_weights[i]
+        zw[i] = complex(xi * wi, yi * wi)
+        if th[i] < th_min:
+            th_min = th[i]
+        elif th[i] > th_max:
+            th_max = th[i]
+    return x, y, xy, zw, th_min, th_max
+
+
 @dataclass(frozen=True)
 class AnalyzerConfig:
     """
@@ -360,21 +396,19 @@ class WindowAnalyzer:
             capturing = comp.capture(dx, dy, th, speed)
         if comp.active:
             dx, dy = comp.apply(dx, dy, th)
-        m = self._inv
-        x = m[0, 0] * dx + m[0, 1] * dy
-        y = m[1, 0] * dx + m[1, 1] * dy
-        kin = self.kinematics._estimate(x, y, th)
-        spec = self.spectrum._compute(x + 1j * y)
+        e = self.config.scale.eccentricity_m
+        x, y, xy, zw, th_min, th_max = _orbit_front(dx, dy, th, self._inv, 1.0 / e,
+                                                    self.spectrum._fft_weights)
+        kin = self.kinematics._estimate_nd(xy, th)
+        spec = self.spectrum._compute_weighted(zw)
         # The 1X basis in float32: cos/sin are an order of magnitude cheaper and good
         # to ~1e-7, far below the probe noise; wrap first so the angle keeps its precision.
-        th32 = (th if -TWO_PI <= th.min() and th.max() <= 2 * TWO_PI
+        th32 = (th if -TWO_PI <= th_min and th_max <= 2 * TWO_PI
                 else np.mod(th, TWO_PI)).astype(np.float32)
-        ell = _demodulate(x, y, np.cos(th32).astype(float), np.sin(th32).astype(float),
-                          self._weights)
-        e = self.config.scale.eccentricity_m
+        ell = _demodulate(x, y, np.cos(th32), np.sin(th32), self._weights)
         # Radius of the orbit from the kinematics' (lightly smoothed) R: the same
         # unfiltered orbit, without recomputing the radius of the noisy samples.
-        ost = radius_stats(kin.r * e, self.config.machine.r0 * e)
+        ost = radius_stats(kin.r, self.config.machine.r0, e)
         speed_hz = kin.omega_mean * self.config.scale.natural_frequency_hz
         lines = self._lines(spec, speed_hz, ell)
         reg = classify(kin, self.config.thresholds)

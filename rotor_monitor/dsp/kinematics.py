@@ -290,13 +290,18 @@ class KinematicsEstimator:
 
     def _estimate(self, x: np.ndarray, y: np.ndarray, th: np.ndarray) -> Kinematics:
         """Run :meth:`estimate` on validated 1-D float arrays (finite, equal length)."""
-        n = x.size
         inv_e = 1.0 / self.scale.eccentricity_m
-        h = self.h
+        xy = np.empty((2, x.size))
         with np.errstate(all='ignore'):
-            xy = np.empty((2, n))
             np.multiply(x, inv_e, out=xy[0])
             np.multiply(y, inv_e, out=xy[1])
+        return self._estimate_nd(xy, th)
+
+    def _estimate_nd(self, xy: np.ndarray, th: np.ndarray) -> Kinematics:
+        """Run :meth:`estimate` on X, Y = (x, y) / e as a C-contiguous (2, n) array."""
+        n = xy.shape[1]
+        h = self.h
+        with np.errstate(all='ignore'):
             xs, ys = xy[0], xy[1]
             # float32 atan2 is ~5x cheaper and exact to ~1e-7 rad, far below the noise
             # (σ/R ~ 1e-3 rad); the steps are summed in float64.

@@ -150,28 +150,14 @@ def _demodulate(x: np.ndarray, y: np.ndarray, c: np.ndarray, s: np.ndarray, w: n
     """
     Weighted LS fit of z ≈ a_f u + a_b conj(u) + c, u = cos θ + i sin θ; inputs validated.
 
-    The sums are taken in real arithmetic (dot products), avoiding complex temporaries.
+    The sums are taken in real arithmetic (dot products), avoiding complex temporaries;
+    c and s may be float32 (the analyzer's cheap basis), the sums are float64.
     """
-    (s0, sc, ss, scc, sss, scs, xc, ys_, yc, xs, wx, wy) = _demod_sums(x, y, c, s, w)
-    s1 = complex(sc, ss)                                   # Σ w u
-    s2 = complex(scc - sss, 2.0 * scs)                     # Σ w u²
-    r = (complex(xc + ys_, yc - xs),                       # Σ w z conj(u)
-         complex(xc - ys_, yc + xs),                       # Σ w z u
-         complex(wx, wy))                                  # Σ w z
-    # Normal equations G p = r for p = (a_f, a_b, c), G_jk = Σ w conj(b_j) b_k; solved by
-    # Cramer's rule (a 3×3 system: plain Python beats numpy's call overhead).
-    g = ((s0, s2.conjugate(), s1.conjugate()),
-         (s2, s0, s1),
-         (s1, s1.conjugate(), s0))
-    det = _det3(g)
-    # Degenerate when the samples span too little rotation (u nearly constant): the
-    # normalised determinant of the Gram matrix, 1 for a uniform spread, goes to 0.
-    if not abs(det) >= 1e-10 * s0 ** 3:
+    ok, af, ab, c0 = _demod_solve(x, y, c, s, w)
+    if not ok:
         return Ellipse1X(complex(math.nan, math.nan), complex(math.nan, math.nan),
                          complex(math.nan, math.nan))
-    p = [_det3(tuple(tuple(r[i] if j == k else g[i][j] for j in range(3)) for i in range(3)))
-         / det for k in range(3)]
-    return Ellipse1X(p[0], p[1], p[2])
+    return Ellipse1X(af, ab, c0)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -181,14 +167,16 @@ def _demod_sums(x, y, c, s, w):  # pragma: no cover - compiled
     xc = ys_ = yc = xs = wx = wy = 0.0
     for i in range(x.size):
         wi = w[i]
-        wc = wi * c[i]
-        ws = wi * s[i]
+        ci = np.float64(c[i])
+        si = np.float64(s[i])
+        wc = wi * ci
+        ws = wi * si
         s0 += wi
         sc += wc
         ss += ws
-        scc += wc * c[i]
-        sss += ws * s[i]
-        scs += wc * s[i]
+        scc += wc * ci
+        sss += ws * si
+        scs += wc * si
         xc += wc * x[i]
         ys_ += ws * y[i]
         yc += wc * y[i]
@@ -198,11 +186,41 @@ def _demod_sums(x, y, c, s, w):  # pragma: no cover - compiled
     return s0, sc, ss, scc, sss, scs, xc, ys_, yc, xs, wx, wy
 
 
-def _det3(m) -> complex:
-    """Return the determinant of a 3×3 matrix given as nested tuples."""
-    return (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
+@nb.njit(cache=True, nogil=True)
+def _det3(g00, g01, g02, g10, g11, g12, g20, g21, g22):  # pragma: no cover - compiled
+    """Return the determinant of the 3×3 matrix ((g00, g01, g02), ...)."""
+    return (g00 * (g11 * g22 - g12 * g21)
+            - g01 * (g10 * g22 - g12 * g20)
+            + g02 * (g10 * g21 - g11 * g20))
+
+
+@nb.njit(cache=True, nogil=True)
+def _demod_solve(x, y, c, s, w):  # pragma: no cover - compiled
+    """
+    Return (ok, a_f, a_b, c) of the 1X fit: its sums and normal equations (compiled).
+
+    The normal equations G p = r for p = (a_f, a_b, c), G_jk = Σ w conj(b_j) b_k, are
+    solved by Cramer's rule (a 3×3 system); ok is False when the samples span too
+    little rotation (u nearly constant): the normalised determinant of the Gram matrix,
+    1 for a uniform spread, goes to 0.
+    """
+    (s0, sc, ss, scc, sss, scs, xc, ys_, yc, xs, wx, wy) = _demod_sums(x, y, c, s, w)
+    g0 = complex(s0, 0.0)
+    s1 = complex(sc, ss)                                   # Σ w u
+    s2 = complex(scc - sss, 2.0 * scs)                     # Σ w u²
+    s1c = s1.conjugate()
+    s2c = s2.conjugate()
+    r0 = complex(xc + ys_, yc - xs)                        # Σ w z conj(u)
+    r1 = complex(xc - ys_, yc + xs)                        # Σ w z u
+    r2 = complex(wx, wy)                                   # Σ w z
+    det = _det3(g0, s2c, s1c, s2, g0, s1, s1, s1c, g0)
+    if not abs(det) >= 1e-10 * s0 ** 3:
+        nan = complex(math.nan, math.nan)
+        return False, nan, nan, nan
+    af = _det3(r0, s2c, s1c, r1, g0, s1, r2, s1c, g0) / det
+    ab = _det3(g0, r0, s1c, s2, r1, s1, s1, r2, g0) / det
+    c0 = _det3(g0, s2c, r0, s2, g0, r1, s1, s1c, r2) / det
+    return True, af, ab, c0
 
 
 @dataclass(frozen=True)
@@ -262,7 +280,7 @@ def _orbit_stats(x: np.ndarray, y: np.ndarray, clearance: float) -> OrbitStats:
     return radius_stats(r, clearance)
 
 
-def radius_stats(r: np.ndarray, clearance: float) -> OrbitStats:
+def radius_stats(r: np.ndarray, clearance: float, unit: float = 1.0) -> OrbitStats:
     """
     Radius statistics of finite orbit radii r (≥ 0) against a clearance circle r0 > 0.
 
@@ -272,6 +290,10 @@ def radius_stats(r: np.ndarray, clearance: float) -> OrbitStats:
         Orbit radii, non-empty.
     clearance : float
         Radial clearance, same unit.
+    unit : float
+        Scale (> 0) of the statistics' unit: the result is that of ``r * unit``
+        against ``clearance * unit`` (e.g. nondimensional radii to metres), without
+        the scaled copy of r.
 
     Returns
     -------
@@ -279,8 +301,9 @@ def radius_stats(r: np.ndarray, clearance: float) -> OrbitStats:
 
     """
     rmin, rmax, n_out = _min_max_count(np.ravel(r), float(clearance))
-    rmin, rmax = float(rmin), float(rmax)
-    return OrbitStats(rmin, float(r.mean()), rmax, float(clearance),
+    rmin, rmax = float(rmin) * unit, float(rmax) * unit
+    clearance = float(clearance) * unit
+    return OrbitStats(rmin, float(r.mean()) * unit, rmax, clearance,
                       rmax / clearance, n_out / r.size)
 
 

@@ -211,7 +211,11 @@ class FullSpectrumAnalyzer:
 
     def _compute(self, z: np.ndarray) -> FullSpectrum:
         """Full spectrum of a validated complex orbit of length N."""
-        phasor = fft_inplace(z * self._fft_weights)
+        return self._compute_weighted(z * self._fft_weights)
+
+    def _compute_weighted(self, zw: np.ndarray) -> FullSpectrum:
+        """Full spectrum of z · ``_fft_weights`` (a fresh array the FFT may overwrite)."""
+        phasor = fft_inplace(zw)
         if not self._shift:
             phasor = np.fft.fftshift(phasor)
         return FullSpectrum(self.freqs_hz, phasor, self.sample_rate_hz, self.enbw_bins)
