@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 from rotor_monitor.core.params import MachineScale, RotorParams
 from rotor_monitor.dsp.geometry import ProbePair
 from rotor_monitor.dsp.kinematics import Kinematics, KinematicsEstimator
-from rotor_monitor.dsp.orbit import _demodulate, Ellipse1X, OrbitStats, radius_stats
+from rotor_monitor.dsp.orbit import _demodulate, Ellipse1X, OrbitStats
 from rotor_monitor.dsp.regime import (analytic_check, AnalyticCheck, classify,
                                       regime_statement, RegimeEstimate, RegimeThresholds)
 from rotor_monitor.dsp.runout import RunoutStatus, SlowRollCompensator
@@ -408,7 +408,10 @@ class WindowAnalyzer:
         ell = _demodulate(x, y, np.cos(th32), np.sin(th32), self._weights)
         # Radius of the orbit from the kinematics' (lightly smoothed) R: the same
         # unfiltered orbit, without recomputing the radius of the noisy samples.
-        ost = radius_stats(kin.r, self.config.machine.r0, e)
+        r0 = self.config.machine.r0 * e
+        r_max = kin.r_max * e
+        ost = OrbitStats(kin.r_min * e, float(np.add.reduce(kin.r)) / n * e, r_max, r0,
+                         r_max / r0, kin.contact_fraction)
         speed_hz = kin.omega_mean * self.config.scale.natural_frequency_hz
         lines = self._lines(spec, speed_hz, ell)
         reg = classify(kin, self.config.thresholds)

@@ -47,9 +47,8 @@ from numpy.typing import ArrayLike
 
 from rotor_monitor.core.params import MachineScale
 from rotor_monitor.dsp.folded_profile import _stick_mask, FoldedSticking
-from rotor_monitor.dsp.kinematics_samples import (_angle_steps, _mad4, _MAD4_TO_SIGMA,
-                                                  _per_sample_span, clean_runs, count_crossings,
-                                                  TWO_PI)
+from rotor_monitor.dsp.kinematics_samples import (_kinematics_pass, _MAD4_TO_SIGMA,
+                                                  clean_runs, count_crossings, TWO_PI)
 from rotor_monitor.dsp.savgol import SavitzkyGolay  # noqa: F401 - re-exported
 from rotor_monitor.dsp.sticking import (  # noqa: F401 - fold_sticking re-exported
     fold_sticking, fold_time_sticking)
@@ -107,6 +106,8 @@ class Kinematics:
         threshold estimator.  A window read as rolling may hide slips below it.
     psi : numpy.ndarray or None
         Unwrapped relative angle ψ = θ − φ per sample [rad].
+    r_min, r_max : float
+        Smallest and largest R of the window (of ``r``).
 
     """
 
@@ -134,6 +135,8 @@ class Kinematics:
     half_span: int = 0
     detection_limit: float = math.nan
     psi: Optional[np.ndarray] = None
+    r_min: float = math.nan
+    r_max: float = math.nan
 
 
 class KinematicsEstimator:
@@ -302,20 +305,21 @@ class KinematicsEstimator:
         n = xy.shape[1]
         h = self.h
         with np.errstate(all='ignore'):
-            xs, ys = xy[0], xy[1]
             # float32 atan2 is ~5x cheaper and exact to ~1e-7 rad, far below the noise
             # (σ/R ~ 1e-3 rad); the steps are summed in float64.
-            phi = np.arctan2(ys.astype(np.float32), xs.astype(np.float32)).astype(float)
-            dth, dps, s_th, swept = _angle_steps(th, phi)
+            xy32 = xy.astype(np.float32)
+            phi32 = np.arctan2(xy32[1], xy32[0])
+            k, s_th, swept, per_sample, mad, r_min, r_max = _kinematics_pass(
+                th, phi32, xy, h, self.rd, self.r0,
+                0 if self.fixed_half_span is None else self.fixed_half_span,
+                self.span_bins, self.fold_bins, self.max_half_span, max(1, n // 512))
+            (omega, r, dphi, vrel, psi, contact, n_contact, finite, dphi2, r_raw, omega_mean,
+             vrel_mean) = per_sample
             duration = (n - 1) * h
             # ψ = θ − φ only matters modulo 2π (for the bins); its turns come from the sums
             # of the wrapped steps, its mean rate sets the derivative span.
             turns = abs(s_th - swept) / TWO_PI
-            k = self.half_span((s_th - swept) / duration if duration > 0 else math.nan)
-            (omega, r, dphi, vrel, psi, contact, n_contact, finite, dphi2, r_raw, omega_mean,
-             vrel_mean) = _per_sample_span(xs, ys, dth, dps, th, phi, k, h, self.rd, self.r0)
-            sig2 = (_MAD4_TO_SIGMA * _mad4(xy, max(1, n // 512)) if n >= 5
-                    else np.zeros(2))  # as noise_sigma(xy, stride)
+            sig2 = _MAD4_TO_SIGMA * mad  # as noise_sigma(xy, stride)
             sigma = float(np.sqrt(0.5 * (sig2[0] ** 2 + sig2[1] ** 2)))
             # Finite sums of R and V_rel are enough to catch inf/NaN from overflow (a
             # finite sum can only turn infinite if the values are absurdly large anyway).
@@ -373,4 +377,4 @@ class KinematicsEstimator:
             whirl_hz=whirl_speed * self.scale.natural_frequency_hz, whirl_direction=direction,
             noise_sigma=sigma, vrel_sigma=vrel_sigma, stick_threshold=thr,
             stick_method=method, psi_turns=turns, folded=folded, half_span=k,
-            detection_limit=float(limit), psi=psi)
+            detection_limit=float(limit), psi=psi, r_min=float(r_min), r_max=float(r_max))

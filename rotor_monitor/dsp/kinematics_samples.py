@@ -128,6 +128,44 @@ def _per_sample_span(xs, ys, dth, dps, th, phi, k, h, rd, r0):  # pragma: no cov
 
 
 @_jit
+def _kinematics_pass(th, phi32, xy, h, rd, r0, fixed_k, span_bins, fold_bins, max_half_span,
+                     stride):  # pragma: no cover - compiled
+    """
+    Run the per-sample kinematics of one window in one compiled call.
+
+    :func:`_angle_steps`, the half-span of
+    :meth:`rotor_monitor.dsp.kinematics.KinematicsEstimator.half_span` (``fixed_k`` ≥ 1
+    fixes it), :func:`_per_sample_span`, the MAD of the fourth differences of X and Y
+    (:func:`_mad4`, every ``stride``-th) and the extremes of the span-averaged R.  φ
+    comes as float32 (the cheap atan2) and is widened before any arithmetic.
+    Returns (k, Σ dθ, Σ dφ, the outputs of :func:`_per_sample_span`, MAD4 of X and Y,
+    min R, max R).
+    """
+    phi = phi32.astype(np.float64)
+    dth, dps, s_th, swept = _angle_steps(th, phi)
+    n = th.size
+    if fixed_k >= 1:
+        k = fixed_k
+    else:
+        duration = (n - 1) * h
+        rate = (s_th - swept) / duration if duration > 0 else math.nan
+        rate = max(abs(rate), 1.0) if math.isfinite(rate) else 1.0
+        k = int(np.rint(span_bins * math.pi / (fold_bins * rate * h)))
+        k = min(max(k, 1), max_half_span)
+    out = _per_sample_span(xy[0], xy[1], dth, dps, th, phi, k, h, rd, r0)
+    mad = _mad4(xy, stride) if n >= 5 else np.zeros(2)
+    r = out[1]
+    r_min = r[0]
+    r_max = r[0]
+    for i in range(1, n):
+        if r[i] < r_min:
+            r_min = r[i]
+        elif r[i] > r_max:
+            r_max = r[i]
+    return k, s_th, swept, out, mad, r_min, r_max
+
+
+@_jit
 def _mad4(a, stride):  # pragma: no cover - compiled
     """Return the middle order statistic of |Δ⁴a| (every stride-th) per row of a 2-D a."""
     rows, n = a.shape

@@ -280,7 +280,7 @@ def _orbit_stats(x: np.ndarray, y: np.ndarray, clearance: float) -> OrbitStats:
     return radius_stats(r, clearance)
 
 
-def radius_stats(r: np.ndarray, clearance: float, unit: float = 1.0) -> OrbitStats:
+def radius_stats(r: np.ndarray, clearance: float) -> OrbitStats:
     """
     Radius statistics of finite orbit radii r (≥ 0) against a clearance circle r0 > 0.
 
@@ -290,10 +290,6 @@ def radius_stats(r: np.ndarray, clearance: float, unit: float = 1.0) -> OrbitSta
         Orbit radii, non-empty.
     clearance : float
         Radial clearance, same unit.
-    unit : float
-        Scale (> 0) of the statistics' unit: the result is that of ``r * unit``
-        against ``clearance * unit`` (e.g. nondimensional radii to metres), without
-        the scaled copy of r.
 
     Returns
     -------
@@ -301,9 +297,8 @@ def radius_stats(r: np.ndarray, clearance: float, unit: float = 1.0) -> OrbitSta
 
     """
     rmin, rmax, n_out = _min_max_count(np.ravel(r), float(clearance))
-    rmin, rmax = float(rmin) * unit, float(rmax) * unit
-    clearance = float(clearance) * unit
-    return OrbitStats(rmin, float(r.mean()) * unit, rmax, clearance,
+    rmin, rmax = float(rmin), float(rmax)
+    return OrbitStats(rmin, float(r.mean()), rmax, float(clearance),
                       rmax / clearance, n_out / r.size)
 
 
