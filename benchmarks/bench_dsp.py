@@ -27,7 +27,8 @@ import numpy as np
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.dsp import AnalyzerConfig, WindowAnalyzer, WindowSpec
 from rotor_monitor.dsp._fft import fft_inplace
-from rotor_monitor.dsp.orbit import _demodulate, radius_stats
+from rotor_monitor.dsp.analyzer import _orbit_front
+from rotor_monitor.dsp.orbit import _demodulate
 from rotor_monitor.dsp.regime import analytic_check, classify
 from rotor_monitor.dsp.synthetic import rubbing_orbit
 
@@ -57,22 +58,21 @@ def make_record(n_win: int, n_windows: int, seed: int = 0):
 
 def stage_times(an: WindowAnalyzer, win) -> List[float]:
     """
-    Time the stages of one window separately.
+    Time the stages of one window separately (the analyzer's own internal calls).
 
-    Returns [probes + kinematics + sticking, spectrum, 1X + orbit, regime + check] [s].
+    Returns [probes → orbit + kinematics + sticking, spectrum, 1X + orbit, regime +
+    check] [s].
     """
     t, px, py, ph = win
-    m = an._inv
+    e = an.config.scale.eccentricity_m
     c0 = time.perf_counter()
-    x = m[0, 0] * px + m[0, 1] * py
-    y = m[1, 0] * px + m[1, 1] * py
-    kin = an.kinematics._estimate(x, y, ph)
+    x, y, xy, zw, _, _ = _orbit_front(px, py, ph, an._inv, 1.0 / e, an.spectrum._fft_weights)
+    kin = an.kinematics._estimate_nd(xy, ph)
     c1 = time.perf_counter()
-    an.spectrum._compute(x + 1j * y)
+    an.spectrum._compute_weighted(zw)
     c2 = time.perf_counter()
     th32 = ph.astype(np.float32)
-    _demodulate(x, y, np.cos(th32).astype(float), np.sin(th32).astype(float), an._weights)
-    radius_stats(kin.r * 2e-4, 1e-3)
+    _demodulate(x, y, np.cos(th32), np.sin(th32), an._weights)
     c3 = time.perf_counter()
     reg = classify(kin)
     analytic_check(an.config.machine, kin.omega_mean, reg.regime)
@@ -108,8 +108,8 @@ def run_length(n_win: int, n_windows: int, repeat: int) -> float:
           f'analysis {np.median(ta):.3f} ms (p90 {np.percentile(ta, 90):.3f}), bare FFT '
           f'{np.median(tf):.4f} ms -> {ratio:.1f}x the FFT; per-window ratio median '
           f'{np.median(ta / tf):.1f}x')
-    print(f'        stages (median ms): kinematics+sticking {st[0]:.3f}, spectrum '
-          f'{st[1]:.3f}, 1X+orbit {st[2]:.3f}, regime+check {st[3]:.3f}; real time '
+    print(f'        stages (median ms): orbit+kinematics+sticking {st[0]:.3f}, spectrum '
+          f'{st[1]:.3f}, 1X {st[2]:.3f}, regime+check {st[3]:.3f}; real time '
           f'{hop_s / (np.median(ta) * 1e-3):.0f}x at 50 % overlap')
     return ratio
 

@@ -159,3 +159,24 @@ def test_finite_data_of_any_magnitude(scale, seed):
 
 
 _SMALL = analyzer(n=64)
+
+
+def test_orbit_stats_of_a_window_match_the_plain_radius_of_its_orbit():
+    """The fused pipeline's orbit radius statistics equal those of its own x, y and R."""
+    orb = rubbing_orbit(N, FS, 0.4, 8.5, lambda p: np.zeros_like(p))
+    an = analyzer()
+    rng = np.random.default_rng(3)
+    px, py = an.config.probes.to_probes(orb.x_m + rng.normal(0, 1e-6, N),
+                                        orb.y_m + rng.normal(0, 1e-6, N))
+    res = an.analyze(orb.t, px, py, orb.phase)
+    e = SCALE.eccentricity_m
+    r_m = res.kinematics.r * e
+    clearance = an.config.machine.r0 * e
+    assert res.orbit.radius_min == pytest.approx(r_m.min(), rel=1e-12)
+    assert res.orbit.radius_max == pytest.approx(r_m.max(), rel=1e-12)
+    assert res.orbit.radius_mean == pytest.approx(r_m.mean(), rel=1e-12)
+    assert res.orbit.clearance == pytest.approx(clearance, rel=1e-12)
+    assert res.orbit.fraction_outside == np.mean(r_m >= clearance) == 1.0
+    # ... and the orbit itself is the probes inverted (the known circle of radius 8.5 e).
+    assert np.median(np.hypot(res.x_m, res.y_m)) == pytest.approx(8.5 * e, rel=1e-4)
+    assert res.orbit.radius_mean == pytest.approx(8.5 * e, rel=1e-4)

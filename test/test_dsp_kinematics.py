@@ -211,3 +211,16 @@ def test_unwrap_matches_numpy():
         p = np.cumsum(drift + rng.normal(0, 0.5, 2000))
         w = np.angle(np.exp(1j * p))
         np.testing.assert_allclose(unwrap(w), np.unwrap(w), atol=1e-9)
+
+
+@pytest.mark.parametrize('fs,k_expected', [(2000.0, 1), (10000.0, 1), (40000.0, 2)])
+def test_slope_fit_span_follows_the_samples_per_natural_period(fs, k_expected):
+    """k is chosen from the window's own ψ rate (docs/dsp.md: 1 at 20-100 spp, 2 at 400)."""
+    om, r = 0.4, 8.757
+    orb = rubbing_orbit(N, fs, om, r, lambda p: np.zeros_like(p))
+    est = KinematicsEstimator(fs, SCALE, r0=1.05, rd=21.0)
+    k = est.estimate(orb.x_m, orb.y_m, orb.phase)
+    psi_rate = om * (1.0 + 21.0 / r)  # rolling: ψ' = Ω − φ' = Ω (1 + Rd / R)
+    assert k.half_span == est.half_span(psi_rate) == k_expected
+    fixed = KinematicsEstimator(fs, SCALE, r0=1.05, rd=21.0, sg_window=9)
+    assert fixed.estimate(orb.x_m, orb.y_m, orb.phase).half_span == fixed.half_span(1.0) == 4

@@ -47,8 +47,9 @@ from numpy.typing import ArrayLike
 
 from rotor_monitor.core.params import MachineScale
 from rotor_monitor.dsp.folded_profile import _stick_mask, FoldedSticking
-from rotor_monitor.dsp.kinematics_samples import (_kinematics_pass, _MAD4_TO_SIGMA,
-                                                  clean_runs, count_crossings, TWO_PI)
+from rotor_monitor.dsp.kinematics_samples import (_half_span, _kinematics_pass,
+                                                  _MAD4_TO_SIGMA, clean_runs, count_crossings,
+                                                  TWO_PI)
 from rotor_monitor.dsp.savgol import SavitzkyGolay  # noqa: F401 - re-exported
 from rotor_monitor.dsp.sticking import (  # noqa: F401 - fold_sticking re-exported
     fold_sticking, fold_time_sticking)
@@ -243,9 +244,8 @@ class KinematicsEstimator:
         """
         if self.fixed_half_span is not None:
             return self.fixed_half_span
-        rate = max(abs(psi_rate), 1.0) if math.isfinite(psi_rate) else 1.0
-        k = int(round(self.span_bins * math.pi / (self.fold_bins * rate * self.h)))
-        return min(max(k, 1), self.max_half_span)
+        return int(_half_span(float(psi_rate), self.span_bins, self.fold_bins, self.h,
+                              self.max_half_span))
 
     def _tau(self, n: int) -> np.ndarray:
         """Return τ of n samples from the window start (cached per length, read-only)."""

@@ -128,6 +128,18 @@ def _per_sample_span(xs, ys, dth, dps, th, phi, k, h, rd, r0):  # pragma: no cov
 
 
 @_jit
+def _half_span(psi_rate, span_bins, fold_bins, h, max_half_span):  # pragma: no cover
+    """
+    Return the adaptive slope-fit half-span k for a mean ψ rate (compiled).
+
+    See :meth:`rotor_monitor.dsp.kinematics.KinematicsEstimator.half_span`.
+    """
+    rate = max(abs(psi_rate), 1.0) if math.isfinite(psi_rate) else 1.0
+    k = int(np.rint(span_bins * math.pi / (fold_bins * rate * h)))
+    return min(max(k, 1), max_half_span)
+
+
+@_jit
 def _kinematics_pass(th, phi32, xy, h, rd, r0, fixed_k, span_bins, fold_bins, max_half_span,
                      stride):  # pragma: no cover - compiled
     """
@@ -148,10 +160,8 @@ def _kinematics_pass(th, phi32, xy, h, rd, r0, fixed_k, span_bins, fold_bins, ma
         k = fixed_k
     else:
         duration = (n - 1) * h
-        rate = (s_th - swept) / duration if duration > 0 else math.nan
-        rate = max(abs(rate), 1.0) if math.isfinite(rate) else 1.0
-        k = int(np.rint(span_bins * math.pi / (fold_bins * rate * h)))
-        k = min(max(k, 1), max_half_span)
+        k = _half_span((s_th - swept) / duration if duration > 0 else math.nan, span_bins,
+                       fold_bins, h, max_half_span)
     out = _per_sample_span(xy[0], xy[1], dth, dps, th, phi, k, h, rd, r0)
     mad = _mad4(xy, stride) if n >= 5 else np.zeros(2)
     r = out[1]
