@@ -45,7 +45,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import bench_detector_accuracy as zoo  # noqa: E402  (the zoo's machines and cases)
+import bench_detector_accuracy as zoo  # noqa: E402, I100  (the zoo: machines, cases)
 from rotor_monitor.core.modes import Mode  # noqa: E402
 
 CASES = ['stick-slip Ω=.3', 'stick-slip μ=.3 Ω=.395', 'stick-slip fig 7', 'rolling fig 3',

@@ -215,7 +215,7 @@ def test_unwrap_matches_numpy():
 
 @pytest.mark.parametrize('fs,k_expected', [(2000.0, 1), (10000.0, 1), (40000.0, 2)])
 def test_slope_fit_span_follows_the_samples_per_natural_period(fs, k_expected):
-    """k is chosen from the window's own ψ rate (docs/dsp.md: 1 at 20-100 spp, 2 at 400)."""
+    """The half-span k follows the window's ψ rate (docs/dsp.md: 1 at 20-100 spp, 2 at 400)."""
     om, r = 0.4, 8.757
     orb = rubbing_orbit(N, fs, om, r, lambda p: np.zeros_like(p))
     est = KinematicsEstimator(fs, SCALE, r0=1.05, rd=21.0)
