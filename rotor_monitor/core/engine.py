@@ -419,25 +419,46 @@ def _dense_prepare(mode, t_old, y_old, h, y_new, f_new, p, K, ytmp, F):
 
 
 @_jit
+def _dense_comp(x, i, y_old, F):
+    """Component i of the dense output at the step fraction x."""
+    acc = 0.0
+    for k in range(N_DENSE):
+        acc += F[N_DENSE - 1 - k, i]
+        if k % 2 == 0:
+            acc *= x
+        else:
+            acc *= 1.0 - x
+    return acc + y_old[i]
+
+
+@_jit
 def _dense_eval(t, t_old, h, y_old, F, out):
     x = (t - t_old) / h
-    n = y_old.shape[0]
-    for i in range(n):
-        acc = 0.0
-        for k in range(N_DENSE):
-            acc += F[N_DENSE - 1 - k, i]
-            if k % 2 == 0:
-                acc *= x
-            else:
-                acc *= 1.0 - x
-        out[i] = acc + y_old[i]
+    for i in range(y_old.shape[0]):
+        out[i] = _dense_comp(x, i, y_old, F)
 
 
 @_jit
 def _g_at(idx, mode, t, t_old, h, y_old, F, p, ytmp, g):
-    _dense_eval(t, t_old, h, y_old, F, ytmp)
-    if mode == MODE_STICK:
+    """
+    Event function ``idx`` at t on the dense output.
+
+    Only the components the mode's event functions read are evaluated (the others of
+    ``ytmp`` are left stale): a root search calls this a dozen times per event.
+    """
+    x = (t - t_old) / h
+    ytmp[0] = _dense_comp(x, 0, y_old, F)
+    if mode == MODE_FREE:
+        ytmp[1] = _dense_comp(x, 1, y_old, F)
+    elif mode == MODE_STICK:
+        ytmp[1] = _dense_comp(x, 1, y_old, F)
+        ytmp[2] = _dense_comp(x, 2, y_old, F)
+        ytmp[4] = _dense_comp(x, 4, y_old, F)
+        ytmp[Y_OMEGA] = _dense_comp(x, Y_OMEGA, y_old, F)
         ytmp[3] = -ytmp[Y_OMEGA] * p[P_RD] / ytmp[0]
+    else:
+        ytmp[3] = _dense_comp(x, 3, y_old, F)
+        ytmp[Y_OMEGA] = _dense_comp(x, Y_OMEGA, y_old, F)
     event_values(mode, ytmp, p, g)
     return g[idx]
 
@@ -451,9 +472,21 @@ def _root_value(what, idx, mode, t, t_old, h, y_old, F, p, tr, sign, target, ytm
     """Value at t on the dense output of the function :func:`_bracket_root` brackets."""
     if what == ROOT_EVENT:
         return _g_at(idx, mode, t, t_old, h, y_old, F, p, ytmp, g)
-    _dense_eval(t, t_old, h, y_old, F, ytmp)
+    # Only the components R' and ψ read (the others of ytmp are left stale).
+    x = (t - t_old) / h
+    if mode == MODE_FREE:
+        ytmp[0] = _dense_comp(x, 0, y_old, F)
+        ytmp[1] = _dense_comp(x, 1, y_old, F)
     if what == ROOT_EXTREMUM:
+        if mode == MODE_FREE:
+            ytmp[2] = _dense_comp(x, 2, y_old, F)
+            ytmp[3] = _dense_comp(x, 3, y_old, F)
+        else:
+            ytmp[1] = _dense_comp(x, 1, y_old, F)
         return sign * _dradius(mode, ytmp)
+    if mode != MODE_FREE:
+        ytmp[2] = _dense_comp(x, 2, y_old, F)
+    ytmp[4] = _dense_comp(x, 4, y_old, F)
     return -sign * (_psi_at(tr, mode, ytmp) - target)
 
 
