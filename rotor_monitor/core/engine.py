@@ -126,6 +126,12 @@ SCAN = np.array([1e-6, 1e-4, 1e-2, 0.1, 0.3, 0.5, 0.7, 0.9])
 G_FLOOR = 1e-10
 #: Fractions of a step where a turning event function is probed on the dense output.
 PROBE = np.array([0.2, 0.4, 0.6, 0.8])
+#: The cubic Hermite's derivative basis functions lie in [0, 4/27] and [−4/27, 0], so on a
+#: step it stays above min(g0, g1) − 4/27 (max(−g0' h, 0) + max(g1' h, 0)); where that bound
+#: clears HERMITE_MARGIN min(g0, g1) (half of it, and a margin for round-off) the cubic's
+#: minimum need not be found: the probe it decides would not be made.
+HERMITE_DIP = 4.0 / 27.0
+HERMITE_MARGIN = 0.5 + 1e-9
 #: Relative inset of R from R0 after contact/separation, so that the new mode's event
 #: function starts strictly positive (a few ulps; physically nothing).
 R_INSET = 1e-15
@@ -175,15 +181,22 @@ def rhs(mode, y, p, out):
 
 
 @_jit
-def lie(y, p):
-    """Return (L_F1 H, L_F2 H) at a polar contact state (with Ω' = α: + α Rd)."""
-    r, dr, phi, dphi, th, om = y[0], y[1], y[2], y[3], y[4], y[Y_OMEGA]
+def _lie_cs(y, p, c, s):
+    """(L_F1 H, L_F2 H) given c, s = cos, sin(θ − φ) at the state."""
+    r, dr, dphi, om = y[0], y[1], y[3], y[Y_OMEGA]
     alpha = p[P_ALPHA]
-    ft = p[P_UNB] * (om * om * math.sin(th - phi) - alpha * math.cos(th - phi))
+    ft = p[P_UNB] * (om * om * s - alpha * c)
     base = (ft - 2.0 * p[P_ZETA] * r * dphi - dr * dphi + p[P_GAMMA] * r
             + alpha * p[P_RD])
     fric = p[P_MU] * (r - p[P_R0])
     return base - fric, base + fric
+
+
+@_jit
+def lie(y, p):
+    """Return (L_F1 H, L_F2 H) at a polar contact state (with Ω' = α: + α Rd)."""
+    d = y[4] - y[2]
+    return _lie_cs(y, p, math.cos(d), math.sin(d))
 
 
 @_jit
@@ -222,20 +235,43 @@ def event_rates(mode, y, f, p, gd):
         return
     gd[0] = f[0]
     if mode == MODE_STICK:
-        om = y[Y_OMEGA]
-        x1, x2, x3, x4, th = y[0], y[1], y[2], -om * p[P_RD] / y[0], y[4]
-        alpha = p[P_ALPHA]
-        c, s = math.cos(th - x3), math.sin(th - x3)
-        # ∂L_F1 H/∂θ = −∂/∂φ = the radial forcing; ∂/∂Ω from the Ω² of the forcing.
-        fr = p[P_UNB] * (om * om * c + alpha * s)
-        dl1 = ((-2.0 * p[P_ZETA] * x4 + p[P_GAMMA] - p[P_MU]) * f[0] - x4 * f[1] - fr * f[2]
-               + (-2.0 * p[P_ZETA] * x1 - x2) * f[3] + fr * f[4]
-               + 2.0 * p[P_UNB] * om * s * f[Y_OMEGA])
-        gd[1] = -dl1
-        gd[2] = dl1 + 2.0 * p[P_MU] * f[0]
+        d = y[4] - y[2]
+        _stick_rates(y, f, p, math.cos(d), math.sin(d), gd)
         return
     hd = p[P_RD] * f[Y_OMEGA] + y[3] * f[0] + y[0] * f[3]
     gd[1] = hd if mode == MODE_SLIP_POS else -hd
+
+
+@_jit
+def _stick_rates(y, f, p, c, s, gd):
+    """Rates of −L_F1 H and L_F2 H on Σs given c, s = cos, sin(θ − φ)."""
+    om = y[Y_OMEGA]
+    x1, x2, x4 = y[0], y[1], -om * p[P_RD] / y[0]
+    alpha = p[P_ALPHA]
+    # ∂L_F1 H/∂θ = −∂/∂φ = the radial forcing; ∂/∂Ω from the Ω² of the forcing.
+    fr = p[P_UNB] * (om * om * c + alpha * s)
+    dl1 = ((-2.0 * p[P_ZETA] * x4 + p[P_GAMMA] - p[P_MU]) * f[0] - x4 * f[1] - fr * f[2]
+           + (-2.0 * p[P_ZETA] * x1 - x2) * f[3] + fr * f[4]
+           + 2.0 * p[P_UNB] * om * s * f[Y_OMEGA])
+    gd[1] = -dl1
+    gd[2] = dl1 + 2.0 * p[P_MU] * f[0]
+
+
+@_jit
+def event_values_rates(mode, y, f, p, g, gd):
+    """:func:`event_values` and :func:`event_rates` at once (one cos/sin on Σs)."""
+    if mode != MODE_STICK:
+        event_values(mode, y, p, g)
+        event_rates(mode, y, f, p, gd)
+        return
+    d = y[4] - y[2]
+    c, s = math.cos(d), math.sin(d)
+    g[0] = y[0] - p[P_R0]
+    l1, l2 = _lie_cs(y, p, c, s)
+    g[1] = -l1
+    g[2] = l2
+    gd[0] = f[0]
+    _stick_rates(y, f, p, c, s, gd)
 
 
 @_jit
@@ -713,28 +749,28 @@ def _extremum(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, sections, c
 
 
 @_jit
-def _needs_dense(mode, ya, yb, tr):
-    """Whether [ya, yb] holds an extremum of R or a period boundary (needs dense output)."""
+def _plain_interval(mode, ta, tb, ya, yb, tr):
+    """
+    Account for [ta, tb] if it holds no extremum of R and no period end; return whether.
+
+    Exactly what :func:`_process_interval` does for such an interval, without its
+    searches and without the dense output: the radius range, the time in the mode and the
+    continued φ.  Most steps are such intervals; the rest are left untouched for
+    :func:`_process_interval`.
+    """
     dra = _dradius(mode, ya)
     drb = _dradius(mode, yb)
     if (dra > 0.0 and drb < 0.0) or (dra < 0.0 and drb > 0.0):
-        return True
-    return abs(_psi_at(tr, mode, yb) - tr[T_PSI_REF]) >= TWO_PI
-
-
-@_jit
-def _plain_interval(mode, ta, tb, yb, tr):
-    """
-    Account for [ta, tb] without an extremum of R or a period end inside.
-
-    Exactly what :func:`_process_interval` does for such an interval, without its
-    searches: the radius range, the time in the mode and the continued φ.
-    """
+        return False
+    phi = _phi_raw(mode, yb)
+    dphi = _wrap_pi(phi - tr[T_PHI_RAW])
+    if abs(yb[4] - (tr[T_PHI_CONT] + dphi) - tr[T_PSI_REF]) >= TWO_PI:
+        return False
     _tracker_radius(tr, _radius(mode, yb))
     _tracker_time(tr, mode, tb - ta)
-    phi = _phi_raw(mode, yb)
-    tr[T_PHI_CONT] = tr[T_PHI_CONT] + _wrap_pi(phi - tr[T_PHI_RAW])
+    tr[T_PHI_CONT] = tr[T_PHI_CONT] + dphi
     tr[T_PHI_RAW] = phi
+    return True
 
 
 @_jit
@@ -927,7 +963,7 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
             y[6] = 0.0
         ne = n_events(mode)
         if not carried:
-            event_values(mode, y, p, g_old)
+            event_values_rates(mode, y, f, p, g_old, gd_old)
         h_abs = min(h_abs, max_step)
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
         if h_abs < min_step:
@@ -977,7 +1013,7 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
             counters[C_T] = t
             counters[C_MODE] = mode
             return mode
-        event_values(mode, y_new, p, g_new)
+        event_values_rates(mode, y_new, f_new, p, g_new, gd_new)
         # Every step end must agree with the mode; the earliest violated event cuts it.
         first = -1
         t_ev = t_new
@@ -1017,18 +1053,19 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
         # A surface touched and left within the step (both ends on the right side): the
         # cubic Hermite of g from its values and rates at the ends flags a dip, which the
         # dense output then confirms and locates.
-        if not carried:
-            event_rates(mode, y, f, p, gd_old)
-        event_rates(mode, y_new, f_new, p, gd_new)
         for i in range(ne):
             if g_new[i] <= 0.0 or g_old[i] <= G_FLOOR:
                 continue
-            gmin, smin = _hermite_min(g_old[i], g_new[i], gd_old[i] * h, gd_new[i] * h)
             # Probe the dense output where the cubic dips, and wherever g turns round
             # inside the step (falling at the start, rising at the end): the cubic's error
             # can hide a shallow excursion across the surface.
             turns = gd_old[i] < 0.0 < gd_new[i]
-            if gmin > 0.5 * min(g_old[i], g_new[i]) and not turns:
+            g_lo = min(g_old[i], g_new[i])
+            dip = HERMITE_DIP * (max(-gd_old[i], 0.0) + max(gd_new[i], 0.0)) * h
+            if not turns and g_lo - dip > HERMITE_MARGIN * g_lo:
+                continue  # the cubic cannot dip to half its end values (see HERMITE_DIP)
+            gmin, smin = _hermite_min(g_old[i], g_new[i], gd_old[i] * h, gd_new[i] * h)
+            if gmin > 0.5 * g_lo and not turns:
                 continue
             if not dense_ready:
                 _dense_prepare(mode, t, y, h, y_new, f_new, p, K, ytmp, F)
@@ -1064,10 +1101,11 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
                     ystop[3] = -ystop[Y_OMEGA] * p[P_RD] / ystop[0]
         # Most steps hold no extremum of R and no period end: their bookkeeping needs
         # neither the dense output nor the root finders (see _plain_interval).
-        needs = dense_ready or _needs_dense(mode, y, ystop, tr)
+        done = t_stop <= t or (
+            not dense_ready and _plain_interval(mode, t, t_stop, y, ystop, tr))
         if not dense_ready and (
                 (k_sample < n_samples and t_sample0 + k_sample * dt_sample <= t_stop)
-                or needs):
+                or not done):
             _dense_prepare(mode, t, y, h, y_new, f_new, p, K, ytmp, F)
             counters[C_NDENSE_RECORD] += 1
             counters[C_NFEV] += N_STAGES_EXT - N_STAGES - 1
@@ -1084,9 +1122,7 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
                     ytmp2[3] = -ytmp2[Y_OMEGA] * p[P_RD] / ytmp2[0]
                 _write_sample(mode, ts, ytmp2, p, samples[k_sample])
             k_sample += 1
-        if t_stop > t and not needs:
-            _plain_interval(mode, t, t_stop, ystop, tr)
-        elif t_stop > t:
+        if not done:
             _process_interval(mode, t, t_stop, y, ystop, t, h, y, F, p, tr, ytmp, ytmp2,
                               periods, sections, counters)
             if counters[C_STATUS] != STATUS_OK:
