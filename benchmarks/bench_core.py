@@ -16,6 +16,7 @@ Run: ``.venv/bin/python benchmarks/bench_core.py [--quick]``.
 """
 
 import argparse
+from concurrent.futures import ProcessPoolExecutor
 import math
 import os
 from pathlib import Path
@@ -37,10 +38,13 @@ from rotor_monitor.core.reference import simulate_reference  # noqa: E402
 from rotor_monitor.core.simulate import Simulator  # noqa: E402
 from rotor_monitor.core.state import _full, initial_state, param_vector  # noqa: E402
 from rotor_monitor.core.sweep import run_sweep  # noqa: E402
-from rotor_monitor.core.sweep_spec import SweepSpec  # noqa: E402
+from rotor_monitor.core.sweep_backends import _fork_context  # noqa: E402
+from rotor_monitor.core.sweep_spec import SweepSpec, warm_engine  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402, I100
 
 P = RotorParams(omega=0.4, mu=0.2, gamma=0.05)
+#: Parts after the engine/floor comparison (which always runs); --part picks some.
+PARTS = ('reference', 'workers', 'sweep', 'startup')
 RTOL, ATOL = 1e-10, 1e-12
 
 
@@ -57,21 +61,28 @@ def tau_rel_from_samples(tau, phi, theta, stick, n_last=20):
 
 def run_engine(t_end):
     sim = Simulator(P, rtol=RTOL, atol=ATOL)
-    t0 = time.perf_counter()
+    w0, c0 = time.perf_counter(), time.thread_time()
     tr = sim.run_until(t_end)
-    el = time.perf_counter() - t0
-    return el, sim.tau_rel_last_period, sim.n_steps, len(tr.events), sim.n_fev
+    cpu, wall = time.thread_time() - c0, time.perf_counter() - w0
+    return (cpu, wall), sim.tau_rel_last_period, sim.n_steps, len(tr.events), sim.n_fev
 
 
 def run_floor(t_end):
     st = initial_state(P)
-    t0 = time.perf_counter()
+    w0, c0 = time.perf_counter(), time.thread_time()
     c = run_plain((int(st.mode), _full(st.y, P.omega)), param_vector(P), t_end, RTOL, ATOL)
-    return time.perf_counter() - t0, c
+    return (time.thread_time() - c0, time.perf_counter() - w0), c
 
 
-def engine_against_floor(t_end, periods, rounds=9):
-    """Interleaved rounds of the engine and the plain loop; best and median of each."""
+def engine_against_floor(t_end, periods, rounds=15):
+    """
+    Interleaved rounds of the engine and the plain loop; best and median of each.
+
+    The ratio is taken on the CPU time of this thread (both are single-threaded compiled
+    loops): on a shared machine the wall time also counts the time the process waited
+    for a core, which differs between rounds by more than the two loops differ.  The
+    wall-clock ratio is printed beside it.
+    """
     run_engine(10.0)
     run_floor(10.0)
     te, tf = [], []
@@ -80,15 +91,82 @@ def engine_against_floor(t_end, periods, rounds=9):
         f = run_floor(t_end)
         te.append(e[0])
         tf.append(f[0])
+    te, tf = np.array(te), np.array(tf)
     us = 1e6 / periods
-    print(f'(a)  compiled engine   {min(te) * us:7.1f} µs per whirl period (median '
-          f'{np.median(te) * us:.1f}), {e[2]} steps, {e[3]} events, {e[4]} f-evaluations')
+    print(f'(a)  compiled engine   {te[:, 0].min() * us:7.1f} µs CPU per whirl period (median '
+          f'{np.median(te[:, 0]) * us:.1f}), {e[2]} steps, {e[3]} events, {e[4]} '
+          'f-evaluations')
     c = f[1]
-    print(f'(a0) plain DOP853 loop {min(tf) * us:7.1f} µs per whirl period (median '
-          f'{np.median(tf) * us:.1f}), {c["steps"]} steps, {c["events"]} events')
-    print(f'     engine / plain loop: {min(te) / min(tf):.2f}x best, '
-          f'{np.median(te) / np.median(tf):.2f}x median (target <= 1)')
-    return min(te), e[1]
+    print(f'(a0) plain DOP853 loop {tf[:, 0].min() * us:7.1f} µs CPU per whirl period (median '
+          f'{np.median(tf[:, 0]) * us:.1f}), {c["steps"]} steps, {c["events"]} events, '
+          f'{c["fev"]} f-evaluations')
+    for k, what in ((0, 'CPU time'), (1, 'wall time')):
+        print(f'     engine / plain loop ({what}, {rounds} interleaved rounds): '
+              f'{te[:, k].min() / tf[:, k].min():.3f}x best, '
+              f'{np.median(te[:, k]) / np.median(tf[:, k]):.3f}x median (target <= 1)')
+    return te[:, 1].min(), e[1]
+
+
+def _busy(n):
+    """A bare CPU-bound loop (no memory traffic): the ceiling of a worker speed-up."""
+    s = 0
+    for i in range(n):
+        s += i * i % 7
+    return s
+
+
+def busy_speedup(seconds=2.0, workers=2):
+    """Speed-up of the bare loop from one process to ``workers`` on this machine now."""
+    t0 = time.perf_counter()
+    _busy(200_000)
+    n = max(1, int(seconds / workers * 200_000 / (time.perf_counter() - t0)))
+    t0 = time.perf_counter()
+    for _ in range(workers):
+        _busy(n)
+    t_one = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    # The same kind of pool as the sweep's (forked, created inside the timing).
+    with ProcessPoolExecutor(max_workers=workers, mp_context=_fork_context()) as ex:
+        list(ex.map(_busy, [n] * workers))
+    return t_one / (time.perf_counter() - t0)
+
+
+def load_text():
+    """The load averages (1, 5, 15 min) and the cores, as ``uptime`` shows them."""
+    return (f'load average {", ".join(f"{x:.2f}" for x in os.getloadavg())} on '
+            f'{len(os.sched_getaffinity(0))} cores')
+
+
+def worker_speedup(n_om, n_mu):
+    """
+    Fig. 10 (backward start, γ = 0.05) on one and on two workers: the same points.
+
+    Fair to both: the engine is loaded in this process first (the pool's forked workers
+    inherit it, as do the sweep's; one worker runs in this process), both runs chunk the
+    grid alike (64 points a task, tens of ms each), and the bare loop's speed-up is
+    measured just before and after as the ceiling the shared machine allows now.
+    """
+    spec = SweepSpec(P, {'omega': tuple(np.linspace(0.025, 1.0, n_om)),
+                         'mu': tuple(np.linspace(0.01, 0.4, n_mu))})
+    warm_engine()
+    print(f'Fig. 10 map {n_om} x {n_mu}: {load_text()} at the start')
+    ceil_before = busy_speedup()
+    t0 = time.perf_counter()
+    one = run_sweep(spec, workers=1)
+    t_one = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    two = run_sweep(spec, workers=2)
+    t_two = time.perf_counter() - t0
+    ceil_after = busy_speedup()
+    same = all(a == b or (a != a and b != b) for ra, rb in zip(one, two)
+               for a, b in zip(ra.values(), rb.values()))
+    speedup = t_one / t_two
+    ceiling = 0.5 * (ceil_before + ceil_after)
+    print(f'  one worker {t_one:.2f} s, two workers {t_two:.2f} s: speed-up {speedup:.2f}x '
+          f'(target >= 1.8x); rows {"identical" if same else "DIFFER"}')
+    print(f'  bare CPU loop on 2 processes: {ceil_before:.2f}x before, {ceil_after:.2f}x '
+          f'after; engine speed-up / ceiling = {speedup / ceiling:.2f}; {load_text()} '
+          'at the end')
 
 
 def help_against_numpy(rounds=5):
@@ -196,15 +274,20 @@ def startup_seconds(cache_dir):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--quick', action='store_true', help='skip the slow tanh/Radau runs')
+    ap.add_argument('--part', action='append', choices=PARTS,
+                    help='run only this part (repeatable; default: all)')
     a = ap.parse_args()
+    parts = a.part or PARTS
+    print(load_text())
     whirl = 0.9594  # mean |φ'| at this point (rotor-monitor classify)
     t_end = 200 * 2 * math.pi / whirl
     print(f'(Ω, μ, γ) = (0.4, 0.2, 0.05), 200 whirl periods = {t_end:.0f} τ, rtol {RTOL:g}')
     ta, tau_a = engine_against_floor(t_end, 200)
-    tb, tau_b = run_reference(t_end)
-    print(f'(b) solve_ivp reference  {tb * 1e3:9.2f} ms  τ_rel = {tau_b:.6f}  '
-          f'ratio (b)/(a) = {tb / ta:7.1f}x  (target >= 100x)')
-    if not a.quick:
+    if 'reference' in parts:
+        tb, tau_b = run_reference(t_end)
+        print(f'(b) solve_ivp reference  {tb * 1e3:9.2f} ms  τ_rel = {tau_b:.6f}  '
+              f'ratio (b)/(a) = {tb / ta:7.1f}x (wall time; target >= 100x)')
+    if not a.quick and 'reference' in parts:
         for method in ('LSODA', 'Radau'):
             for eps in (1e-2, 1e-3):
                 tc, tau_c, status = run_tanh(method, t_end, eps, 1e-8)
@@ -212,20 +295,12 @@ def main():
                 print(f'(c) tanh ε={eps:g} {method:5s}   {tc * 1e3:9.0f} ms  τ_rel = '
                       f'{tau_c:.6f} ({ok}, rtol 1e-8, status {status})  ratio (c)/(a) = '
                       f'{tc / ta:8.0f}x')
-    # Fig. 10 (backward start, γ = 0.05) on one and on two workers: the same points.
-    n_om, n_mu = (30, 10) if a.quick else (60, 20)
-    spec = SweepSpec(P, {'omega': tuple(np.linspace(0.025, 1.0, n_om)),
-                         'mu': tuple(np.linspace(0.01, 0.4, n_mu))})
-    t0 = time.perf_counter()
-    run_sweep(spec, workers=1)
-    t_one = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    run_sweep(spec, workers=2)
-    t_two = time.perf_counter() - t0
-    print(f'Fig. 10 map {n_om} x {n_mu}: one worker {t_one:.2f} s, two workers {t_two:.2f} s, '
-          f'speed-up {t_one / t_two:.2f}x (target >= 1.8x; {len(os.sched_getaffinity(0))} '
-          'cores, shared)')
-    sweep_rates(*((10, 10, 5) if a.quick else (20, 20, 5)))
+    if 'workers' in parts:
+        worker_speedup(*((30, 10) if a.quick else (60, 20)))
+    if 'sweep' in parts:
+        sweep_rates(*((10, 10, 5) if a.quick else (20, 20, 5)))
+    if 'startup' not in parts:
+        return
     help_against_numpy()
     warm = startup_seconds(None)
     with tempfile.TemporaryDirectory() as d:

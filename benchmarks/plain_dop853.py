@@ -20,13 +20,14 @@ G_FLOOR = eng.G_FLOOR
 
 @nb.njit(cache=True)
 def plain_run(mode, y, t, t_end, p, rtol, atol, h_abs, max_step, work, counters):
-    """Integrate (mode, y) from t to t_end; counters: steps, rejected steps, events."""
+    """Integrate (mode, y) from t to t_end; counters: steps, rejected, events, f-evals."""
     K = work[0:eng.N_STAGES_EXT]
     F = work[eng.N_STAGES_EXT:eng.N_STAGES_EXT + eng.N_DENSE]
     base = eng.N_STAGES_EXT + eng.N_DENSE
     f, y_new, f_new, ytmp = work[base], work[base + 1], work[base + 2], work[base + 3]
     g_old, g_new, gtmp, ystop = work[base + 4], work[base + 5], work[base + 6], work[base + 7]
     eng.rhs(mode, y, p, f)
+    counters[3] += 1
     while t < t_end:
         ne = eng.n_events(mode)
         eng.event_values(mode, y, p, g_old)
@@ -34,6 +35,7 @@ def plain_run(mode, y, t, t_end, p, rtol, atol, h_abs, max_step, work, counters)
         while True:
             h = min(h_abs, t_end - t)
             eng._rk_step(mode, y, f, h, p, K, ytmp, y_new, f_new)
+            counters[3] += eng.N_STAGES
             err = eng._error_norm(mode, K, h, y, y_new, rtol, atol)
             if err < 1.0:
                 factor = eng.MAX_FACTOR if err == 0.0 else min(
@@ -57,6 +59,7 @@ def plain_run(mode, y, t, t_end, p, rtol, atol, h_abs, max_step, work, counters)
             else:
                 if not dense:
                     eng._dense_prepare(mode, t, y, h, y_new, f_new, p, K, ytmp, F)
+                    counters[3] += eng.N_STAGES_EXT - eng.N_STAGES - 1
                     dense = True
                 tr_i = eng._find_root(i, mode, t, t + h, g_old[i], g_new[i], t, h, y, F, p,
                                       ytmp, gtmp)
@@ -81,6 +84,7 @@ def plain_run(mode, y, t, t_end, p, rtol, atol, h_abs, max_step, work, counters)
             counters[2] += 1
         t = t_ev
         eng.rhs(mode, y, p, f)
+        counters[3] += 1
         h_abs = max(min(h_next, h_abs), 1e-6)
     return mode
 
@@ -89,11 +93,11 @@ def run_plain(sim_state, params_vector, t_end, rtol, atol, max_step=0.5):
     """Run the plain loop from a Simulator's (mode, y) to t_end; returns the counters."""
     mode, y = sim_state
     work = np.zeros((40, eng.NY))
-    counters = np.zeros(3)
+    counters = np.zeros(4)
     plain_run(int(mode), np.array(y, dtype=float), 0.0, float(t_end), params_vector,
               rtol, atol, 0.01, max_step, work, counters)
     return {'steps': int(counters[0]), 'rejected': int(counters[1]),
-            'events': int(counters[2])}
+            'events': int(counters[2]), 'fev': int(counters[3])}
 
 
 if __name__ == '__main__':  # pragma: no cover
