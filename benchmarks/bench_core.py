@@ -43,8 +43,8 @@ from rotor_monitor.core.sweep_spec import SweepSpec, warm_engine  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402, I100
 
 P = RotorParams(omega=0.4, mu=0.2, gamma=0.05)
-#: Parts after the engine/floor comparison (which always runs); --part picks some.
-PARTS = ('reference', 'workers', 'sweep', 'startup')
+#: The parts of the benchmark; --part picks some (the engine/floor comparison always runs).
+PARTS = ('engine', 'reference', 'workers', 'sweep', 'startup')
 RTOL, ATOL = 1e-10, 1e-12
 
 

@@ -561,6 +561,55 @@ def _bracket_root(what, idx, mode, lo, hi, flo, fhi, sign, target, t_old, h, y_o
 
 
 @_jit
+def _dense_comp_rate(x, i, y_old, F):
+    """Component i of the dense output at the step fraction x and its rate d/dx."""
+    acc = 0.0
+    dacc = 0.0
+    for k in range(N_DENSE):
+        acc += F[N_DENSE - 1 - k, i]
+        if k % 2 == 0:
+            dacc = dacc * x + acc
+            acc *= x
+        else:
+            dacc = dacc * (1.0 - x) - acc
+            acc *= 1.0 - x
+    return acc + y_old[i], dacc
+
+
+@_jit
+def _component_root(i, lo, hi, flo, fhi, sign, t_old, h, y_old, F):
+    """
+    Root in [lo, hi] (flo > 0 ≥ fhi) of ``sign`` × component i of the dense output.
+
+    Newton's method on the dense polynomial, kept inside the bracket (bisection where a
+    step would leave it), until a step is below 4 ulp: 3 to 5 evaluations from the
+    secant start where the Illinois search of :func:`_bracket_root` needs about nine.
+    Used for the extrema of R in contact (R' is component 1 there).
+    """
+    t = (lo * fhi - hi * flo) / (fhi - flo)
+    if not (lo < t < hi):
+        t = 0.5 * (lo + hi)
+    for _ in range(100):
+        v, dv = _dense_comp_rate((t - t_old) / h, i, y_old, F)
+        fv = sign * v
+        if fv <= 0.0:
+            hi = t
+            if fv == 0.0:
+                return t
+        else:
+            lo = t
+        dfv = sign * dv / h
+        tn = t - fv / dfv if dfv != 0.0 else 0.5 * (lo + hi)
+        if not (lo <= tn <= hi):
+            tn = 0.5 * (lo + hi)
+        tol = 4.0 * 2.220446049250313e-16 * abs(t) + 1e-300
+        if abs(tn - t) <= tol or hi - lo <= tol:
+            return tn
+        t = tn
+    return t
+
+
+@_jit
 def _find_root(idx, mode, lo, hi, flo, fhi, t_old, h, y_old, F, p, ytmp, g):
     """Root of event function ``idx`` on the dense output in [lo, hi] (flo > 0 ≥ fhi)."""
     return _bracket_root(ROOT_EVENT, idx, mode, lo, hi, flo, fhi, 1.0, 0.0, t_old, h, y_old,
@@ -722,8 +771,11 @@ def _extremum(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, sections, c
     if not ((dra > 0.0 and drb < 0.0) or (dra < 0.0 and drb > 0.0)):
         return
     s = 1.0 if dra > 0.0 else -1.0
-    tm = _bracket_root(ROOT_EXTREMUM, 0, mode, ta, tb, s * dra, s * drb, s, 0.0, t_old, h,
-                       y_old, F, p, tr, ytmp, ytmp)
+    if mode == MODE_FREE:
+        tm = _bracket_root(ROOT_EXTREMUM, 0, mode, ta, tb, s * dra, s * drb, s, 0.0, t_old,
+                           h, y_old, F, p, tr, ytmp, ytmp)
+    else:
+        tm = _component_root(1, ta, tb, s * dra, s * drb, s, t_old, h, y_old, F)
     _dense_eval(tm, t_old, h, y_old, F, ytmp)
     r = _radius(mode, ytmp)
     _tracker_radius(tr, r)
