@@ -484,6 +484,8 @@ def _g_at(idx, mode, t, t_old, h, y_old, F, p, ytmp, g):
     """
     x = (t - t_old) / h
     ytmp[0] = _dense_comp(x, 0, y_old, F)
+    if idx == 0 and mode != MODE_FREE:
+        return ytmp[0] - p[P_R0]  # R − R0, as event_values has it (no Lie derivatives)
     if mode == MODE_FREE:
         ytmp[1] = _dense_comp(x, 1, y_old, F)
     elif mode == MODE_STICK:
