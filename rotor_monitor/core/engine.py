@@ -584,8 +584,9 @@ def _component_root(i, lo, hi, flo, fhi, sign, t_old, h, y_old, F):
     Root in [lo, hi] (flo > 0 ≥ fhi) of ``sign`` × component i of the dense output.
 
     Newton's method on the dense polynomial, kept inside the bracket (bisection where a
-    step would leave it), until a step is below 4 ulp: 3 to 5 evaluations from the
-    secant start where the Illinois search of :func:`_bracket_root` needs about nine.
+    step would leave it), until a step is below 4 ulp: 3 evaluations on average from the
+    secant start where the Illinois search of :func:`_bracket_root` needs 9 (on the
+    benchmark case of benchmarks/bench_core.py).
     Used for the extrema of R in contact (R' is component 1 there).
     """
     t = (lo * fhi - hi * flo) / (fhi - flo)
