@@ -108,7 +108,7 @@ def engine_against_floor(t_end, periods, rounds=15):
 
 
 def _busy(n):
-    """A bare CPU-bound loop (no memory traffic): the ceiling of a worker speed-up."""
+    """Run a bare CPU-bound loop (no memory traffic): the ceiling of a worker speed-up."""
     s = 0
     for i in range(n):
         s += i * i % 7
@@ -132,7 +132,7 @@ def busy_speedup(seconds=2.0, workers=2):
 
 
 def load_text():
-    """The load averages (1, 5, 15 min) and the cores, as ``uptime`` shows them."""
+    """Return the load averages (1, 5, 15 min) and the cores, as ``uptime`` shows them."""
     return (f'load average {", ".join(f"{x:.2f}" for x in os.getloadavg())} on '
             f'{len(os.sched_getaffinity(0))} cores')
 
