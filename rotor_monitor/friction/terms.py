@@ -2,8 +2,8 @@
 The likelihood terms the friction posterior keeps, so that each can be replaced.
 
 :class:`_TauBin` holds the τ_rel windows of one speed bin and :class:`_RollingBound` the
-strongest closed-form rolling bound; :class:`rotor_monitor.friction.estimator.
-FrictionEstimator` subtracts a term's old log-likelihood before it adds the new one.
+strongest closed-form rolling bound; :class:`rotor_monitor.friction.posterior.
+FrictionPosterior` subtracts a term's old log-likelihood before it adds the new one.
 """
 
 from __future__ import annotations
