@@ -13,13 +13,13 @@ block:
   status, at most every 0.1 s of wall time;
 * ``/clock`` (rosgraph_msgs/Clock): simulated time, only when ``rate_factor`` is not 1.
 
-Here are only the publishers, the pacing and the parameter callbacks; the parameters are
+Here are only the pacing and the parameter callbacks; the publishers and the messages
+they reuse are :class:`rotor_monitor.sim.publishing.SimPublishers`, the parameters
 :class:`rotor_monitor.sim.params.SimConfig` (docs/sim.md).
 """
 
 from __future__ import annotations
 
-import math
 import sys
 import threading
 import time
@@ -34,22 +34,16 @@ from rclpy.parameter import Parameter
 
 from rotor_monitor.interface.diagnostics import Status
 from rotor_monitor.interface.messages import (Clock, DiagnosticArray, DiagnosticStatus,
-                                              encode_rows, JointState, KeyValue, make_clock,
-                                              make_rotor_state, PointCloud2, status_message)
+                                              status_message)
 from rotor_monitor.ros.params import (candidate, changed_text, coerce_parameters,
                                       declare_config, NODE_OPTIONS, refusal)
-from rotor_monitor.ros.qos import clock_qos, OUTPUT_DEPTH, stream_qos, TRUTH_DEPTH
 from rotor_monitor.ros.runner import log_at, parse_cli, run_node
-from rotor_monitor.sim.core import Block, SimCore
+from rotor_monitor.sim.core import SimCore
 from rotor_monitor.sim.params import ConfigError, PARAM_BY_NAME, PARAMS, SimConfig
-from rotor_monitor.sim.truth import TRUTH_KEYS
+from rotor_monitor.sim.publishing import CLOCK_PERIOD_S, DIAGNOSTICS_PERIOD_S, SimPublishers
 
-__all__ = ['Clock', 'DiagnosticArray', 'DiagnosticStatus', 'SimNode', 'main']
-
-#: Wall-time interval between /diagnostics messages [s].
-DIAGNOSTICS_PERIOD_S = 0.1
-#: Shortest wall-time interval between /clock messages [s].
-CLOCK_PERIOD_S = 0.01
+__all__ = ['CLOCK_PERIOD_S', 'Clock', 'DIAGNOSTICS_PERIOD_S', 'DiagnosticArray',
+           'DiagnosticStatus', 'SimNode', 'main']
 #: Blocks the paced mode publishes at once to catch up before it gives up the schedule.
 MAX_CATCH_UP_BLOCKS = 8
 
@@ -91,16 +85,9 @@ class SimNode(Node):
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
-        qos = stream_qos(cfg.reliable, cfg.qos_depth)
-        self._probe_pub = self.create_publisher(PointCloud2, 'probes', qos)
-        self._state_pub = self.create_publisher(JointState, 'rotor_state', qos)
-        self._truth_pub = self.create_publisher(DiagnosticStatus, 'sim/ground_truth',
-                                                TRUTH_DEPTH)
-        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', OUTPUT_DEPTH)
+        self.outputs = SimPublishers(self, cfg, lambda: self.wall_clock())
         self.paced = cfg.rate_factor > 0.0
         self.real_time = cfg.rate_factor == 1.0
-        self._clock_pub = None if self.real_time else self.create_publisher(
-            Clock, '/clock', clock_qos())
         # Compile (or load) the JIT code before the time origin and the timers: a first
         # start after an install compiles for tens of seconds, which would otherwise be
         # counted as lag and leave the real-time stamps behind the wall clock for good.
@@ -115,31 +102,16 @@ class SimNode(Node):
         epoch_ns = RosClock(clock_type=ClockType.SYSTEM_TIME).now().nanoseconds \
             if self.real_time else 0
         self.core = SimCore(cfg, epoch_ns, log=self._log, clock=self.wall_clock)
-        # Messages reused per block: building a PointCloud2, a JointState and 25 KeyValues
-        # anew costs more than integrating a few hundred samples.
-        self._cloud = PointCloud2()
-        self._joint = make_rotor_state(0, 0.0, 0.0)
-        self._truth_values = [KeyValue(key=k) for k in TRUTH_KEYS]
-        self._truth = DiagnosticStatus(level=DiagnosticStatus.OK,
-                                       name=f'{self.get_name()}: ground truth',
-                                       hardware_id=cfg.machine_name,
-                                       values=self._truth_values)
-        self._last_block: Optional[Block] = None
-        self._truth_of: Optional[Block] = None
-        self._last_diag_wall = -math.inf
         self._restart_schedule()
         self._next_spin = 0.0
-        self._clock_msg = Clock()
-        self._last_clock_wall = -math.inf
-        self._clock_pending: Optional[int] = None
-        self._publish_clock(self.epoch_ns)
+        self.outputs.publish_clock(self.epoch_ns)
         steady = RosClock(clock_type=ClockType.STEADY_TIME)
         if self.paced:
             period = cfg.block_period_s / cfg.rate_factor
             self._timer = self.create_timer(min(period, 0.05), self.pace, clock=steady)
-        if self._clock_pub is not None:
+        if self.outputs.clock is not None:
             # Publishes the last block's end if the throttle held it back.
-            self._clock_timer = self.create_timer(2 * CLOCK_PERIOD_S, self._flush_clock,
+            self._clock_timer = self.create_timer(2 * CLOCK_PERIOD_S, self.outputs.flush_clock,
                                                   clock=steady)
         self.get_logger().info(
             f'simulating {cfg.machine_name}: f_n {cfg.natural_frequency_hz:g} Hz, '
@@ -200,6 +172,11 @@ class SimNode(Node):
         """Index of the next sample since the start."""
         return self.core.sample_index
 
+    # The publishers by their former names (tests replace their methods).
+    _probe_pub = property(lambda self: self.outputs.probes)
+    _state_pub = property(lambda self: self.outputs.rotor_state)
+    _truth_pub = property(lambda self: self.outputs.truth)
+
     def _log(self, level: int, text: str) -> None:
         log_at(self.get_logger(), level, text)
 
@@ -251,52 +228,9 @@ class SimNode(Node):
             if self.core.fault is not None:
                 self._publish_diagnostics(force=not had_fault)
             return False
-        # The topics are volatile: a sample published while no reader is matched reaches
-        # nobody, so messages nobody receives are neither built nor published (a driver
-        # without a scorer never pays for the ground truth).  The core's rows are finite
-        # with wrapped phases and a fixed t_offset.
-        if self._probe_pub.get_subscription_count():
-            self._probe_pub.publish(encode_rows(blk.stamp_ns, blk.rows, out=self._cloud,
-                                                check_values=False))
-        if self._state_pub.get_subscription_count():
-            self._state_pub.publish(make_rotor_state(blk.stamp_ns, blk.rows[0, 3],
-                                                     blk.speed_rad_s, out=self._joint))
-        self._last_block = blk
-        if self._truth_pub.get_subscription_count():
-            self._truth_pub.publish(self._truth_message())
-        self._publish_clock(blk.end_ns, force=False)
+        self.outputs.publish_block(blk, self.core.cfg.machine_name)
         self._publish_diagnostics(force=False)
         return True
-
-    def _publish_clock(self, stamp_ns: int, force: bool = True) -> None:
-        # After each block, but at most every CLOCK_PERIOD_S of wall time: as fast as
-        # possible that is ~100 Hz instead of ~1 kHz, and the value is always the end of
-        # the last published block, so use_sim_time subscribers never run ahead of data.
-        if self._clock_pub is None:
-            return
-        now = self.wall_clock()
-        if not force and now - self._last_clock_wall < CLOCK_PERIOD_S:
-            self._clock_pending = stamp_ns
-            return
-        self._last_clock_wall = now
-        self._clock_pending = None
-        if self._clock_pub.get_subscription_count():  # volatile: unread samples are lost
-            self._clock_pub.publish(make_clock(stamp_ns, out=self._clock_msg))
-
-    def _truth_message(self) -> DiagnosticStatus:
-        # The one status, refilled with the last block's truth.
-        blk, truth = self._last_block, self._truth
-        if self._truth_of is not blk:
-            truth.message = blk.regime.value
-            truth.hardware_id = self.core.cfg.machine_name
-            for kv, v in zip(self._truth_values, blk.truth):
-                kv.value = v
-            self._truth_of = blk
-        return truth
-
-    def _flush_clock(self) -> None:
-        if self._clock_pending is not None:
-            self._publish_clock(self._clock_pending)
 
     def driver_status(self) -> DiagnosticStatus:
         """Return the node's own status: OK, WARN (refused change, lagging) or ERROR."""
@@ -306,19 +240,9 @@ class SimNode(Node):
         return self.core.driver_status(f'{self.get_name()}: driver')
 
     def _publish_diagnostics(self, force: bool) -> None:
-        now = self.wall_clock()
-        if not force and now - self._last_diag_wall < DIAGNOSTICS_PERIOD_S:
-            return
-        self._last_diag_wall = now
-        if not self._diag_pub.get_subscription_count():
-            return  # volatile: a status nobody reads now is read by nobody
-        arr = DiagnosticArray()
-        arr.header.stamp.sec, arr.header.stamp.nanosec = divmod(
-            self.core.stamp_ns(self.core.sample_index), 1_000_000_000)
-        arr.status = [self.driver_status()]
-        if self._last_block is not None:
-            arr.status.append(self._truth_message())
-        self._diag_pub.publish(arr)
+        core = self.core
+        self.outputs.publish_diagnostics(force, lambda: core.stamp_ns(core.sample_index),
+                                         self.driver_status, core.cfg.machine_name)
 
     def _restart_schedule(self) -> None:
         # The pacing schedule: the next sample is due at the wall clock now.
