@@ -52,34 +52,22 @@ class TopicRecorder:
     def __init__(self, path: str, topics: Sequence[str], domain_id: int,
                  depth: int = 1000, types: Optional[Mapping[str, str]] = None) -> None:
         """Create the bag and the node; start spinning."""
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
+        from rotor_monitor.ros.background import BackgroundNode
 
         self.bag = BagWriter(path)
         self.topics = [qualified(t) for t in topics]
         self.depth = depth
         self.counts: Dict[str, int] = dict.fromkeys(self.topics, 0)
         self._lock = threading.Lock()
-        self._context = Context()
-        rclpy.init(context=self._context, domain_id=domain_id,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        self._node = rclpy.create_node('rotor_monitor_recorder', context=self._context)
+        self._bg = BackgroundNode('rotor_monitor_recorder', domain_id, period_s=0.02,
+                                  each_pass=self._subscribe_new)
+        self._node = self._bg.node
         self._subscribed: List[str] = []
         self._pending: Dict[str, str] = {qualified(t): n for t, n in (types or {}).items()}
         for topic, type_name in self._pending.items():
             self._subscribe(topic, type_name, True)
-        self._executor = SingleThreadedExecutor(context=self._context)
-        self._executor.add_node(self._node)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while not self._stop.is_set() and self._context.ok():
-            self._subscribe_new()
-            self._executor.spin_once(timeout_sec=0.02)
+        self._stop = self._bg.stopping
+        self._bg.start()
 
     def _subscribe_new(self) -> None:
         from rclpy.qos import ReliabilityPolicy
@@ -127,10 +115,8 @@ class TopicRecorder:
 
     def close(self, timeout: Optional[float] = 5.0) -> BagWriter:
         """Stop, close the bag (complete afterwards) and the node; return the writer."""
-        self._stop.set()
-        self._thread.join(timeout)
+        self._bg.stop(timeout)
         with self._lock:
             self.bag.close()
-        self._node.destroy_node()
-        self._context.try_shutdown()
+        self._bg.close(timeout)
         return self.bag

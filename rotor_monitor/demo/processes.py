@@ -228,22 +228,16 @@ class DiagnosticsListener:
     def __init__(self, domain_id: int, node_name: str = 'rotor_monitor_listener',
                  ground_truth: bool = True, block_stamps: bool = False) -> None:
         """Create the node and start spinning."""
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from rclpy.signals import SignalHandlerOptions
 
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+        from rotor_monitor.ros.background import BackgroundNode
 
         self.records: List[Dict[str, Any]] = []
         self._stamps_ns: List[int] = []
         self._lock = threading.Lock()
-        self._context = Context()
-        # No signal handlers: Ctrl-C belongs to the orchestrating program.
-        rclpy.init(context=self._context, domain_id=domain_id,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        self._node = rclpy.create_node(node_name, context=self._context)
+        self._bg = BackgroundNode(node_name, domain_id, period_s=0.05)
+        self._node = self._bg.node
         # Best effort matches both reliable and best-effort publishers.
         qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.BEST_EFFORT)
         self._node.create_subscription(DiagnosticArray, '/diagnostics', self._on_array, qos)
@@ -253,15 +247,7 @@ class DiagnosticsListener:
         if block_stamps:
             from sensor_msgs.msg import JointState
             self._node.create_subscription(JointState, 'rotor_state', self._on_state, qos)
-        self._executor = SingleThreadedExecutor(context=self._context)
-        self._executor.add_node(self._node)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while not self._stop.is_set() and self._context.ok():
-            self._executor.spin_once(timeout_sec=0.05)
+        self._bg.start()
 
     def _add(self, topic: str, status: Any, stamp: Optional[float]) -> None:
         record = {
@@ -326,11 +312,7 @@ class DiagnosticsListener:
 
     def close(self) -> None:
         """Stop spinning and shut the context down."""
-        self._stop.set()
-        self._thread.join(5)
-        self._executor.shutdown()
-        self._node.destroy_node()
-        self._context.try_shutdown()
+        self._bg.close(5)
 
 
 def install_layout_problems(prefix: 'str | Path', package: str = PACKAGE,
