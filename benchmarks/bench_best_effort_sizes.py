@@ -17,18 +17,13 @@ machine or DDS configuration.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 import subprocess
 import sys
 import time
 
-REPO = Path(__file__).resolve().parents[1]
-for _path in (REPO, REPO / 'test'):  # the sources, and the tests' helpers
-    if str(_path) not in sys.path:
-        sys.path.insert(0, str(_path))
-
-from rotor_monitor.demo.processes import child_env  # noqa: E402
-from support.domains import reserve_domain_id  # noqa: E402, I100
+from harness import start_helper  # first: it puts the sources on sys.path
+from rotor_monitor.demo.processes import child_env
+from support.domains import reserve_domain_id  # noqa: I100
 
 _SUBSCRIBER = r"""
 import sys
@@ -75,15 +70,13 @@ def main() -> int:
 
     with reserve_domain_id() as domain_id:
         env = child_env(domain_id)
-        sub = subprocess.Popen([sys.executable, '-c', _SUBSCRIBER, '1' if args.reliable else '0'],
-                               env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                               text=True)
+        sub = start_helper(_SUBSCRIBER, env, '1' if args.reliable else '0',
+                           stdin=subprocess.PIPE)
         rclpy.init(domain_id=domain_id)
         node = rclpy.create_node('bench_best_effort_talker')
         rel = ReliabilityPolicy.RELIABLE if args.reliable else ReliabilityPolicy.BEST_EFFORT
         pub = node.create_publisher(PointCloud2, 'probes', QoSProfile(depth=5, reliability=rel))
         try:
-            assert sub.stdout.readline().strip() == 'ready'
             deadline = time.monotonic() + 30
             while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
                 time.sleep(0.05)

@@ -26,20 +26,14 @@ from __future__ import annotations
 
 import argparse
 import os
-from pathlib import Path
 import signal
 import statistics
-import subprocess
 import sys
 import time
 
-REPO = Path(__file__).resolve().parents[1]
-for _path in (REPO, REPO / 'test'):  # the sources, and the tests' helpers
-    if str(_path) not in sys.path:
-        sys.path.insert(0, str(_path))
-
-from rotor_monitor.demo.processes import child_env  # noqa: E402
-from support.domains import reserve_domain_id  # noqa: E402, I100
+from harness import start_helper  # first: it puts the sources on sys.path
+from rotor_monitor.demo.processes import child_env
+from support.domains import reserve_domain_id  # noqa: I100
 
 _SUBSCRIBER = r"""
 import signal, sys, time
@@ -107,14 +101,10 @@ def main() -> int:
         os.environ.pop('ROS_STATIC_PEERS', None)
         sub = None
         if not args.no_subscriber:
-            env['PYTHONPATH'] = os.pathsep.join([str(REPO), env.get('PYTHONPATH', '')])
-            sub = subprocess.Popen([sys.executable, '-c', _SUBSCRIBER], env=env,
-                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                   text=True, stdin=subprocess.DEVNULL,
-                                   start_new_session=True)
-            line = sub.stdout.readline()
-            if 'ready' not in line:
-                print(f'subscriber failed: {line}', file=sys.stderr)
+            try:
+                sub = start_helper(_SUBSCRIBER, env)
+            except RuntimeError as exc:
+                print(f'subscriber failed: {exc}', file=sys.stderr)
                 return 1
         # Pinned after the subscriber started, so that it may use another CPU.
         cpus = sorted(os.sched_getaffinity(0))

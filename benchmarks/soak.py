@@ -24,27 +24,18 @@ Run from the repository root after scripts/setup-venv::
 Exit status 0 when every check passes, 1 otherwise.
 """
 
-import argparse
 import math
-import os
 from pathlib import Path
-import shutil
 import signal
 import sys
-import tempfile
 import time
 from typing import Dict, List, Optional, Tuple
 
-REPO = Path(__file__).resolve().parents[1]
-for _path in (REPO, REPO / 'test'):  # the sources, and the tests' helpers
-    if str(_path) not in sys.path:
-        sys.path.insert(0, str(_path))
-
-from rotor_monitor.demo import (report_source, ros_args, STALE_LEVEL,  # noqa: E402
-                                verify_recording)
-from rotor_monitor.demo.processes import (child_env, DiagnosticsListener,  # noqa: E402
-                                          NodeProcess, resolve_executable)
-from support.domains import reserve_domain_id  # noqa: E402, I100
+from harness import (drop_workdir, soak_parser, soak_workdir,  # first: the sources
+                     start_node, wait_drained)
+from rotor_monitor.demo import report_source, verify_recording
+from rotor_monitor.demo.processes import child_env, DiagnosticsListener, NodeProcess
+from support.domains import reserve_domain_id  # noqa: I100
 
 MACHINE = 'soak_rotor'
 # The detector's analysis windows (its defaults, set explicitly: the hop of the window count).
@@ -96,12 +87,9 @@ def growth_after(samples: List[Tuple[float, float]],
 
 def main(argv: Optional[List[str]] = None) -> int:
     """Run the soak and print the figures; see the module docstring."""
-    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--minutes', type=float, default=10.0, help='wall-clock duration')
+    parser = soak_parser(__doc__)
     parser.add_argument('--rate-factor', type=float, default=20.0,
                         help='sim pacing, x real time (default %(default)s)')
-    parser.add_argument('--speed-rpm', type=float, default=2400.0,
-                        help='constant rotor speed (default: the stick-slip case of Fig. 6)')
     parser.add_argument('--max-file-mb', type=float, default=64.0,
                         help="detector's rerun_max_file_mb (default %(default)s)")
     parser.add_argument('--max-files', type=int, default=2,
@@ -109,12 +97,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--rss-growth', type=float, default=0.10,
                         help='allowed RSS growth after the first minute (default 10%%)')
     parser.add_argument('--sample-every', type=float, default=5.0, help='seconds')
-    parser.add_argument('--keep', action='store_true', help='keep the recording directory')
     args = parser.parse_args(argv)
 
-    # The venv is the install prefix, as for scripts/demo (ros2 run would use the sourced one).
-    os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
-    work = Path(tempfile.mkdtemp(prefix='rotor_monitor_soak_'))
+    work = soak_workdir('rotor_monitor_soak_')
     recording = work / 'soak.rrd'
     duration = 60.0 * args.minutes
     warmup = min(60.0, duration / 3)
@@ -132,15 +117,15 @@ def main(argv: Optional[List[str]] = None) -> int:
         listener = DiagnosticsListener(domain_id, 'soak_listener', ground_truth=False)
         procs: Dict[str, NodeProcess] = {}
         try:
-            procs['detector'] = NodeProcess(resolve_executable('detector'), ros_args({
+            procs['detector'] = start_node('detector', {
                 'machine_name': MACHINE, 'rerun_mode': 'save', 'rerun_path': str(recording),
                 'rerun_max_file_mb': args.max_file_mb, 'rerun_max_files': args.max_files,
-                'window_length': WINDOW, 'window_overlap': OVERLAP}), env,
+                'window_length': WINDOW, 'window_overlap': OVERLAP}, env,
                 work / 'detector.log')
             listener.wait_for(lambda r: r['hardware_id'] == MACHINE, 30.0)
-            procs['sim'] = NodeProcess(resolve_executable('sim'), ros_args({
+            procs['sim'] = start_node('sim', {
                 'machine_name': MACHINE, 'profile': 'constant', 'speed_rpm': args.speed_rpm,
-                'rate_factor': args.rate_factor}), env, work / 'sim.log')
+                'rate_factor': args.rate_factor}, env, work / 'sim.log')
             t0 = time.monotonic()
             next_print = t0
             while (now := time.monotonic()) - t0 < duration:
@@ -187,10 +172,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             if 'detector' in procs:
                 # Let the detector drain its queue: its STALE report comes after the last
                 # block it analysed, and carries the final window count.
-                final = listener.wait_for(
-                    lambda r: r['hardware_id'] == MACHINE and r['level'] == STALE_LEVEL
-                    and report_source(r) == 'detector' and 'regime' in r['values'], 30.0,
-                    since=mark)
+                final = wait_drained(listener, MACHINE, mark, analysed=True)
                 for rec in listener.snapshot()[seen:]:
                     if rec['hardware_id'] == MACHINE and report_source(rec) == 'sim':
                         last_sim = rec['values']  # its last count before the SIGINT
@@ -233,10 +215,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                    and not codes.get('error')))
     for what, ok in checks:
         print(f"  {'PASS' if ok else 'FAIL'}  {what}")
-    if args.keep:
-        print(f'  kept {work}')
-    else:
-        shutil.rmtree(work, ignore_errors=True)
+    drop_workdir(work, args.keep)
     return 0 if all(ok for _, ok in checks) else 1
 
 

@@ -37,29 +37,20 @@ Run from the repository root after scripts/setup-venv::
 Exit status 0 when every check passes, 1 otherwise.
 """
 
-import argparse
 from dataclasses import dataclass, field
-import os
 from pathlib import Path
-import shutil
 import signal
 import sys
-import tempfile
 import time
 from typing import Any, Dict, List, Optional, Tuple
 
+from harness import (drop_workdir, soak_parser, soak_workdir,  # first: the sources
+                     start_node, wait_drained)
 import numpy as np
-
-REPO = Path(__file__).resolve().parents[1]
-for _path in (REPO, REPO / 'test'):  # the sources, and the tests' helpers
-    if str(_path) not in sys.path:
-        sys.path.insert(0, str(_path))
-
-from rotor_monitor.demo import report_source, ros_args, STALE_LEVEL  # noqa: E402
-from rotor_monitor.demo.processes import (child_env, DiagnosticsListener,  # noqa: E402
-                                          NodeProcess, resolve_executable)
-from rotor_monitor.demo.recording import series_stamps, verify_recording  # noqa: E402
-from support.domains import reserve_domain_id  # noqa: E402, I100
+from rotor_monitor.demo import report_source
+from rotor_monitor.demo.processes import child_env, DiagnosticsListener, NodeProcess
+from rotor_monitor.demo.recording import series_stamps, verify_recording
+from support.domains import reserve_domain_id  # noqa: I100
 
 MACHINE = 'soak_restart_rotor'
 # The sim's and the detector's defaults, set explicitly: the figures depend on them.
@@ -174,21 +165,16 @@ def score_run(run: DetectorRun, published_ns: np.ndarray, stride: int = TRACE_ST
 
 def main(argv: Optional[List[str]] = None) -> int:
     """Run the restart soak and print the figures; see the module docstring."""
-    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--minutes', type=float, default=10.0, help='wall-clock duration')
+    parser = soak_parser(__doc__)
     parser.add_argument('--sim-every', type=float, default=60.0,
                         help='seconds between sim restarts (default %(default)s)')
     parser.add_argument('--detector-every', type=float, default=180.0,
                         help='seconds between detector restarts (default %(default)s)')
     parser.add_argument('--detector-phase', type=float, default=90.0,
                         help='first detector restart [s], between two sim restarts')
-    parser.add_argument('--speed-rpm', type=float, default=2400.0,
-                        help='constant rotor speed (default: the stick-slip case of Fig. 6)')
-    parser.add_argument('--keep', action='store_true', help='keep the work directory')
     args = parser.parse_args(argv)
 
-    os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
-    work = Path(tempfile.mkdtemp(prefix='rotor_monitor_soak_restarts_'))
+    work = soak_workdir('rotor_monitor_soak_restarts_')
     duration = 60.0 * args.minutes
     block_ns = int(round(BLOCK / RATE_HZ * 1e9))
     sim_params = {'machine_name': MACHINE, 'profile': 'constant', 'speed_rpm': args.speed_rpm,
@@ -202,22 +188,20 @@ def main(argv: Optional[List[str]] = None) -> int:
         env = child_env(domain_id)
         listener = DiagnosticsListener(domain_id, 'soak_restart_listener', ground_truth=False,
                                        block_stamps=True)
-        exe = {n: resolve_executable(n) for n in ('sim', 'detector')}
 
         def start_detector() -> DetectorRun:
             k = len(det_runs)
             rec = work / f'run{k}.rrd'
-            proc = NodeProcess(exe['detector'], ros_args({
+            proc = start_node('detector', {
                 'machine_name': MACHINE, 'rerun_mode': 'save', 'rerun_path': str(rec),
                 'window_length': WINDOW, 'window_overlap': OVERLAP,
-                'rerun_trace_stride': TRACE_STRIDE}), env, work / f'detector{k}.log')
+                'rerun_trace_stride': TRACE_STRIDE}, env, work / f'detector{k}.log')
             run = DetectorRun(k, rec, proc, len(listener.snapshot()))
             det_runs.append(run)
             return run
 
         def start_sim() -> NodeProcess:
-            proc = NodeProcess(exe['sim'], ros_args(sim_params), env,
-                               work / f'sim{len(sim_runs)}.log')
+            proc = start_node('sim', sim_params, env, work / f'sim{len(sim_runs)}.log')
             sim_runs.append(proc)
             return proc
 
@@ -274,10 +258,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             if det_runs and det_runs[-1].exit_code is None:
                 run = det_runs[-1]
                 # Drained: its STALE report comes after the last block it analysed.
-                listener.wait_for(
-                    lambda r: r['hardware_id'] == MACHINE and r['level'] == STALE_LEVEL
-                    and report_source(r) == 'detector', 30.0,
-                    since=len(listener.snapshot()))
+                wait_drained(listener, MACHINE, len(listener.snapshot()))
                 stop_detector(run)
             published = np.asarray(listener.block_stamps_ns(), dtype=np.int64)
             np.save(work / 'published_ns.npy', published)  # for a second look (--keep)
@@ -349,10 +330,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                    and all(r.exit_code == 0 for r in det_runs) and not errors))
     for what, ok in checks:
         print(f"  {'PASS' if ok else 'FAIL'}  {what}")
-    if args.keep:
-        print(f'  kept {work}')
-    else:
-        shutil.rmtree(work, ignore_errors=True)
+    drop_workdir(work, args.keep)
     return 0 if all(ok for _, ok in checks) else 1
 
 
