@@ -224,6 +224,8 @@ class DetectorCore:
         """
         admission = self.intake.admit(blk, now, exact_loss)
         if not admission.accept:
+            if admission.restarts:
+                self._restart()
             self._maybe_publish(now)
             return 0
         if admission.new_rate_hz is not None:

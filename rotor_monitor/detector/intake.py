@@ -27,7 +27,12 @@ from rotor_monitor.interface.probe_stream import (decode_block, decode_rotor_sta
 
 @dataclass(frozen=True)
 class Admission:
-    """What the analysis does with a block: use it (after a restart?) or drop it."""
+    """
+    What the analysis does with a block: use it (after a restart?) or drop it.
+
+    A block dropped after a stale stream still restarts the windows (the resynchronisation
+    came before the check that dropped it).
+    """
 
     accept: bool                         #: whether the block is analysed
     restarts: int = 0                    #: window restarts it causes (counted), 0 to 2
@@ -149,8 +154,10 @@ class StreamIntake:
         if fault is not None:
             self.fault(fault.kind, fault.detail, now)
             if fault.drop:
+                # Dropped, but a resynchronisation before the check still restarts.
                 self.dropped += 1
-                return DROP
+                self.resets += restarts
+                return Admission(False, restarts)
             new_rate_hz = fault.new_rate_hz
             if not exact_loss:
                 self.lost += int(round(fault.missing_blocks))
