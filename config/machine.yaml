@@ -31,3 +31,7 @@
     probe_x_angle_deg: 45.0
     # Y probe axis, counterclockwise from +x; not parallel to the X probe [deg]; range [-360, 360]
     probe_y_angle_deg: 135.0
+    # linear range of each proximity probe, gapped at its middle: readings are linear within half
+    # of it either side of the set gap and clip beyond (a 25 mm probe by default; an 8 mm probe:
+    # 2e-3) [m]; range [1e-06, 10]
+    probe_linear_range_m: 0.0127

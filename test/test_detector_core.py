@@ -493,11 +493,13 @@ def test_arbitrary_sample_values_never_crash(values, scale):
     h = Harness(diagnostics_period_s=0.0)
     n = 1024
     rng = np.random.default_rng(0)
+    peak = 0.0  # the largest |reading| fed
     for k in range(5):
         x = scale * rng.standard_normal(n)
         y = scale * rng.standard_normal(n)
         x[::97] = values[0]
         y[::89] = values[1]
+        peak = max(peak, float(np.max(np.abs(np.concatenate([x, y])))))
         phase = np.mod(np.arange(n) * 0.02 + values[2] if math.isfinite(values[2]) else
                        np.arange(n) * 0.02, 2 * math.pi)
         h.core.on_probes(pack(k * n * 100000, np.arange(n) / FS, x, y, phase))
@@ -506,8 +508,16 @@ def test_arbitrary_sample_values_never_crash(values, scale):
         assert h.core.status.last is None
         assert 'malformed_non_finite' in h.core.faults.records
     else:
-        # Either every window got a regime, or the DSP refused them with a named reason.
-        assert h.core.status.windows > 0 or 'analysis_error' in h.core.faults.records
+        # Either every window got a regime, or the DSP refused them with a named reason,
+        # or the readings are beyond the probes' linear range (no window takes them).
+        faults = h.core.faults.records
+        assert h.core.status.windows > 0 or 'analysis_error' in faults or \
+            'probe_clipped' in faults
+        lim = 0.5 * h.cfg.probe_linear_range_m
+        if 'probe_clipped' in faults:
+            assert peak >= lim * (1 - 1e-9)
+        else:
+            assert not peak >= lim
 
 
 def test_a_bug_inside_the_analysis_is_reported_and_the_detector_goes_on():

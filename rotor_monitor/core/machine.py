@@ -27,6 +27,16 @@ from rotor_monitor.core.params import MachineScale, RotorParams
 #: Orthogonal probes are the usual mounting, but any non-parallel pair fixes X and Y.
 MIN_PROBE_SIN = 0.01
 
+#: Default linear range of the probes [m]: that of a 25 mm eddy-current probe (12.7 mm,
+#: 0.5 in), gapped at its middle (readings clip at ±6.35 mm). The usual 8 mm probe is
+#: linear over 2 mm (80 mil, about 0.25-2.3 mm of gap), ±1 mm about a mid-range gap:
+#: enough for the rubs of the default machine (0.21 mm clearance, orbits to 2.1 times
+#: it), but its soft stator (β 0.04) lets the dry whip reach 1.8 mm at 2400 rpm and
+#: 3.8 mm at 5200 rpm (17 times the clearance), which an 8 mm probe would clip in every
+#: window. The default is sized to the default machine's motion; a stiffer machine with
+#: 8 mm probes sets 2e-3 (docs/sim.md).
+PROBE_LINEAR_RANGE_M = 12.7e-3
+
 
 class MachineError(ValueError):
     """
@@ -94,6 +104,10 @@ class Machine:
     probe_y_angle_deg: float = _quantity(135.0, 'deg', 'Y probe axis, counterclockwise '
                                          'from +x; not parallel to the X probe',
                                          -360.0, 360.0)
+    probe_linear_range_m: float = _quantity(
+        PROBE_LINEAR_RANGE_M, 'm', 'linear range of each proximity probe, gapped at its '
+        'middle: readings are linear within half of it either side of the set gap and '
+        'clip beyond (a 25 mm probe by default; an 8 mm probe: 2e-3)', 1.0e-6, 10.0)
 
     def __post_init__(self) -> None:
         """Check the rules of a machine."""

@@ -28,7 +28,7 @@ from rotor_monitor.detector.friction import (friction_values, friction_view, Fri
 from rotor_monitor.detector.params import DetectorConfig
 from rotor_monitor.detector.report import build_report, whirl_status, window_view
 from rotor_monitor.detector.status import StatusBuilder
-from rotor_monitor.detector.stream_checks import StreamChecker
+from rotor_monitor.detector.stream_checks import RangeCheck, StreamChecker
 from rotor_monitor.dsp import SlidingWindows, WindowAnalyzer
 from rotor_monitor.dsp.regime import analytic_check
 from rotor_monitor.dsp.synthetic import rubbing_orbit
@@ -149,6 +149,7 @@ class DetectorCore:
         self.windows = SlidingWindows(cfg.window, rate_hz,
                                       max_gap_factor=1.0 + cfg.max_gap_samples)
         self.checker = StreamChecker(rate_hz, cfg.max_gap_samples)
+        self.range_check = RangeCheck(cfg.probe_linear_range_m)
         self._build_friction(cfg)
 
     def _build_friction(self, cfg: DetectorConfig) -> None:
@@ -297,9 +298,17 @@ class DetectorCore:
         self.last_stamp_s = float(blk.t[-1])
         self.rerun.log_block(blk.t, blk.x, blk.y, blk.phase)
         n = 0
-        # Integer-ns stamps and offsets: float epoch seconds cannot resolve the sample step
-        # of a fast stream (about 0.2 µs near 1.75e9 s).
-        for w in self.windows.push_block(blk.stamp_ns, blk.t_offset, blk.x, blk.y, blk.phase):
+        clipped = self.range_check.check(blk)
+        if clipped is not None:  # no window holds a clipped sample: none classifies them
+            self._fault(clipped.kind, clipped.detail, now)
+            self._restart()
+            ready: Any = ()
+        else:
+            # Integer-ns stamps and offsets: float epoch seconds cannot resolve the sample
+            # step of a fast stream (about 0.2 µs near 1.75e9 s).
+            ready = self.windows.push_block(blk.stamp_ns, blk.t_offset, blk.x, blk.y,
+                                             blk.phase)
+        for w in ready:
             self._analyse(w, now)
             n += 1
         # The block's time is when it was taken in: a long analysis (or a first compile)

@@ -28,6 +28,7 @@ FAULT_LEVELS: Dict[str, int] = {
     'malformed_empty': ERROR,
     'malformed_too_large': ERROR,
     'analysis_error': ERROR,     # the DSP refused a window (message names why)
+    'probe_clipped': ERROR,      # readings beyond a probe's linear range (NOT OK)
 }
 
 

@@ -1,9 +1,11 @@
 """
-Checks of the probe stream's time base, block after block: rate, repeats, steps, gaps.
+Checks of the probe stream, block after block: time base (rate, repeats, steps, gaps)
+and readings clipped at the end of the probes' linear range.
 
 :class:`StreamChecker` compares each decoded block with the expected sample rate and
-with the previous block, and names what is wrong as a :class:`StreamFault` (its kind is
-one of :data:`rotor_monitor.detector.faults.FAULT_LEVELS` or ``nonuniform_sampling``).
+with the previous block, :class:`RangeCheck` looks for readings at the probes' limit;
+both name what is wrong as a :class:`StreamFault` (its kind is one of
+:data:`rotor_monitor.detector.faults.FAULT_LEVELS` or ``nonuniform_sampling``).
 """
 
 from __future__ import annotations
@@ -136,3 +138,50 @@ class StreamChecker:
         self.prev_stamp_ns = blk.stamp_ns
         last_ns = blk.stamp_ns + int(round(float(blk.t_offset[-1]) * 1e9))
         self.next_ns = last_ns + int(round(dt_s * 1e9))
+
+
+#: Relative margin below the limit of the linear range at which a reading counts as
+#: clipped: a saturated driver output sits at the limit, up to its float rounding.
+CLIP_MARGIN = 1.0e-9
+
+
+class RangeCheck:
+    """
+    Find readings clipped at the end of the probes' linear range (a probe NOT OK).
+
+    A proximity probe gapped at the middle of its linear range reads within ±half of it;
+    beyond, its driver's output saturates (rotor_monitor.sim.probes), so the reading no
+    longer follows the shaft. A block with such samples must not reach an analysis
+    window: its orbit, spectrum and kinematics would be those of the clipped signal.
+
+    Parameters
+    ----------
+    linear_range_m : float
+        Linear range of each probe [m] (``probe_linear_range_m`` of the machine).
+
+    """
+
+    def __init__(self, linear_range_m: float) -> None:
+        """Readings at or beyond ±(1 − CLIP_MARGIN) · linear_range_m / 2 are clipped."""
+        self.limit_m = 0.5 * float(linear_range_m) * (1.0 - CLIP_MARGIN)
+
+    def check(self, blk: ProbeBlock) -> Optional[StreamFault]:
+        """
+        Return a 'probe_clipped' fault (block kept out of the windows) or None.
+
+        Parameters
+        ----------
+        blk : ProbeBlock
+            The decoded block (finite readings).
+
+        """
+        lim = self.limit_m
+        if max(float(np.max(np.abs(blk.x), initial=0.0)),
+               float(np.max(np.abs(blk.y), initial=0.0))) < lim:
+            return None  # the common case: one pass over each probe
+        nx = int(np.count_nonzero(np.abs(blk.x) >= lim))
+        ny = int(np.count_nonzero(np.abs(blk.y) >= lim))
+        which = ' and '.join(f'{p} {n}' for p, n in (('X', nx), ('Y', ny)) if n)
+        return StreamFault('probe_clipped', f'probe readings at the end of the linear range '
+                           f'(±{lim * 1e3:.4g} mm): {which} of {len(blk)} samples; the '
+                           'block is kept out of the analysis windows (window restarted)')

@@ -108,6 +108,7 @@ class SimCore:
         self._t_offset = np.arange(cfg.block_size) * cfg.dt_s
         self._rows: Optional[np.ndarray] = None
         self.probes = ProbeModel(cfg)
+        self.clipping = False  #: whether the last block had clipped readings
         self.profile = SpeedProfile(cfg, 0.0)
         self.speed_rpm = self.profile.rpm_at(0.0)
         self.sim = Simulator(cfg.rotor_params(self.speed_rpm), start=cfg.initial_whirl)
@@ -229,6 +230,7 @@ class SimCore:
             self._params_cfg = None
             return None
         self._rows = rows
+        self._note_clipping()
         self.speed_rpm = rpm
         stamp = self.stamp_ns(self.sample_index)
         regime, truth = ground_truth(cfg, traj, self.sim.tau, rpm,
@@ -243,12 +245,29 @@ class SimCore:
             self.done = True
         return block
 
+    def _note_clipping(self) -> None:
+        # One log line when the probes leave their linear range and one when they return.
+        clipping = bool(self.probes.clipped.any())
+        if clipping != self.clipping:
+            self.clipping = clipping
+            self.log(ERROR if clipping else OK, self.clipping_text() if clipping else
+                     'probes OK: readings back within the linear range')
+
     # -- status -------------------------------------------------------------------------
+    def clipping_text(self) -> str:
+        """Describe the last block's clipped readings (the probes' NOT OK)."""
+        c = self.probes.clipped
+        which = ' and '.join(f'{p} {int(n)}' for p, n in zip('XY', c) if n)
+        return (f'probe NOT OK: readings beyond the linear range (±'
+                f'{self.probes.limit_m * 1e3:.3g} mm of the set gap) clipped in the last '
+                f'block ({which} of {self.cfg.block_size} samples)')
+
     def driver_status(self, name: str) -> Status:
         """
-        Return the driver's own status: OK, WARN or ERROR (a fault).
+        Return the driver's own status: OK, WARN or ERROR (a fault, clipped probes).
 
-        WARN for :data:`WARN_HOLD_S` after a refused parameter change or after the
+        ERROR (the probe's NOT OK) while the last block has readings clipped at the end
+        of the linear range (:class:`rotor_monitor.sim.probes.ProbeModel`); WARN for :data:`WARN_HOLD_S` after a refused parameter change or after the
         pacing fell behind its schedule (:meth:`note_lag`).
         """
         cfg = self.cfg
@@ -256,8 +275,13 @@ class SimCore:
         wall = now - self._wall0
         achieved = self.sim_time_s / wall if wall > 0 else math.nan
         level, message = OK, 'simulating'
+        clipped = self.probes.clipped
         if self.fault is not None:
             level, message = ERROR, self.fault
+        elif clipped.any():
+            # A driver's NOT OK: the reading left the probe's linear range and is no
+            # longer the shaft's position (a monitor bypasses its alarms on it).
+            level, message = ERROR, self.clipping_text()
         elif now - self._rejected_wall < WARN_HOLD_S:
             level, message = WARN, f'refused parameter change: {self.rejected}'
         elif now - self._lag_wall < WARN_HOLD_S:
@@ -277,5 +301,9 @@ class SimCore:
             ('sample_rate_hz', fmt(cfg.sample_rate_hz)),
             ('block_size', str(cfg.block_size)),
             ('mode', Mode(self.sim.mode).name.lower()),
+            ('probes_ok', 'false' if clipped.any() else 'true'),
+            ('clipped_samples_x', str(int(clipped[0]))),
+            ('clipped_samples_y', str(int(clipped[1]))),
+            ('probe_linear_range_m', fmt(cfg.probe_linear_range_m)),
         ]
         return Status(level, name, message, cfg.machine_name, values)

@@ -4,12 +4,18 @@ What the simulated probes measure (ROS-free).
 Probe model (all lengths in metres, angles counterclockwise from +x of the stator-fixed
 ``rotor_probe_plane``):
 
-    d_i = (e cos a_i) X + (e sin a_i) Y + ρ cos(θ + (ψ − a_i)) + σ n_i
+    d_i = clip((e cos a_i) X + (e sin a_i) Y + ρ cos(θ + (ψ − a_i)) + σ n_i, ±L/2)
 
 evaluated left to right, where (X, Y) = (R cos φ, R sin φ) is the nondimensional disk
 centre, e the eccentricity, a_i the mounting angle of probe i, θ the rotor angle from the
 keyphasor mark, ρ and ψ the amplitude and rotor angle of a once-per-revolution runout of
-the probe track, and n_i white standard normal noise of rms σ.  The noise of a block of n
+the probe track, and n_i white standard normal noise of rms σ, and L the probe's linear range
+(``probe_linear_range_m``).  A reading is the displacement from the probe's set gap,
+which is at the middle of its linear range (the usual installation: an 8 mm probe
+linear over 0.25-2.3 mm of gap is set near 1.27 mm), so the probe is linear within
+±L/2 of the centred shaft; beyond, its output saturates and the reading stays at the
+limit, as a driver's output does at the end of its range (the driver then reports the
+probe NOT OK, :attr:`ProbeModel.clipped`).  The noise of a block of n
 samples is ``rng.standard_normal((n, 2))`` (column 0 for the X probe, 1 for Y: the draws
 alternate X, Y sample by sample) from one ``numpy.random.default_rng(noise_seed)`` that
 lives as long as the simulation, so an offline run with the same seed and the same block
@@ -53,10 +59,17 @@ def _normals_kernel(rng, out):
 
 
 @_jit
-def _pack_kernel(x, y, theta, noise, sigma, coef, runout, shift, t_offset, rows):
-    """Fill rows (n × 4) with t_offset, readings, wrapped phase; return the bad values."""
+def _pack_kernel(x, y, theta, noise, sigma, coef, runout, shift, limit, t_offset, rows,
+                 clipped):
+    """
+    Fill rows (n × 4) with t_offset, readings, wrapped phase; return the bad values.
+
+    Readings beyond ±limit are set to the limit; ``clipped[i]`` counts them per probe.
+    """
     n = x.shape[0]
     bad = 0
+    clipped[0] = 0
+    clipped[1] = 0
     for k in range(n):
         th = theta[k]
         rows[k, 0] = t_offset[k]
@@ -66,9 +79,15 @@ def _pack_kernel(x, y, theta, noise, sigma, coef, runout, shift, t_offset, rows)
                 d += runout * math.cos(th + shift[i])
             if sigma != 0.0:
                 d += sigma * noise[k, i]
-            rows[k, 1 + i] = d
             if not math.isfinite(d):
                 bad += 1
+            elif d > limit:
+                d = limit
+                clipped[i] += 1
+            elif d < -limit:
+                d = -limit
+                clipped[i] += 1
+            rows[k, 1 + i] = d
         if not math.isfinite(th):
             bad += 1
             th = 0.0
@@ -122,6 +141,9 @@ class ProbeModel:
         self.runout_angle = math.radians(cfg.runout_angle_deg)
         self.shift = self.runout_angle - self.angles
         self.rng = np.random.default_rng(cfg.noise_seed)
+        self.limit_m = 0.5 * cfg.probe_linear_range_m  #: largest |reading| [m]
+        #: Samples of the last block clipped at ±limit_m, per probe (X, Y).
+        self.clipped = np.zeros(2, dtype=np.int64)
         # Normals are drawn ahead in chunks: handing the Generator to numba costs ~7 µs a
         # call, and the sequence does not depend on how the draws are grouped.
         self._normals = np.zeros((0, 2))
@@ -160,7 +182,8 @@ class ProbeModel:
         numpy.ndarray
             (n × 4) rows, the layout of
             :data:`rotor_monitor.interface.probe_stream.SAMPLE_DTYPE`; each call draws the
-            next noise block.  The phases are in [0, 2π).
+            next noise block.  The phases are in [0, 2π); readings beyond the linear
+            range are at its limit (counted in :attr:`clipped`).
 
         Raises
         ------
@@ -176,7 +199,9 @@ class ProbeModel:
                            np.ascontiguousarray(y, dtype=np.float64),
                            np.ascontiguousarray(theta, dtype=np.float64), noise,
                            float(self.noise), self.coef, float(self.runout), self.shift,
-                           np.ascontiguousarray(t_offset, dtype=np.float64), rows)
+                           float(self.limit_m),
+                           np.ascontiguousarray(t_offset, dtype=np.float64), rows,
+                           self.clipped)
         if bad:
             raise ValueError(f'{bad} non-finite probe reading(s) or phase(s) in the block')
         return rows
