@@ -1,8 +1,10 @@
 # Copyright 2024 rotor_monitor maintainers
 # Licensed under the Apache License, Version 2.0
 """
-The probes' linear range (issue 12, item 7), ROS-free: the sim clips, its driver says NOT
-OK, the detector flags the clipped samples and classifies no window that holds one.
+The probes' linear range (issue 12, item 7), ROS-free.
+
+The sim clips, its driver says NOT OK, the detector flags the clipped samples and
+classifies no window that holds one.
 
 The truth is the core's exact run projected by the documented probe formula
 (rotor_monitor.sim.probes), computed here without the sim's probe model.

@@ -307,7 +307,7 @@ class DetectorCore:
             # Integer-ns stamps and offsets: float epoch seconds cannot resolve the sample
             # step of a fast stream (about 0.2 µs near 1.75e9 s).
             ready = self.windows.push_block(blk.stamp_ns, blk.t_offset, blk.x, blk.y,
-                                             blk.phase)
+                                            blk.phase)
         for w in ready:
             self._analyse(w, now)
             n += 1

@@ -1,6 +1,8 @@
 """
-Checks of the probe stream, block after block: time base (rate, repeats, steps, gaps)
-and readings clipped at the end of the probes' linear range.
+Checks of the probe stream, block after block: its time base and its readings' range.
+
+The time base: rate, repeats, steps back, gaps; the range: readings clipped at the end
+of the probes' linear range.
 
 :class:`StreamChecker` compares each decoded block with the expected sample rate and
 with the previous block, :class:`RangeCheck` looks for readings at the probes' limit;
@@ -162,7 +164,7 @@ class RangeCheck:
     """
 
     def __init__(self, linear_range_m: float) -> None:
-        """Readings at or beyond ±(1 − CLIP_MARGIN) · linear_range_m / 2 are clipped."""
+        """Take readings at or beyond ±(1 − CLIP_MARGIN) · linear_range_m / 2 as clipped."""
         self.limit_m = 0.5 * float(linear_range_m) * (1.0 - CLIP_MARGIN)
 
     def check(self, blk: ProbeBlock) -> Optional[StreamFault]:

@@ -267,8 +267,9 @@ class SimCore:
         Return the driver's own status: OK, WARN or ERROR (a fault, clipped probes).
 
         ERROR (the probe's NOT OK) while the last block has readings clipped at the end
-        of the linear range (:class:`rotor_monitor.sim.probes.ProbeModel`); WARN for :data:`WARN_HOLD_S` after a refused parameter change or after the
-        pacing fell behind its schedule (:meth:`note_lag`).
+        of the linear range (:class:`rotor_monitor.sim.probes.ProbeModel`); WARN for
+        :data:`WARN_HOLD_S` after a refused parameter change or after the pacing fell
+        behind its schedule (:meth:`note_lag`).
         """
         cfg = self.cfg
         now = self.clock()
