@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import functools
 import inspect
+import io
 import os
 from pathlib import Path
 import sys
@@ -202,3 +203,22 @@ def log_style(rec: Any, path: str, archetype: str, **fields: Any) -> None:
 def log_fields(rec: Any, path: str, archetype: str, **fields: Any) -> None:
     """Log some components of an archetype at the stream's current time (see log_style)."""
     rec.log(path, getattr(rr(), archetype).from_fields(**fields))
+
+
+def jpeg(rgb: np.ndarray, quality: int) -> Any:
+    """
+    Return an RGB uint8 image as a JPEG ``EncodedImage``, encoded with Pillow directly.
+
+    ``rr.Image(rgb).compress()`` makes the same JPEG with the same Pillow call, but first
+    converts the raw pixels to an Arrow buffer and back (about two thirds of its cost for
+    the cascade); Pillow is a dependency of every supported rerun-sdk.  Without Pillow
+    the SDK's own path is used.
+    """
+    try:
+        from PIL import Image
+    except ImportError:  # pragma: no cover - rerun-sdk requires pillow
+        return rr().Image(rgb).compress(jpeg_quality=quality)
+    out = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(rgb, dtype=np.uint8), 'RGB').save(
+        out, format='JPEG', quality=quality)
+    return rr().EncodedImage(contents=out.getvalue(), media_type='image/jpeg')

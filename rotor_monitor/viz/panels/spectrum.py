@@ -148,6 +148,7 @@ class CascadePanel:
         self._freqs = np.zeros(0)
         self._next = 0
         self._axis_logged = False
+        self._row_labels: Optional[tuple] = None  # the rows and texts last logged
 
     def reset(self) -> None:
         """Log the axis again with the next image (a new file starts)."""
@@ -184,9 +185,9 @@ class CascadePanel:
         """Log the image (JPEG) and its rpm row labels."""
         if self._img is None:
             return
-        rr = sdk.rr()
         if not self._axis_logged:
             self._log_axis(rec)
+            self._row_labels = None
         new = np.flatnonzero(self._uncoloured)
         if new.size:  # coloured at the view rate, in one call, not per window
             self._rgb[new] = colour_rows(self._img[new])
@@ -197,7 +198,7 @@ class CascadePanel:
         order = np.roll(np.arange(self.rows), -self._next)
         rgb = self._rgb[np.repeat(order, k)]
         # JPEG: the image is the largest item (147 KB raw for 120 x 410), ~10x smaller so.
-        rec.log('cascade/image', rr.Image(rgb).compress(jpeg_quality=85))
+        rec.log('cascade/image', sdk.jpeg(rgb, 85))
         # Row labels from the newest row up, evenly spaced over the image's height.
         gap = max(1, self.rows // CASCADE_ROW_LABELS)
         pick = [i for i in range(self.rows - 1, -1, -gap) if math.isfinite(rpm[i])]
@@ -205,9 +206,12 @@ class CascadePanel:
             # Inside the image's left edge (the far backward band, usually empty): outside,
             # the auto-fitted view would cut the labels off.
             x = 0.12 * self._freqs.size
-            sdk.log_fields(rec, 'cascade/rows', 'Points2D',
-                           positions=[(x, (i + 0.5) * k) for i in pick],
-                           labels=[f'{rpm[i]:.0f} rpm' for i in pick])
+            labels = (tuple(pick), tuple(f'{rpm[i]:.0f} rpm' for i in pick))
+            if labels != self._row_labels:  # at a steady speed they stay as they are
+                self._row_labels = labels
+                sdk.log_fields(rec, 'cascade/rows', 'Points2D',
+                               positions=[(x, (i + 0.5) * k) for i in pick],
+                               labels=list(labels[1]))
 
     def _log_axis(self, rec: Any) -> None:
         """Frequency ticks, the 0 Hz line and the colour legend, in image pixels."""
