@@ -14,7 +14,9 @@ CPU time is the process's (all threads, so the Rerun SDK's encoder and writer th
 count).  Printed: median per-window time of the DSP pipeline and of the whole detector,
 the real-time factor (signal seconds per CPU second), and Rerun's CPU overhead.  A third
 run per round has the friction estimator (rotor_monitor.detector.friction, on by
-default: its thread and the core columns count) switched off, both with Rerun off.
+default: its thread and the core columns count) switched off, with Rerun off, and a
+fourth the same with Rerun saving: the difference of those two is Rerun's cost without
+the estimator's run-to-run variance (its core columns), printed beside the first figure.
 
 Part 2, over DDS: the detector runs as its own process (scripts/detector, as ``ros2 run``
 starts it) and this process publishes the same messages on ``probes`` (reliable, deep
@@ -248,13 +250,14 @@ def main() -> int:
           f'{dsp * 1e3:.3f} ms per window (target <= 0.5 ms)')
     ok &= dsp <= 0.5e-3
 
-    res: Dict[str, List[Dict[str, float]]] = {'off': [], 'save': [], 'nofriction': []}
+    res: Dict[str, List[Dict[str, float]]] = {'off': [], 'save': [], 'nofriction': [],
+                                              'save_nofriction': []}
     for r in range(args.rounds):
-        order = ('off', 'save', 'nofriction') if r % 2 == 0 else ('nofriction', 'save', 'off')
-        for mode in order:
-            res[mode].append(run_core(msgs, 'off' if mode == 'nofriction' else mode,
-                                      os.path.join(tmp, f'core_{r}.rrd'),
-                                      friction=mode != 'nofriction'))
+        order = ('off', 'save', 'nofriction', 'save_nofriction')
+        for mode in order if r % 2 == 0 else order[::-1]:
+            res[mode].append(run_core(msgs, 'save' if mode.startswith('save') else 'off',
+                                      os.path.join(tmp, f'{mode}_{r}.rrd'),
+                                      friction=not mode.endswith('nofriction')))
     # The friction estimator (issue 16) side by side, both with Rerun off.
     rtf = {m: signal_s / statistics.median(x['cpu'] for x in res[m])
            for m in ('off', 'nofriction')}
@@ -279,10 +282,22 @@ def main() -> int:
     over = statistics.median(ratios) - 1.0
     rtf_off = signal_s / statistics.median(x['cpu'] for x in res['off'])
     rtf_save = signal_s / statistics.median(x['cpu'] for x in res['save'])
-    size = sum(f.stat().st_size for f in Path(tmp).glob('core_*.rrd')) / max(1, args.rounds)
+    size = sum(f.stat().st_size for f in Path(tmp).glob('save_[0-9]*.rrd'))
+    size /= max(1, args.rounds)
     print(f'Rerun save adds {100 * over:.1f} % CPU time (per-round ratios '
           f'{", ".join(f"{x:.3f}" for x in ratios)}; target <= 20 %); recording '
           f'{size / 1e6:.1f} MB per {signal_s:.0f} s')
+    # The same cost measured without the estimator's thread, whose core columns vary by
+    # +-0.1-0.3 s from run to run on a loaded machine (more than Rerun's whole cost), over
+    # the default detector's CPU time: Rerun's share without that noise.
+    added = [s['cpu'] - o['cpu'] for s, o in zip(res['save_nofriction'], res['nofriction'])]
+    cost = statistics.median(added)
+    base = statistics.median(x['cpu'] for x in res['off'])
+    bare = statistics.median(x['cpu'] for x in res['nofriction'])
+    print(f'Rerun save measured with the friction estimator off: +{cost:.3f} s CPU per run '
+          f'(per round {", ".join(f"{x:.3f}" for x in added)}) = {100 * cost / base:.1f} % '
+          f"of the default detector's CPU time ({100 * cost / bare:.1f} % of the detector "
+          'without the estimator)')
     ok &= over <= 0.20 and rtf_off >= 100.0 and rtf_save >= 100.0
 
     if not args.no_dds:
