@@ -15,7 +15,6 @@ from typing import List, Tuple
 import numpy as np
 import pytest
 
-from rotor_monitor.core.simulate import Simulator
 from rotor_monitor.detector.core import DetectorCore
 from rotor_monitor.detector.params import DetectorConfig
 from rotor_monitor.interface.diagnostics import ERROR, OK
@@ -23,25 +22,11 @@ from rotor_monitor.interface.probe_stream import ProbeBlock
 from rotor_monitor.sim.core import SimCore
 from rotor_monitor.sim.params import SimConfig
 from rotor_monitor.viz import RerunLogger
+from test_sim_core import _offline  # noqa: I100 - the documented probe formula, offline
 
 #: An 8 mm probe: linear over 2 mm, gapped at the middle (±1 mm).
 RANGE_8MM = 2.0e-3
 BLOCK = 1024
-
-
-def _offline_readings(cfg: SimConfig, blocks: int) -> List[Tuple[np.ndarray, np.ndarray]]:
-    """Unclipped readings of the X and Y probes: the integrator's samples projected."""
-    ref = Simulator(cfg.rotor_params(cfg.speed_rpm), start=cfg.initial_whirl)
-    rng = np.random.default_rng(cfg.noise_seed)
-    a = np.radians([cfg.probe_x_angle_deg, cfg.probe_y_angle_deg])
-    e = cfg.eccentricity_m
-    out = []
-    for _ in range(blocks):
-        tr = ref.advance(cfg.block_size, cfg.dt_tau)
-        noise = rng.standard_normal((cfg.block_size, 2)) * cfg.noise_m_rms
-        out.append(tuple((e * np.cos(a[i])) * tr.x + (e * np.sin(a[i])) * tr.y + noise[:, i]
-                         for i in range(2)))
-    return out
 
 
 def _probe_block(b) -> ProbeBlock:
@@ -91,9 +76,9 @@ def test_probe_range_clips_flags_and_keeps_clipped_windows_unclassified(case):
                     rate_factor=0.0, noise_seed=3)
     logs: List[Tuple[int, str]] = []
     sim = SimCore(cfg, log=lambda lvl, txt: logs.append((lvl, txt)))
-    truth = _offline_readings(cfg, 12)
+    truth, _ = _offline(cfg, 12, np.random.default_rng(cfg.noise_seed))
     blocks, clipped_total = [], 0
-    for x, y in truth:
+    for _, x, y in truth:
         b = sim.next_block()
         for col, expected in ((1, x), (2, y)):
             assert np.array_equal(b.rows[:, col], np.clip(expected, -1e-3, 1e-3))

@@ -7,7 +7,7 @@ per-call cost is then paid once per flush, not once per sample or window.
 
 from __future__ import annotations
 
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -225,16 +225,21 @@ class WindowTable:
     ----------
     layout : sequence of (path, width)
         Entities and how many value columns each takes, in row order.
+    columns : callable, optional
+        Turns the queued values (rows × values) into the layout's columns at the flush
+        (default: the values are the columns).
 
     """
 
-    def __init__(self, layout: Sequence[Tuple[str, int]]) -> None:
+    def __init__(self, layout: Sequence[Tuple[str, int]],
+                 columns: Optional[Callable[[np.ndarray], np.ndarray]] = None) -> None:
         """Start empty."""
         self.layout = list(layout)
         self.rows: List[tuple] = []
+        self._columns = columns
 
     def add(self, stamp: float, rpm: float, values: tuple) -> None:
-        """Queue one window: its stamp [s], speed [rpm] and all values, in layout order."""
+        """Queue one window: its stamp [s], speed [rpm] and its values."""
         self.rows.append((stamp, rpm) + values)
 
     def flush(self, rec: Any, timeline: StampTimeline) -> None:
@@ -243,6 +248,8 @@ class WindowTable:
             return
         tbl = np.array(self.rows, dtype=float)
         self.rows = []
+        if self._columns is not None:
+            tbl = np.column_stack([tbl[:, :2], self._columns(tbl[:, 2:])])
         col = 2
         for path, width in self.layout:
             vals = tbl[:, col:col + width]

@@ -10,30 +10,18 @@ tab (``/friction``), speed / Ω_c from the estimate beside the typed-μ margin
 
 from __future__ import annotations
 
-import math
-from typing import Tuple
-
 from rotor_monitor.viz import style
 from rotor_monitor.viz.settings import VizSettings
-from rotor_monitor.viz.view import WindowView
 
 #: Colours of an estimate and of its interval's ends.
 ESTIMATE = (148, 103, 189)
 BOUND = (197, 176, 213)
 
 
-def _finite(v: float) -> float:
-    # Ω_c is inf where μ ≤ μ_lim: no point to draw.
-    return v if math.isfinite(v) else math.nan
-
-
-def _get(fields: Tuple[str, ...]):
-    def get(v: WindowView, s: VizSettings, x) -> Tuple[float, ...]:
-        f = v.friction
-        if f is None:
-            return (math.nan,) * len(fields)
-        return tuple(_finite(float(getattr(f, n))) for n in fields)
-    return get
+def _fields(*names: str) -> tuple:
+    # Sources of trends.WindowColumns: NaN without an estimate; Ω_c is inf where
+    # μ ≤ μ_lim, drawn as no point.
+    return tuple(('friction', n) for n in names)
 
 
 def friction_groups(settings: VizSettings) -> tuple:
@@ -42,13 +30,13 @@ def friction_groups(settings: VizSettings) -> tuple:
     return (
         ('friction/mu', False, (('μ estimate', ESTIMATE), ('μ 2.5 %', BOUND),
                                 ('μ 97.5 %', BOUND), ('typed μ', style.GRID)),
-         _get(('mu', 'mu_lo', 'mu_hi', 'typed_mu'))),
+         _fields('mu', 'mu_lo', 'mu_hi', 'typed_mu')),
         ('margin/estimate', False, (('Ω/Ω_c (μ estimate)', ESTIMATE),
                                     ('Ω/Ω_c low', BOUND), ('Ω/Ω_c high', BOUND)),
-         _get(('speed_ratio', 'speed_ratio_lo', 'speed_ratio_hi'))),
+         _fields('speed_ratio', 'speed_ratio_lo', 'speed_ratio_hi')),
         ('speed/critical_estimate', False, (('Ω_c [rpm] (μ estimate)', ESTIMATE),
                                             ('Ω_c low [rpm]', BOUND),
                                             ('Ω_c high [rpm]', BOUND),
                                             ('rpm to Ω_c (estimate)', style.ALERT)),
-         _get(('omega_c_rpm', 'omega_c_lo_rpm', 'omega_c_hi_rpm', 'rpm_to_omega_c'))),
+         _fields('omega_c_rpm', 'omega_c_lo_rpm', 'omega_c_hi_rpm', 'rpm_to_omega_c')),
     )

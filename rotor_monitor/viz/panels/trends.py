@@ -11,7 +11,8 @@ sample would at the panel's width while sending a fraction of the values.
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Optional, Sequence, Tuple
+from operator import attrgetter
+from typing import Any, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -32,18 +33,22 @@ PAIRS_PER_PX = 1.0 / 3.0
 
 #: One 1X reading per probe: (0-pk amplitude [m], phase lag [deg]), or None.
 Readings = Optional[Sequence[Tuple[float, float]]]
-Getter = Callable[[WindowView, VizSettings, Readings], Tuple[float, ...]]
-Group = Tuple[str, bool, Tuple[Tuple[str, style.RGB], ...], Getter]
+#: Where a series' values come from: a field of the :class:`WindowView` (a float or an
+#: optional bool: None is NaN), ``('friction', field)`` of its :class:`FrictionView`
+#: (NaN without one, ±inf drawn as NaN), ``('amplitude', i)`` of :func:`_amplitudes`, or
+#: a constant (a setpoint line).
+Source = Union[str, Tuple[str, Any], float]
+Group = Tuple[str, bool, Tuple[Tuple[str, style.RGB], ...], Tuple[Source, ...]]
 
-
-def _bool(v: Optional[bool]) -> float:
-    return math.nan if v is None else float(bool(v))
+_NO_AMPLITUDES = (math.nan,) * 2
 
 
 def _amplitudes(v: WindowView, s: VizSettings, one_x: Readings) -> Tuple[float, ...]:
-    direct = tuple(x * UM for x in v.probe_pkpk_m) if v.probe_pkpk_m else (math.nan,) * 2
+    """Direct pk-pk of the X and Y probes, then their 1X amplitudes [µm]."""
+    direct = (v.probe_pkpk_m[0] * UM, v.probe_pkpk_m[1] * UM) if v.probe_pkpk_m \
+        else _NO_AMPLITUDES
     k = UM * s.amplitude_factor
-    per_probe = tuple(r[0] * k for r in one_x) if one_x else (math.nan,) * 2
+    per_probe = tuple(r[0] * k for r in one_x) if one_x else _NO_AMPLITUDES
     return direct + per_probe
 
 
@@ -65,29 +70,86 @@ def groups(settings: VizSettings) -> Tuple[Group, ...]:
     return (
         ('regime/stats', False, (('τ_rel', (214, 39, 40)), ('contact fraction', style.ALERT),
                                  ('confidence', style.GRID)),
-         lambda v, s, x: (v.tau_rel, v.contact_fraction, v.confidence)),
-        ('speed/rotor', False, (('rotor speed [rpm]', style.PROBE_X),),
-         lambda v, s, x: (v.speed_rpm,)),
+         ('tau_rel', 'contact_fraction', 'confidence')),
+        ('speed/rotor', False, (('rotor speed [rpm]', style.PROBE_X),), ('speed_rpm',)),
         ('speed/critical', False, (('Ω_c [rpm] (rolling possible above)', style.CLEARANCE),),
-         lambda v, s, x: (v.critical_rpm,)),
+         ('critical_rpm',)),
         ('whirl/freq', False, (('dominant whirl [Hz]', (214, 39, 40)),
-                               ('1X [Hz]', style.PROBE_X)),
-         lambda v, s, x: (v.whirl_hz, v.one_x_hz)),
-        ('whirl/ratio', False, (('backward / forward 1X', style.PROBE_Y),),
-         lambda v, s, x: (v.bf_ratio,)),
+                               ('1X [Hz]', style.PROBE_X)), ('whirl_hz', 'one_x_hz')),
+        ('whirl/ratio', False, (('backward / forward 1X', style.PROBE_Y),), ('bf_ratio',)),
         ('margin/ratio', False, (('Ω/Ω_c', style.PROBE_X),
                                  ('Ω = Ω_c (rolling possible above)', style.CLEARANCE)),
-         lambda v, s, x: (v.omega_ratio, 1.0)),
+         ('omega_ratio', 1.0)),
         ('margin/disagreement', True, (('model disagrees (1)', style.KEYPHASOR),),
-         lambda v, s, x: (_bool(v.disagreement),)),
+         ('disagreement',)),
         ('clearance/trend', False, (('orbit max / clearance', style.ORBIT),
                                     ('Alert', style.ALERT), ('Danger', style.DANGER)),
-         lambda v, s, x: (v.max_over_clearance, s.alert_ratio, s.danger_ratio)),
+         ('max_over_clearance', float(settings.alert_ratio), float(settings.danger_ratio))),
         ('probes/amplitude', False, (('X direct [µm pk-pk]', style.PROBE_X),
                                      ('Y direct [µm pk-pk]', style.PROBE_Y),
                                      (f'X 1X [µm {amp}]', (90, 170, 230)),
-                                     (f'Y 1X [µm {amp}]', (240, 170, 90))), _amplitudes),
+                                     (f'Y 1X [µm {amp}]', (240, 170, 90))),
+         tuple(('amplitude', i) for i in range(4))),
     ) + friction_groups(settings)
+
+
+def _tuple_getter(names: Sequence[str]) -> Any:
+    """Return a function that reads ``names`` of an object as a tuple (in C)."""
+    if len(names) == 1:
+        one = attrgetter(names[0])
+        return lambda obj: (one(obj),)
+    return attrgetter(*names) if names else (lambda obj: ())
+
+
+class WindowColumns:
+    """
+    The per-window values of :func:`groups`, taken as one row per window, built at flush.
+
+    Each window gives one tuple, read with :func:`operator.attrgetter` (the fields of
+    the view and of its friction estimate in one C call) and the probe amplitudes; the
+    series' columns (constants, NaN for absent values) are made from all rows at once.
+    """
+
+    def __init__(self, sources: Sequence[Source]) -> None:
+        """Compile the sources (in layout order) into one getter and a column map."""
+        view = [x for x in sources if isinstance(x, str)]
+        fric = [x[1] for x in sources if isinstance(x, tuple) and x[0] == 'friction']
+        self._view = list(dict.fromkeys(view))
+        self._fric = list(dict.fromkeys(fric))
+        self._get_view = _tuple_getter(self._view)
+        self._get_fric = _tuple_getter(self._fric)
+        self._no_fric = (math.nan,) * len(self._fric)
+        n_view, n_fric = len(self._view), len(self._fric)
+        # Per layout column: index into a row, or None and the constant.
+        self._map: List[Tuple[Optional[int], float]] = []
+        self._finite: List[int] = []  # layout columns whose ±inf are drawn as NaN
+        for j, src in enumerate(sources):
+            if isinstance(src, str):
+                self._map.append((self._view.index(src), math.nan))
+            elif isinstance(src, tuple) and src[0] == 'friction':
+                self._map.append((n_view + self._fric.index(src[1]), math.nan))
+                self._finite.append(j)
+            elif isinstance(src, tuple) and src[0] == 'amplitude':
+                self._map.append((n_view + n_fric + int(src[1]), math.nan))
+            else:
+                self._map.append((None, float(src)))
+
+    def row(self, view: WindowView, settings: VizSettings, one_x: Readings) -> tuple:
+        """Return one window's raw values (fields, friction fields, amplitudes)."""
+        f = view.friction
+        fric = self._no_fric if f is None else self._get_fric(f)
+        return self._get_view(view) + fric + _amplitudes(view, settings, one_x)
+
+    def columns(self, raw: np.ndarray) -> np.ndarray:
+        """Turn the raw rows into the values of the series, one column per series."""
+        out = np.empty((raw.shape[0], len(self._map)))
+        for j, (i, const) in enumerate(self._map):
+            out[:, j] = raw[:, i] if i is not None else const
+        if self._finite:
+            sub = out[:, self._finite]
+            sub[~np.isfinite(sub)] = math.nan
+            out[:, self._finite] = sub
+        return out
 
 
 class TrendPanel:
@@ -97,7 +159,9 @@ class TrendPanel:
         """Series and bucket widths from the settings."""
         self.settings = settings
         self.groups = groups(settings)
-        self.table = WindowTable([(path, len(cols)) for path, _, cols, _ in self.groups])
+        self.values = WindowColumns([src for *_, sources in self.groups for src in sources])
+        self.table = WindowTable([(path, len(cols)) for path, _, cols, _ in self.groups],
+                                 self.values.columns)
         # A min/max pair per two pixel columns of the visible history; trace_stride sets
         # a floor (a bucket holds at least 2 trace_stride samples), 1 sends every sample.
         self.trace_bucket_s = settings.trace_seconds / (PANEL_PX * PAIRS_PER_PX)
@@ -136,11 +200,8 @@ class TrendPanel:
 
     def window(self, queue: ColumnQueue, view: WindowView, one_x: Readings) -> None:
         """Queue one window's values and its new V_rel samples."""
-        s = self.settings
-        values: tuple = ()
-        for _, _, _, get in self.groups:
-            values += tuple(get(view, s, one_x))
-        self.table.add(float(view.stamp), float(view.speed_rpm), values)
+        self.table.add(float(view.stamp), float(view.speed_rpm),
+                       self.values.row(view, self.settings, one_x))
         queue.queued += 1
         if view.t_kin is None or view.vrel_m_s is None or not len(view.t_kin):
             return
