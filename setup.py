@@ -24,7 +24,7 @@ setup(
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'numba', 'matplotlib',
                       'rerun-sdk>=0.23.1,<0.47', 'mcap', 'mcap-ros2-support', 'tqdm',
-                      'pyyaml', 'dask[distributed]', 'pyarrow'],
+                      'pyyaml', 'dask[distributed]', 'pyarrow', 'pillow'],
     extras_require={'test': ['pytest', 'hypothesis']},
     zip_safe=False,
     maintainer='rotor_monitor maintainers',

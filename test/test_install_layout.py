@@ -42,6 +42,7 @@ ROSDEP_KEYS: Dict[str, 'str | None'] = {
     'ament_flake8': 'ament_flake8', 'ament_pep257': 'ament_pep257',
     'rerun': None, 'pyarrow': None,  # rerun-sdk's dependency (pip), for Parquet reports
     'rerun_cli': None,  # the rerun executable, shipped in the rerun-sdk wheel
+    'PIL': 'python3-pil',  # Pillow: the cascade's JPEG (rerun-sdk depends on it as well)
     # Recorded data (rotor_monitor.bag): MCAP and CDR without ROS, from PyPI; zstandard and
     # lz4 come with mcap (its chunk compressions).
     'mcap': None, 'mcap_ros2': None, 'zstandard': None, 'lz4': None,
