@@ -26,6 +26,7 @@ from rotor_monitor.detector.pipeline import warm_up_blocks, WindowPipeline
 from rotor_monitor.detector.publication import StatusPublisher, VIEWER_WARN_PERIOD_S
 from rotor_monitor.detector.report import whirl_status
 from rotor_monitor.detector.status import StatusBuilder
+from rotor_monitor.detector.stream_checks import RangeCheck
 from rotor_monitor.dsp import SlidingWindows
 from rotor_monitor.interface.diagnostics import level_name, Status
 from rotor_monitor.interface.probe_stream import ProbeBlock
@@ -144,6 +145,7 @@ class DetectorCore:
     def _build_windows(self, cfg: DetectorConfig, rate_hz: float) -> None:
         self.windows = SlidingWindows(cfg.window, rate_hz,
                                       max_gap_factor=1.0 + cfg.max_gap_samples)
+        self.range_check = RangeCheck(cfg.probe_linear_range_m)
 
     def _build(self, cfg: DetectorConfig, rate_hz: float) -> None:
         self.pipeline.build(cfg, rate_hz)
@@ -235,11 +237,17 @@ class DetectorCore:
         self.intake.take(blk)
         self.rerun.log_block(blk.t, blk.x, blk.y, blk.phase)
         n = 0
-        # Integer-ns stamps and offsets: float epoch seconds cannot resolve the sample step
-        # of a fast stream (about 0.2 µs near 1.75e9 s).
-        for w in self.windows.push_block(blk.stamp_ns, blk.t_offset, blk.x, blk.y, blk.phase):
-            self._analyse(w, now)
-            n += 1
+        clipped = self.range_check.check(blk)
+        if clipped is not None:  # no window holds a clipped sample: none classifies them
+            self._fault(clipped.kind, clipped.detail, now)
+            self._restart()
+        else:
+            # Integer-ns stamps and offsets: float epoch seconds cannot resolve the sample
+            # step of a fast stream (about 0.2 µs near 1.75e9 s).
+            for w in self.windows.push_block(blk.stamp_ns, blk.t_offset, blk.x, blk.y,
+                                             blk.phase):
+                self._analyse(w, now)
+                n += 1
         # The block's time is when it was taken in: a long analysis (or a first compile)
         # holds the executor, while the blocks behind it wait in the queue, not missing.
         self.intake.last_block = self.clock()
