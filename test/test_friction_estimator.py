@@ -191,3 +191,31 @@ def test_a_bias_common_to_all_speeds_does_not_average_away(surrogate):
     assert not results[0.0].mu_lo <= mu <= results[0.0].mu_hi
     assert results[0.01].mu_lo <= mu <= results[0.01].mu_hi
     assert results[0.01].mu_hi - results[0.01].mu_lo > results[0.0].mu_hi - results[0.0].mu_lo
+
+
+def test_a_batch_gives_the_posterior_of_the_windows_one_by_one(surrogate):
+    """add_many (the tracker's batches) = add per window: stick-slip, rolling, an onset."""
+    mu = 0.26
+    oc = float(critical_speed(mu, BASE.beta, BASE.zeta, GAMMA, BASE.r0, BASE.rd))
+    obs = []
+    for i, om in enumerate((0.433, 0.433, 0.5, 0.561)):
+        r = classify(BASE.replace(mu=mu, gamma=GAMMA, omega=om))
+        obs.append(window(i, om, r.regime, r.tau_rel, tau_sigma=0.002))
+    for i, om in enumerate(oc * np.array([1.10, 1.04, 0.98, 0.95]), start=len(obs)):
+        rolling = om > oc
+        obs.append(window(i, om, 'pure_rolling' if rolling else 'forward_rub',
+                          1.0 if rolling else 0.0,
+                          radius=float(rolling_radius(om, BASE.beta, BASE.r0, BASE.rd)),
+                          omega_first=om * 1.01, omega_last=om * 0.99))
+    one, batch = estimator(surrogate), estimator(surrogate)
+    for o in obs:
+        one.add(o)
+    batch.add_many(obs[:3])
+    batch.add_many(obs[3:])
+    assert batch.onsets == one.onsets and len(one.onsets) == 1
+    np.testing.assert_allclose(batch.posterior(), one.posterior(), rtol=1e-9, atol=1e-300)
+    a, b = batch.estimate().as_dict(), one.estimate().as_dict()
+    assert a['mu_lo'] <= mu <= a['mu_hi']
+    for key, value in b.items():
+        assert a[key] == (pytest.approx(value, rel=1e-9) if isinstance(value, float)
+                          else value), key

@@ -188,7 +188,11 @@ class FrictionTracker:
                 self._queue.popleft()
                 self._dropped += 1
             self._queue.append(obs)
-            self._cv.notify()
+            if len(self._queue) == 1:
+                # Only an empty queue has the worker waiting for an observation; while it
+                # collects a batch it waits for urgent() alone, and waking it per window
+                # (300 a second behind a bag analysis) would only take the GIL away.
+                self._cv.notify()
 
     def configure(self, setup: FrictionSetup, typed_mu: float) -> None:
         """
@@ -283,10 +287,9 @@ class FrictionTracker:
                         est.config = replace(est.config, reference_mu=typed)
                     e = None
                     if est is not None:
-                        for obs in batch:
-                            windows += 1
-                            est.add(obs)
                         if batch:
+                            windows += len(batch)
+                            est.add_many(batch)
                             e = est.estimate()
                         elif sync:
                             est.wait()

@@ -26,7 +26,7 @@ from __future__ import annotations
 from collections import OrderedDict
 from dataclasses import replace
 import math
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 from rotor_monitor.core.analytic import critical_speed, mu_lim, rolling_radius
@@ -133,6 +133,24 @@ class FrictionEstimator:
         self.add(obs)
         return self.estimate()
 
+    def add_many(self, observations: Sequence[WindowObservation]) -> None:
+        """
+        Take several windows in order, then fold in their τ_rel terms once.
+
+        The same posterior as :meth:`add` window by window (a bin's term depends only on
+        its sums): a caller behind the detector (a batch of 30 windows when it runs 100x
+        real time) recomputes each touched bin's term once instead of once per window.
+
+        Raises
+        ------
+        TypeError
+            If an observation is not a WindowObservation.
+
+        """
+        for obs in observations:
+            self._add(obs)
+        self._fold_ready()
+
     def add(self, obs: WindowObservation) -> None:
         """
         Take one window without summarising (:meth:`update` is this plus :meth:`estimate`).
@@ -146,6 +164,11 @@ class FrictionEstimator:
             If ``obs`` is not a WindowObservation.
 
         """
+        self._add(obs)
+        self._fold_ready()
+
+    def _add(self, obs: WindowObservation) -> None:
+        """Take one window's sums and terms; its τ_rel term waits for :meth:`_fold_ready`."""
         if not isinstance(obs, WindowObservation):
             raise TypeError(f'friction estimator: expected a WindowObservation, got '
                             f'{type(obs).__name__}')
@@ -173,7 +196,6 @@ class FrictionEstimator:
                 hi = max(last.omega_first, last.omega_last, last.omega)
                 self._add_onset(CoastDownOnset(lo, hi + self._lag(last), obs.stamp_s))
             run.clear()
-        self._fold_ready()
 
     def close(self) -> None:
         """Stop the core thread of the estimator's own surrogate (before replacing it)."""
