@@ -7,7 +7,9 @@
   built (no bag in between), row for row;
 * a bag written by an independent writer (``mcap_ros2.writer`` with its own schema text,
   zstd chunks, one .mcap file without metadata.yaml) with exactly known signals: a
-  forward 1X circle of known amplitude and phase, and exact pure rolling.
+  forward 1X circle of known amplitude and phase, and exact pure rolling;
+* the friction columns: the detector's estimate for each window, read back from CSV and
+  Parquet, against the status the core publishes and the sim's true mu.
 """
 
 import csv
@@ -19,9 +21,12 @@ from mcap_ros2.writer import Writer as McapRos2Writer
 import numpy as np
 import pytest
 
-from rotor_monitor.bag.analyze import BagAnalysis, COLUMNS, probe_1x, row_values
-from rotor_monitor.bag.reader import BagMessage
+from rotor_monitor.bag.analyze import (BagAnalysis, COLUMN_TYPES, COLUMNS, probe_1x,
+                                       row_values)
+from rotor_monitor.bag.cli import ReportFile
+from rotor_monitor.bag.reader import BagMessage, MessageStream, open_bag
 from rotor_monitor.bag.sim_recording import record_sim, SimBlocks
+from rotor_monitor.core.analytic import critical_speed
 from rotor_monitor.core.cli import main
 from rotor_monitor.demo.recording import recording_contents
 from rotor_monitor.detector.params import DetectorConfig
@@ -29,14 +34,27 @@ from rotor_monitor.sim.params import SimConfig
 from support.signals import (  # noqa: I100, I201 - the tests' helpers
     E, FN, rolling_orbit, stream, synchronous_orbit)
 
-TEXT = ('regime', 'regime_reason', 'whirl_direction', 'level', 'status')
+#: How a CSV field reads back, by the column's type ('' is an undefined value).
+PARSE = {'str': str, 'float': float, 'int': lambda v: int(v) if v else None,
+         'bool': lambda v: {'True': True, 'False': False}[v] if v else None}
 
 
 def read_rows(path):
-    """Rows of a CSV report, numbers as floats."""
+    """Rows of a CSV report, each column as its type."""
     with open(path, newline='') as f:
-        return [{k: (v if k in TEXT else float(v)) for k, v in r.items()}
+        return [{k: PARSE[COLUMN_TYPES[k]](v) for k, v in r.items()}
                 for r in csv.DictReader(f)]
+
+
+def timed(name):
+    """
+    Whether a column depends on the wall clock: the friction estimate's.
+
+    The estimator runs in its own thread and a row holds its latest estimate then (as
+    /diagnostics does live), so two runs differ in how far it had got;
+    test_friction_columns_are_the_detectors_estimate fixes that moment.
+    """
+    return name.startswith('friction_')
 
 
 def analyze(bag, tmp_path, *args, name='report.csv'):
@@ -140,6 +158,8 @@ def test_the_report_equals_the_core_fed_the_sims_own_messages(tmp_path, capsys):
     assert len(direct) == len(rows) > 30
     for r, d in zip(rows, direct):
         for name, value in zip(COLUMNS, row_values(d)):
+            if timed(name):
+                continue
             if isinstance(value, float):
                 assert r[name] == value or (math.isnan(r[name]) and math.isnan(value)), name
             else:
@@ -279,7 +299,8 @@ def test_parquet_report_holds_the_csv_rows(tmp_path, capsys):
     _, out = run_json(capsys, path, tmp_path, '--no-rerun', name='r.parquet')
     table = pq.read_table(str(out)).to_pylist()
     assert list(table[0]) == list(COLUMNS) and len(table) == len(rows)
-    assert table == rows
+    assert [{k: v for k, v in r.items() if not timed(k)} for r in table] == \
+        [{k: v for k, v in r.items() if not timed(k)} for r in rows]
 
 
 def test_text_summary_names_the_segments(tmp_path, capsys):
@@ -293,3 +314,98 @@ def test_text_summary_names_the_segments(tmp_path, capsys):
     out = capsys.readouterr().out
     assert 'no_contact' in out and 'reports' in out and 'Input faults: none' in out
     assert Path(tmp_path / 'x.csv').is_file()
+
+
+# ------------------------------------------------------------ the friction columns
+
+class FrozenEstimate:
+    """
+    The detector's friction tracker, its latest estimate fixed between two messages.
+
+    The estimator runs in its own thread; this waits for it before each message (every
+    earlier window and core column in) and holds that snapshot while the core analyses
+    the message, so the row and the /diagnostics status read the same estimate.
+    """
+
+    def __init__(self, tracker):
+        """Wrap the core's tracker."""
+        self.tracker = tracker
+        self.latest = tracker.latest
+
+    def freeze(self):
+        """Wait for the estimator, then hold its snapshot."""
+        assert self.tracker.sync(120.0)
+        self.latest = self.tracker.latest
+
+    def __getattr__(self, name):
+        """Everything else is the tracker's (submit_window, configure, sync, close)."""
+        return getattr(self.tracker, name)
+
+
+def test_friction_columns_are_the_detectors_estimate(tmp_path):
+    """
+    Stick-slip at 2400 rpm, true mu 0.2, typed 0.35: the report's friction columns.
+
+    Read back from CSV and Parquet they equal the friction_* and mu_* key/values of the
+    status the core would publish for the same window, the estimate holds exactly the
+    windows before the current block, its interval contains the sim's true mu, and its
+    Omega_c interval contains Eq. (19) at the true mu.
+    """
+    pq = pytest.importorskip('pyarrow.parquet')
+    sim = SimConfig()
+    assert sim.mu == 0.2 and sim.profile == 'constant'
+    bag = tmp_path / 'stick'
+    record_sim(sim, str(bag), 24.0, topics=['/probes', '/rotor_state'])
+    cfg = DetectorConfig(rerun_mode='off', mu=0.35)
+    csv_path, pq_path = tmp_path / 'f.csv', tmp_path / 'f.parquet'
+    files = [ReportFile(csv_path), ReportFile(pq_path)]
+    published, windows_before = [], []
+
+    def on_row(row):
+        for f in files:
+            f.add(row)
+        st = analysis.core.current_status(analysis.now)
+        published.append(dict(st.values))
+        windows_before.append(blocks_windows[0])
+
+    analysis = BagAnalysis(cfg, on_row)
+    frozen = analysis.core.friction = FrozenEstimate(analysis.core.friction)
+    blocks_windows = [0]
+    for msg in MessageStream(open_bag(bag), analysis.topics):
+        if msg.topic == '/probes':
+            frozen.freeze()
+            blocks_windows[0] = analysis.windows
+        analysis.feed(msg)
+    analysis.core.friction = frozen.tracker
+    analysis.close()
+    for f in files:
+        f.close()
+    rows = read_rows(csv_path)
+    assert pq.read_table(str(pq_path)).to_pylist() == rows
+    assert len(rows) == len(published) > 100
+    for r, kv, before in zip(rows, published, windows_before):
+        assert r['mu_source'] == kv['mu_source'] and r['mu_used'] == float(kv['mu_used'])
+        assert r['friction_windows'] == int(kv['friction_windows']) == before
+        for name in ('mu', 'mu_lo', 'mu_hi', 'mu_min', 'mu_max', 'gamma', 'omega_c_rpm',
+                     'speed_ratio', 'speed_ratio_lo', 'speed_ratio_hi', 'rpm_to_omega_c',
+                     'rpm_to_omega_c_lo', 'rpm_to_omega_c_hi', 'p_whip_possible'):
+            key = f'friction_{name}'
+            assert r[key] == float(kv[key]), key
+        for name in ('mu_lower_bounded', 'mu_upper_bounded'):
+            assert r[f'friction_{name}'] == (kv[f'friction_{name}'] == 'true'), name
+        assert r['friction_pending_columns'] == int(kv['friction_pending_columns'])
+        assert r['friction_mu_lo'] <= r['friction_mu'] <= r['friction_mu_hi']
+    # Once bounded on both sides (the core columns of 2400 rpm in): the truth is inside,
+    # and the model check takes the estimate instead of the wrong typed 0.35.
+    bounded = [r for r in rows if r['friction_mu_lower_bounded']
+               and r['friction_mu_upper_bounded']]
+    assert len(bounded) > len(rows) // 2
+    m = cfg.model
+    oc_true = cfg.scale.speed_rpm(float(critical_speed(sim.mu, m.beta, m.zeta, m.gamma,
+                                                       m.r0, m.rd)))
+    for r in bounded:
+        assert r['friction_mu_lo'] <= sim.mu <= r['friction_mu_hi']
+        assert r['friction_omega_c_lo_rpm'] <= oc_true <= r['friction_omega_c_hi_rpm']
+        assert r['mu_source'] == 'estimate' and r['mu_used'] == r['friction_mu']
+    final = analysis.final_friction
+    assert final.windows == len(rows) and final.mu_lo <= sim.mu <= final.mu_hi

@@ -41,6 +41,10 @@ from rotor_monitor.bag.reader import BagMessage, qualified
 #: The node whose analysis ``analyze`` replays (its name in status names and logs).
 NODE_NAME = 'detector'
 
+#: Longest wait [s] for the friction estimator's last windows and core columns at the
+#: end (a column costs about 0.5 s; a run-up through many speed bins needs many).
+FINAL_ESTIMATE_TIMEOUT_S = 300.0
+
 
 @dataclass(frozen=True)
 class WindowRow:
@@ -70,7 +74,32 @@ class WindowRow:
     probe_x_1x_m, probe_x_1x_phase_deg, probe_y_1x_m, probe_y_1x_phase_deg : float
         Each probe's 1X reading: amplitude (0-pk) [m] and phase lag [deg].
     omega_over_omega_c : float
-        Ω / Ω_c.
+        Ω / Ω_c (at ``mu_used``).
+    mu_used, mu_source : float, str
+        The μ of the window's analytic check and where it came from: 'estimate' (the
+        friction estimate, once the data bound it on both sides) or 'typed' (``mu``).
+    friction_mu, friction_mu_lo, friction_mu_hi : float
+        The detector's latest friction estimate then: posterior median of μ and its 95 %
+        interval (NaN before the first estimate, or with ``friction_estimation`` off).
+    friction_mu_min, friction_mu_max : float
+        The μ range the data allow.
+    friction_mu_lower_bounded, friction_mu_upper_bounded : bool or None
+        Whether the data (not the prior) bound μ from below / above (None: no estimate).
+    friction_gamma : float
+        γ of the estimate (the typed γ unless ``estimate_gamma``).
+    friction_omega_c_rpm, friction_omega_c_lo_rpm, friction_omega_c_hi_rpm : float
+        Critical speed Ω_c (Eq. 19) over the posterior: median and interval [rpm] (inf
+        where μ ≤ μ_lim).
+    friction_speed_ratio, friction_speed_ratio_lo, friction_speed_ratio_hi : float
+        Speed / Ω_c and its interval.
+    friction_rpm_to_omega_c, friction_rpm_to_omega_c_lo, friction_rpm_to_omega_c_hi : float
+        Ω_c − speed and its interval [rpm] (negative: above Ω_c).
+    friction_p_whip_possible : float
+        Posterior probability that the speed is at or above Ω_c.
+    friction_windows : int
+        Windows the estimator had taken then (fewer than the windows so far: it lags).
+    friction_pending_columns : int or None
+        Speed bins whose core columns were still being computed (None: no estimate).
     level : str
         Status level then: 'OK', 'WARN', 'ERROR' (input faults included).
     status : str
@@ -99,12 +128,74 @@ class WindowRow:
     probe_y_1x_m: float
     probe_y_1x_phase_deg: float
     omega_over_omega_c: float
+    mu_used: float
+    mu_source: str
+    friction_mu: float
+    friction_mu_lo: float
+    friction_mu_hi: float
+    friction_mu_min: float
+    friction_mu_max: float
+    friction_mu_lower_bounded: Optional[bool]
+    friction_mu_upper_bounded: Optional[bool]
+    friction_gamma: float
+    friction_omega_c_rpm: float
+    friction_omega_c_lo_rpm: float
+    friction_omega_c_hi_rpm: float
+    friction_speed_ratio: float
+    friction_speed_ratio_lo: float
+    friction_speed_ratio_hi: float
+    friction_rpm_to_omega_c: float
+    friction_rpm_to_omega_c_lo: float
+    friction_rpm_to_omega_c_hi: float
+    friction_p_whip_possible: float
+    friction_windows: int
+    friction_pending_columns: Optional[int]
     level: str
     status: str
 
 
 #: Column names of the report, in order.
 COLUMNS = tuple(f.name for f in fields(WindowRow))
+
+#: Python type of each column ('float', 'str', 'int', 'bool'; those of 'Optional[...]'
+#: are empty where undefined), for the Parquet schema.
+COLUMN_TYPES = {f.name: str(f.type).replace('Optional[', '').rstrip(']')
+                for f in fields(WindowRow)}
+
+#: Columns copied from the estimate's field of the same name (``friction_<field>``).
+_ESTIMATE_COLUMNS = ('mu', 'mu_lo', 'mu_hi', 'mu_min', 'mu_max', 'mu_lower_bounded',
+                     'mu_upper_bounded', 'gamma', 'omega_c_rpm', 'speed_ratio',
+                     'speed_ratio_lo', 'speed_ratio_hi', 'rpm_to_omega_c',
+                     'rpm_to_omega_c_lo', 'rpm_to_omega_c_hi', 'p_whip_possible')
+
+
+def friction_columns(snapshot: Any, scale: Any) -> Dict[str, Any]:
+    """
+    Return the ``friction_*`` columns of a window from the detector's latest estimate.
+
+    Parameters
+    ----------
+    snapshot : FrictionSnapshot or None
+        ``DetectorCore.friction.latest`` (None: friction estimation off).
+    scale : MachineScale
+        The machine's scale (Ω_c's interval in rpm).
+
+    """
+    e = None if snapshot is None else snapshot.estimate
+    if e is None:
+        out: Dict[str, Any] = {f'friction_{k}': math.nan for k in _ESTIMATE_COLUMNS}
+        out.update(friction_mu_lower_bounded=None, friction_mu_upper_bounded=None,
+                   friction_omega_c_lo_rpm=math.nan, friction_omega_c_hi_rpm=math.nan,
+                   friction_pending_columns=None)
+    else:
+        # Some summaries are NumPy scalars: plain Python values for CSV and Parquet.
+        out = {f'friction_{k}': getattr(e, k).item() if hasattr(getattr(e, k), 'item')
+               else getattr(e, k) for k in _ESTIMATE_COLUMNS}
+        out.update(friction_omega_c_lo_rpm=float(scale.speed_rpm(e.omega_c_lo)),
+                   friction_omega_c_hi_rpm=float(scale.speed_rpm(e.omega_c_hi)),
+                   friction_pending_columns=int(e.pending_columns))
+    out['friction_windows'] = 0 if snapshot is None else int(snapshot.windows)
+    return out
 
 
 def _deg(z: complex) -> float:
@@ -257,6 +348,9 @@ class BagAnalysis:
         self.truth: List[Report] = []
         self.detector: List[Report] = []  #: one report per window (the segments table)
         self.published = 0  #: /diagnostics messages the node would have published
+        #: The friction estimate of all windows, set by :meth:`close` (None: friction
+        #: estimation off, no estimate, or not done in FINAL_ESTIMATE_TIMEOUT_S).
+        self.final_friction: Optional[Any] = None
         self.tap = ReportTap(self._row, self._event, rerun)
         self.core = DetectorCore(cfg, self._publish, self._log, NODE_NAME, rerun=self.tap,
                                  clock=lambda: self.now, wants=lambda topic: False,
@@ -307,8 +401,19 @@ class BagAnalysis:
                 self._next_tick = max(self._next_tick, t)
 
     def close(self) -> None:
-        """Close the recording (complete afterwards)."""
-        self.core.close()
+        """
+        Close the recording (complete afterwards), after the final friction estimate.
+
+        The rows hold the estimate as the live node's /diagnostics showed it then, which
+        lags the windows (the estimator runs in its own thread); the final one waits for
+        every window and core column (``final_friction``).
+        """
+        tracker = self.core.friction
+        try:
+            if tracker is not None and tracker.sync(FINAL_ESTIMATE_TIMEOUT_S):
+                self.final_friction = tracker.latest.estimate
+        finally:
+            self.core.close()
 
     def _stamp_ns(self) -> int:
         # The node stamps /diagnostics with its clock: here the log time.
@@ -347,6 +452,9 @@ class BagAnalysis:
             backward_1x_m=abs(bwd), backward_1x_phase_deg=_deg(bwd.conjugate()),
             probe_x_1x_m=xa, probe_x_1x_phase_deg=xp, probe_y_1x_m=ya,
             probe_y_1x_phase_deg=yp, omega_over_omega_c=s.omega_ratio,
+            mu_used=s.mu_used, mu_source=s.mu_source,
+            **friction_columns(None if core.friction is None else core.friction.latest,
+                               self.cfg.scale),
             level=level_name(st.level), status=st.message)
         self.detector.append(Report(row.t_s, row.regime, row.speed_rpm, row.tau_rel))
         self.on_row(row)

@@ -21,7 +21,8 @@ import sys
 import time
 from typing import Any, Dict, List, Mapping, Optional, Sequence
 
-from rotor_monitor.bag.analyze import BagAnalysis, COLUMNS, LogLine, row_values, WindowRow
+from rotor_monitor.bag.analyze import (BagAnalysis, COLUMN_TYPES, COLUMNS, LogLine,
+                                       row_values, WindowRow)
 from rotor_monitor.bag.project import (agreement, DETECTOR_PARAMS, DetectorConfig,
                                        format_segments, regime_segments, SIM_PARAMS,
                                        SimConfig)
@@ -171,10 +172,9 @@ class ReportFile:
             import pyarrow as pa
             import pyarrow.parquet as pq
             self._pa = pa
-            types = {f: pa.string() if f in ('regime', 'regime_reason', 'whirl_direction',
-                                             'level', 'status') else pa.float64()
-                     for f in COLUMNS}
-            self._schema = pa.schema([(f, types[f]) for f in COLUMNS])
+            types = {'float': pa.float64(), 'str': pa.string(), 'int': pa.int64(),
+                     'bool': pa.bool_()}
+            self._schema = pa.schema([(f, types[COLUMN_TYPES[f]]) for f in COLUMNS])
             self._writer = pq.ParquetWriter(str(path), self._schema)
         else:
             self._fh = open(path, 'w', newline='', encoding='utf-8')
@@ -184,8 +184,8 @@ class ReportFile:
     def add(self, row: WindowRow) -> None:
         """Append a row."""
         if not self.parquet:
-            self._csv.writerow([repr(v) if isinstance(v, float) else v
-                                for v in row_values(row)])
+            # csv writes floats with repr (full precision), None as an empty field.
+            self._csv.writerow(row_values(row))
             return
         self._rows.append(dict(zip(COLUMNS, row_values(row))))
         if len(self._rows) >= self.BATCH:
@@ -227,9 +227,14 @@ def _machine_mismatch(metadata: Mapping[str, Any], cfg: DetectorConfig) -> List[
     return out
 
 
+def _json_values(values: Mapping[str, Any]) -> Dict[str, Any]:
+    """Return the values with JSON's null for NaN and inf (strict JSON has neither)."""
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+            for k, v in values.items()}
+
+
 def _segments_json(reports: Sequence[Any]) -> List[Dict[str, Any]]:
-    return [{k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-             for k, v in asdict(s).items()} for s in regime_segments(reports)]
+    return [_json_values(asdict(s)) for s in regime_segments(reports)]
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
@@ -312,6 +317,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
             info.warnings.append(f'{topic} has {len(ids)} channels (several recorders or '
                                  'writers); their messages were merged in log-time order')
     share = agreement(analysis.detector, analysis.truth) if analysis.truth else None
+    final = analysis.final_friction
     d = {
         'bag': str(info.path), 'files': [str(f) for f in info.files],
         'messages': analysis.messages, 'undecodable': analysis.undecodable,
@@ -323,6 +329,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         'segments': _segments_json(analysis.detector),
         'truth_segments': _segments_json(analysis.truth),
         'agreement': share, 'faults': analysis.faults(),
+        'friction': None if final is None else _json_values(final.as_dict()),
         'log': [asdict(line) for line in analysis.log_lines], 'warnings': info.warnings,
     }
     if args.json:
@@ -345,6 +352,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     if share is not None:
         lines.append(f'Detector agrees with the ground truth in {100 * share:.0f}% of its '
                      f'{len(analysis.detector)} windows')
+    if final is not None:
+        lines.append(f'Friction estimate after all {final.windows} windows: {final.text}')
     faults = analysis.faults()
     lines.append('Input faults (as the live detector reports them):' if faults
                  else 'Input faults: none')
