@@ -91,7 +91,7 @@ def run_analyze(bag: Path, out: Path, *args: str) -> Dict[str, float]:
 
 
 def floor_cpu(cfg: SimConfig, seconds: float) -> float:
-    """CPU time of the detector core fed the sim's messages from memory (Rerun off)."""
+    """CPU time (all threads) of the detector core fed the sim's messages from memory."""
     src = SimBlocks(cfg)
     msgs: List[BagMessage] = []
     for block in src.blocks(seconds):
@@ -103,6 +103,7 @@ def floor_cpu(cfg: SimConfig, seconds: float) -> float:
     c0 = time.process_time()
     for m in msgs:
         analysis.feed(m)
+    analysis.close()   # as analyze: the friction estimator's last windows and columns in
     return time.process_time() - c0
 
 
@@ -156,6 +157,8 @@ def main() -> int:
         a, ac = med(key, 'analysis'), med(key, 'analysis_cpu')
         print(f'{label:46} {w:7.2f}s 1/{rec / w:<5.0f} {c:6.2f}s 1/{rec / c:<5.0f} '
               f'{a:8.2f}s 1/{rec / a:<5.0f} {ac:6.2f}s 1/{rec / ac:<5.0f}')
+    print('the default command per round: ' + ', '.join(
+        f"CPU 1/{rec / r['cpu']:.0f} (wall 1/{rec / r['wall']:.0f})" for r in results['rerun']))
     fc = med('floor', 'cpu')
     print(f'{"floor: detector core, messages in memory":46} {"":>8} {"":>7} {"":>7} {"":>7} '
           f'{"":>9} {"":>7} {fc:6.2f}s 1/{rec / fc:<5.0f}')

@@ -91,6 +91,9 @@ class FrictionSnapshot:
         Estimators built (1 after the start; one more per machine or γ change).
     error : str
         Last error of the estimator ('' if none); the worker keeps running.
+    estimate_values : tuple of (str, str)
+        The estimate's ``friction_*`` key/values for /diagnostics, formatted once by the
+        worker (the status is built per window and per publication).
 
     """
 
@@ -102,6 +105,7 @@ class FrictionSnapshot:
     queued: int = 0
     rebuilds: int = 0
     error: str = ''
+    estimate_values: Tuple[Tuple[str, str], ...] = ()
 
 
 def mu_choice(typed_mu: float, estimate: Optional[FrictionEstimate]) -> Tuple[float, str]:
@@ -155,6 +159,7 @@ class FrictionTracker:
         self._dropped = 0
         self._skipped = 0
         self._snapshot = FrictionSnapshot()
+        self._latest: Tuple[Any, ...] = ()    # (key, snapshot) of the last `latest`
         self._thread = threading.Thread(target=self._run, name='friction', daemon=True)
         self._thread.start()
 
@@ -215,8 +220,14 @@ class FrictionTracker:
     def latest(self) -> FrictionSnapshot:
         """Return the worker's latest snapshot (with the current queue length and drops)."""
         with self._cv:
-            return replace(self._snapshot, queued=len(self._queue), dropped=self._dropped,
-                           skipped=self._skipped)
+            # The same object while nothing changed: the detector reads it several times
+            # per window, and a dataclass copy costs more than the rest of the read.
+            key = (self._snapshot, len(self._queue), self._dropped, self._skipped)
+            if not self._latest or self._latest[0][0] is not key[0] or \
+                    self._latest[0][1:] != key[1:]:
+                self._latest = (key, replace(self._snapshot, queued=key[1],
+                                             dropped=key[2], skipped=key[3]))
+            return self._latest[1]
 
     def sync(self, timeout: Optional[float] = None) -> bool:
         """
@@ -304,7 +315,8 @@ class FrictionTracker:
                     if setup is not None:
                         s = FrictionSnapshot()
                     if e is not None:
-                        s = replace(s, estimate=e, check=chk)
+                        s = replace(s, estimate=e, check=chk,
+                                    estimate_values=tuple(estimate_values(e)))
                     self._snapshot = replace(s, windows=windows, rebuilds=rebuilds,
                                              error=error or s.error)
                     if sync:
@@ -322,13 +334,8 @@ def friction_values(snap: FrictionSnapshot) -> Tuple[List[Tuple[str, str]], str]
     The warning is the typed-μ check's text when the typed μ is far outside the
     estimate's interval (the status goes to WARN with it).
     """
-    e, chk = snap.estimate, snap.check
-    kv: List[Tuple[str, str]] = []
-    if e is not None:
-        # Some summaries are NumPy scalars: as Python numbers they print as numbers.
-        kv = [(f'friction_{k}', fmt(getattr(e, k).item() if hasattr(getattr(e, k), 'item')
-                                    else getattr(e, k))) for k in ESTIMATE_KEYS]
-        kv.append(('friction_text', e.text))
+    chk = snap.check
+    kv = list(snap.estimate_values)
     kv += [
         ('typed_mu_check', ('flagged: ' if chk.flagged else 'ok: ') + chk.text
          if chk is not None else ''),
@@ -340,6 +347,15 @@ def friction_values(snap: FrictionSnapshot) -> Tuple[List[Tuple[str, str]], str]
         ('friction_error', snap.error),
     ]
     return kv, chk.text if chk is not None and chk.flagged else ''
+
+
+def estimate_values(e: FrictionEstimate) -> List[Tuple[str, str]]:
+    """Return the estimate's ``friction_*`` key/values (ESTIMATE_KEYS and the text)."""
+    # Some summaries are NumPy scalars: as Python numbers they print as numbers.
+    kv = [(f'friction_{k}', fmt(getattr(e, k).item() if hasattr(getattr(e, k), 'item')
+                                else getattr(e, k))) for k in ESTIMATE_KEYS]
+    kv.append(('friction_text', e.text))
+    return kv
 
 
 def friction_view(snap: FrictionSnapshot, typed_mu: float, scale: MachineScale

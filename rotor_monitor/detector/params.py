@@ -11,6 +11,7 @@ spec.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import ClassVar, Dict, FrozenSet, Optional, Tuple
 
 from rotor_monitor.core.machine import Machine
@@ -179,9 +180,11 @@ class DetectorConfig(Machine, ParamConfig):
         """Probe mounting angles."""
         return ProbePair(*self.probe_angles_rad)
 
-    @property
+    @cached_property
     def model(self) -> RotorParams:
         """Nondimensional model parameters (Ω is measured, so ``omega`` is 0 here)."""
+        # Cached (the config is frozen): the detector's model check reads it per window,
+        # and building and range-checking RotorParams costs about 20 µs.
         return self.rotor_params(0.0)
 
     @property
