@@ -409,3 +409,20 @@ def test_friction_columns_are_the_detectors_estimate(tmp_path):
         assert r['mu_source'] == 'estimate' and r['mu_used'] == r['friction_mu']
     final = analysis.final_friction
     assert final.windows == len(rows) and final.mu_lo <= sim.mu <= final.mu_hi
+
+
+def test_a_final_estimate_not_done_in_time_is_a_warning(tmp_path, capsys, monkeypatch):
+    """The wait for the estimator's last windows is bounded: past it, a warning, no estimate."""
+    import rotor_monitor.bag.analyze as analyze_module
+    monkeypatch.setattr(analyze_module, 'FINAL_ESTIMATE_TIMEOUT_S', -1.0)  # never waits
+    omega = 0.3
+    path = tmp_path / 'w.mcap'
+    write_independent(path, stream(synchronous_orbit(omega, 0.5), omega, 2.048,
+                                   block=2048), omega * 2 * math.pi * FN)
+    summary, rows = run_json(capsys, path, tmp_path, '--no-rerun')
+    assert rows and summary['friction'] is None
+    assert any('no final estimate' in w for w in summary['warnings']), summary['warnings']
+    monkeypatch.undo()
+    summary, _ = run_json(capsys, path, tmp_path, '--no-rerun', name='again.csv')
+    assert summary['friction']['windows'] == len(rows)
+    assert not any('no final estimate' in w for w in summary['warnings'])

@@ -351,6 +351,7 @@ class BagAnalysis:
         #: The friction estimate of all windows, set by :meth:`close` (None: friction
         #: estimation off, no estimate, or not done in FINAL_ESTIMATE_TIMEOUT_S).
         self.final_friction: Optional[Any] = None
+        self.final_friction_missing = ''   #: why there is none although estimation is on
         self.tap = ReportTap(self._row, self._event, rerun)
         self.core = DetectorCore(cfg, self._publish, self._log, NODE_NAME, rerun=self.tap,
                                  clock=lambda: self.now, wants=lambda topic: False,
@@ -410,8 +411,16 @@ class BagAnalysis:
         """
         tracker = self.core.friction
         try:
-            if tracker is not None and tracker.sync(FINAL_ESTIMATE_TIMEOUT_S):
-                self.final_friction = tracker.latest.estimate
+            if tracker is not None:
+                if tracker.sync(FINAL_ESTIMATE_TIMEOUT_S):
+                    self.final_friction = tracker.latest.estimate
+                else:
+                    self.final_friction_missing = (
+                        f'the friction estimator had not taken every window after '
+                        f'{FINAL_ESTIMATE_TIMEOUT_S:g} s; the summary has no final estimate')
+        except KeyboardInterrupt:
+            self.final_friction_missing = ('interrupted while waiting for the friction '
+                                           'estimator; the summary has no final estimate')
         finally:
             self.core.close()
 

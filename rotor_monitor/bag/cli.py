@@ -324,6 +324,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
                                  'writers); their messages were merged in log-time order')
     share = agreement(analysis.detector, analysis.truth) if analysis.truth else None
     final = analysis.final_friction
+    if analysis.final_friction_missing:
+        info.warnings.append(analysis.final_friction_missing)
     d = {
         'bag': str(info.path), 'files': [str(f) for f in info.files],
         'messages': analysis.messages, 'undecodable': analysis.undecodable,
