@@ -369,14 +369,16 @@ def test_friction_columns_are_the_detectors_estimate(tmp_path):
         windows_before.append(blocks_windows[0])
 
     analysis = BagAnalysis(cfg, on_row)
-    frozen = analysis.core.friction = FrozenEstimate(analysis.core.friction)
+    # The tracker's owner: the core, or its window pipeline once the core is split.
+    owner = getattr(analysis.core, 'pipeline', analysis.core)
+    frozen = owner.friction = FrozenEstimate(owner.friction)
     blocks_windows = [0]
     for msg in MessageStream(open_bag(bag), analysis.topics):
         if msg.topic == '/probes':
             frozen.freeze()
             blocks_windows[0] = analysis.windows
         analysis.feed(msg)
-    analysis.core.friction = frozen.tracker
+    owner.friction = frozen.tracker
     analysis.close()
     for f in files:
         f.close()
