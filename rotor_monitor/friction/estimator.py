@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 import math
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 from rotor_monitor.core.params import MachineScale, RotorParams
@@ -117,6 +117,24 @@ class FrictionEstimator:
         self.add(obs)
         return self.estimate()
 
+    def add_many(self, observations: Sequence[WindowObservation]) -> None:
+        """
+        Take several windows in order, then fold in their τ_rel terms once.
+
+        The same posterior as :meth:`add` window by window (a bin's term depends only on
+        its sums): a caller behind the detector (a batch of 30 windows when it runs 100x
+        real time) recomputes each touched bin's term once instead of once per window.
+
+        Raises
+        ------
+        TypeError
+            If an observation is not a WindowObservation.
+
+        """
+        for obs in observations:
+            self._add(obs)
+        self._fold_ready()
+
     def add(self, obs: WindowObservation) -> None:
         """
         Take one window without summarising (:meth:`update` is this plus :meth:`estimate`).
@@ -130,6 +148,11 @@ class FrictionEstimator:
             If ``obs`` is not a WindowObservation.
 
         """
+        self._add(obs)
+        self._fold_ready()
+
+    def _add(self, obs: WindowObservation) -> None:
+        """Take one window's sums and terms; its τ_rel term waits for :meth:`_fold_ready`."""
         if not isinstance(obs, WindowObservation):
             raise TypeError(f'friction estimator: expected a WindowObservation, got '
                             f'{type(obs).__name__}')
@@ -159,7 +182,6 @@ class FrictionEstimator:
                 self.grid.add_onset(onset)
                 self.onsets.append(onset)
             run.clear()
-        self._fold_ready()
 
     def close(self) -> None:
         """Stop the core thread of the estimator's own surrogate (before replacing it)."""
