@@ -16,6 +16,27 @@ def test_windows_are_periodic_and_peak_at_the_centre(name):
     assert w[32] == pytest.approx(w.max())
 
 
+@pytest.mark.parametrize('name', WINDOW_NAMES)
+@pytest.mark.parametrize('length', [1, 2, 17, 1024, 4096])
+def test_windows_equal_scipy_get_window(name, length):
+    """The written-out cosine sums are scipy.signal.get_window's periodic windows."""
+    from scipy import signal
+    ref = signal.get_window('boxcar' if name == 'rect' else name, length, fftbins=True)
+    np.testing.assert_allclose(make_window(name, length), ref, rtol=0, atol=2e-15)
+
+
+def test_detector_start_does_not_import_scipy_signal():
+    """scipy.signal (~0.7 s to import) stays out of the analysis path."""
+    import subprocess
+    import sys
+    code = ('import sys; from rotor_monitor.detector.core import DetectorCore; '
+            'from rotor_monitor.dsp import WindowAnalyzer; '
+            'print("scipy.signal" in sys.modules)')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out[-1] == 'False'
+
+
 def test_hann_values():
     """The periodic Hann window is 0.5 − 0.5 cos(2πk/N)."""
     k = np.arange(16)

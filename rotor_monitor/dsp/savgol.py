@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.signal import savgol_coeffs
 
 
 class SavitzkyGolay:
@@ -46,6 +45,9 @@ class SavitzkyGolay:
         self.coeffs = {}
         self.left = {}
         self.right = {}
+        # Imported here: scipy.signal costs ~0.7 s to import and the detector no longer
+        # uses Savitzky-Golay operators (kept for the library's users).
+        from scipy.signal import savgol_coeffs
         for d in (0, 1):
             self.coeffs[d] = savgol_coeffs(self.window_length, self.polyorder, deriv=d,
                                            delta=self.delta, use='dot')

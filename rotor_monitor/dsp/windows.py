@@ -8,10 +8,22 @@ from typing import List, Optional
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import signal
+
+#: Cosine-sum coefficients a_k of w[n] = sum_k (-1)^k a_k cos(2 pi k n / N), the values
+#: scipy.signal.windows uses.  Written out because importing scipy.signal costs ~0.7 s
+#: of every detector and ``analyze`` start, for one call per configuration; the test
+#: checks them against scipy.signal.get_window.
+COSINE_SUMS = {
+    'rect': (1.0,),
+    'hann': (0.5, 0.5),
+    'hamming': (0.54, 0.46),
+    'blackman': (0.42, 0.50, 0.08),
+    'blackmanharris': (0.35875, 0.48829, 0.14128, 0.01168),
+    'flattop': (0.21557895, 0.41663158, 0.277263158, 0.083578947, 0.006947368),
+}
 
 #: Window functions accepted by name (scipy.signal.get_window names; 'rect' = boxcar).
-WINDOW_NAMES = ('rect', 'hann', 'hamming', 'blackman', 'blackmanharris', 'flattop')
+WINDOW_NAMES = tuple(COSINE_SUMS)
 
 
 def make_window(name: str, length: int) -> np.ndarray:
@@ -40,9 +52,13 @@ def make_window(name: str, length: int) -> np.ndarray:
         raise ValueError(f'unknown window {name!r}; choose one of {", ".join(WINDOW_NAMES)}')
     if isinstance(length, bool) or not isinstance(length, (int, np.integer)) or length < 1:
         raise ValueError(f'window length must be an integer >= 1, got {length!r}')
-    if name == 'rect':
-        return np.ones(int(length))
-    return signal.get_window(name, int(length), fftbins=True).astype(float)
+    if length == 1:
+        return np.ones(1)   # as scipy: a one-sample window is 1, whatever its name
+    phase = 2.0 * math.pi * np.arange(int(length)) / int(length)   # periodic: N, not N - 1
+    w = np.zeros(int(length))
+    for k, a in enumerate(COSINE_SUMS[name]):
+        w += (-1.0) ** k * a * np.cos(k * phase)
+    return w
 
 
 @dataclass(frozen=True)
