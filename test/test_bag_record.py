@@ -183,3 +183,23 @@ def test_a_selection_of_topics_is_recorded_as_ros2_bag_record_topics(tmp_path, c
     assert {c.topic for c in summary.channels.values()} == {'/probes', '/rotor_state'}
     assert {t for t, *_ in msgs} == {'/probes', '/rotor_state'}
     assert all(ci.compression == 'zstd' for ci in summary.chunk_indexes)
+
+
+def test_every_machine_parameter_of_the_recorded_sim_is_checked_against_the_detector():
+    """A bag's machine (custom_data) differing from the detector's is named, field by field."""
+    from dataclasses import fields
+
+    from rotor_monitor.bag.cli import _machine_mismatch
+    from rotor_monitor.bag.sim_recording import custom_data
+    from rotor_monitor.core.machine import Machine
+    from rotor_monitor.detector.params import DetectorConfig
+    from rotor_monitor.sim.params import SimConfig
+
+    assert _machine_mismatch({'custom_data': custom_data(SimConfig())}, DetectorConfig()) == []
+    for f in fields(Machine):
+        if f.name == 'machine_name':
+            continue
+        value = getattr(SimConfig(), f.name)
+        sim = SimConfig(**{f.name: value * 0.7 if value else 0.01})
+        mismatch = _machine_mismatch({'custom_data': custom_data(sim)}, DetectorConfig())
+        assert [m.split('=')[0] for m in mismatch] == [f.name], f.name

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import argparse
 import csv
-from dataclasses import asdict
+from dataclasses import asdict, fields
 import gc
 import json
 import math
@@ -31,15 +31,15 @@ from rotor_monitor.bag.reader import BagError, MessageStream, open_bag
 from rotor_monitor.bag.sim_recording import record_sim, select_topics
 from rotor_monitor.bag.writer import BagExistsError
 from rotor_monitor.core.cli import UsageError
+from rotor_monitor.core.machine import Machine
 
 #: Sim parameters that make no sense for a recording (it is stamped as a real-time run).
 _NOT_FOR_RECORDING = ('rate_factor', 'duration_s')
 #: Detector parameters that ``analyze`` sets from its own options.
 _SET_BY_ANALYZE = ('rerun_mode', 'rerun_path')
 #: Parameters that describe the machine: they must match the recorded one.
-MACHINE_KEYS = ('natural_frequency_hz', 'eccentricity_m', 'clearance_m', 'disk_radius_m',
-                'beta', 'zeta', 'gamma', 'mu', 'probe_x_angle_deg', 'probe_y_angle_deg',
-                'sample_rate_hz')
+MACHINE_KEYS = tuple(f.name for f in fields(Machine) if f.name != 'machine_name') + (
+    'sample_rate_hz',)
 
 
 def parse_params(items: Sequence[str], specs: Mapping[str, Any]) -> Dict[str, Any]:
