@@ -23,6 +23,12 @@ starts it) and this process publishes the same messages on ``probes`` (reliable,
 queue) as fast as it takes them; the detector's CPU time is read from /proc.  Printed:
 its real-time factor with Rerun off and saving.
 
+Part 3, at real time (``--real-time``, 20 s): the detector core fed one block per block
+duration, as a live detector is, with Rerun off and saving, the estimator off and on.
+Parts 1 and 2 run many times faster than real time, and the views (orbit, spectrum,
+cascade), limited to ``rerun_view_rate_hz`` per second of wall time, are then few: this
+part is what Rerun costs a live detector.
+
 Targets (issue 4): DSP ≤ 0.5 ms median per window of 4096; the detector keeps up with at
 least 100× real time at 10 kHz; Rerun adds at most 20 % CPU time (issue 12).
 
@@ -225,13 +231,43 @@ def run_dds(msgs: List[Any], rerun: str, path: str, domain_id: int) -> Dict[str,
             'exit': proc.returncode}
 
 
+def run_paced(msgs: List[Any], rerun: str, path: str, friction: bool) -> float:
+    """
+    Feed the messages at real time (one block per block duration); return the CPU time.
+
+    What a live detector costs: the views are rate-limited by the wall clock
+    (``rerun_view_rate_hz``), so a faster-than-real-time run draws far fewer of them.
+    """
+    cfg = DetectorConfig(rerun_mode=rerun, rerun_path=path, rerun_max_file_mb=0.0,
+                         friction_estimation=friction)
+    logger = cfg.rerun_logger()
+    core = DetectorCore(cfg, lambda topic, msg: None, lambda level, text: None,
+                        rerun=logger)
+    for m in msgs[:WARMUP_BLOCKS]:
+        core.on_probes(m)
+    c0, t0 = time.process_time(), time.monotonic()
+    for k, m in enumerate(msgs[WARMUP_BLOCKS:]):
+        late = t0 + k * BLOCK / FS - time.monotonic()
+        if late > 0:
+            time.sleep(late)
+        core.on_probes(m)
+    logger.close()
+    if core.friction is not None:
+        core.friction.sync()
+    cpu = time.process_time() - c0
+    core.close()
+    return cpu
+
+
 def main() -> int:
-    """Run both parts and print the figures; exit status 1 if a target is missed."""
+    """Run the parts and print the figures; exit status 1 if a target is missed."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--seconds', type=float, default=60.0,
                         help='signal duration per run [s] (default 60)')
     parser.add_argument('--rounds', type=int, default=4, help='interleaved rounds (4)')
     parser.add_argument('--no-dds', action='store_true', help='skip part 2')
+    parser.add_argument('--real-time', type=float, default=20.0, metavar='SECONDS',
+                        help='part 3: signal fed at real time per run [s] (0 skips; 20)')
     args = parser.parse_args()
 
     t0 = time.perf_counter()
@@ -322,6 +358,22 @@ def main() -> int:
         over = statistics.median(s['cpu'] / o['cpu'] for s, o in zip(dds['save'], dds['off']))
         print(f'over DDS, Rerun save adds {100 * (over - 1):.1f} % to the process CPU time')
         ok &= rtf >= 100.0
+    if args.real_time > 0:
+        paced = msgs[:WARMUP_BLOCKS + int(args.real_time * FS / BLOCK)]
+        live_s = (len(paced) - WARMUP_BLOCKS) * BLOCK / FS
+        cpu = {}
+        for friction in (False, True):
+            for mode in ('off', 'save'):
+                cpu[friction, mode] = run_paced(paced, mode, os.path.join(
+                    tmp, f'paced_{mode}_{friction}.rrd'), friction)
+        cost = cpu[False, 'save'] - cpu[False, 'off']
+        print(f'at real time ({live_s:.1f} s, views at most every 1/rerun_view_rate_hz s): '
+              f'detector CPU {cpu[False, "off"]:.3f} s (friction estimation off), '
+              f'{cpu[True, "off"]:.3f} s (on); Rerun save adds {cost:.3f} s = '
+              f'{100 * cost / cpu[False, "off"]:.0f} % of the detector without the '
+              f'estimator (with it: +{cpu[True, "save"] - cpu[True, "off"]:.3f} s = '
+              f'{100 * (cpu[True, "save"] / cpu[True, "off"] - 1):.0f} %; target <= 20 %)')
+        ok &= cost <= 0.20 * cpu[False, 'off']
     for f in Path(tmp).glob('*.rrd'):
         f.unlink()
     os.rmdir(tmp)
