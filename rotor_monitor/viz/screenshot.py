@@ -26,6 +26,7 @@ from pathlib import Path
 import re
 import socket
 import sys
+import tempfile
 import time
 from typing import Any, Dict, List, Optional, Sequence
 
@@ -160,13 +161,14 @@ def _save_views(viewer: Any, stamp: Any, shots: List[Shot], views_dir: Path,
     refused = set()
     _seek(viewer, stamp, shots[0].at_s, absolute)
     time.sleep(settle_s)
-    for view in viewer.get_state().views:
-        if view.visible:
-            try:
-                viewer.save_screenshot(str(views_dir / '.probe.png'), view_id=view.view_id)
-            except ConnectionError:
-                refused.add(view.view_id)
-    (views_dir / '.probe.png').unlink(missing_ok=True)
+    with tempfile.TemporaryDirectory(prefix='rotor_monitor_probe_') as scratch:
+        for view in viewer.get_state().views:
+            if view.visible:
+                try:
+                    viewer.save_screenshot(str(Path(scratch) / 'probe.png'),
+                                           view_id=view.view_id)
+                except ConnectionError:
+                    refused.add(view.view_id)
     if refused:
         time.sleep(NOTICE_S)
     for shot in shots:
