@@ -17,9 +17,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable, Iterator, List, Optional, Sequence, Tuple
 
-from rotor_monitor.bag.project import (DiagnosticArray, DiagnosticStatus, encode_rows,
-                                       KeyValue, make_rotor_state, SimConfig, SimCore,
-                                       status_message, TRUTH_KEYS)
+from rotor_monitor.bag.project import (DiagnosticsReport, encode_rows, make_rotor_state,
+                                       SimConfig, SimCore, status_message, to_message,
+                                       truth_status)
 from rotor_monitor.bag.schemas import OfferedQos
 from rotor_monitor.bag.writer import BagWriter
 
@@ -124,13 +124,11 @@ class SimBlocks:
         cfg = self.cfg
         probes = encode_rows(blk.stamp_ns, blk.rows, check_values=False)
         state = make_rotor_state(blk.stamp_ns, blk.rows[0, 3], blk.speed_rad_s)
-        truth = DiagnosticStatus(level=DiagnosticStatus.OK, name=f'{NODE_NAME}: ground truth',
-                                 message=blk.regime.value, hardware_id=cfg.machine_name,
-                                 values=[KeyValue(key=k, value=v)
-                                         for k, v in zip(TRUTH_KEYS, blk.truth)])
-        diag = DiagnosticArray()
-        diag.header.stamp.sec, diag.header.stamp.nanosec = divmod(blk.end_ns, 1_000_000_000)
-        diag.status = [status_message(self.core.driver_status(f'{NODE_NAME}: driver')), truth]
+        truth = truth_status(f'{NODE_NAME}: ground truth', cfg.machine_name, blk.regime,
+                             blk.truth)
+        diag = to_message(DiagnosticsReport(
+            blk.end_ns, [self.core.driver_status(f'{NODE_NAME}: driver'), truth]))
+        truth = status_message(truth)
         return SimBlock(blk.stamp_ns, [(PROBES, probes), (ROTOR_STATE, state), (TRUTH, truth),
                                        (DIAGNOSTICS, diag)], blk.regime.value)
 

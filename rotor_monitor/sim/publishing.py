@@ -17,12 +17,12 @@ from typing import Callable, Optional
 from rclpy.node import Node
 
 from rotor_monitor.interface.messages import (Clock, DiagnosticArray, DiagnosticStatus,
-                                              encode_rows, JointState, KeyValue, make_clock,
-                                              make_rotor_state, PointCloud2)
+                                              encode_rows, JointState, make_clock,
+                                              make_rotor_state, PointCloud2, status_message)
 from rotor_monitor.ros.qos import clock_qos, OUTPUT_DEPTH, stream_qos, TRUTH_DEPTH
 from rotor_monitor.sim.core import Block
 from rotor_monitor.sim.params import SimConfig
-from rotor_monitor.sim.truth import TRUTH_KEYS
+from rotor_monitor.sim.truth import truth_status
 
 #: Wall-time interval between /diagnostics messages [s].
 DIAGNOSTICS_PERIOD_S = 0.1
@@ -59,11 +59,8 @@ class SimPublishers:
             Clock, '/clock', clock_qos())
         self._cloud = PointCloud2()
         self._joint = make_rotor_state(0, 0.0, 0.0)
-        self._truth_values = [KeyValue(key=k) for k in TRUTH_KEYS]
-        self._truth = DiagnosticStatus(level=DiagnosticStatus.OK,
-                                       name=f'{node.get_name()}: ground truth',
-                                       hardware_id=cfg.machine_name,
-                                       values=self._truth_values)
+        self._truth_name = f'{node.get_name()}: ground truth'
+        self._truth: Optional[DiagnosticStatus] = None   # refilled in place per block
         self._clock_msg = Clock()
         #: The last block published, and the one the ground-truth message holds.
         self.last_block: Optional[Block] = None
@@ -109,14 +106,12 @@ class SimPublishers:
 
     def truth_message(self, machine_name: str) -> DiagnosticStatus:
         """Return the ground-truth status of the last block (one message, refilled)."""
-        blk, truth = self.last_block, self._truth
+        blk = self.last_block
         if self._truth_of is not blk:
-            truth.message = blk.regime.value
-            truth.hardware_id = machine_name
-            for kv, v in zip(self._truth_values, blk.truth):
-                kv.value = v
+            self._truth = status_message(truth_status(self._truth_name, machine_name,
+                                                      blk.regime, blk.truth), out=self._truth)
             self._truth_of = blk
-        return truth
+        return self._truth
 
     def publish_diagnostics(self, force: bool, stamp_ns: Callable[[], int],
                             driver: Callable[[], DiagnosticStatus], machine_name: str) -> None:

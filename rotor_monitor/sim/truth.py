@@ -13,13 +13,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Any, List, Optional, Tuple
+from typing import Any, List, Optional, Sequence, Tuple
 
 import numba as nb
 import numpy as np
 
 from rotor_monitor.core.modes import EventKind, Mode
 from rotor_monitor.core.regimes import Regime, regime_from_stats
+from rotor_monitor.interface.diagnostics import OK, Status
 from rotor_monitor.sim.params import SimConfig
 
 _jit = nb.njit(cache=True, nogil=True)
@@ -171,6 +172,26 @@ TRUTH_KEYS = (
     'whirl_speed', 'mode', 'contact_fraction', 'stick_fraction', 'crossings', 'mean_vrel',
     'vrel_m_s', 'radius_m', 'whirl_hz', 'speed_rpm', 'omega_c_rpm', 'mu', 'gamma',
     'stamp_ns', 'last_sample_ns', 'samples', 'sequence')
+
+
+def truth_status(name: str, hardware_id: str, regime: Regime,
+                 values: Sequence[str]) -> Status:
+    """
+    Return the ground truth of one block as the status the sim publishes (always OK).
+
+    Parameters
+    ----------
+    name : str
+        Status name (``'<node>: ground truth'``).
+    hardware_id : str
+        Machine name.
+    regime : Regime
+        The block's regime (the message).
+    values : sequence of str
+        The values of :func:`ground_truth`, in :data:`TRUTH_KEYS` order.
+
+    """
+    return Status(OK, name, regime.value, hardware_id, list(zip(TRUTH_KEYS, values)))
 
 
 def ground_truth(cfg: SimConfig, traj: Any, tau_end: float, speed_rpm: float,
