@@ -112,7 +112,8 @@ def test_the_bag_holds_the_messages_the_sim_node_publishes(ctx, tmp_path):
     # builds a topic's messages only while someone subscribes).
     for pub in (node._probe_pub, node._state_pub, node._truth_pub):
         pub.get_subscription_count = lambda: 1
-    node._probe_pub.publish = lambda m: sent['/probes'].append(serialize_message(m))
+    node._probe_pub.publish = lambda m: sent['/probes'].append(  # sent serialized
+        m if isinstance(m, bytes) else serialize_message(m))
     node._state_pub.publish = lambda m: sent['/rotor_state'].append(serialize_message(m))
     node._truth_pub.publish = lambda m: sent['/sim/ground_truth'].append(
         serialize_message(m))

@@ -13,7 +13,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 # PointCloud2 and PointField come through rotor_monitor.interface.messages so that this
 # file's import order is the same for ament_flake8's default config and for the
 # project's --application-import-names rotor_monitor (sensor_msgs would sort after it).
-from rotor_monitor.interface.messages import encode_block, make_fields, PointCloud2, PointField
+from rotor_monitor.interface.messages import (encode_block, encode_rows, make_fields,
+                                              PointCloud2, PointField, RowsSerializer)
 from rotor_monitor.interface.probe_stream import (decode_block, ERROR_KINDS, FLOAT64,
                                                   FRAME_ID, MAX_BLOCK_SIZE, ProbeBlock,
                                                   StreamError)
@@ -89,6 +90,43 @@ def test_decode_of_a_serialized_message_and_of_a_hand_built_one():
     assert np.array_equal(blk.x, x) and np.array_equal(blk.phase, phase)
     hand = _manual_cloud(list(zip(t, x, y, phase)), stamp_ns=42)
     assert np.array_equal(decode_block(hand).y, y)
+
+
+def _rows(t, x, y, phase):
+    return np.ascontiguousarray(np.column_stack([t, x, y, phase]))
+
+
+def test_serialized_rows_are_the_message_encode_rows_builds():
+    """The RowsSerializer's bytes deserialize to encode_rows's message, block sizes changing."""
+    ser = RowsSerializer(frame_id='probe_frame_7')
+    # Epoch stamps (sec near 1.8e9, odd nanoseconds), zero, sizes up and down again.
+    for n, stamp in ((64, 1_797_927_504_740_691_901), (1, 0), (700, 123_456_789),
+                     (64, 5), (MAX_BLOCK_SIZE, 1_800_000_000_999_999_999)):
+        rows = _rows(*_block(n, seed=n))
+        wire = ser(stamp, rows)
+        assert isinstance(wire, bytes)
+        got = deserialize_message(wire, PointCloud2)
+        want = encode_rows(stamp, rows, frame_id='probe_frame_7')
+        assert got == want
+        # Same length as rclpy's own serialization (only padding bytes may differ).
+        assert len(wire) == len(serialize_message(want))
+        blk = decode_block(got, expected_frame_id='probe_frame_7')
+        assert blk.stamp_ns == stamp
+        assert np.array_equal(np.column_stack([blk.t_offset, blk.x, blk.y, blk.phase]), rows)
+
+
+def test_serialized_rows_refuse_what_encode_rows_refuses():
+    """The same checks as encode_rows: a bad block raises and no bytes are produced."""
+    ser = RowsSerializer()
+    t, x, y, phase = _block(8)
+    bad = _rows(t, x, y, phase)
+    bad[3, 1] = np.nan
+    with pytest.raises(StreamError, match='non_finite'):
+        ser(0, bad)
+    with pytest.raises(StreamError, match='stamp'):
+        ser(-1, _rows(t, x, y, phase))
+    with pytest.raises(StreamError, match='too_large'):
+        RowsSerializer(max_block_size=4)(0, _rows(t, x, y, phase))
 
 
 def test_decoded_arrays_do_not_alias_the_message_buffer():

@@ -13,6 +13,7 @@ a user of the interface imports them from one place.
 
 from __future__ import annotations
 
+import struct
 from typing import Any, Optional
 
 # One import group in name order: ament_flake8's default sorts rotor_monitor among the
@@ -20,6 +21,7 @@ from typing import Any, Optional
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from numpy.typing import ArrayLike
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from rotor_monitor.interface.diagnostics import (DiagnosticsReport, ERROR, OK, STALE, Status,
                                                  WARN)
@@ -32,8 +34,8 @@ from rotor_monitor.interface.spectrum import Spectrum
 from sensor_msgs.msg import JointState, PointCloud2, PointField
 
 __all__ = ['Clock', 'DiagnosticArray', 'DiagnosticStatus', 'JointState', 'KeyValue',
-           'PointCloud2', 'PointField', 'encode_block', 'encode_rows', 'make_clock',
-           'make_fields', 'make_rotor_state', 'to_message']
+           'PointCloud2', 'PointField', 'RowsSerializer', 'encode_block', 'encode_rows',
+           'make_clock', 'make_fields', 'make_rotor_state', 'to_message']
 
 _LEVELS = {OK: DiagnosticStatus.OK, WARN: DiagnosticStatus.WARN,
            ERROR: DiagnosticStatus.ERROR, STALE: DiagnosticStatus.STALE}
@@ -144,6 +146,84 @@ def encode_rows(stamp_ns: int, rows: np.ndarray, frame_id: str = FRAME_ID,
         msg.data = data
     msg.is_dense = True
     return msg
+
+
+class RowsSerializer:
+    """
+    The serialized (CDR) probe-stream message of a block, for ``Publisher.publish(bytes)``.
+
+    A typed publish converts the PointCloud2 to its C form (the field list, the header, a
+    copy of the data) and then serializes it; for a 64 KiB block that costs about as much
+    as the DDS delivery itself.  Here rclpy serializes one template message per block
+    size and frame id, and each block's bytes are that template with its stamp and
+    data spliced in: one copy of the data, no per-block conversion.  The bytes decode
+    to the message :func:`encode_rows` builds (test_interface_probe_stream.py).
+
+    Parameters
+    ----------
+    frame_id : str
+        ``header.frame_id``.
+    max_block_size : int
+        Largest allowed number of samples.
+
+    """
+
+    #: Offset of ``header.stamp`` (int32 sec, uint32 nanosec) after the 4-byte
+    #: encapsulation header; CDR aligns relative to the end of that header.
+    _STAMP = slice(4, 12)
+
+    def __init__(self, frame_id: str = FRAME_ID, max_block_size: int = MAX_BLOCK_SIZE
+                 ) -> None:
+        """Serialize no template yet: the first block's size makes the first one."""
+        self.frame_id = frame_id
+        self.max_block_size = max_block_size
+        self._n = -1
+        self._head = b''
+        self._tail = b''
+
+    def _template(self, n: int) -> None:
+        wire = serialize_message(encode_rows(0, np.zeros((n, len(FIELD_NAMES))),
+                                             self.frame_id, self.max_block_size,
+                                             check_values=False))
+        data_start = len(wire) - 1 - n * POINT_STEP   # then only is_dense (one byte)
+        # The splice relies on little-endian CDR (encapsulation 0x0001), the stamp's
+        # place and the data's length word just before the data: checked, not assumed.
+        if wire[:2] != b'\x00\x01' or wire[self._STAMP] != bytes(8) or struct.unpack_from(
+                '<I', wire, data_start - 4)[0] != n * POINT_STEP or wire[-1] != 1:
+            raise RuntimeError('unexpected CDR layout of sensor_msgs/PointCloud2')
+        self._head, self._tail, self._n = wire[:data_start], wire[-1:], n
+
+    def __call__(self, stamp_ns: int, rows: np.ndarray, check_values: bool = True) -> bytes:
+        """
+        Return the serialized message of a block.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            Time of the first sample [ns], ≥ 0.
+        rows : numpy.ndarray
+            C-contiguous float64 array of shape (n × 4): t_offset, x, y, phase.
+        check_values : bool
+            As for :func:`encode_rows`.
+
+        Returns
+        -------
+        bytes
+            CDR of the PointCloud2 that :func:`encode_rows` builds from the same block.
+
+        Raises
+        ------
+        StreamError
+            As :func:`encode_rows`.
+
+        """
+        rows = check_rows(rows, stamp_ns, self.max_block_size, check_values)
+        if rows.shape[0] != self._n:
+            self._template(rows.shape[0])
+        head = self._head
+        stamp = struct.pack('<iI', *divmod(int(stamp_ns), 1_000_000_000))
+        return b''.join((head[:self._STAMP.start], stamp, head[self._STAMP.stop:],
+                         memoryview(rows).cast('B'), self._tail))
 
 
 def make_rotor_state(stamp_ns: int, phase: float, speed_rad_s: float,

@@ -3,10 +3,12 @@ What the sim node publishes: one block's messages, and the throttled /clock and 
 
 :class:`SimPublishers` owns the node's publishers and the messages it reuses per block
 (building a PointCloud2, a JointState and 25 KeyValues anew costs more than integrating a
-few hundred samples).  The topics are volatile: a message published while no reader is
-matched reaches nobody, so messages nobody receives are neither built nor published (a
-driver without a scorer never pays for the ground truth).  The topics, types and rates
-are those of :mod:`rotor_monitor.sim.node` (docs/sim.md).
+few hundred samples); the probe blocks go out already serialized
+(:class:`~rotor_monitor.interface.messages.RowsSerializer`: a typed publish of 64 KiB
+converts the whole message to its C form first).  The topics are volatile: a message
+published while no reader is matched reaches nobody, so messages nobody receives are
+neither built nor published (a driver without a scorer never pays for the ground truth).
+The topics, types and rates are those of :mod:`rotor_monitor.sim.node` (docs/sim.md).
 """
 
 from __future__ import annotations
@@ -17,8 +19,8 @@ from typing import Callable, Optional
 from rclpy.node import Node
 
 from rotor_monitor.interface.messages import (Clock, DiagnosticArray, DiagnosticStatus,
-                                              encode_rows, JointState, make_clock,
-                                              make_rotor_state, PointCloud2, status_message)
+                                              JointState, make_clock, make_rotor_state,
+                                              PointCloud2, RowsSerializer, status_message)
 from rotor_monitor.ros.qos import clock_qos, OUTPUT_DEPTH, stream_qos, TRUTH_DEPTH
 from rotor_monitor.sim.core import Block
 from rotor_monitor.sim.params import SimConfig
@@ -57,7 +59,7 @@ class SimPublishers:
                                                  OUTPUT_DEPTH)
         self.clock = None if cfg.rate_factor == 1.0 else node.create_publisher(
             Clock, '/clock', clock_qos())
-        self._cloud = PointCloud2()
+        self._serialize_rows = RowsSerializer()
         self._joint = make_rotor_state(0, 0.0, 0.0)
         self._truth_name = f'{node.get_name()}: ground truth'
         self._truth: Optional[DiagnosticStatus] = None   # refilled in place per block
@@ -73,8 +75,8 @@ class SimPublishers:
         """Publish one block: probes, rotor_state, ground truth, then the throttled /clock."""
         # The core's rows are finite with wrapped phases and a fixed t_offset.
         if self.probes.get_subscription_count():
-            self.probes.publish(encode_rows(blk.stamp_ns, blk.rows, out=self._cloud,
-                                            check_values=False))
+            self.probes.publish(self._serialize_rows(blk.stamp_ns, blk.rows,
+                                                     check_values=False))
         if self.rotor_state.get_subscription_count():
             self.rotor_state.publish(make_rotor_state(blk.stamp_ns, blk.rows[0, 3],
                                                       blk.speed_rad_s, out=self._joint))
