@@ -21,10 +21,10 @@ from mcap_ros2.writer import Writer as McapRos2Writer
 import numpy as np
 import pytest
 
-from rotor_monitor.bag.analyze import (BagAnalysis, COLUMN_TYPES, COLUMNS, probe_1x,
-                                       row_values)
+from rotor_monitor.bag.analyze import BagAnalysis
 from rotor_monitor.bag.cli import ReportFile
 from rotor_monitor.bag.reader import BagMessage, MessageStream, open_bag
+from rotor_monitor.bag.report_row import COLUMN_TYPES, COLUMNS, probe_1x, row_values
 from rotor_monitor.bag.sim_recording import record_sim, SimBlocks
 from rotor_monitor.core.analytic import critical_speed
 from rotor_monitor.core.cli import main

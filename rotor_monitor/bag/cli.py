@@ -22,12 +22,12 @@ import sys
 import time
 from typing import Any, Dict, List, Mapping, Optional, Sequence
 
-from rotor_monitor.bag.analyze import (BagAnalysis, COLUMN_TYPES, COLUMNS, LogLine,
-                                       row_values, WindowRow)
+from rotor_monitor.bag.analyze import BagAnalysis, LogLine
 from rotor_monitor.bag.project import (agreement, DETECTOR_PARAMS, DetectorConfig,
                                        format_segments, regime_segments, SIM_PARAMS,
                                        SimConfig)
 from rotor_monitor.bag.reader import BagError, MessageStream, open_bag
+from rotor_monitor.bag.report_row import COLUMN_TYPES, COLUMNS, row_values, WindowRow
 from rotor_monitor.bag.sim_recording import record_sim, select_topics
 from rotor_monitor.bag.writer import BagExistsError
 from rotor_monitor.core.cli import UsageError
