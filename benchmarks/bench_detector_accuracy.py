@@ -191,12 +191,19 @@ def simulate(m: Machine, case: Case, n: int, cache: Optional[str]) -> Dict[str, 
     return out
 
 
-def probe_signals(m: Machine, tr: Dict[str, np.ndarray], rng: np.random.Generator
+def probe_signals(m: Machine, tr: Dict[str, np.ndarray], rng: np.random.Generator,
+                  gain_error: Tuple[float, float] = (0.0, 0.0)
                   ) -> Tuple[np.ndarray, np.ndarray]:
-    """Probe readings [m]: the shaft displacement, the runout of each probe and noise."""
+    """
+    Probe readings [m]: the shaft displacement, the runout of each probe and noise.
+
+    ``gain_error``: each probe's scale-factor error (reading = (1 + g) × gap change), as
+    a probe calibrated to a tolerance reads; the detector is told the nominal gain.
+    """
     e = m.e_m
     clearance = BASE.r0 * e
     px, py = m.probes.to_probes(e * tr['x'], e * tr['y'])
+    px, py = (1.0 + gain_error[0]) * px, (1.0 + gain_error[1]) * py
     th = tr['theta']
     for k, amp, ph in RUNOUT['x']:
         px = px + amp * clearance * np.cos(k * th + ph)
@@ -220,7 +227,8 @@ def truth_of(tr: Dict[str, np.ndarray], sl: slice) -> Tuple[Regime, float, float
     return regime, tau_rel, float(np.mean(tr['dphi'][sl]))
 
 
-def capture_slow_roll(m: Machine, cache: Optional[str]) -> SlowRollCompensator:
+def capture_slow_roll(m: Machine, cache: Optional[str],
+                      gain_error: Tuple[float, float] = (0.0, 0.0)) -> SlowRollCompensator:
     """Capture the runout of the machine's probes at slow roll (Ω = 0.005)."""
     speed_hz = SLOW_ROLL_OMEGA * m.f_n_hz
     comp = SlowRollCompensator((0.5 * speed_hz, 2.0 * speed_hz), harmonics=4,
@@ -231,7 +239,7 @@ def capture_slow_roll(m: Machine, cache: Optional[str]) -> SlowRollCompensator:
     case = Case('slow roll', BASE.replace(gamma=0.0, mu=0.2, omega=SLOW_ROLL_OMEGA),
                 SLOW_ROLL_OMEGA, 'forward')
     tr = simulate(m, case, n, cache)
-    px, py = probe_signals(m, tr, np.random.default_rng(m.seed + 1000))
+    px, py = probe_signals(m, tr, np.random.default_rng(m.seed + 1000), gain_error)
     for w0 in range(0, n - m.window + 1, m.window):
         sl = slice(w0, w0 + m.window)
         comp.capture(px[sl], py[sl], tr['theta'][sl], speed_hz)
@@ -239,7 +247,8 @@ def capture_slow_roll(m: Machine, cache: Optional[str]) -> SlowRollCompensator:
 
 
 def score_case(m: Machine, case: Case, comp: SlowRollCompensator, n_windows: int,
-               ramp_scale: float, seed: int, cache: Optional[str], **settings
+               ramp_scale: float, seed: int, cache: Optional[str],
+               gain_error: Tuple[float, float] = (0.0, 0.0), **settings
                ) -> List[WindowScore]:
     """Simulate one case on one machine and score every window."""
     cfg = AnalyzerConfig(sample_rate_hz=m.fs_hz, window=WindowSpec(m.window, 0.5, 'hann'),
@@ -252,7 +261,7 @@ def score_case(m: Machine, case: Case, comp: SlowRollCompensator, n_windows: int
     else:
         n = m.window + hop * (n_windows - 1)
     tr = simulate(m, case, n, cache)
-    px, py = probe_signals(m, tr, np.random.default_rng(seed))
+    px, py = probe_signals(m, tr, np.random.default_rng(seed), gain_error)
     t = np.arange(n) / m.fs_hz
     v_unit = m.e_m * m.scale.omega2
     out = []
@@ -311,6 +320,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument('--machines', default=''.join(m.name for m in MACHINES),
                     help='machines to run, e.g. ACE')
     ap.add_argument('--verbose', action='store_true', help='print every wrong window')
+    ap.add_argument('--gain-error', default='0,0', metavar='GX,GY',
+                    help='scale-factor error of the X and Y probe, e.g. 0.01,-0.01 (the '
+                         'detector assumes the nominal gain)')
     ap.add_argument('--span-bins', type=float, default=AnalyzerConfig().span_bins,
                     help='AnalyzerConfig.span_bins (slope-fit span in ψ bins)')
     ap.add_argument('--fold-bins', type=int, default=AnalyzerConfig().fold_bins,
@@ -322,6 +334,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument('--target-rel', type=float, default=AnalyzerConfig().fold_target_rel)
     ap.add_argument('--hysteresis', type=float, default=AnalyzerConfig().fold_hysteresis)
     args = ap.parse_args(argv)
+    try:
+        gx, gy = (float(v) for v in args.gain_error.split(','))
+    except ValueError:
+        ap.error(f'--gain-error wants two numbers GX,GY, got {args.gain_error!r}')
     settings = {'span_bins': args.span_bins, 'fold_bins': args.fold_bins,
                 'departure_exponent': args.departure_exponent,
                 'smooth_bins': args.smooth_bins, 'k_sigma': args.k_sigma,
@@ -334,11 +350,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     print(HEADER)
     print('|' + '|'.join('-' * (len(c)) for c in HEADER.split('|')[1:-1]) + '|')
     for m in [m for m in MACHINES if m.name in args.machines]:
-        comp = capture_slow_roll(m, args.cache)
+        comp = capture_slow_roll(m, args.cache, (gx, gy))
         per_machine: List[WindowScore] = []
         for i, case in enumerate(CASES):
             per_machine += score_case(m, case, comp, n_windows, ramp_scale, m.seed * 100 + i,
-                                      args.cache, **settings)
+                                      args.cache, (gx, gy), **settings)
         everything += per_machine
         spp = m.fs_hz / m.f_n_hz
         print(f'| **{m.name}** f_n {m.f_n_hz:g} Hz, e {m.e_m * 1e3:g} mm, {spp:.0f} spp, '
