@@ -63,10 +63,13 @@ def _spread(q: Dict[str, np.ndarray], tol: float) -> Tuple[float, str]:
     """Largest spread over the cycles relative to its tolerance, and which quantity."""
     worst, name = 0.0, ''
     for key, v in q.items():
-        scale = float(np.mean(np.abs(v)))
+        # np.mean and np.ptp written out as the reductions they are (the same floats):
+        # on these short arrays the wrappers cost more than the arithmetic, and the
+        # convergence tests run after every chunk of every core run.
+        scale = float(np.add.reduce(np.abs(v))) / v.size
         if key in _SCALED:
             scale = max(scale, FLOOR)
-        ratio = _ratio(float(np.ptp(v)), tol * scale)
+        ratio = _ratio(float(v.max() - v.min()), tol * scale)
         if ratio > worst:
             worst, name = ratio, key
     return worst, name
@@ -208,20 +211,28 @@ def _section(rec: RunRecord, t_now: float, tol: float, regime_tol: float) -> _Ve
             return _Verdict(detail=f'maxima of R stopped at τ = {pts[-1, eng.SE_T]:.6g}')
         if np.any(pts[:, eng.SE_MODE] != pts[-1, eng.SE_MODE]):
             continue
-        cols = _section_cols(pts)
-        w = rec.window(cols[0, :-1], cols[0, 1:], (cols[1, :-1], cols[1, 1:]),
-                       (cols[2, :-1], cols[2, 1:]), (cols[3, :-1], cols[3, 1:]))
         r = pts[:, eng.SE_R]
-        psi = _wrap(pts[:, eng.SE_PSI] - pts[-1, eng.SE_PSI])
-        q = {'R': r, 'psi': psi / math.pi + 1.0, 'dphi': pts[:, eng.SE_DPHI],
-             'T': returns, 'tau_rel': w['tau_rel'], 'contact_fraction': w['contact_fraction'],
-             'r_mean': w['r_mean'], 'whirl': w['whirl']}
-        ratio, name = _spread(q, tol)
         # A decaying oscillation about a stationary state also repeats on the section;
-        # it is left to the stationarity test.
+        # it is left to the stationarity test.  (Judged before the spreads: it skips this
+        # k whatever they are.)
         last = (se[:, eng.SE_T] >= pts[-2, eng.SE_T]) & (se[:, eng.SE_T] <= pts[-1, eng.SE_T])
         if np.ptp(se[last, eng.SE_R]) <= 1e3 * tol * r[-1]:
             continue
+        psi = _wrap(pts[:, eng.SE_PSI] - pts[-1, eng.SE_PSI])
+        q = {'R': r, 'psi': psi / math.pi + 1.0, 'dphi': pts[:, eng.SE_DPHI],
+             'T': returns}
+        # The spread is the largest over all quantities: when those of the points alone
+        # already fail this k and miss by no less than the best k so far, the verdict is
+        # the same without the window statistics (most checks of a transient).
+        ratio, name = _spread(q, tol)
+        if ratio > 1.0 and not ratio < best.miss:
+            continue
+        cols = _section_cols(pts)
+        w = rec.window(cols[0, :-1], cols[0, 1:], (cols[1, :-1], cols[1, 1:]),
+                       (cols[2, :-1], cols[2, 1:]), (cols[3, :-1], cols[3, 1:]))
+        q.update({'tau_rel': w['tau_rel'], 'contact_fraction': w['contact_fraction'],
+                  'r_mean': w['r_mean'], 'whirl': w['whirl']})
+        ratio, name = _spread(q, tol)
         if ratio > 1.0:
             best = _closer(best, k, ratio, f'maxima of R still drift ({name} spread '
                                            f'{ratio:.2g} × tol over {ng} returns, k = {k})')

@@ -51,6 +51,8 @@ class _Rows:
 EV_T, EV_KIND, EV_MODE, EV_STICK, EV_CONTACT, EV_NCROSS, EV_NTOUCH = range(7)
 # Checkpoint columns (end of every chunk): time, mode, R, R', φ', ∫R, ∫V_rel, φ.
 CK_T, CK_MODE, CK_R, CK_DR, CK_DPHI, CK_INT_R, CK_INT_VREL, CK_PHI = range(8)
+#: Event columns a window's cumulative counts start from.
+_BASE_COLS = np.array([[EV_STICK, EV_CONTACT, EV_NCROSS, EV_NTOUCH]])
 
 
 class RunRecord:
@@ -125,7 +127,7 @@ class RunRecord:
             t_ev = np.full(len(t), self.t0)
             mode = np.full(len(t), self.mode0)
         else:
-            base = ev[j][:, [EV_STICK, EV_CONTACT, EV_NCROSS, EV_NTOUCH]]
+            base = ev[j[:, None], _BASE_COLS]
             base[first] = 0.0
             count = (i + 1).astype(float)
             t_ev = np.where(first, self.t0, ev[j, EV_T])
@@ -149,8 +151,11 @@ class RunRecord:
         """
         t_a = np.atleast_1d(np.asarray(t_a, dtype=float))
         t_b = np.atleast_1d(np.asarray(t_b, dtype=float))
-        sa, ca, xa, pa, na = self.cumulative_times(t_a)
-        sb, cb, xb, pb, nb = self.cumulative_times(t_b)
+        # Both ends in one look-up (elementwise: the same values as two).
+        n = len(t_a)
+        both = self.cumulative_times(np.concatenate([t_a, t_b]))
+        sa, ca, xa, pa, na = (c[:n] for c in both)
+        sb, cb, xb, pb, nb = (c[n:] for c in both)
         span = t_b - t_a
         contact = cb - ca
         dv = int_vrel[1] - int_vrel[0]
