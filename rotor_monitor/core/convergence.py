@@ -100,8 +100,8 @@ def _group_count(lengths: np.ndarray, span: float) -> int:
     return max(MIN_CYCLES, int(np.searchsorted(covered, span)) + 1)
 
 
-def _relative_period(rec: RunRecord, t_now: float, tol: float, regime_tol: float
-                     ) -> _Verdict:
+def _relative_period(rec: RunRecord, t_now: float, tol: float, regime_tol: float,
+                     explain: bool = True) -> _Verdict:
     pr = rec.periods.rows
     n = len(pr)
     best = _Verdict(detail=f'{n} relative-angle periods')
@@ -120,6 +120,8 @@ def _relative_period(rec: RunRecord, t_now: float, tol: float, regime_tol: float
             return _Verdict(detail='relative-angle periods stopped completing '
                                    f'at τ = {sel[-1, -1, eng.PR_TEND]:.6g}')
         tot = w.sum(axis=1)
+        if not explain and _spread({'T': tot}, tol)[0] > 1.0:
+            continue   # fails on the period lengths alone (how far is not asked for)
 
         def mean_of(col: int, sel=sel, w=w, tot=tot) -> np.ndarray:
             return (sel[:, :, col] * w).sum(axis=1) / tot
@@ -191,7 +193,8 @@ def _section_cols(rows: np.ndarray) -> np.ndarray:
     return rows[:, [eng.SE_T, eng.SE_Q5, eng.SE_Q6, eng.SE_PHI]].T
 
 
-def _section(rec: RunRecord, t_now: float, tol: float, regime_tol: float) -> _Verdict:
+def _section(rec: RunRecord, t_now: float, tol: float, regime_tol: float,
+             explain: bool = True) -> _Verdict:
     se = rec.sections.rows
     mx = se[se[:, eng.SE_KIND] > 0]
     n = len(mx)
@@ -218,14 +221,17 @@ def _section(rec: RunRecord, t_now: float, tol: float, regime_tol: float) -> _Ve
         last = (se[:, eng.SE_T] >= pts[-2, eng.SE_T]) & (se[:, eng.SE_T] <= pts[-1, eng.SE_T])
         if np.ptp(se[last, eng.SE_R]) <= 1e3 * tol * r[-1]:
             continue
+        if not explain and _spread({'R': r}, tol)[0] > 1.0:
+            continue   # fails on R alone (how far is not asked for)
         psi = _wrap(pts[:, eng.SE_PSI] - pts[-1, eng.SE_PSI])
         q = {'R': r, 'psi': psi / math.pi + 1.0, 'dphi': pts[:, eng.SE_DPHI],
              'T': returns}
         # The spread is the largest over all quantities: when those of the points alone
-        # already fail this k and miss by no less than the best k so far, the verdict is
-        # the same without the window statistics (most checks of a transient).
+        # already fail this k and miss by no less than the best k so far (or how far is
+        # not asked for), the verdict is the same without the window statistics (most
+        # checks of a transient).
         ratio, name = _spread(q, tol)
-        if ratio > 1.0 and not ratio < best.miss:
+        if ratio > 1.0 and (not explain or not ratio < best.miss):
             continue
         cols = _section_cols(pts)
         w = rec.window(cols[0, :-1], cols[0, 1:], (cols[1, :-1], cols[1, 1:]),

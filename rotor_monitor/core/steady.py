@@ -175,8 +175,11 @@ def classify(params: RotorParams, start: StartSpec = 'backward',
         rec.add(sim, sim.run_until(min(sim.tau + chunk, max_time)))
         t = sim.tau
         misses = []
-        for test in (lambda: _relative_period(rec, t, tol, regime_tol),
-                     lambda: _section(rec, t, tol, regime_tol),
+        # How far a failing test missed only reaches the result (its reason) when the
+        # last chunk fails: the checks before it may skip that bookkeeping.
+        explain = not sim.tau < max_time - 1e-9
+        for test in (lambda: _relative_period(rec, t, tol, regime_tol, explain),
+                     lambda: _section(rec, t, tol, regime_tol, explain),
                      lambda: _stationary(rec, t, params, tol),
                      lambda: _statistical(rec, t, tol, stat_tol, stat_min_time, regime_tol)):
             verdict = test()
