@@ -46,6 +46,8 @@ class WindowPipeline:
         self.friction: Optional[FrictionTracker] = None   #: μ estimator (own thread)
         self._runout_key: Optional[tuple] = None
         self._logged_kin_until = -math.inf
+        self._model_key: Optional[tuple] = None   # (machine, μ, γ) of _model_est
+        self._model_est: Any = None
         self.build(cfg, cfg.sample_rate_hz)
 
     def build(self, cfg: DetectorConfig, rate_hz: float) -> None:
@@ -124,14 +126,25 @@ class WindowPipeline:
         self.friction.submit_window(res)
         est = self.friction.latest.estimate
         mu, source = mu_choice(typed, est)
-        model = self.cfg.model
+        chk = res.analytic
         if source == 'estimate':
-            model = replace(model, mu=mu, gamma=est.gamma if self.cfg.estimate_gamma
-                            else model.gamma)
-            chk = analytic_check(model, res.kinematics.omega_mean, res.regime.regime)
-            res = replace(res, analytic=chk)
-        note = f'mu {mu:.3f} ({source}): {res.analytic.note}'
-        return replace(res, analytic=replace(res.analytic, note=note)), mu, source
+            chk = analytic_check(self._estimated_model(mu, est.gamma), res.kinematics.omega_mean,
+                                 res.regime.regime)
+        # One copy of the (large, frozen) window result per window, with the check and its
+        # note together: the estimator is on by default and this runs for every window.
+        chk = replace(chk, note=f'mu {mu:.3f} ({source}): {chk.note}')
+        return replace(res, analytic=chk), mu, source
+
+    def _estimated_model(self, mu: float, gamma: float) -> Any:
+        """The configured machine with the estimated μ (and γ when it is estimated)."""
+        model = self.cfg.model
+        key = (model, mu, gamma if self.cfg.estimate_gamma else model.gamma)
+        # The estimate changes a few times a second at most, the window many times more
+        # often: the validated RotorParams is built once per estimate.
+        if self._model_key != key:
+            self._model_key = key
+            self._model_est = replace(model, mu=key[1], gamma=key[2])
+        return self._model_est
 
     def view(self, report: WindowReport, level: str, why: str) -> Any:
         """
