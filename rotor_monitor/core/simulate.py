@@ -231,9 +231,12 @@ class Simulator:
               ) -> Trajectory:
         span = t_end - self._tau
         samples = np.zeros((n, eng.NS))
-        events = np.zeros((max(max_events, 0), eng.NE))
-        periods = np.zeros((int(64 + 20.0 * span), eng.NPR))
-        sections = np.zeros((int(64 + 20.0 * span), eng.NSE))
+        # The engine writes every row it counts and only those are read, so the record
+        # buffers need no zeroing: sized for the worst case (megabytes on a long call),
+        # zeroing them cost 3 % of a 1300 τ run.
+        events = np.empty((max(max_events, 0), eng.NE))
+        periods = np.empty((int(64 + 20.0 * span), eng.NPR))
+        sections = np.empty((int(64 + 20.0 * span), eng.NSE))
         counters = np.zeros(eng.NC)
         mode = eng.run(self._mode, self._y, self._tau, t_end, t0, dt, n, self._p, self.rtol,
                        self.atol, self._h, self.max_step, max(max_events, 0), samples,
