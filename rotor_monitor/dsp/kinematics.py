@@ -46,13 +46,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rotor_monitor.core.params import MachineScale
-from rotor_monitor.dsp.folded_profile import _stick_mask, FoldedSticking
+from rotor_monitor.dsp.folded_profile import FoldedSticking
 from rotor_monitor.dsp.kinematics_samples import (_half_span, _kinematics_pass,
                                                   _MAD4_TO_SIGMA, clean_runs, count_crossings,
                                                   TWO_PI)
 from rotor_monitor.dsp.savgol import SavitzkyGolay  # noqa: F401 - re-exported
 from rotor_monitor.dsp.sticking import (  # noqa: F401 - fold_sticking re-exported
-    fold_sticking, fold_time_sticking)
+    _fold_time_sticking, FLOOR_REL, fold_sticking, fold_time_sticking, LEVEL_RATIO)
 
 __all__ = ['Kinematics', 'KinematicsEstimator', 'SavitzkyGolay']
 
@@ -304,56 +304,56 @@ class KinematicsEstimator:
         """Run :meth:`estimate` on X, Y = (x, y) / e as a C-contiguous (2, n) array."""
         n = xy.shape[1]
         h = self.h
-        with np.errstate(all='ignore'):
-            # float32 atan2 is ~5x cheaper and exact to ~1e-7 rad, far below the noise
-            # (σ/R ~ 1e-3 rad); the steps are summed in float64.
-            xy32 = xy.astype(np.float32)
-            phi32 = np.arctan2(xy32[1], xy32[0])
-            k, s_th, swept, per_sample, mad, r_min, r_max = _kinematics_pass(
-                th, phi32, xy, h, self.rd, self.r0,
-                0 if self.fixed_half_span is None else self.fixed_half_span,
-                self.span_bins, self.fold_bins, self.max_half_span, max(1, n // 512))
-            (omega, r, dphi, vrel, psi, contact, n_contact, finite, dphi2, r_raw, omega_mean,
-             vrel_mean) = per_sample
-            duration = (n - 1) * h
-            # ψ = θ − φ only matters modulo 2π (for the bins); its turns come from the sums
-            # of the wrapped steps, its mean rate sets the derivative span.
-            turns = abs(s_th - swept) / TWO_PI
+        # φ in float32 inside the pass (see _whirl_angle32); no numpy warning can come
+        # from the compiled code, so the error state is only needed around numpy
+        # arithmetic on values that may overflow.
+        k, s_th, swept, per_sample, mad, r_min, r_max = _kinematics_pass(
+            th, xy, h, self.rd, self.r0,
+            0 if self.fixed_half_span is None else self.fixed_half_span,
+            self.span_bins, self.fold_bins, self.max_half_span, max(1, n // 512))
+        (omega, r, dphi, vrel, psi, contact, n_contact, finite, dphi2, r_raw, omega_mean,
+         vrel_mean) = per_sample
+        duration = (n - 1) * h
+        # ψ = θ − φ only matters modulo 2π (for the bins); its turns come from the sums
+        # of the wrapped steps, its mean rate sets the derivative span.
+        turns = abs(s_th - swept) / TWO_PI
+        if mad[0] < 1e150 and mad[1] < 1e150:  # the squares cannot overflow
             sig2 = _MAD4_TO_SIGMA * mad  # as noise_sigma(xy, stride)
             sigma = float(np.sqrt(0.5 * (sig2[0] ** 2 + sig2[1] ** 2)))
-            # Finite sums of R and V_rel are enough to catch inf/NaN from overflow (a
-            # finite sum can only turn infinite if the values are absurdly large anyway).
-            if not (finite and math.isfinite(omega_mean) and math.isfinite(dphi2)
-                    and math.isfinite(sigma) and math.isfinite(swept)):
-                raise ValueError('kinematics: values too large or degenerate (non-finite '
-                                 'intermediate results); check the units (metres) of the '
-                                 'probe signals')
-            # σ_V of one sample: the tangential noise σ of the slope fit (Σ j² = k(k+1)(2k+1)/6
-            # over each side) and the radial noise σ / sqrt(2k + 1) of R times φ'.
-            s2 = k * (k + 1) * (2 * k + 1) / 3.0
-            vrel_sigma = sigma * math.sqrt(1.0 / (h * h * s2) + dphi2 / (2 * k + 1))
-            thr = max(self.k_sigma * vrel_sigma, self.rel_floor * abs(omega_mean) * self.rd)
-            folded = None
-            if n_contact == n and turns >= self.min_turns and sigma > 0:
-                # The raw radius: the bins average its noise, and smoothing would bias
-                # it where R curves (coarse sampling).
-                folded = fold_time_sticking(psi, r_raw, h, omega_mean, self.rd, sigma,
-                                            self.fold_bins, self.k_sigma, self.hysteresis,
-                                            departure_exponent=self.departure_exponent,
-                                            smooth_bins=self.smooth_bins,
-                                            noise_excess=self.noise_excess,
-                                            target_rel=self.fold_target_rel,
-                                            max_smooth_bins=self.max_smooth_bins)
-                if folded is not None and folded.residual_ratio > self.max_fold_residual:
-                    folded = None
-            if folded is not None:
-                method = 'folded'
-                stick = _stick_mask(folded.cover, folded.bin_index)  # cover[b] >= 0.5
-                stick_fraction = folded.tau_rel
-                crossings = int(round(folded.crossings_per_turn * turns))
-                limit = folded.detection_limit
-            else:
-                method = 'threshold'
+        else:
+            with np.errstate(all='ignore'):
+                sig2 = _MAD4_TO_SIGMA * mad
+                sigma = float(np.sqrt(0.5 * (sig2[0] ** 2 + sig2[1] ** 2)))
+        # Finite sums of R and V_rel are enough to catch inf/NaN from overflow (a
+        # finite sum can only turn infinite if the values are absurdly large anyway).
+        if not (finite and math.isfinite(omega_mean) and math.isfinite(dphi2)
+                and math.isfinite(sigma) and math.isfinite(swept)):
+            raise ValueError('kinematics: values too large or degenerate (non-finite '
+                             'intermediate results); check the units (metres) of the '
+                             'probe signals')
+        # σ_V of one sample: the tangential noise σ of the slope fit (Σ j² = k(k+1)(2k+1)/6
+        # over each side) and the radial noise σ / sqrt(2k + 1) of R times φ'.
+        s2 = k * (k + 1) * (2 * k + 1) / 3.0
+        vrel_sigma = sigma * math.sqrt(1.0 / (h * h * s2) + dphi2 / (2 * k + 1))
+        thr = max(self.k_sigma * vrel_sigma, self.rel_floor * abs(omega_mean) * self.rd)
+        folded = None
+        if n_contact == n and turns >= self.min_turns and sigma > 0:
+            # The raw radius: the bins average its noise, and smoothing would bias
+            # it where R curves (coarse sampling).
+            folded, stick = _fold_time_sticking(
+                psi, r_raw, h, omega_mean, self.rd, sigma, self.fold_bins, self.k_sigma,
+                self.hysteresis, LEVEL_RATIO, self.departure_exponent, self.smooth_bins,
+                self.noise_excess, self.fold_target_rel, self.max_smooth_bins, FLOOR_REL)
+            if folded is not None and folded.residual_ratio > self.max_fold_residual:
+                folded = None
+        if folded is not None:
+            method = 'folded'
+            stick_fraction = folded.tau_rel
+            crossings = int(round(folded.crossings_per_turn * turns))
+            limit = folded.detection_limit
+        else:
+            method = 'threshold'
+            with np.errstate(all='ignore'):
                 # A stick shorter than the slope fit's span cannot be told apart from a
                 # slow crossing, but one that long is kept: nothing shorter is dropped.
                 min_stick = self.min_stick if self.min_stick is not None else max(2, k)

@@ -85,37 +85,55 @@ def _per_sample_span(xs, ys, dth, dps, th, phi, k, h, rd, r0):  # pragma: no cov
     v_sum = 0.0
     om_sum = 0.0
     d2 = 0.0
+    half_h = 0.5 / h
+    # The samples with the full span (k <= i < n - k) share the fit's denominator and
+    # need no end handling: the same expressions, computed once.
+    den_k = h * (k * (k + 1) * (2 * k + 1) / 3.0)
+    w_k = float(2 * k + 1)
+    p = th[0] - phi[0]
     for i in range(n):
-        if i == 0:
-            om = dth[0] / h
-        elif i == n - 1:
-            om = dth[n - 2] / h
-        else:
-            om = (dth[i - 1] + dth[i]) * (0.5 / h)
-        omega[i] = om
-        kk = k
-        if i < kk:
-            kk = i
-        if n - 1 - i < kk:
-            kk = n - 1 - i
-        if kk == 0:
-            d = (dps[0] if i == 0 else dps[n - 2]) / h
-            rs = rraw[i]
-        else:
+        if k <= i < n - k:
+            om = (dth[i - 1] + dth[i]) * half_h
             num = 0.0
             rs = rraw[i]
-            for j in range(1, kk + 1):
+            for j in range(1, k + 1):
                 num += j * (cum[i + j] - cum[i - j])
                 rs += rraw[i + j] + rraw[i - j]
-            d = num / (h * (kk * (kk + 1) * (2 * kk + 1) / 3.0))
-            rs /= 2 * kk + 1
+            d = num / den_k
+            rs /= w_k
+        else:
+            if i == 0:
+                om = dth[0] / h
+            elif i == n - 1:
+                om = dth[n - 2] / h
+            else:
+                om = (dth[i - 1] + dth[i]) * half_h
+            kk = k
+            if i < kk:
+                kk = i
+            if n - 1 - i < kk:
+                kk = n - 1 - i
+            if kk == 0:
+                d = (dps[0] if i == 0 else dps[n - 2]) / h
+                rs = rraw[i]
+            else:
+                num = 0.0
+                rs = rraw[i]
+                for j in range(1, kk + 1):
+                    num += j * (cum[i + j] - cum[i - j])
+                    rs += rraw[i + j] + rraw[i - j]
+                d = num / (h * (kk * (kk + 1) * (2 * kk + 1) / 3.0))
+                rs /= 2 * kk + 1
+        omega[i] = om
         dphi[i] = d
         d2 += d * d
         r[i] = rs
         v = om * rd + d * rs
         vrel[i] = v
         # ψ = θ − φ, unwrapped (from the wrapped steps of both angles).
-        psi[i] = th[0] - phi[0] if i == 0 else psi[i - 1] + dth[i - 1] - dps[i - 1]
+        if i > 0:
+            p = p + dth[i - 1] - dps[i - 1]
+        psi[i] = p
         c = rs >= r0
         contact[i] = c
         n_contact += c
@@ -140,20 +158,36 @@ def _half_span(psi_rate, span_bins, fold_bins, h, max_half_span):  # pragma: no 
 
 
 @_jit
-def _kinematics_pass(th, phi32, xy, h, rd, r0, fixed_k, span_bins, fold_bins, max_half_span,
+def _whirl_angle32(xy):  # pragma: no cover - compiled
+    """
+    Return atan2(Y, X) in float32 of a (2, n) float64 array, widened to float64.
+
+    float32 atan2 is ~5x cheaper than float64 and exact to ~1e-7 rad, far below the
+    noise (σ/R ~ 1e-3 rad); the steps are summed in float64.  The same libm atan2f as
+    ``np.arctan2`` of ``xy.astype(np.float32)``, hence the same values, without the two
+    float32 temporaries.
+    """
+    n = xy.shape[1]
+    phi = np.empty(n)
+    for i in range(n):
+        phi[i] = math.atan2(np.float32(xy[1, i]), np.float32(xy[0, i]))
+    return phi
+
+
+@_jit
+def _kinematics_pass(th, xy, h, rd, r0, fixed_k, span_bins, fold_bins, max_half_span,
                      stride):  # pragma: no cover - compiled
     """
     Run the per-sample kinematics of one window in one compiled call.
 
-    :func:`_angle_steps`, the half-span of
+    The whirl angle φ (:func:`_whirl_angle32`), :func:`_angle_steps`, the half-span of
     :meth:`rotor_monitor.dsp.kinematics.KinematicsEstimator.half_span` (``fixed_k`` ≥ 1
     fixes it), :func:`_per_sample_span`, the MAD of the fourth differences of X and Y
-    (:func:`_mad4`, every ``stride``-th) and the extremes of the span-averaged R.  φ
-    comes as float32 (the cheap atan2) and is widened before any arithmetic.
+    (:func:`_mad4`, every ``stride``-th) and the extremes of the span-averaged R.
     Returns (k, Σ dθ, Σ dφ, the outputs of :func:`_per_sample_span`, MAD4 of X and Y,
     min R, max R).
     """
-    phi = phi32.astype(np.float64)
+    phi = _whirl_angle32(xy)
     dth, dps, s_th, swept = _angle_steps(th, phi)
     n = th.size
     if fixed_k >= 1:

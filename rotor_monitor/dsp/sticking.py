@@ -28,11 +28,16 @@ extrapolated from the level crossings of the profile at two levels T1 (the band)
 from __future__ import annotations
 
 import math
-from typing import Optional
+from typing import Optional, Tuple
 
 import numpy as np
 from rotor_monitor.dsp.folded_profile import (_bin_noise, _bin_profile, _fold_profile, _jit,
-                                              FoldedSticking, TWO_PI)
+                                              _stick_mask, FoldedSticking, TWO_PI)
+
+#: Default second level T2 / T1 of :func:`fold_time_sticking`.
+LEVEL_RATIO = 8.0
+#: Default smallest band T1 / (Ω Rd) of :func:`fold_time_sticking`.
+FLOOR_REL = 2e-4
 
 
 def fold_sticking(vrel: np.ndarray, psi: np.ndarray, sigma_v: float, bins: int = 64,
@@ -142,13 +147,24 @@ def _fold_time(psi, r, h, bins):  # pragma: no cover - compiled
     ss = np.zeros(bins)
     sp = np.zeros(bins)
     sr = np.zeros(bins)
+    # A power-of-two bin count (the default 64) takes the floor division and the
+    # parity by shifts and masks (equal to // and % for any sign): a 64-bit integer
+    # division per sample was a third of this pass.
+    shift = -1
+    if bins & (bins - 1) == 0:
+        shift = 0
+        while (1 << shift) < bins:
+            shift += 1
     for i in range(n):
         u = psi[i] - base
         q = int(u * scale)
-        turn = q // bins
+        if shift >= 0:
+            turn = q >> shift
+        else:
+            turn = q // bins
         j = q - turn * bins
         b[i] = j
-        odd[i] = turn % 2 == 1
+        odd[i] = (turn & 1) == 1
         ui = u - TWO_PI * turn
         uin[i] = ui
         si = i * h - a * (psi[i] - mp)
@@ -335,12 +351,83 @@ def _time_profile(pos, s, rbin, cnt, a, s2, s2_drift, omega, rd, sgn, sigma, k_s
     return True, prof, dtau, t1, ratio
 
 
+@_jit
+def _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis, level_ratio,
+                      departure_exponent, smooth_bins, noise_excess, target_rel,
+                      max_smooth_bins, floor_rel):  # pragma: no cover - compiled
+    """
+    Run :func:`fold_time_sticking` up to its numpy reductions in one compiled call.
+
+    :func:`_fold_time`, :func:`_time_profile`, :func:`_fold_profile` and the per-sample
+    stick mask, with the checks between them.  Returns (ok, bin of each sample, counts,
+    profile, dτ/dψ per bin, T1, steadiness ratio, cover, intervals, crossings, whether
+    every bin is fully stuck, turns, stick mask); ok False: no estimate (None).
+    """
+    n = psi.size
+    sgn = 1.0 if psi[n - 1] >= psi[0] else -1.0
+    if sgn < 0:
+        psi = -psi
+    e_i = np.empty(0, np.intp)
+    e_f = np.empty(0)
+    e_b = np.empty(0, np.bool_)
+    e_iv = np.empty((0, 2))
+    if n < 4 * bins or psi[n - 1] - psi[0] <= 0:
+        return (False, e_i, e_i, e_f, e_f, math.nan, math.nan, e_f, e_iv, 0, False, math.nan,
+                e_b)
+    b, cnt, s, pos, rbin, a, s2, s2_drift = _fold_time(psi, r, h, bins)
+    nv = 0
+    for j in range(bins):
+        nv += cnt[j] != 0
+    if nv < max(8, bins // 4) or not (a > 0) or not math.isfinite(s2):
+        return (False, e_i, e_i, e_f, e_f, math.nan, math.nan, e_f, e_iv, 0, False, math.nan,
+                e_b)
+    ok, prof, dtau, t1, ratio = _time_profile(
+        pos, s, rbin, cnt, a, s2, s2_drift, omega, rd, sgn, sigma, k_sigma, target_rel,
+        smooth_bins, max_smooth_bins, noise_excess, floor_rel)
+    if not ok:  # ψ does not advance monotonically: not a steady rub
+        return (False, e_i, e_i, e_f, e_f, math.nan, math.nan, e_f, e_iv, 0, False, math.nan,
+                e_b)
+    cover, iv, crossings = _fold_profile(prof, t1, hysteresis, level_ratio,
+                                         departure_exponent)
+    all_stuck = True
+    for j in range(bins):
+        if not cover[j] >= 1.0:
+            all_stuck = False
+    turns = (psi[n - 1] - psi[0]) / TWO_PI
+    return (True, b, cnt, prof, dtau, t1, ratio, cover, iv, crossings, all_stuck, turns,
+            _stick_mask(cover, b))
+
+
+def _fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, rd: float,
+                        sigma: float, bins: int, k_sigma: float, hysteresis: float,
+                        level_ratio: float, departure_exponent: float, smooth_bins: int,
+                        noise_excess: float, target_rel: float, max_smooth_bins: int,
+                        floor_rel: float
+                        ) -> Tuple[Optional[FoldedSticking], Optional[np.ndarray]]:
+    """Return :func:`fold_time_sticking` and its per-sample stick mask (None, None)."""
+    (ok, b, cnt, prof, dtau, t1, ratio, cover, iv, crossings, all_stuck, turns,
+     stick) = _fold_time_driver(
+        np.ascontiguousarray(psi, dtype=float), np.ascontiguousarray(r, dtype=float),
+        float(h), float(omega), float(rd), float(sigma), int(bins), float(k_sigma),
+        float(hysteresis), float(level_ratio), float(departure_exponent), int(smooth_bins),
+        float(noise_excess), float(target_rel), int(max_smooth_bins), float(floor_rel))
+    if not ok:
+        return None, None
+    intervals = [(lo, hi) for lo, hi in iv.tolist()]
+    # Time weight of each bin: dτ/dψ (exact, whatever the sampling pattern).
+    # (exactly 1 when every bin sticks, exactly 0 when none does)
+    tau_rel = 1.0 if all_stuck else min(1.0, max(
+        0.0, float(np.dot(dtau, cover) / dtau.sum())))
+    return FoldedSticking(prof, cnt, cover, intervals, tau_rel, len(intervals), crossings,
+                          t1, ratio, turns, b, hysteresis * t1), stick
+
+
 def fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, rd: float,
                        sigma: float, bins: int = 64, k_sigma: float = 4.0,
-                       hysteresis: float = 3.0, level_ratio: float = 8.0,
+                       hysteresis: float = 3.0, level_ratio: float = LEVEL_RATIO,
                        departure_exponent: float = 1.5, smooth_bins: int = 2,
                        noise_excess: float = 10.0, target_rel: float = 0.005,
-                       max_smooth_bins: int = 4, floor_rel: float = 2e-4
+                       max_smooth_bins: int = 4, floor_rel: float = FLOOR_REL
                        ) -> Optional[FoldedSticking]:
     """
     Sticking of a steady window from the time folded over ψ (no per-sample derivative).
@@ -390,31 +477,6 @@ def fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, r
         early and the late half of the window with the noise (≈ 1 when steady).
 
     """
-    psi = np.ascontiguousarray(psi, dtype=float)
-    sgn = 1.0 if psi[-1] >= psi[0] else -1.0
-    if sgn < 0:
-        psi = -psi
-    n = psi.size
-    if n < 4 * bins or psi[-1] - psi[0] <= 0:
-        return None
-    b, cnt, s, pos, rbin, a, s2, s2_drift = _fold_time(
-        psi, np.ascontiguousarray(r, dtype=float), float(h), int(bins))
-    nv = int(np.count_nonzero(cnt))
-    if nv < max(8, bins // 4) or not (a > 0) or not math.isfinite(s2):
-        return None
-    ok, prof, dtau, t1, ratio = _time_profile(
-        pos, s, rbin, cnt, a, s2, s2_drift, float(omega), float(rd), float(sgn),
-        float(sigma), float(k_sigma), float(target_rel), int(smooth_bins),
-        int(max_smooth_bins), float(noise_excess), float(floor_rel))
-    if not ok:
-        return None  # ψ does not advance monotonically: not a steady rub
-    cover, iv, crossings = _fold_profile(prof, t1, float(hysteresis), float(level_ratio),
-                                         float(departure_exponent))
-    intervals = [(lo, hi) for lo, hi in iv.tolist()]
-    # Time weight of each bin: dτ/dψ (exact, whatever the sampling pattern).
-    # (exactly 1 when every bin sticks, exactly 0 when none does)
-    tau_rel = 1.0 if cover.min() >= 1.0 else min(1.0, max(
-        0.0, float(np.dot(dtau, cover) / dtau.sum())))
-    turns = float((psi[-1] - psi[0]) / TWO_PI)
-    return FoldedSticking(prof, cnt, cover, intervals, tau_rel, len(intervals), crossings,
-                          t1, ratio, turns, b, hysteresis * t1)
+    return _fold_time_sticking(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis,
+                               level_ratio, departure_exponent, smooth_bins, noise_excess,
+                               target_rel, max_smooth_bins, floor_rel)[0]
