@@ -23,10 +23,10 @@ import time
 from typing import List, Optional
 
 import numpy as np
+from scipy import fft as scipy_fft
 
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.dsp import AnalyzerConfig, WindowAnalyzer, WindowSpec
-from rotor_monitor.dsp._fft import fft_inplace
 from rotor_monitor.dsp.analyzer import _orbit_front
 from rotor_monitor.dsp.orbit import _demodulate
 from rotor_monitor.dsp.regime import analytic_check, classify
@@ -80,19 +80,29 @@ def stage_times(an: WindowAnalyzer, win) -> List[float]:
     return [c1 - c0, c2 - c1, c3 - c2, c4 - c3]
 
 
+def bare_fft(z: np.ndarray) -> np.ndarray:
+    """
+    Return the reference transform: scipy.fft.fft of z, in place.
+
+    The public function, as a monitor would call it (the analyzer itself calls the
+    pocketfft transform behind it directly, :mod:`rotor_monitor.dsp._fft`).
+    """
+    return scipy_fft.fft(z, overwrite_x=True)
+
+
 def run_length(n_win: int, n_windows: int, repeat: int) -> float:
     """Benchmark one window length; print its figures and return the cost ratio."""
     cfg, wins = make_record(n_win, n_windows)
     an = WindowAnalyzer(cfg)
     for w in wins[:5]:  # warm-up (JIT caches, first-call allocations)
         an.analyze(*w)
-        fft_inplace(w[1] + 1j * w[2])
+        bare_fft(w[1] + 1j * w[2])
     t_an, t_fft, stages = [], [], []
     methods = set()
     for _ in range(repeat):
         for w in wins:
             c0 = time.perf_counter()
-            fft_inplace(w[1] + 1j * w[2])
+            bare_fft(w[1] + 1j * w[2])
             c1 = time.perf_counter()
             res = an.analyze(*w)
             c2 = time.perf_counter()

@@ -16,10 +16,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rotor_monitor.core.params import MachineScale, RotorParams
+from rotor_monitor.dsp._records import fast_init
 from rotor_monitor.dsp.geometry import ProbePair
 from rotor_monitor.dsp.kinematics import Kinematics, KinematicsEstimator
 from rotor_monitor.dsp.orbit import _demodulate, Ellipse1X, OrbitStats
-from rotor_monitor.dsp.regime import (analytic_check, AnalyticCheck, classify,
+from rotor_monitor.dsp.regime import (_analytic_check, _limits, AnalyticCheck, classify,
                                       regime_statement, RegimeEstimate, RegimeThresholds)
 from rotor_monitor.dsp.runout import RunoutStatus, SlowRollCompensator
 from rotor_monitor.dsp.spectrum import FullSpectrum, FullSpectrumAnalyzer
@@ -40,6 +41,15 @@ def _all_finite(a, b, c):  # pragma: no cover - compiled
     """Return whether the equal-length 1-D arrays a, b and c are all finite."""
     for i in range(a.size):
         if not (math.isfinite(a[i]) and math.isfinite(b[i]) and math.isfinite(c[i])):
+            return False
+    return True
+
+
+@_jit
+def _finite(a):  # pragma: no cover - compiled
+    """Return whether the 1-D array a is all finite."""
+    for i in range(a.size):
+        if not math.isfinite(a[i]):
             return False
     return True
 
@@ -157,6 +167,7 @@ class AnalyzerConfig:
     runout_include_dc: bool = False
 
 
+@fast_init
 @dataclass(frozen=True)
 class SpectrumLines:
     """
@@ -190,6 +201,7 @@ class SpectrumLines:
     backward_to_1x: float
 
 
+@fast_init
 @dataclass(frozen=True)
 class WindowResult:
     """
@@ -304,6 +316,8 @@ class WindowAnalyzer:
         self._inv = config.probes.inverse
         self._dt = 1.0 / config.sample_rate_hz
         self._weights = self.spectrum.window
+        # μ_lim and Ω_c of the configured machine, for the analytic check of every window.
+        self._mu_lim, self._omega_c = _limits(config.machine)
 
     def analyze_window(self, window: SampleWindow) -> WindowResult:
         """
@@ -375,7 +389,7 @@ class WindowAnalyzer:
                 slack = NS_ROUNDING_S
             else:
                 t_rel = np.asarray(t, dtype=float)
-                if t_rel.shape != (n,) or not np.isfinite(t_rel).all():
+                if t_rel.shape != (n,) or not _finite(t_rel):
                     raise ValueError(f'window analysis: t must be finite with shape ({n},), '
                                      f'got {t_rel.shape}')
                 if stamp_ns is None:
@@ -415,7 +429,8 @@ class WindowAnalyzer:
         speed_hz = kin.omega_mean * self.config.scale.natural_frequency_hz
         lines = self._lines(spec, speed_hz, ell)
         reg = classify(kin, self.config.thresholds)
-        chk = analytic_check(self.config.machine, kin.omega_mean, reg.regime)
+        chk = _analytic_check(self.config.machine, self._mu_lim, self._omega_c, kin.omega_mean,
+                              reg.regime)
         v_unit = e * self.config.scale.omega2  # V_rel = 1 in m/s
         roll = abs(kin.omega_mean) * self.config.machine.rd
         lim = kin.detection_limit
@@ -426,8 +441,8 @@ class WindowAnalyzer:
     def _lines(self, spec: FullSpectrum, speed_hz: float, ell: Ellipse1X) -> SpectrumLines:
         lo = self.config.min_line_hz
         fs = self.config.sample_rate_hz
-        b_hz, b_amp = self.spectrum.peak(spec, -0.5 * fs, -lo)
-        f_hz, f_amp = self.spectrum.peak(spec, lo, 0.5 * fs)
+        b_hz, b_amp, f_hz, f_amp = self.spectrum._two_peaks(spec, (-0.5 * fs, -lo),
+                                                            (lo, 0.5 * fs))
         f1 = ell.forward_radius
         if math.isnan(f1) or math.isnan(b_amp):
             ratio = math.nan

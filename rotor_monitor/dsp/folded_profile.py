@@ -18,6 +18,8 @@ from typing import List, Optional, Tuple
 import numba as nb
 import numpy as np
 
+from rotor_monitor.dsp._records import fast_init
+
 
 TWO_PI = 2.0 * math.pi
 
@@ -27,6 +29,7 @@ TWO_PI = 2.0 * math.pi
 _jit = nb.njit(cache=True, nogil=True)
 
 
+@fast_init
 @dataclass(frozen=True)
 class FoldedSticking:
     """

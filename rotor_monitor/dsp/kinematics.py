@@ -46,6 +46,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rotor_monitor.core.params import MachineScale
+from rotor_monitor.dsp._records import fast_init
 from rotor_monitor.dsp.folded_profile import FoldedSticking
 from rotor_monitor.dsp.kinematics_samples import (_half_span, _kinematics_pass,
                                                   _MAD4_TO_SIGMA, clean_runs, count_crossings,
@@ -60,6 +61,7 @@ __all__ = ['Kinematics', 'KinematicsEstimator', 'SavitzkyGolay']
 MIN_SAMPLES = 8
 
 
+@fast_init
 @dataclass(frozen=True)
 class Kinematics:
     """

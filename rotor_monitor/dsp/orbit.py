@@ -20,11 +20,14 @@ import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rotor_monitor.dsp._records import fast_init
+
 #: Forward and backward radii closer than this fraction of their sum count as a
 #: line (straight) orbit with no precession direction.
 LINE_ORBIT_TOL = 1e-3
 
 
+@fast_init
 @dataclass(frozen=True)
 class Ellipse1X:
     """
@@ -223,6 +226,7 @@ def _demod_solve(x, y, c, s, w):  # pragma: no cover - compiled
     return True, af, ab, c0
 
 
+@fast_init
 @dataclass(frozen=True)
 class OrbitStats:
     """

@@ -15,6 +15,7 @@ from typing import Optional, Tuple
 from rotor_monitor.core.analytic import critical_speed, mu_lim
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.core.regimes import Regime
+from rotor_monitor.dsp._records import fast_init
 from rotor_monitor.dsp.kinematics import Kinematics
 
 
@@ -63,6 +64,7 @@ class RegimeThresholds:
                              f'<= 1, omega_min >= 0)')
 
 
+@fast_init
 @dataclass(frozen=True)
 class RegimeEstimate:
     """
@@ -180,6 +182,7 @@ def classify(kin: Optional[Kinematics],
     return res
 
 
+@fast_init
 @dataclass(frozen=True)
 class AnalyticCheck:
     """
@@ -259,6 +262,12 @@ def analytic_check(params: RotorParams, omega: float, regime: Regime) -> Analyti
 
     """
     ml, oc = _limits(params)
+    return _analytic_check(params, ml, oc, omega, regime)
+
+
+def _analytic_check(params: RotorParams, ml: float, oc: float, omega: float,
+                    regime: Regime) -> AnalyticCheck:
+    """Run :func:`analytic_check` with the machine's μ_lim and Ω_c (:func:`_limits`) given."""
     if not math.isfinite(omega) or omega < 0:
         return AnalyticCheck(omega, oc, math.nan, ml, False, False, False,
                              'rotor speed not available')

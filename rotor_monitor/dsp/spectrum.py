@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rotor_monitor.dsp._fft import fft_inplace
+from rotor_monitor.dsp._records import fast_init
 from rotor_monitor.dsp.windows import make_window
 
 
@@ -65,6 +66,30 @@ def _peak(amp, lo, hi, interp_ok, rho_tab, delta_tab, half, gain_tab):  # pragma
     return k, a0, delta, gain
 
 
+@nb.njit(cache=True, nogil=True)
+def _line_in_band(amp, freqs, bin_hz, lo, hi, interp_ok, rho_tab, delta_tab, half,
+                  gain_tab):  # pragma: no cover - compiled
+    """Return :meth:`FullSpectrumAnalyzer.peak` of the bin range [lo, hi) (compiled)."""
+    if hi <= lo:
+        return math.nan, math.nan
+    k, a0, delta, gain = _peak(amp, lo, hi, interp_ok, rho_tab, delta_tab, half, gain_tab)
+    if not a0 > 0.0:
+        return math.nan, 0.0
+    return freqs[k] + delta * bin_hz, a0 / gain
+
+
+@nb.njit(cache=True, nogil=True)
+def _lines_in_bands(amp, freqs, bin_hz, lo1, hi1, lo2, hi2, interp_ok, rho_tab, delta_tab,
+                    half, gain_tab):  # pragma: no cover - compiled
+    """Return :func:`_line_in_band` of two bin ranges in one call (f1, a1, f2, a2)."""
+    f1, a1 = _line_in_band(amp, freqs, bin_hz, lo1, hi1, interp_ok, rho_tab, delta_tab,
+                           half, gain_tab)
+    f2, a2 = _line_in_band(amp, freqs, bin_hz, lo2, hi2, interp_ok, rho_tab, delta_tab,
+                           half, gain_tab)
+    return f1, a1, f2, a2
+
+
+@fast_init
 @dataclass(frozen=True)
 class FullSpectrum:
     """
@@ -238,20 +263,31 @@ class FullSpectrumAnalyzer:
             the band holds no energy.
 
         """
+        lo, hi = self._band_of(spectrum, f_lo_hz, f_hi_hz)
+        f, a = _line_in_band(spectrum.amplitude, spectrum.freqs_hz, spectrum.bin_hz, lo, hi,
+                             self._interp_ok, self._rho, self._delta, self._half,
+                             self._gain)
+        return float(f), float(a)
+
+    def _band_of(self, spectrum: FullSpectrum, f_lo_hz: float, f_hi_hz: float
+                 ) -> Tuple[int, int]:
+        """Bin range of a band (cached for this analyzer's bins, asked every window)."""
         f = spectrum.freqs_hz
         band = self._bands.get((f_lo_hz, f_hi_hz))
         if band is None or f is not self.freqs_hz:
             band = _band(f, f_lo_hz, f_hi_hz)
             if f is self.freqs_hz and len(self._bands) < 16:
                 self._bands[(f_lo_hz, f_hi_hz)] = band
-        lo, hi = band
-        if hi <= lo:
-            return math.nan, math.nan
-        k, a0, delta, gain = _peak(spectrum.amplitude, lo, hi, self._interp_ok, self._rho,
-                                   self._delta, self._half, self._gain)
-        if not a0 > 0.0:
-            return math.nan, 0.0
-        return float(f[k] + delta * spectrum.bin_hz), a0 / gain
+        return band
+
+    def _two_peaks(self, spectrum: FullSpectrum, band1: Tuple[float, float],
+                   band2: Tuple[float, float]) -> Tuple[float, float, float, float]:
+        """Return :meth:`peak` of two bands in one compiled call (f1, a1, f2, a2)."""
+        lo1, hi1 = self._band_of(spectrum, band1[0], band1[1])
+        lo2, hi2 = self._band_of(spectrum, band2[0], band2[1])
+        return _lines_in_bands(spectrum.amplitude, spectrum.freqs_hz, spectrum.bin_hz, lo1,
+                               hi1, lo2, hi2, self._interp_ok, self._rho, self._delta,
+                               self._half, self._gain)
 
     def line(self, x: ArrayLike, y: ArrayLike, freq_hz: float) -> complex:
         """
