@@ -309,7 +309,7 @@ class KinematicsEstimator:
         # φ in float32 inside the pass (see _whirl_angle32); no numpy warning can come
         # from the compiled code, so the error state is only needed around numpy
         # arithmetic on values that may overflow.
-        k, s_th, swept, per_sample, mad, r_min, r_max = _kinematics_pass(
+        k, s_th, swept, per_sample, mad_x, mad_y, r_min, r_max = _kinematics_pass(
             th, xy, h, self.rd, self.r0,
             0 if self.fixed_half_span is None else self.fixed_half_span,
             self.span_bins, self.fold_bins, self.max_half_span, max(1, n // 512))
@@ -319,12 +319,16 @@ class KinematicsEstimator:
         # ψ = θ − φ only matters modulo 2π (for the bins); its turns come from the sums
         # of the wrapped steps, its mean rate sets the derivative span.
         turns = abs(s_th - swept) / TWO_PI
-        if mad[0] < 1e150 and mad[1] < 1e150:  # the squares cannot overflow
-            sig2 = _MAD4_TO_SIGMA * mad  # as noise_sigma(xy, stride)
-            sigma = float(np.sqrt(0.5 * (sig2[0] ** 2 + sig2[1] ** 2)))
+        # σ as noise_sigma(xy, stride) of X and Y, combined: in Python floats, the same
+        # IEEE operations as numpy's (** 2 is libm's pow in both) without its per-call
+        # cost; numpy's IEEE semantics (inf instead of OverflowError) for huge values.
+        if mad_x < 1e150 and mad_y < 1e150:
+            sx = _MAD4_TO_SIGMA * mad_x
+            sy = _MAD4_TO_SIGMA * mad_y
+            sigma = math.sqrt(0.5 * (sx ** 2 + sy ** 2))
         else:
             with np.errstate(all='ignore'):
-                sig2 = _MAD4_TO_SIGMA * mad
+                sig2 = _MAD4_TO_SIGMA * np.array([mad_x, mad_y])
                 sigma = float(np.sqrt(0.5 * (sig2[0] ** 2 + sig2[1] ** 2)))
         # Finite sums of R and V_rel are enough to catch inf/NaN from overflow (a
         # finite sum can only turn infinite if the values are absurdly large anyway).

@@ -184,8 +184,8 @@ def _kinematics_pass(th, xy, h, rd, r0, fixed_k, span_bins, fold_bins, max_half_
     :meth:`rotor_monitor.dsp.kinematics.KinematicsEstimator.half_span` (``fixed_k`` ≥ 1
     fixes it), :func:`_per_sample_span`, the MAD of the fourth differences of X and Y
     (:func:`_mad4`, every ``stride``-th) and the extremes of the span-averaged R.
-    Returns (k, Σ dθ, Σ dφ, the outputs of :func:`_per_sample_span`, MAD4 of X and Y,
-    min R, max R).
+    Returns (k, Σ dθ, Σ dφ, the outputs of :func:`_per_sample_span`, MAD4 of X, MAD4 of
+    Y, min R, max R).
     """
     phi = _whirl_angle32(xy)
     dth, dps, s_th, swept = _angle_steps(th, phi)
@@ -206,7 +206,47 @@ def _kinematics_pass(th, xy, h, rd, r0, fixed_k, span_bins, fold_bins, max_half_
             r_min = r[i]
         elif r[i] > r_max:
             r_max = r[i]
-    return k, s_th, swept, out, mad, r_min, r_max
+    return k, s_th, swept, out, mad[0], mad[1], r_min, r_max
+
+
+@_jit
+def _kth_smallest(a, k):  # pragma: no cover - compiled
+    """
+    Return the k-th smallest value (0-based) of a NaN-free 1-D array, reordering it.
+
+    Hoare's selection (median-of-three pivot, in place): the same value as
+    ``np.partition(a, k)[k]``, which a NaN-free array's order statistic fixes, at a
+    third of the cost of numba's ``np.partition`` (that copies and is generic).
+    """
+    lo = 0
+    hi = a.size - 1
+    while hi > lo:
+        mid = (lo + hi) >> 1
+        if a[mid] < a[lo]:
+            a[mid], a[lo] = a[lo], a[mid]
+        if a[hi] < a[lo]:
+            a[hi], a[lo] = a[lo], a[hi]
+        if a[hi] < a[mid]:
+            a[hi], a[mid] = a[mid], a[hi]
+        pivot = a[mid]
+        i = lo
+        j = hi
+        while i <= j:
+            while a[i] < pivot:
+                i += 1
+            while a[j] > pivot:
+                j -= 1
+            if i <= j:
+                a[i], a[j] = a[j], a[i]
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:
+            return a[k]
+    return a[k]
 
 
 @_jit
@@ -217,11 +257,17 @@ def _mad4(a, stride):  # pragma: no cover - compiled
     out = np.empty(rows)
     d4 = np.empty(m)
     for j in range(rows):
+        nan = False
         for i in range(m):
             k = i * stride
-            d4[i] = abs(a[j, k + 4] - 4.0 * a[j, k + 3] + 6.0 * a[j, k + 2]
-                        - 4.0 * a[j, k + 1] + a[j, k])
-        out[j] = np.partition(d4, m // 2)[m // 2]
+            v = abs(a[j, k + 4] - 4.0 * a[j, k + 3] + 6.0 * a[j, k + 2]
+                    - 4.0 * a[j, k + 1] + a[j, k])
+            d4[i] = v
+            nan |= v != v
+        if nan:  # (overflowing input) numpy's order of NaNs
+            out[j] = np.partition(d4, m // 2)[m // 2]
+        else:
+            out[j] = _kth_smallest(d4, m // 2)
     return out
 
 
