@@ -23,7 +23,6 @@ import time
 from typing import List, Optional
 
 import numpy as np
-from scipy import fft as scipy_fft
 
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.dsp import AnalyzerConfig, WindowAnalyzer, WindowSpec
@@ -31,6 +30,7 @@ from rotor_monitor.dsp.analyzer import _orbit_front
 from rotor_monitor.dsp.orbit import _demodulate
 from rotor_monitor.dsp.regime import analytic_check, classify
 from rotor_monitor.dsp.synthetic import rubbing_orbit
+from scipy import fft as scipy_fft
 
 FS = 10000.0
 

@@ -136,7 +136,7 @@ class WindowPipeline:
         return replace(res, analytic=chk), mu, source
 
     def _estimated_model(self, mu: float, gamma: float) -> Any:
-        """The configured machine with the estimated μ (and γ when it is estimated)."""
+        """Return the configured machine with the estimated μ (and γ when it is estimated)."""
         model = self.cfg.model
         key = (model, mu, gamma if self.cfg.estimate_gamma else model.gamma)
         # The estimate changes a few times a second at most, the window many times more
