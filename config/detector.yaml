@@ -25,6 +25,10 @@ detector:
     # stamp deviation from the expected next sample time tolerated before a gap (or a step back)
     # resets the window [samples]; range [0.01, 1000] (run time)
     max_gap_samples: 0.5
+    # relative uncertainty of the probes' scale factor and of e: a sticking V_rel plateau this far
+    # (times Omega Rd) from 0 is corrected for, and radii down to R0 (1 - tolerance) may count as
+    # contact when sticks prove it; 0: the scale is exact; range [0, 0.2] (run time)
+    probe_scale_tolerance: 0.02
     # lower end of the slow-roll speed band in which the runout waveform is captured (keyphasor-
     # locked, per probe) and then subtracted; equal ends: no capture [rpm]; range [0, 1e+06] (run
     # time)

@@ -172,6 +172,44 @@ def test_pure_rolling_states_its_limit():
     assert f'{res.detection_limit_m_s * 1e3:.2g} mm/s' in res.statement
 
 
+@pytest.mark.parametrize('machine', ['20spp', '100spp'])
+@pytest.mark.parametrize('gain', [-0.015, 0.015])
+def test_probe_scale_error_within_the_tolerance(machine, gain):
+    """
+    Probes reading 1.5 % off their nominal scale: the sticks are still found, corrected.
+
+    A common scale error g moves the sticks' V_rel plateau to −g Ω Rd (beyond the stick
+    band); the plateau shows g, and without the tolerance the sticks are lost.
+    """
+    tr = simulate(FIG6, machine)
+    px, py = probes(tr, machine, SKEWED, 0.005, seed=5)
+    px, py = (1 + gain) * px, (1 + gain) * py
+    tau, dphi = truth(tr)
+    res = analyzer(FIG6, machine, SKEWED).analyze(None, px, py, tr.theta)
+    assert res.regime.regime == Regime.STICK_SLIP
+    assert res.kinematics.stick_fraction == pytest.approx(tau, abs=0.05)
+    assert res.kinematics.scale_error == pytest.approx(gain, abs=0.003)
+    assert res.kinematics.whirl_hz == pytest.approx(dphi * MACHINES[machine][0], rel=0.01)
+    f_n, e, fs, win = MACHINES[machine]
+    exact = WindowAnalyzer(AnalyzerConfig(
+        sample_rate_hz=fs, window=WindowSpec(win, 0.5, 'hann'), probes=SKEWED,
+        scale=MachineScale(f_n, e), machine=FIG6, scale_tolerance=0.0))
+    blind = exact.analyze(None, px, py, tr.theta)
+    assert not (blind.regime.regime == Regime.STICK_SLIP
+                and abs(blind.kinematics.stick_fraction - tau) <= 0.05)
+
+
+def test_rolling_with_a_scale_error_states_the_tolerance():
+    """Rolling read through probes 1.5 % low: rolling, with slips up to 2 % ΩRd not excluded."""
+    tr = simulate(ROLL, '400spp')
+    px, py = probes(tr, '400spp', ORTHO, 0.002, seed=4)
+    res = analyzer(ROLL, '400spp', ORTHO).analyze(None, 0.985 * px, 0.985 * py, tr.theta)
+    assert res.regime.regime == Regime.PURE_ROLLING
+    assert res.kinematics.scale_error == pytest.approx(-0.015, abs=0.002)
+    assert res.detection_limit_rel >= 0.02
+    assert 'cannot be excluded' in res.statement
+
+
 @pytest.mark.parametrize('rate_hz', [1e3, 1.024e5, 1e7])
 def test_epoch_nanosecond_stamps_at_any_rate(rate_hz):
     """Streams stamped in epoch ns keep an exact time base up to the top rate (1e7 Hz)."""

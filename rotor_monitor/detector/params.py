@@ -60,6 +60,12 @@ class DetectorConfig(Machine, ParamConfig):
     max_gap_samples: float = param(0.5, 'samples', 'stamp deviation from the expected next '
                                    'sample time tolerated before a gap (or a step back) resets '
                                    'the window', 0.01, 1000.0, runtime=True)
+    probe_scale_tolerance: float = param(0.02, '', "relative uncertainty of the probes' scale "
+                                         'factor and of e: a sticking V_rel plateau this far '
+                                         '(times Omega Rd) from 0 is corrected for, and radii '
+                                         'down to R0 (1 - tolerance) may count as contact when '
+                                         'sticks prove it; 0: the scale is exact',
+                                         0.0, 0.2, runtime=True)
     slow_roll_min_rpm: float = param(0.0, 'rpm', 'lower end of the slow-roll speed band in '
                                      'which the runout waveform is captured (keyphasor-locked, '
                                      'per probe) and then subtracted; equal ends: no capture',
@@ -200,7 +206,8 @@ class DetectorConfig(Machine, ParamConfig):
             slow_roll_min_hz=self.slow_roll_min_rpm / 60.0,
             slow_roll_max_hz=self.slow_roll_max_rpm / 60.0,
             slow_roll_revolutions=self.slow_roll_revolutions,
-            runout_harmonics=self.runout_harmonics)
+            runout_harmonics=self.runout_harmonics,
+            scale_tolerance=self.probe_scale_tolerance)
 
     def runout_compensator(self) -> SlowRollCompensator:
         """

@@ -72,6 +72,9 @@ class WindowReport:
         of the rolling speed ω r_d.
     statement : str
         The regime in words with the slips the window cannot exclude.
+    scale_error : float
+        The probes' common scale error that the window's sticking plateau showed (V_rel
+        and τ_rel are corrected for it); 0 when none was seen.
     runout_active : bool
         Whether a slow-roll runout vector was subtracted from the probes.
     runout_source : str
@@ -134,6 +137,7 @@ class WindowReport:
     detection_limit_m_s: float = math.nan
     detection_limit_rel: float = math.nan
     statement: str = ''
+    scale_error: float = 0.0
     runout_active: bool = False
     runout_source: str = 'none'
     runout_1x_m: Tuple[complex, ...] = ()
@@ -195,6 +199,7 @@ def build_report(result: Any, machine: Machine, t: np.ndarray) -> WindowReport:
         max_over_clearance=float(orb.max_over_clearance),
         detection_limit_m_s=float(result.detection_limit_m_s),
         detection_limit_rel=float(result.detection_limit_rel), statement=result.statement,
+        scale_error=float(kin.scale_error),
         runout_active=bool(runout is not None and runout.active),
         runout_source=runout.source if runout is not None else 'none',
         runout_1x_m=tuple(runout.vector_m[0]) if runout is not None and runout.vector_m

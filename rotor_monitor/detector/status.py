@@ -274,6 +274,7 @@ class StatusBuilder:
             ('regime_statement', s.statement),
             ('detection_limit_m_s', fmt(s.detection_limit_m_s)),
             ('detection_limit_rel', fmt(s.detection_limit_rel)),
+            ('probe_scale_error', fmt(s.scale_error)),
             ('runout_compensation', s.runout_source if s.runout_active else 'off'),
             ('contact_fraction', fmt(s.contact_fraction)),
             ('crossings', str(s.crossings)),

@@ -122,6 +122,12 @@ class AnalyzerConfig:
         ψ bins of the folded sticking estimator.
     k_sigma, rel_floor : float
         Sticking threshold v_stick = max(k_sigma σ_V, rel_floor Ω Rd).
+    scale_tolerance : float
+        Relative uncertainty of the radii's scale: the probes' scale factor (the
+        gain calibration) and the stated e.  A common error g of it moves the sticks'
+        V_rel plateau to −g Ω Rd; the folded estimator looks for it within this
+        tolerance and corrects for it, and radii down to R0 (1 − tolerance) count as
+        contact (:class:`rotor_monitor.dsp.kinematics.KinematicsEstimator`).
     thresholds : RegimeThresholds
         Regime decision thresholds.
     min_line_hz : float
@@ -158,6 +164,7 @@ class AnalyzerConfig:
     max_smooth_bins: int = 4
     k_sigma: float = 3.0
     rel_floor: float = 0.002
+    scale_tolerance: float = 0.02
     thresholds: RegimeThresholds = field(default_factory=RegimeThresholds)
     min_line_hz: float = 5.0
     slow_roll_min_hz: float = 0.0
@@ -312,7 +319,7 @@ class WindowAnalyzer:
             config.rel_floor, fold_bins=config.fold_bins, span_bins=config.span_bins,
             departure_exponent=config.departure_exponent, smooth_bins=config.smooth_bins,
             hysteresis=config.fold_hysteresis, fold_target_rel=config.fold_target_rel,
-            max_smooth_bins=config.max_smooth_bins)
+            max_smooth_bins=config.max_smooth_bins, scale_tolerance=config.scale_tolerance)
         self._inv = config.probes.inverse
         self._dt = 1.0 / config.sample_rate_hz
         self._weights = self.spectrum.window

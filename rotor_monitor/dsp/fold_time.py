@@ -256,16 +256,61 @@ def _time_profile(pos, s, rbin, cnt, a, s2, s2_drift, omega, rd, sgn, sigma, k_s
 
 
 @_jit
+def _sticking_plateau(prof, t1, level):  # pragma: no cover - compiled
+    """
+    Return the level of the profile's sticking plateau within ±level of 0 (0.0: none).
+
+    In a stick V_rel is exactly 0, and the profile is flat there.  A common error g of
+    the probes' scale factor (or of the stated e) scales every measured radius by 1 + g,
+    which turns the profile V = ΩRd + (Ω − ψ')R into (1 + g) V − g ΩRd: the plateau
+    moves to −g ΩRd, outside the band T1 about 0 once g exceeds T1 / ΩRd (0.1 % and
+    less on clean data), and the sticks would vanish.  The plateau is the level
+    with the most bins inside ±T1 of it, among the bins' own values within ±level; it
+    is taken (and then refined to the mean of those bins) only when it holds more than
+    twice the bins of the band about 0, and two more: the band about 0 then misses most
+    of the plateau.  A plateau at 0 is left as it is, even a short one whose slow
+    departure ramp puts a few more bins near some level just above 0.
+    """
+    bins = prof.size
+    n0 = 0
+    for k in range(bins):
+        n0 += abs(prof[k]) <= t1
+    best = 0.0
+    best_n = n0
+    for j in range(bins):
+        c = prof[j]
+        if not abs(c) <= level:
+            continue
+        nc = 0
+        for k in range(bins):
+            nc += abs(prof[k] - c) <= t1
+        if nc > best_n or (nc == best_n and abs(c) < abs(best)):
+            best = c
+            best_n = nc
+    if best_n < 2 * n0 + 2:
+        return 0.0
+    acc = 0.0
+    m = 0
+    for k in range(bins):
+        if abs(prof[k] - best) <= t1:
+            acc += prof[k]
+            m += 1
+    return acc / m
+
+
+@_jit
 def _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis, level_ratio,
                       departure_exponent, smooth_bins, noise_excess, target_rel,
-                      max_smooth_bins, floor_rel):  # pragma: no cover - compiled
+                      max_smooth_bins, floor_rel, scale_tolerance):  # pragma: no cover
     """
     Run :func:`fold_time_sticking` up to its numpy reductions in one compiled call.
 
-    :func:`_fold_time`, :func:`_time_profile`, :func:`_fold_profile` and the per-sample
-    stick mask, with the checks between them.  Returns (ok, bin of each sample, counts,
-    profile, dτ/dψ per bin, T1, steadiness ratio, cover, intervals, crossings, whether
-    every bin is fully stuck, turns, stick mask); ok False: no estimate (None).
+    :func:`_fold_time`, :func:`_time_profile`, the scale correction of
+    :func:`_sticking_plateau`, :func:`_fold_profile` and the per-sample stick mask, with
+    the checks between them.  Returns (ok, bin of each sample, counts, profile, dτ/dψ
+    per bin, T1, steadiness ratio, cover, intervals, crossings, whether every bin is
+    fully stuck, turns, stick mask, the scale error g the plateau showed); ok False: no
+    estimate (None).
     """
     n = psi.size
     sgn = 1.0 if psi[n - 1] >= psi[0] else -1.0
@@ -277,20 +322,27 @@ def _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis, le
     e_iv = np.empty((0, 2))
     if n < 4 * bins or psi[n - 1] - psi[0] <= 0:
         return (False, e_i, e_i, e_f, e_f, math.nan, math.nan, e_f, e_iv, 0, False, math.nan,
-                e_b)
+                e_b, 0.0)
     b, cnt, s, pos, rbin, a, s2, s2_drift = _fold_time(psi, r, h, bins)
     nv = 0
     for j in range(bins):
         nv += cnt[j] != 0
     if nv < max(8, bins // 4) or not (a > 0) or not math.isfinite(s2):
         return (False, e_i, e_i, e_f, e_f, math.nan, math.nan, e_f, e_iv, 0, False, math.nan,
-                e_b)
+                e_b, 0.0)
     ok, prof, dtau, t1, ratio = _time_profile(
         pos, s, rbin, cnt, a, s2, s2_drift, omega, rd, sgn, sigma, k_sigma, target_rel,
         smooth_bins, max_smooth_bins, noise_excess, floor_rel)
     if not ok:  # ψ does not advance monotonically: not a steady rub
         return (False, e_i, e_i, e_f, e_f, math.nan, math.nan, e_f, e_iv, 0, False, math.nan,
-                e_b)
+                e_b, 0.0)
+    # The sticks' plateau off 0 (a scale error within the tolerance): the profile is
+    # mapped back, V = (V_meas − c) / (1 − c / ΩRd), exact for a common scale error.
+    roll = omega * rd
+    c = _sticking_plateau(prof, t1, scale_tolerance * abs(roll)) if scale_tolerance > 0 \
+        else 0.0
+    if c != 0.0:
+        prof = (prof - c) / (1.0 - c / roll)
     cover, iv, crossings = _fold_profile(prof, t1, hysteresis, level_ratio,
                                          departure_exponent)
     all_stuck = True
@@ -299,4 +351,4 @@ def _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis, le
             all_stuck = False
     turns = (psi[n - 1] - psi[0]) / TWO_PI
     return (True, b, cnt, prof, dtau, t1, ratio, cover, iv, crossings, all_stuck, turns,
-            _stick_mask(cover, b))
+            _stick_mask(cover, b), -c / roll if c != 0.0 else 0.0)

@@ -60,7 +60,11 @@ class FoldedSticking:
     bin_index : numpy.ndarray
         ψ bin of every sample.
     detection_limit : float
-        hysteresis · T1: an excursion of the profile must reach it to count as a slip.
+        hysteresis · T1: an excursion of the profile must reach it to count as a slip
+        (when every bin sticks, at least the scale tolerance · Ω Rd).
+    scale_error : float
+        The common scale error g of the radii that the sticking plateau showed (it sat
+        at −g Ω Rd; the profile is corrected for it); 0 when none was seen or looked for.
 
     """
 
@@ -76,6 +80,7 @@ class FoldedSticking:
     turns: float
     bin_index: np.ndarray
     detection_limit: float = math.nan
+    scale_error: float = 0.0
 
 
 def _runs_circular(mask: List[bool]) -> List[Tuple[int, int]]:

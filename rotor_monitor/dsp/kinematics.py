@@ -50,7 +50,7 @@ from rotor_monitor.dsp._records import fast_init
 from rotor_monitor.dsp.folded_profile import FoldedSticking
 from rotor_monitor.dsp.kinematics_samples import (_half_span, _kinematics_pass,
                                                   _MAD4_TO_SIGMA, clean_runs, count_crossings,
-                                                  TWO_PI)
+                                                  sample_plateau, TWO_PI)
 from rotor_monitor.dsp.savgol import SavitzkyGolay  # noqa: F401 - re-exported
 from rotor_monitor.dsp.sticking import (  # noqa: F401 - fold_sticking re-exported
     _fold_time_sticking, FLOOR_REL, fold_sticking, fold_time_sticking, LEVEL_RATIO)
@@ -106,11 +106,15 @@ class Kinematics:
     detection_limit : float
         Smallest peak V_rel of a slip that this window tells from sticking: 3 T1 of the
         folded profile (excursions below it join the stick band) or v_stick of the
-        threshold estimator.  A window read as rolling may hide slips below it.
+        threshold estimator.  A window read as rolling may hide slips below it (and,
+        when every sample sticks, a constant slip within the scale tolerance · Ω Rd).
     psi : numpy.ndarray or None
         Unwrapped relative angle ψ = θ − φ per sample [rad].
     r_min, r_max : float
         Smallest and largest R of the window (of ``r``).
+    scale_error : float
+        The common scale error g of the radii shown by a sticking plateau off 0 (V_rel
+        and the sticks are corrected for it); 0.0 when none was seen.
 
     """
 
@@ -140,6 +144,7 @@ class Kinematics:
     psi: Optional[np.ndarray] = None
     r_min: float = math.nan
     r_max: float = math.nan
+    scale_error: float = 0.0
 
 
 class KinematicsEstimator:
@@ -180,6 +185,12 @@ class KinematicsEstimator:
     departure_exponent, smooth_bins, hysteresis, noise_excess, fold_target_rel,
     max_smooth_bins
         Settings of :func:`rotor_monitor.dsp.sticking.fold_time_sticking`.
+    scale_tolerance : float
+        Relative uncertainty of the measured radii's scale (the probes' scale factor
+        and the stated e; API 670 systems are calibrated to a few per cent): a radius
+        down to R0 (1 − scale_tolerance) counts as contact, and the folded estimator
+        finds a sticking plateau up to scale_tolerance · Ω Rd off 0 (see
+        :func:`rotor_monitor.dsp.sticking.fold_time_sticking`).  0: the scale is exact.
 
     """
 
@@ -191,7 +202,8 @@ class KinematicsEstimator:
                  span_bins: float = 1.0, max_half_span: int = 64,
                  departure_exponent: float = 1.5, smooth_bins: int = 2,
                  hysteresis: float = 2.0, noise_excess: float = 10.0,
-                 fold_target_rel: float = 0.005, max_smooth_bins: int = 4) -> None:
+                 fold_target_rel: float = 0.005, max_smooth_bins: int = 4,
+                 scale_tolerance: float = 0.0) -> None:
         for name, v in (('sample_rate_hz', sample_rate_hz), ('r0', r0), ('rd', rd),
                         ('k_sigma', k_sigma), ('min_turns', min_turns),
                         ('max_fold_residual', max_fold_residual), ('span_bins', span_bins)):
@@ -200,6 +212,8 @@ class KinematicsEstimator:
                 raise ValueError(f'{name} must be a finite number > 0, got {v!r}')
         if not (math.isfinite(rel_floor) and rel_floor >= 0):
             raise ValueError(f'rel_floor must be finite and >= 0, got {rel_floor!r}')
+        if not (isinstance(scale_tolerance, (int, float)) and 0 <= scale_tolerance <= 0.2):
+            raise ValueError(f'scale_tolerance must be in [0, 0.2], got {scale_tolerance!r}')
         for name, v, lo in (('min_slip', min_slip, 1), ('fold_bins', fold_bins, 8),
                             ('max_half_span', max_half_span, 1)):
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
@@ -227,6 +241,9 @@ class KinematicsEstimator:
         self.noise_excess = float(noise_excess)
         self.fold_target_rel = float(fold_target_rel)
         self.max_smooth_bins = int(max_smooth_bins)
+        self.scale_tolerance = float(scale_tolerance)
+        # A reading this far below R0 may be contact (scale uncertainty).
+        self._r_near = self.r0 * (1.0 - self.scale_tolerance)
         # A fixed span (the former Savitzky–Golay window) when given; else adaptive.
         self.fixed_half_span = None if sg_window is None else max(1, int(sg_window) // 2)
         self.sg_order = int(sg_order)  # kept for compatibility; the slope fit is linear
@@ -343,17 +360,30 @@ class KinematicsEstimator:
         vrel_sigma = sigma * math.sqrt(1.0 / (h * h * s2) + dphi2 / (2 * k + 1))
         thr = max(self.k_sigma * vrel_sigma, self.rel_floor * abs(omega_mean) * self.rd)
         folded = None
-        if n_contact == n and turns >= self.min_turns and sigma > 0:
+        # Every radius within the scale tolerance below R0 but not all above it: the
+        # folded estimator may prove contact by finding sticks (a scale error of −g
+        # puts R_meas = (1 − g) R below R0 where R is just above it).
+        near = n_contact < n and self.scale_tolerance > 0 and r_min >= self._r_near
+        if (n_contact == n or near) and turns >= self.min_turns and sigma > 0:
             # The raw radius: the bins average its noise, and smoothing would bias
             # it where R curves (coarse sampling).
             folded, stick = _fold_time_sticking(
                 psi, r_raw, h, omega_mean, self.rd, sigma, self.fold_bins, self.k_sigma,
                 self.hysteresis, LEVEL_RATIO, self.departure_exponent, self.smooth_bins,
-                self.noise_excess, self.fold_target_rel, self.max_smooth_bins, FLOOR_REL)
+                self.noise_excess, self.fold_target_rel, self.max_smooth_bins, FLOOR_REL,
+                self.scale_tolerance)
             if folded is not None and folded.residual_ratio > self.max_fold_residual:
                 folded = None
+            if near and folded is not None:
+                if folded.tau_rel > 0:  # sticking implies contact: all samples touch
+                    contact = np.ones(n, dtype=bool)
+                    n_contact = n
+                else:  # nothing proves contact: the strict reading stands
+                    folded = None
+        scale_error = 0.0
         if folded is not None:
             method = 'folded'
+            scale_error = folded.scale_error
             stick_fraction = folded.tau_rel
             crossings = int(round(folded.crossings_per_turn * turns))
             limit = folded.detection_limit
@@ -363,11 +393,23 @@ class KinematicsEstimator:
                 # A stick shorter than the slope fit's span cannot be told apart from a
                 # slow crossing, but one that long is kept: nothing shorter is dropped.
                 min_stick = self.min_stick if self.min_stick is not None else max(2, k)
+                # A sticking plateau off 0 by a scale error (see the folded estimator):
+                # V_rel is mapped back as there; it must hold two sticks' worth of
+                # samples more than the band about 0.
+                level = self.scale_tolerance * abs(omega_mean) * self.rd
+                c = (sample_plateau(vrel[contact], thr, level, 2 * min_stick)
+                     if level > 0 and n_contact else 0.0)
+                if c != 0.0:
+                    vrel = (vrel - c) / (1.0 - c / (omega_mean * self.rd))
+                    scale_error = -c / (omega_mean * self.rd)
                 stick = clean_runs(contact & (np.abs(vrel) < thr), min_stick,
                                    self.min_slip) & contact
-                stick_fraction = float(np.count_nonzero(stick)) / n
+                n_stick = int(np.count_nonzero(stick))
+                stick_fraction = float(n_stick) / n
                 crossings = count_crossings(vrel, thr, stick, contact)
                 limit = thr
+                if level > 0 and n_stick == n_contact == n:
+                    limit = max(limit, level)  # a constant slip that slow reads the same
         whirl_speed = swept / duration if duration > 0 else math.nan
         if abs(swept) < math.pi:
             direction = 'none'
@@ -383,4 +425,5 @@ class KinematicsEstimator:
             whirl_hz=whirl_speed * self.scale.natural_frequency_hz, whirl_direction=direction,
             noise_sigma=sigma, vrel_sigma=vrel_sigma, stick_threshold=thr,
             stick_method=method, psi_turns=turns, folded=folded, half_span=k,
-            detection_limit=float(limit), psi=psi, r_min=float(r_min), r_max=float(r_max))
+            detection_limit=float(limit), psi=psi, r_min=float(r_min), r_max=float(r_max),
+            scale_error=float(scale_error))

@@ -369,3 +369,51 @@ def count_crossings(vrel: np.ndarray, band: float, stick: np.ndarray,
         return 0
     a, b = seq[:-1], seq[1:]
     return int(np.count_nonzero((a * b) == -1))
+
+
+def sample_plateau(v: np.ndarray, band: float, level: float, min_gain: int) -> float:
+    """
+    Return the level of the samples' sticking plateau within ±level of 0 (0.0: none).
+
+    The per-sample counterpart of the folded estimator's plateau (see
+    :func:`rotor_monitor.dsp.fold_time._sticking_plateau`): the level c with the most
+    samples of V_rel within ±band of it, among the samples' own values within ±level,
+    taken (as the mean of those samples) only when it holds ``min_gain`` samples more
+    than the band about 0 (the per-sample band is wide, k σ_V of single samples, and
+    overlaps a displaced plateau: the folded estimator's stricter test would refuse it).
+
+    Parameters
+    ----------
+    v : numpy.ndarray
+        V_rel of the contact samples.
+    band : float
+        Half-width of the stick band.
+    level : float
+        Largest |c| (the scale tolerance · Ω Rd).
+    min_gain : int
+        Samples the plateau must hold beyond those of the band about 0.
+
+    Returns
+    -------
+    float
+        The plateau's level c, or 0.0.
+
+    """
+    if not (band > 0 and level > 0) or v.size == 0:
+        return 0.0
+    s = np.sort(v)
+    lo = int(np.searchsorted(s, -level, side='left'))
+    hi = int(np.searchsorted(s, level, side='right'))
+    if hi <= lo:
+        return 0.0
+    cand = s[lo:hi]
+    counts = np.searchsorted(s, cand + band, side='right') - np.searchsorted(
+        s, cand - band, side='left')
+    n0 = int(np.searchsorted(s, band, side='right') - np.searchsorted(s, -band, side='left'))
+    best = int(counts.max())
+    if best < n0 + min_gain:
+        return 0.0
+    tops = cand[counts == best]
+    c = float(tops[np.argmin(np.abs(tops))])
+    inside = s[(s >= c - band) & (s <= c + band)]
+    return float(inside.mean())

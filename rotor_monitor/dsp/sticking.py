@@ -115,15 +115,16 @@ def _fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, 
                         sigma: float, bins: int, k_sigma: float, hysteresis: float,
                         level_ratio: float, departure_exponent: float, smooth_bins: int,
                         noise_excess: float, target_rel: float, max_smooth_bins: int,
-                        floor_rel: float
+                        floor_rel: float, scale_tolerance: float = 0.0
                         ) -> Tuple[Optional[FoldedSticking], Optional[np.ndarray]]:
     """Return :func:`fold_time_sticking` and its per-sample stick mask (None, None)."""
     (ok, b, cnt, prof, dtau, t1, ratio, cover, iv, crossings, all_stuck, turns,
-     stick) = _fold_time_driver(
+     stick, scale_error) = _fold_time_driver(
         np.ascontiguousarray(psi, dtype=float), np.ascontiguousarray(r, dtype=float),
         float(h), float(omega), float(rd), float(sigma), int(bins), float(k_sigma),
         float(hysteresis), float(level_ratio), float(departure_exponent), int(smooth_bins),
-        float(noise_excess), float(target_rel), int(max_smooth_bins), float(floor_rel))
+        float(noise_excess), float(target_rel), int(max_smooth_bins), float(floor_rel),
+        float(scale_tolerance))
     if not ok:
         return None, None
     intervals = [(lo, hi) for lo, hi in iv.tolist()]
@@ -131,8 +132,13 @@ def _fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, 
     # (exactly 1 when every bin sticks, exactly 0 when none does)
     tau_rel = 1.0 if all_stuck else min(1.0, max(
         0.0, float(np.dot(dtau, cover) / dtau.sum())))
+    limit = hysteresis * t1
+    if all_stuck and scale_tolerance > 0:
+        # Every bin on the plateau: a constant slip within the scale tolerance of 0
+        # would read the same (only sticks between slips show where 0 is).
+        limit = max(limit, scale_tolerance * abs(omega) * rd)
     return FoldedSticking(prof, cnt, cover, intervals, tau_rel, len(intervals), crossings,
-                          t1, ratio, turns, b, hysteresis * t1), stick
+                          t1, ratio, turns, b, limit, scale_error), stick
 
 
 def fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, rd: float,
@@ -140,8 +146,8 @@ def fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, r
                        hysteresis: float = 3.0, level_ratio: float = LEVEL_RATIO,
                        departure_exponent: float = 1.5, smooth_bins: int = 2,
                        noise_excess: float = 10.0, target_rel: float = 0.005,
-                       max_smooth_bins: int = 4, floor_rel: float = FLOOR_REL
-                       ) -> Optional[FoldedSticking]:
+                       max_smooth_bins: int = 4, floor_rel: float = FLOOR_REL,
+                       scale_tolerance: float = 0.0) -> Optional[FoldedSticking]:
     """
     Sticking of a steady window from the time folded over ψ (no per-sample derivative).
 
@@ -178,6 +184,11 @@ def fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, r
         Largest adaptive half-width [bins].
     floor_rel : float
         Smallest band T1 as a fraction of Ω Rd (the profile's deterministic error).
+    scale_tolerance : float
+        Relative uncertainty of the radii's scale (the probes' scale factor, the
+        stated e): a sticking plateau up to scale_tolerance · Ω Rd off 0 is taken as
+        the sticks and the profile mapped back (exact for a common scale error; the
+        error seen is ``scale_error``); 0 keeps the plateau at 0.
     noise_excess : float
         How many times the spread the probe noise explains the turns may disagree
         (runout residuals, quantisation) before the window counts as unsteady; the
@@ -192,4 +203,4 @@ def fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, r
     """
     return _fold_time_sticking(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis,
                                level_ratio, departure_exponent, smooth_bins, noise_excess,
-                               target_rel, max_smooth_bins, floor_rel)[0]
+                               target_rel, max_smooth_bins, floor_rel, scale_tolerance)[0]
