@@ -35,6 +35,11 @@ sim:
     runout_m: 0.0
     # rotor angle of the runout high spot from the keyphasor mark [deg]; range [-360, 360]
     runout_angle_deg: 0.0
+    # scale-factor error of the X probe: it reads (1 + error) times the gap change, as a probe
+    # calibrated to a tolerance does (the detector is not told); range [-0.2, 0.2]
+    probe_x_scale_error: 0.0
+    # scale-factor error of the Y probe; range [-0.2, 0.2]
+    probe_y_scale_error: 0.0
     # pacing: 1 real time, > 1 faster, 0 as fast as possible; /clock is published unless it is 1;
     # range [0, 10000]
     rate_factor: 1.0

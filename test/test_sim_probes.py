@@ -34,6 +34,16 @@ def test_probe_readings_are_projections_on_the_probe_axes(ax, ay):
     assert rate == pytest.approx(handed * -1.7, rel=1e-9)
 
 
+def test_scale_errors_scale_each_probe_reading():
+    """A probe with scale error g reads (1 + g) times its nominal projection."""
+    tau, x, y, th = _circle()
+    nominal = ProbeModel(SimConfig(noise_m_rms=0.0)).measure(x, y, th)
+    off = ProbeModel(SimConfig(noise_m_rms=0.0, probe_x_scale_error=0.015,
+                               probe_y_scale_error=-0.02)).measure(x, y, th)
+    np.testing.assert_allclose(off[0], 1.015 * nominal[0], rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(off[1], 0.98 * nominal[1], rtol=1e-12, atol=1e-18)
+
+
 def test_noise_is_the_documented_seeded_sequence_and_runout_is_1x():
     """Noise = σ · default_rng(seed).standard_normal((n, 2)), drawn block after block."""
     cfg = SimConfig(noise_m_rms=3e-6, noise_seed=11, runout_m=5e-6, runout_angle_deg=30.0)

@@ -82,6 +82,12 @@ class SimConfig(Machine, ParamConfig):
                             'probe track (rotor-fixed)', 0.0, 1.0)
     runout_angle_deg: float = param(0.0, 'deg', 'rotor angle of the runout high spot from '
                                     'the keyphasor mark', -360.0, 360.0)
+    probe_x_scale_error: float = param(0.0, '', 'scale-factor error of the X probe: it reads '
+                                       '(1 + error) times the gap change, as a probe '
+                                       'calibrated to a tolerance does (the detector is not '
+                                       'told)', -0.2, 0.2)
+    probe_y_scale_error: float = param(0.0, '', 'scale-factor error of the Y probe',
+                                       -0.2, 0.2)
     rate_factor: float = param(1.0, '', 'pacing: 1 real time, > 1 faster, 0 as fast as '
                                'possible; /clock is published unless it is 1', 0.0, 1.0e4)
     reliable: bool = param(False, '', 'reliable QoS for probes and rotor_state instead of '

@@ -117,12 +117,13 @@ def keyphasor_phase(theta: np.ndarray) -> np.ndarray:
 
 class ProbeModel:
     """
-    A pair of proximity probes with noise and runout.
+    A pair of proximity probes with noise, runout and scale-factor errors.
 
     Parameters
     ----------
     cfg : SimConfig
-        Mounting angles, eccentricity, noise (rms, seed) and runout.
+        Mounting angles, eccentricity, noise (rms, seed), runout and the probes' scale
+        errors.
 
     """
 
@@ -133,9 +134,11 @@ class ProbeModel:
         """Set up the geometry and the noise generator."""
         self.e = cfg.eccentricity_m
         self.angles = np.radians([cfg.probe_x_angle_deg, cfg.probe_y_angle_deg])
-        # Row i: (e cos a_i, e sin a_i), the projection of (X, Y) on probe i in metres.
-        self.coef = np.stack([self.e * np.cos(self.angles), self.e * np.sin(self.angles)],
-                             axis=1)
+        # Row i: (e cos a_i, e sin a_i), the projection of (X, Y) on probe i in metres,
+        # times the probe's scale factor relative to its nominal one.
+        gain = 1.0 + np.array([cfg.probe_x_scale_error, cfg.probe_y_scale_error])
+        self.coef = gain[:, None] * np.stack([self.e * np.cos(self.angles),
+                                              self.e * np.sin(self.angles)], axis=1)
         self.noise = cfg.noise_m_rms
         self.runout = cfg.runout_m
         self.runout_angle = math.radians(cfg.runout_angle_deg)
