@@ -433,25 +433,64 @@ def _error_norm(mode, K, h, y, y_new, rtol, atol):
 
 @_jit
 def _dense_prepare(mode, t_old, y_old, h, y_new, f_new, p, K, ytmp, F):
-    """Extra stages and interpolation coefficients of DOP853's dense output."""
-    n = y_old.shape[0]
+    """
+    Extra stages and interpolation coefficients of DOP853's dense output.
+
+    The sums run over the stages j for all NY = 8 components at once, in eight scalar
+    accumulators: each component is summed in the same order as scipy's (j ascending, so
+    the result is bit for bit the same) but the eight independent chains overlap, where a
+    loop over components with the sum inside waits on one chain at a time (450 against
+    320 ns a call; the engine prepares the dense output on a third of its steps).
+    """
     for s in range(N_STAGES + 1, N_STAGES_EXT):
-        for i in range(n):
-            acc = 0.0
-            for j in range(s):
-                acc += K[j, i] * A[s, j]
-            ytmp[i] = y_old[i] + acc * h
+        a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
+        for j in range(s):
+            a = A[s, j]
+            kj = K[j]
+            a0 += kj[0] * a
+            a1 += kj[1] * a
+            a2 += kj[2] * a
+            a3 += kj[3] * a
+            a4 += kj[4] * a
+            a5 += kj[5] * a
+            a6 += kj[6] * a
+            a7 += kj[7] * a
+        ytmp[0] = y_old[0] + a0 * h
+        ytmp[1] = y_old[1] + a1 * h
+        ytmp[2] = y_old[2] + a2 * h
+        ytmp[3] = y_old[3] + a3 * h
+        ytmp[4] = y_old[4] + a4 * h
+        ytmp[5] = y_old[5] + a5 * h
+        ytmp[6] = y_old[6] + a6 * h
+        ytmp[7] = y_old[7] + a7 * h
         rhs(mode, ytmp, p, K[s])
-    for i in range(n):
+    for i in range(NY):
         dy = y_new[i] - y_old[i]
         F[0, i] = dy
         F[1, i] = h * K[0, i] - dy
         F[2, i] = 2.0 * dy - h * (f_new[i] + K[0, i])
-        for k in range(N_DENSE - 3):
-            acc = 0.0
-            for j in range(N_STAGES_EXT):
-                acc += D[k, j] * K[j, i]
-            F[3 + k, i] = h * acc
+    for k in range(N_DENSE - 3):
+        a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
+        for j in range(N_STAGES_EXT):
+            d = D[k, j]
+            kj = K[j]
+            a0 += d * kj[0]
+            a1 += d * kj[1]
+            a2 += d * kj[2]
+            a3 += d * kj[3]
+            a4 += d * kj[4]
+            a5 += d * kj[5]
+            a6 += d * kj[6]
+            a7 += d * kj[7]
+        fk = F[3 + k]
+        fk[0] = h * a0
+        fk[1] = h * a1
+        fk[2] = h * a2
+        fk[3] = h * a3
+        fk[4] = h * a4
+        fk[5] = h * a5
+        fk[6] = h * a6
+        fk[7] = h * a7
 
 
 @_jit
