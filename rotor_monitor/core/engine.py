@@ -136,6 +136,12 @@ HERMITE_MARGIN = 0.5 + 1e-9
 #: function starts strictly positive (a few ulps; physically nothing).
 R_INSET = 1e-15
 _jit = nb.njit(cache=True, fastmath=False, nogil=True)
+#: For the small helpers of the event and root searches and of the per-step bookkeeping:
+#: numba inlines them into their callers.  LLVM does not inline them across numba's
+#: function boundaries, and a call passes every array as its seven or nine fields (a
+#: root-search evaluation called three functions with some 100 words of arguments for a
+#: few dozen flops).  The arithmetic is the same, so the results are too.
+_jit_inline = nb.njit(cache=True, fastmath=False, nogil=True, inline='always')
 
 
 @_jit
@@ -226,7 +232,7 @@ def event_values(mode, y, p, g):
     g[1] = h if mode == MODE_SLIP_POS else -h
 
 
-@_jit
+@_jit_inline
 def event_rates(mode, y, f, p, gd):
     """Time derivatives ġ = ∇g · f of the event functions at y, f = y'."""
     if mode == MODE_FREE:
@@ -257,7 +263,7 @@ def _stick_rates(y, f, p, c, s, gd):
     gd[2] = dl1 + 2.0 * p[P_MU] * f[0]
 
 
-@_jit
+@_jit_inline
 def event_values_rates(mode, y, f, p, g, gd):
     """:func:`event_values` and :func:`event_rates` at once (one cos/sin on Σs)."""
     if mode != MODE_STICK:
@@ -274,7 +280,7 @@ def event_values_rates(mode, y, f, p, g, gd):
     _stick_rates(y, f, p, c, s, gd)
 
 
-@_jit
+@_jit_inline
 def _hermite_min(g0, g1, d0, d1):
     """Minimum over s ∈ [0, 1] of the cubic Hermite interpolant and where it is."""
     a = 6.0 * g0 + 3.0 * d0 - 6.0 * g1 + 3.0 * d1
@@ -506,14 +512,14 @@ def _dense_comp(x, i, y_old, F):
     return acc + y_old[i]
 
 
-@_jit
+@_jit_inline
 def _dense_eval(t, t_old, h, y_old, F, out):
     x = (t - t_old) / h
     for i in range(y_old.shape[0]):
         out[i] = _dense_comp(x, i, y_old, F)
 
 
-@_jit
+@_jit_inline
 def _g_at(idx, mode, t, t_old, h, y_old, F, p, ytmp, g):
     """
     Event function ``idx`` at t on the dense output.
@@ -544,7 +550,7 @@ def _g_at(idx, mode, t, t_old, h, y_old, F, p, ytmp, g):
 ROOT_EVENT, ROOT_EXTREMUM, ROOT_PERIOD = 0, 1, 2
 
 
-@_jit
+@_jit_inline
 def _root_value(what, idx, mode, t, t_old, h, y_old, F, p, tr, sign, target, ytmp, g):
     """Value at t on the dense output of the function :func:`_bracket_root` brackets."""
     if what == ROOT_EVENT:
@@ -651,7 +657,7 @@ def _component_root(i, lo, hi, flo, fhi, sign, t_old, h, y_old, F):
     return t
 
 
-@_jit
+@_jit_inline
 def _find_root(idx, mode, lo, hi, flo, fhi, t_old, h, y_old, F, p, ytmp, g):
     """Root of event function ``idx`` on the dense output in [lo, hi] (flo > 0 ≥ fhi)."""
     return _bracket_root(ROOT_EVENT, idx, mode, lo, hi, flo, fhi, 1.0, 0.0, t_old, h, y_old,
@@ -842,7 +848,7 @@ def _extremum(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, sections, c
         counters[C_NSECTION] = k + 1
 
 
-@_jit
+@_jit_inline
 def _plain_interval(mode, ta, tb, ya, yb, tr):
     """
     Account for [ta, tb] if it holds no extremum of R and no period end; return whether.
