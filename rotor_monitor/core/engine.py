@@ -135,6 +135,8 @@ HERMITE_MARGIN = 0.5 + 1e-9
 #: Relative inset of R from R0 after contact/separation, so that the new mode's event
 #: function starts strictly positive (a few ulps; physically nothing).
 R_INSET = 1e-15
+#: 10 ulp of t is at most 10 × 2^-52 |t| (normal t; 10 × 2^-1074 below): a bound above it.
+MIN_STEP_BOUND = 2.3e-15
 _jit = nb.njit(cache=True, fastmath=False, nogil=True)
 #: For the small helpers of the event and root searches and of the per-step bookkeeping:
 #: numba inlines them into their callers.  LLVM does not inline them across numba's
@@ -184,6 +186,11 @@ def rhs(mode, y, p, out):
                   - sgn * mu * (1.0 - r0 / r))
     out[5] = r
     out[6] = om * rd + r * dphi
+
+
+#: rhs inlined into the dense output's three extra stages (the engine prepares the dense
+#: output on a third of its steps); DOP853's twelve stages keep the call.
+_rhs_inline = _jit_inline(rhs.py_func)
 
 
 @_jit
@@ -469,7 +476,7 @@ def _dense_prepare(mode, t_old, y_old, h, y_new, f_new, p, K, ytmp, F):
         ytmp[5] = y_old[5] + a5 * h
         ytmp[6] = y_old[6] + a6 * h
         ytmp[7] = y_old[7] + a7 * h
-        rhs(mode, ytmp, p, K[s])
+        _rhs_inline(mode, ytmp, p, K[s])
     for i in range(NY):
         dy = y_new[i] - y_old[i]
         F[0, i] = dy
@@ -1065,7 +1072,12 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
         if not carried:
             event_values_rates(mode, y, f, p, g_old, gd_old)
         h_abs = min(h_abs, max_step)
-        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        # min_step (10 ulp of t) is at most MIN_STEP_BOUND |t| + 1e-300; nextafter, a libm
+        # call, is made only for a step that small (almost never).
+        min_step_hi = MIN_STEP_BOUND * abs(t) + 1e-300
+        min_step = 0.0
+        if h_abs < min_step_hi:
+            min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
         if h_abs < min_step:
             h_abs = min_step
         accepted = False
@@ -1073,6 +1085,8 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
         h = 0.0
         t_new = t
         while not accepted:
+            if h_abs < min_step_hi and min_step == 0.0:
+                min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
             if h_abs < min_step:
                 counters[C_STATUS] = STATUS_STEP_TOO_SMALL
                 counters[C_T] = t
