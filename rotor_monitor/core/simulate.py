@@ -11,6 +11,7 @@ run in :mod:`rotor_monitor.core.trajectory` and its states in
 from __future__ import annotations
 
 import math
+import threading
 from typing import Optional
 
 import numpy as np
@@ -31,6 +32,29 @@ _STATUS_TEXT = {
     eng.STATUS_DIVERGED: 'the orbit diverged (non-finite or |R| > 1e9)',
     eng.STATUS_PERIOD_BUFFER: 'too many relative-angle periods in one call',
 }
+
+
+#: Record buffers kept per thread between engine calls, up to this many float64 each.
+_SCRATCH_MAX = 2 ** 21
+_scratch = threading.local()
+
+
+def _record_buffer(name: str, rows: int, cols: int) -> np.ndarray:
+    """
+    Return an uninitialised (rows, cols) buffer for the engine's records.
+
+    Reused between calls in one thread: fresh worst-case buffers (megabytes; the engine
+    writes only the first rows) cost a map, page faults and an unmap on every call, some
+    0.2 ms, 2-3 % of a 1300 τ run.  Every row that is read back is copied out before
+    the call returns, and the engine is given exactly ``rows`` rows as before.
+    """
+    if rows * cols > _SCRATCH_MAX:
+        return np.empty((rows, cols))
+    buf = getattr(_scratch, name, None)
+    if buf is None or buf.shape[0] < rows:
+        buf = np.empty((max(rows, 1024), cols))
+        setattr(_scratch, name, buf)
+    return buf[:rows]
 
 
 class FilippovError(RuntimeError):
@@ -233,10 +257,10 @@ class Simulator:
         samples = np.zeros((n, eng.NS))
         # The engine writes every row it counts and only those are read, so the record
         # buffers need no zeroing: sized for the worst case (megabytes on a long call),
-        # zeroing them cost 3 % of a 1300 τ run.
-        events = np.empty((max(max_events, 0), eng.NE))
-        periods = np.empty((int(64 + 20.0 * span), eng.NPR))
-        sections = np.empty((int(64 + 20.0 * span), eng.NSE))
+        # zeroing them cost 3 % of a 1300 τ run; they are reused (see _record_buffer).
+        events = _record_buffer('events', max(max_events, 0), eng.NE)
+        periods = _record_buffer('periods', int(64 + 20.0 * span), eng.NPR)
+        sections = _record_buffer('sections', int(64 + 20.0 * span), eng.NSE)
         counters = np.zeros(eng.NC)
         mode = eng.run(self._mode, self._y, self._tau, t_end, t0, dt, n, self._p, self.rtol,
                        self.atol, self._h, self.max_step, max(max_events, 0), samples,
