@@ -45,6 +45,16 @@ class Events:
                      for f in ('tau', 'kind', 'mode', 'x', 'y')))
 
 
+def _columns(rec: np.ndarray, n: int) -> np.ndarray:
+    """
+    Copy the first n columns of a record matrix, each contiguous, in one transposed copy.
+
+    The rows of the result are the columns (one copy instead of n: the record lists of a
+    run_until call are short and n separate copies were a third of its Python overhead).
+    """
+    return np.ascontiguousarray(rec[:, :n].T)
+
+
 @dataclass
 class Periods:
     """
@@ -93,7 +103,7 @@ class Periods:
     @classmethod
     def from_records(cls, rec: np.ndarray) -> 'Periods':
         """Build from the engine's period records (n × 13)."""
-        return cls(*(rec[:, i].copy() for i in range(len(cls._FIELDS))))
+        return cls(*_columns(rec, len(cls._FIELDS)))
 
     @classmethod
     def concatenate(cls, parts) -> 'Periods':
@@ -141,7 +151,7 @@ class Sections:
     @classmethod
     def from_records(cls, rec: np.ndarray) -> 'Sections':
         """Build from the engine's extremum records (n × 9)."""
-        return cls(*(rec[:, i].copy() for i in range(len(cls._FIELDS))))
+        return cls(*_columns(rec, len(cls._FIELDS)))
 
     @classmethod
     def concatenate(cls, parts) -> 'Sections':
