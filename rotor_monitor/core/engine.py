@@ -135,7 +135,15 @@ HERMITE_MARGIN = 0.5 + 1e-9
 #: Relative inset of R from R0 after contact/separation, so that the new mode's event
 #: function starts strictly positive (a few ulps; physically nothing).
 R_INSET = 1e-15
+#: 10 ulp of t is at most 10 × 2^-52 |t| (normal t; 10 × 2^-1074 below): a bound above it.
+MIN_STEP_BOUND = 2.3e-15
 _jit = nb.njit(cache=True, fastmath=False, nogil=True)
+#: For the small helpers of the event and root searches and of the per-step bookkeeping:
+#: numba inlines them into their callers.  LLVM does not inline them across numba's
+#: function boundaries, and a call passes every array as its seven or nine fields (a
+#: root-search evaluation called three functions with some 100 words of arguments for a
+#: few dozen flops).  The arithmetic is the same, so the results are too.
+_jit_inline = nb.njit(cache=True, fastmath=False, nogil=True, inline='always')
 
 
 @_jit
@@ -178,6 +186,11 @@ def rhs(mode, y, p, out):
                   - sgn * mu * (1.0 - r0 / r))
     out[5] = r
     out[6] = om * rd + r * dphi
+
+
+#: rhs inlined into the dense output's three extra stages (the engine prepares the dense
+#: output on a third of its steps); DOP853's twelve stages keep the call.
+_rhs_inline = _jit_inline(rhs.py_func)
 
 
 @_jit
@@ -226,7 +239,7 @@ def event_values(mode, y, p, g):
     g[1] = h if mode == MODE_SLIP_POS else -h
 
 
-@_jit
+@_jit_inline
 def event_rates(mode, y, f, p, gd):
     """Time derivatives ġ = ∇g · f of the event functions at y, f = y'."""
     if mode == MODE_FREE:
@@ -257,7 +270,7 @@ def _stick_rates(y, f, p, c, s, gd):
     gd[2] = dl1 + 2.0 * p[P_MU] * f[0]
 
 
-@_jit
+@_jit_inline
 def event_values_rates(mode, y, f, p, g, gd):
     """:func:`event_values` and :func:`event_rates` at once (one cos/sin on Σs)."""
     if mode != MODE_STICK:
@@ -274,7 +287,7 @@ def event_values_rates(mode, y, f, p, g, gd):
     _stick_rates(y, f, p, c, s, gd)
 
 
-@_jit
+@_jit_inline
 def _hermite_min(g0, g1, d0, d1):
     """Minimum over s ∈ [0, 1] of the cubic Hermite interpolant and where it is."""
     a = 6.0 * g0 + 3.0 * d0 - 6.0 * g1 + 3.0 * d1
@@ -433,25 +446,64 @@ def _error_norm(mode, K, h, y, y_new, rtol, atol):
 
 @_jit
 def _dense_prepare(mode, t_old, y_old, h, y_new, f_new, p, K, ytmp, F):
-    """Extra stages and interpolation coefficients of DOP853's dense output."""
-    n = y_old.shape[0]
+    """
+    Extra stages and interpolation coefficients of DOP853's dense output.
+
+    The sums run over the stages j for all NY = 8 components at once, in eight scalar
+    accumulators: each component is summed in the same order as scipy's (j ascending, so
+    the result is bit for bit the same) but the eight independent chains overlap, where a
+    loop over components with the sum inside waits on one chain at a time (450 against
+    320 ns a call; the engine prepares the dense output on a third of its steps).
+    """
     for s in range(N_STAGES + 1, N_STAGES_EXT):
-        for i in range(n):
-            acc = 0.0
-            for j in range(s):
-                acc += K[j, i] * A[s, j]
-            ytmp[i] = y_old[i] + acc * h
-        rhs(mode, ytmp, p, K[s])
-    for i in range(n):
+        a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
+        for j in range(s):
+            a = A[s, j]
+            kj = K[j]
+            a0 += kj[0] * a
+            a1 += kj[1] * a
+            a2 += kj[2] * a
+            a3 += kj[3] * a
+            a4 += kj[4] * a
+            a5 += kj[5] * a
+            a6 += kj[6] * a
+            a7 += kj[7] * a
+        ytmp[0] = y_old[0] + a0 * h
+        ytmp[1] = y_old[1] + a1 * h
+        ytmp[2] = y_old[2] + a2 * h
+        ytmp[3] = y_old[3] + a3 * h
+        ytmp[4] = y_old[4] + a4 * h
+        ytmp[5] = y_old[5] + a5 * h
+        ytmp[6] = y_old[6] + a6 * h
+        ytmp[7] = y_old[7] + a7 * h
+        _rhs_inline(mode, ytmp, p, K[s])
+    for i in range(NY):
         dy = y_new[i] - y_old[i]
         F[0, i] = dy
         F[1, i] = h * K[0, i] - dy
         F[2, i] = 2.0 * dy - h * (f_new[i] + K[0, i])
-        for k in range(N_DENSE - 3):
-            acc = 0.0
-            for j in range(N_STAGES_EXT):
-                acc += D[k, j] * K[j, i]
-            F[3 + k, i] = h * acc
+    for k in range(N_DENSE - 3):
+        a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
+        for j in range(N_STAGES_EXT):
+            d = D[k, j]
+            kj = K[j]
+            a0 += d * kj[0]
+            a1 += d * kj[1]
+            a2 += d * kj[2]
+            a3 += d * kj[3]
+            a4 += d * kj[4]
+            a5 += d * kj[5]
+            a6 += d * kj[6]
+            a7 += d * kj[7]
+        fk = F[3 + k]
+        fk[0] = h * a0
+        fk[1] = h * a1
+        fk[2] = h * a2
+        fk[3] = h * a3
+        fk[4] = h * a4
+        fk[5] = h * a5
+        fk[6] = h * a6
+        fk[7] = h * a7
 
 
 @_jit
@@ -467,14 +519,14 @@ def _dense_comp(x, i, y_old, F):
     return acc + y_old[i]
 
 
-@_jit
+@_jit_inline
 def _dense_eval(t, t_old, h, y_old, F, out):
     x = (t - t_old) / h
     for i in range(y_old.shape[0]):
         out[i] = _dense_comp(x, i, y_old, F)
 
 
-@_jit
+@_jit_inline
 def _g_at(idx, mode, t, t_old, h, y_old, F, p, ytmp, g):
     """
     Event function ``idx`` at t on the dense output.
@@ -505,7 +557,7 @@ def _g_at(idx, mode, t, t_old, h, y_old, F, p, ytmp, g):
 ROOT_EVENT, ROOT_EXTREMUM, ROOT_PERIOD = 0, 1, 2
 
 
-@_jit
+@_jit_inline
 def _root_value(what, idx, mode, t, t_old, h, y_old, F, p, tr, sign, target, ytmp, g):
     """Value at t on the dense output of the function :func:`_bracket_root` brackets."""
     if what == ROOT_EVENT:
@@ -612,7 +664,7 @@ def _component_root(i, lo, hi, flo, fhi, sign, t_old, h, y_old, F):
     return t
 
 
-@_jit
+@_jit_inline
 def _find_root(idx, mode, lo, hi, flo, fhi, t_old, h, y_old, F, p, ytmp, g):
     """Root of event function ``idx`` on the dense output in [lo, hi] (flo > 0 ≥ fhi)."""
     return _bracket_root(ROOT_EVENT, idx, mode, lo, hi, flo, fhi, 1.0, 0.0, t_old, h, y_old,
@@ -803,7 +855,7 @@ def _extremum(mode, ta, tb, ya, yb, t_old, h, y_old, F, p, tr, ytmp, sections, c
         counters[C_NSECTION] = k + 1
 
 
-@_jit
+@_jit_inline
 def _plain_interval(mode, ta, tb, ya, yb, tr):
     """
     Account for [ta, tb] if it holds no extremum of R and no period end; return whether.
@@ -1020,7 +1072,12 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
         if not carried:
             event_values_rates(mode, y, f, p, g_old, gd_old)
         h_abs = min(h_abs, max_step)
-        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        # min_step (10 ulp of t) is at most MIN_STEP_BOUND |t| + 1e-300; nextafter, a libm
+        # call, is made only for a step that small (almost never).
+        min_step_hi = MIN_STEP_BOUND * abs(t) + 1e-300
+        min_step = 0.0
+        if h_abs < min_step_hi:
+            min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
         if h_abs < min_step:
             h_abs = min_step
         accepted = False
@@ -1028,6 +1085,8 @@ def run(mode, y, t, t_end, t_sample0, dt_sample, n_samples, p, rtol, atol, h_abs
         h = 0.0
         t_new = t
         while not accepted:
+            if h_abs < min_step_hi and min_step == 0.0:
+                min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
             if h_abs < min_step:
                 counters[C_STATUS] = STATUS_STEP_TOO_SMALL
                 counters[C_T] = t
