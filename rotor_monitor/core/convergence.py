@@ -193,12 +193,47 @@ def _section_cols(rows: np.ndarray) -> np.ndarray:
     return rows[:, [eng.SE_T, eng.SE_Q5, eng.SE_Q6, eng.SE_PHI]].T
 
 
+def _section_may_pass(se: np.ndarray, mx: np.ndarray, tol: float) -> bool:
+    """
+    Whether some k of :func:`_section` could pass; False only when none can.
+
+    Two conditions of the test, for every k at once: the last return (the rows from
+    maximum n − 1 − k to maximum n − 1) is no decaying oscillation, and the R of those
+    two maxima, both points of the k-th section, agree to ``tol`` times the mean |R| of
+    the points, which is at most the largest |R| of all maxima.  Both are bounds of the
+    test's own floats (max − min over a superset is no smaller; the margin covers the
+    rounding of the mean), so a run ends on the same chunk with the same result; the
+    test itself runs on the chunks that pass these.
+    """
+    n = len(mx)
+    kmax = min(8, (n - 1) // MIN_CYCLES)
+    if kmax < 1:
+        return False   # the test's loop stops at k = 1
+    t, r = se[:, eng.SE_T], se[:, eng.SE_R]
+    r_mx = mx[:, eng.SE_R]
+    big = float(np.abs(r_mx).max())
+    if not (math.isfinite(big) and np.all(t[1:] >= t[:-1])):
+        return True    # no shortcut (the engine records extrema in time order)
+    ks = np.arange(1, kmax + 1)
+    hi = int(np.searchsorted(t, mx[n - 1, eng.SE_T], side='right'))
+    lo = np.searchsorted(t, mx[n - 1 - ks, eng.SE_T], side='left')
+    # Spread of R over rows lo[k]..hi-1 for every k: running max and min from the end.
+    seg = r[lo[-1]:hi][::-1]
+    at = hi - 1 - lo
+    spread = np.maximum.accumulate(seg)[at] - np.minimum.accumulate(seg)[at]
+    live = spread > 1e3 * tol * r_mx[n - 1]
+    close = np.abs(r_mx[n - 1] - r_mx[n - 1 - ks]) <= tol * big * (1.0 + 1e-6)
+    return bool(np.any(live & close))
+
+
 def _section(rec: RunRecord, t_now: float, tol: float, regime_tol: float,
              explain: bool = True) -> _Verdict:
     se = rec.sections.rows
     mx = se[se[:, eng.SE_KIND] > 0]
     n = len(mx)
     best = _Verdict(detail=f'{n} maxima of R')
+    if not explain and not _section_may_pass(se, mx, tol):
+        return best   # no k can pass (how far they miss is not asked for)
     for k in range(1, 9):
         m = (n - 1) // k
         if m < MIN_CYCLES:
@@ -286,7 +321,7 @@ def _stationary(rec: RunRecord, t_now: float, p: RotorParams, tol: float) -> _Ve
 
 
 def _statistical(rec: RunRecord, t_now: float, tol: float, stat_tol: float,
-                 stat_min_time: float, regime_tol: float) -> _Verdict:
+                 stat_min_time: float, regime_tol: float, explain: bool = True) -> _Verdict:
     if t_now < stat_min_time:
         return _Verdict(detail=f'irregular motion is judged from τ = {stat_min_time:g} on')
     ck = rec.checkpoints.rows
@@ -294,6 +329,9 @@ def _statistical(rec: RunRecord, t_now: float, tol: float, stat_tol: float,
     if len(ck) - i0 < BLOCKS + 1:
         return _Verdict(detail='too few checkpoints for the statistical test')
     b = np.unique(np.linspace(i0, len(ck) - 1, BLOCKS + 1).round().astype(int))
+    maxima = _scattering_maxima(rec, ck[b[0], CK_T], tol)
+    if not explain and maxima:
+        return _Verdict(detail=maxima)   # fails on the maxima alone (how far is not asked)
     a, e = ck[b[:-1]], ck[b[1:]]
     w = rec.window(a[:, CK_T], e[:, CK_T], (a[:, CK_INT_R], e[:, CK_INT_R]),
                    (a[:, CK_INT_VREL], e[:, CK_INT_VREL]), (a[:, CK_PHI], e[:, CK_PHI]))
@@ -313,15 +351,8 @@ def _statistical(rec: RunRecord, t_now: float, tol: float, stat_tol: float,
                              (_ratio(abs(slope), 3.0 * se_slope + tol * scale), 'trend')):
             if ratio > worst:
                 worst, what = ratio, f'{label} of {key}'
-    se = rec.sections.rows
-    mx = se[(se[:, eng.SE_KIND] > 0) & (se[:, eng.SE_T] >= ck[b[0], CK_T]), eng.SE_R]
-    if len(mx) < 2 * MIN_CYCLES:
-        return _Verdict(miss=worst, detail='too few maxima of R for irregular motion')
-    half = len(mx) // 2
-    early, late = float(np.ptp(mx[:half])), float(np.ptp(mx[half:]))
-    if late < 0.5 * early or late <= 1e3 * tol * float(np.mean(mx)):
-        return _Verdict(miss=worst, detail=(
-            f'the maxima of R converge (spread {early:.2g} then {late:.2g})'))
+    if maxima:
+        return _Verdict(miss=worst, detail=maxima)
     if worst > 1.0:
         return _Verdict(miss=worst, detail=(
             f'irregular motion not yet statistically steady ({what} {worst:.2g} × '
@@ -331,6 +362,19 @@ def _statistical(rec: RunRecord, t_now: float, tol: float, stat_tol: float,
     return _Verdict(stats, 0, worst, (
         f'irregular motion, statistically steady over {stats["stretch"]:.6g} τ (standard '
         f'errors and trends within {worst:.2g} × their tolerance)'))
+
+
+def _scattering_maxima(rec: RunRecord, t_a: float, tol: float) -> str:
+    """Why the maxima of R from t_a on rule irregular motion out ('' if they do not)."""
+    se = rec.sections.rows
+    mx = se[(se[:, eng.SE_KIND] > 0) & (se[:, eng.SE_T] >= t_a), eng.SE_R]
+    if len(mx) < 2 * MIN_CYCLES:
+        return 'too few maxima of R for irregular motion'
+    half = len(mx) // 2
+    early, late = float(np.ptp(mx[:half])), float(np.ptp(mx[half:]))
+    if late < 0.5 * early or late <= 1e3 * tol * float(np.mean(mx)):
+        return f'the maxima of R converge (spread {early:.2g} then {late:.2g})'
+    return ''
 
 
 def _last_quarter(rec: RunRecord, t_now: float, regime_tol: float) -> Optional[Dict]:

@@ -181,7 +181,8 @@ def classify(params: RotorParams, start: StartSpec = 'backward',
         for test in (lambda: _relative_period(rec, t, tol, regime_tol, explain),
                      lambda: _section(rec, t, tol, regime_tol, explain),
                      lambda: _stationary(rec, t, params, tol),
-                     lambda: _statistical(rec, t, tol, stat_tol, stat_min_time, regime_tol)):
+                     lambda: _statistical(rec, t, tol, stat_tol, stat_min_time, regime_tol,
+                                          explain)):
             verdict = test()
             if verdict.stats is not None:
                 break
