@@ -57,6 +57,9 @@ detector:
     # estimate the rub friction mu from the windows (in its own thread); the model check uses the
     # estimate once the data bound it on both sides, else the typed mu (run time)
     friction_estimation: true
+    # directory of the friction estimator's core columns on disk, reused after a restart (files
+    # rotor_monitor-column-*.npz, created, never replaced); empty: none
+    friction_cache_dir: ''
     # estimate gamma jointly with mu (needs a coast-down onset besides stick-slip windows; costs 16
     # core columns per speed) instead of taking the typed gamma (run time)
     estimate_gamma: false

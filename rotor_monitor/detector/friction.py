@@ -26,6 +26,7 @@ from typing import Any, Deque, List, Optional, Tuple
 from rotor_monitor.core.params import MachineScale, RotorParams
 from rotor_monitor.friction import (FrictionConfig, FrictionEstimate, FrictionEstimator,
                                     TypedMuCheck, WindowObservation)
+from rotor_monitor.friction.column_cache import ColumnCache
 from rotor_monitor.interface.diagnostics import fmt
 from rotor_monitor.viz import FrictionView
 
@@ -137,13 +138,18 @@ class FrictionTracker:
         worker, for tests that need every column in).
     summary_period_s : float
         Shortest wall time between two summaries (the windows in between are batched).
+    cache_dir : str
+        Directory of the core columns on disk ('' : none); see
+        :mod:`rotor_monitor.friction.column_cache`.
 
     """
 
     def __init__(self, setup: FrictionSetup, typed_mu: float, queue_size: int = QUEUE_SIZE,
-                 background: bool = True, summary_period_s: float = SUMMARY_PERIOD_S
-                 ) -> None:
+                 background: bool = True, summary_period_s: float = SUMMARY_PERIOD_S,
+                 cache_dir: str = '') -> None:
         """Start the worker; the estimator is built in it."""
+        #: Core columns on disk, shared by the estimators of this tracker (None: none).
+        self.cache = ColumnCache(cache_dir) if cache_dir.strip() else None
         self._period = float(summary_period_s)
         self._cv = threading.Condition()
         self._queue: Deque[WindowObservation] = deque()
@@ -290,7 +296,7 @@ class FrictionTracker:
                         est = FrictionEstimator(
                             setup.machine, setup.scale,
                             FrictionConfig(gamma=setup.gamma, reference_mu=typed),
-                            background=self._background)
+                            background=self._background, cache=self.cache)
                         rebuilds += 1
                         windows = 0
                     elif retyped and est is not None:

@@ -89,6 +89,10 @@ class DetectorConfig(Machine, ParamConfig):
                                       '(in its own thread); the model check uses the estimate '
                                       'once the data bound it on both sides, else the typed mu',
                                       runtime=True)
+    friction_cache_dir: str = param('', '', "directory of the friction estimator's core "
+                                    'columns on disk, reused after a restart (files '
+                                    'rotor_monitor-column-*.npz, created, never replaced); '
+                                    'empty: none')
     estimate_gamma: bool = param(False, '', 'estimate gamma jointly with mu (needs a coast-down '
                                  'onset besides stick-slip windows; costs 16 core columns per '
                                  'speed) instead of taking the typed gamma', runtime=True)

@@ -84,7 +84,7 @@ class WindowPipeline:
             return
         setup = FrictionSetup.of(cfg.model, cfg.scale, cfg.estimate_gamma)
         if self.friction is None:
-            self.friction = FrictionTracker(setup, cfg.mu)
+            self.friction = FrictionTracker(setup, cfg.mu, cache_dir=cfg.friction_cache_dir)
         else:
             self.friction.configure(setup, cfg.mu)
 

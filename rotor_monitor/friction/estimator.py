@@ -33,6 +33,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 from rotor_monitor.core.params import MachineScale, RotorParams
 from rotor_monitor.core.regimes import Regime
+from rotor_monitor.friction.column_cache import ColumnCache
 from rotor_monitor.friction.config import FrictionConfig
 from rotor_monitor.friction.estimate import FrictionEstimate, TypedMuCheck
 from rotor_monitor.friction.observations import CoastDownOnset, LOST_REGIMES, WindowObservation
@@ -61,6 +62,8 @@ class FrictionEstimator:
     background : bool
         Background thread for a new surrogate (False computes columns inline: tests and
         benchmarks).
+    cache : ColumnCache, optional
+        Columns on disk for a new surrogate (restarts reuse them).
 
     Examples
     --------
@@ -72,14 +75,15 @@ class FrictionEstimator:
 
     def __init__(self, machine: RotorParams, scale: MachineScale = MachineScale(),
                  config: FrictionConfig = FrictionConfig(),
-                 surrogate: Optional[TauRelSurrogate] = None, background: bool = True
-                 ) -> None:
+                 surrogate: Optional[TauRelSurrogate] = None, background: bool = True,
+                 cache: Optional[ColumnCache] = None) -> None:
         self.machine = machine
         self.scale = scale
         self.config = config
         self._owns_surrogate = surrogate is None
         self.surrogate = surrogate if surrogate is not None else TauRelSurrogate(
-            machine, SurrogateConfig(mu_max=config.mu_range[1]), background=background)
+            machine, SurrogateConfig(mu_max=config.mu_range[1]), background=background,
+            cache=cache)
         #: The (γ, μ) grid, its terms and its summary.
         self.grid = FrictionPosterior(machine, scale, config)
         self.mu_grid, self.gamma_grid = self.grid.mu_grid, self.grid.gamma_grid

@@ -19,7 +19,8 @@ The estimator needs, for an observed speed Ω, the whole curve μ ↦ τ_rel(Ω,
 A column costs 30–60 core runs of 5–15 ms.  :class:`TauRelSurrogate` computes columns in
 one background thread (``background=True``, the detector's setting) so that a window
 never waits for the core; ``background=False`` computes them on request (tests,
-benchmarks).  Columns are cached for the life of the surrogate (one per machine).
+benchmarks).  Columns are cached for the life of the surrogate (one per machine), and
+on disk with a :class:`~rotor_monitor.friction.column_cache.ColumnCache`.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ import numpy as np
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.core.regimes import Regime
 from rotor_monitor.core.steady import classify
+from rotor_monitor.friction.column_cache import ColumnCache
 from rotor_monitor.friction.observations import critical_mu
 
 #: Column classes: the core's regime from the backward start, reduced to what matters.
@@ -218,6 +220,8 @@ class TauRelSurrogate:
     background : bool
         Compute columns in a daemon worker thread (one at a time) instead of in
         :meth:`request`.
+    cache : ColumnCache, optional
+        Columns on disk: read instead of computed when there, stored when computed.
 
     Notes
     -----
@@ -227,10 +231,11 @@ class TauRelSurrogate:
     """
 
     def __init__(self, machine: RotorParams, config: SurrogateConfig = SurrogateConfig(),
-                 background: bool = True) -> None:
+                 background: bool = True, cache: Optional[ColumnCache] = None) -> None:
         self.machine = machine
         self.config = config
         self.background = background
+        self.cache = cache
         self._columns: Dict[Tuple[float, int], TauRelColumn] = {}
         self._pending: set = set()
         self._lock = threading.Lock()
@@ -311,7 +316,7 @@ class TauRelSurrogate:
     def _compute(self, key: Tuple[float, int]) -> None:
         gamma, k = key
         try:
-            col = compute_column(self.machine, gamma, self.bin_centre(k), self.config)
+            col = self._cached_column(gamma, self.bin_centre(k))
         except Exception as exc:  # a core failure must reach the caller, not vanish
             with self._lock:
                 self._pending.discard(key)
@@ -322,6 +327,19 @@ class TauRelSurrogate:
         with self._lock:
             self._columns[key] = col
             self._pending.discard(key)
+
+    def _cached_column(self, gamma: float, omega: float) -> TauRelColumn:
+        """Return the column from the disk cache if there, else compute (and store) it."""
+        if self.cache is None:
+            return compute_column(self.machine, gamma, omega, self.config)
+        key = self.cache.key(self.machine, gamma, omega, self.config, SURROGATE_STEADY)
+        data = self.cache.load(key)
+        if data is not None:
+            return TauRelColumn(float(omega), float(gamma), data['mu'], data['tau'],
+                                data['cls'], int(data['runs']))
+        col = compute_column(self.machine, gamma, omega, self.config)
+        self.cache.store(key, col.mu, col.tau, col.cls, col.runs)
+        return col
 
     def close(self) -> None:
         """Stop the worker thread after the column it is computing (queued ones are dropped)."""
