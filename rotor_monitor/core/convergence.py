@@ -197,10 +197,11 @@ def _section_may_pass(se: np.ndarray, mx: np.ndarray, tol: float) -> bool:
     """
     Whether some k of :func:`_section` could pass; False only when none can.
 
-    Two conditions of the test, for every k at once: the last return (the rows from
-    maximum n − 1 − k to maximum n − 1) is no decaying oscillation, and the R of those
-    two maxima, both points of the k-th section, agree to ``tol`` times the mean |R| of
-    the points, which is at most the largest |R| of all maxima.  Both are bounds of the
+    Three conditions of the test, for every k at once: the last return (the rows from
+    maximum n − 1 − k to maximum n − 1) is no decaying oscillation; the R of those two
+    maxima, both points of the k-th section, agree to ``tol`` times the mean |R| of the
+    points, which is at most the largest |R| of all maxima; and so do their ψ as the
+    test scales it (values in [0, 2), so their mean is below 2).  All are bounds of the
     test's own floats (max − min over a superset is no smaller; the margin covers the
     rounding of the mean), so a run ends on the same chunk with the same result; the
     test itself runs on the chunks that pass these.
@@ -209,20 +210,29 @@ def _section_may_pass(se: np.ndarray, mx: np.ndarray, tol: float) -> bool:
     kmax = min(8, (n - 1) // MIN_CYCLES)
     if kmax < 1:
         return False   # the test's loop stops at k = 1
-    t, r = se[:, eng.SE_T], se[:, eng.SE_R]
     r_mx = mx[:, eng.SE_R]
     big = float(np.abs(r_mx).max())
-    if not (math.isfinite(big) and np.all(t[1:] >= t[:-1])):
-        return True    # no shortcut (the engine records extrema in time order)
+    if not math.isfinite(big):
+        return True    # no shortcut
     ks = np.arange(1, kmax + 1)
+    ends = mx[n - 1 - ks]
+    margin = tol * (1.0 + 1e-6)
+    close = np.abs(r_mx[n - 1] - ends[:, eng.SE_R]) <= margin * big
+    # ψ of the points as the test scales it (the last point's is exactly 1, all in [0, 2)).
+    psi = _wrap(ends[:, eng.SE_PSI] - mx[n - 1, eng.SE_PSI]) / math.pi + 1.0
+    close &= np.abs(psi - 1.0) <= margin * 2.0
+    if not close.any():
+        return False
+    t = se[:, eng.SE_T]
+    if not np.all(t[1:] >= t[:-1]):
+        return True    # no shortcut (the engine records extrema in time order)
     hi = int(np.searchsorted(t, mx[n - 1, eng.SE_T], side='right'))
-    lo = np.searchsorted(t, mx[n - 1 - ks, eng.SE_T], side='left')
+    lo = np.searchsorted(t, ends[:, eng.SE_T], side='left')
     # Spread of R over rows lo[k]..hi-1 for every k: running max and min from the end.
-    seg = r[lo[-1]:hi][::-1]
+    seg = se[lo[-1]:hi, eng.SE_R][::-1]
     at = hi - 1 - lo
     spread = np.maximum.accumulate(seg)[at] - np.minimum.accumulate(seg)[at]
     live = spread > 1e3 * tol * r_mx[n - 1]
-    close = np.abs(r_mx[n - 1] - r_mx[n - 1 - ks]) <= tol * big * (1.0 + 1e-6)
     return bool(np.any(live & close))
 
 
