@@ -100,11 +100,37 @@ def _group_count(lengths: np.ndarray, span: float) -> int:
     return max(MIN_CYCLES, int(np.searchsorted(covered, span)) + 1)
 
 
+def _period_may_pass(pr: np.ndarray, tol: float) -> bool:
+    """
+    Whether some k of :func:`_relative_period` could pass; False only when none can.
+
+    For every k at once: the lengths of the last two groups of k periods, both in the
+    stretch, agree to ``tol`` times the mean group length, which is at most k times the
+    longest period.  A bound of the test's own floats (max − min over a superset is no
+    smaller; the margin covers the rounding of the sums and of the mean).
+    """
+    n = len(pr)
+    kmax = min(4, n // MIN_CYCLES)
+    if kmax < 1:
+        return False   # the test's loop stops at k = 1
+    t = pr[:, eng.PR_T]
+    big = float(np.abs(t).max())
+    if not math.isfinite(big):
+        return True    # no shortcut
+    ks = np.arange(1, kmax + 1)
+    c = np.cumsum(t[n - 2 * kmax:][::-1])   # lengths of the last 1, 2, ... periods
+    last = c[ks - 1]
+    prev = c[2 * ks - 1] - last
+    return bool(np.any(np.abs(last - prev) <= tol * (1.0 + 1e-6) * ks * big))
+
+
 def _relative_period(rec: RunRecord, t_now: float, tol: float, regime_tol: float,
                      explain: bool = True) -> _Verdict:
     pr = rec.periods.rows
     n = len(pr)
     best = _Verdict(detail=f'{n} relative-angle periods')
+    if not explain and not _period_may_pass(pr, tol):
+        return best   # no k can pass (how far they miss is not asked for)
     for k in (1, 2, 3, 4):
         m = n // k
         if m < MIN_CYCLES:
