@@ -11,7 +11,7 @@ fraction and event counts (:meth:`RunRecord.window`).
 
 from __future__ import annotations
 
-from typing import Dict, Tuple
+from typing import Any, Dict, Tuple
 
 import numpy as np
 
@@ -55,6 +55,19 @@ CK_T, CK_MODE, CK_R, CK_DR, CK_DPHI, CK_INT_R, CK_INT_VREL, CK_PHI = range(8)
 _BASE_COLS = np.array([[EV_STICK, EV_CONTACT, EV_NCROSS, EV_NTOUCH]])
 
 
+def _rows_of(table: Any) -> np.ndarray:
+    """
+    Rows of a Periods or Sections table, one column per field in ``_FIELDS`` order.
+
+    The engine's own records when the table was built from them (its fields are copies
+    of their columns: the same floats, not stacked again after every chunk).
+    """
+    rec = getattr(table, 'records', None)
+    if rec is not None and rec.shape == (len(table), len(table._FIELDS)):
+        return rec
+    return np.column_stack([getattr(table, f) for f in table._FIELDS])
+
+
 class RunRecord:
     """
     Periods, section points, events and chunk checkpoints of a run, from a start time on.
@@ -83,11 +96,9 @@ class RunRecord:
     def add(self, sim: Simulator, tr: Trajectory) -> None:
         """Append the output of one chunk (``tr``) that ended at the simulator's time."""
         if tr.periods is not None and len(tr.periods):
-            self.periods.extend(np.column_stack([getattr(tr.periods, f)
-                                                 for f in Periods._FIELDS]))
+            self.periods.extend(_rows_of(tr.periods))
         if tr.sections is not None and len(tr.sections):
-            self.sections.extend(np.column_stack([getattr(tr.sections, f)
-                                                  for f in Sections._FIELDS]))
+            self.sections.extend(_rows_of(tr.sections))
         ev = tr.events
         if len(ev):
             t_prev, m_prev, stick, contact, ncross, ntouch = self._last_event()

@@ -92,8 +92,10 @@ class Periods:
 
     @classmethod
     def from_records(cls, rec: np.ndarray) -> 'Periods':
-        """Build from the engine's period records (n × 13)."""
-        return cls(*(rec[:, i].copy() for i in range(len(cls._FIELDS))))
+        """Build from the engine's period records (n × 13); ``records`` keeps them."""
+        out = cls(*(rec[:, i].copy() for i in range(len(cls._FIELDS))))
+        out.records = rec   # the fields are its columns (RunRecord takes it as it is)
+        return out
 
     @classmethod
     def concatenate(cls, parts) -> 'Periods':
@@ -140,8 +142,10 @@ class Sections:
 
     @classmethod
     def from_records(cls, rec: np.ndarray) -> 'Sections':
-        """Build from the engine's extremum records (n × 9)."""
-        return cls(*(rec[:, i].copy() for i in range(len(cls._FIELDS))))
+        """Build from the engine's extremum records (n × 9); ``records`` keeps them."""
+        out = cls(*(rec[:, i].copy() for i in range(len(cls._FIELDS))))
+        out.records = rec   # the fields are its columns (RunRecord takes it as it is)
+        return out
 
     @classmethod
     def concatenate(cls, parts) -> 'Sections':
