@@ -107,7 +107,7 @@ def _period_may_pass(pr: np.ndarray, tol: float) -> bool:
     For every k at once: the lengths of the last two groups of k periods, both in the
     stretch, agree to ``tol`` times the mean group length, which is at most k times the
     longest period.  A bound of the test's own floats (max − min over a superset is no
-    smaller; the margin covers the rounding of the sums and of the mean).
+    smaller; the margins cover the rounding of the sums and of the mean).
     """
     n = len(pr)
     kmax = min(4, n // MIN_CYCLES)
@@ -121,7 +121,9 @@ def _period_may_pass(pr: np.ndarray, tol: float) -> bool:
     c = np.cumsum(t[n - 2 * kmax:][::-1])   # lengths of the last 1, 2, ... periods
     last = c[ks - 1]
     prev = c[2 * ks - 1] - last
-    return bool(np.any(np.abs(last - prev) <= tol * (1.0 + 1e-6) * ks * big))
+    # The sums here and the test's may round apart by a few ulps of k x big, whatever tol.
+    slack = (tol * (1.0 + 1e-6) + 1e-13) * ks * big
+    return bool(np.any(np.abs(last - prev) <= slack))
 
 
 def _relative_period(rec: RunRecord, t_now: float, tol: float, regime_tol: float,
