@@ -339,7 +339,10 @@ def main() -> int:
     if not args.no_dds:
         from support.domains import reserve_domain_id
         dds: Dict[str, List[Dict[str, float]]] = {'off': [], 'save': []}
-        with reserve_domain_id() as domain_id:
+        # A ROS_DOMAIN_ID given in the environment is used (still locked against other
+        # users of reserve_domain_id); otherwise a free one of the test range.
+        mine = os.environ.get('ROS_DOMAIN_ID', '').strip()
+        with reserve_domain_id(*([[int(mine)]] if mine.isdigit() else [])) as domain_id:
             for r in range(max(1, args.rounds // 2)):
                 for mode in ('off', 'save') if r % 2 == 0 else ('save', 'off'):
                     d = run_dds(msgs, mode, os.path.join(tmp, f'dds_{mode}.rrd'), domain_id)

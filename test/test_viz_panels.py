@@ -91,6 +91,38 @@ def test_min_max_decimation_keeps_every_bucket_extreme() -> None:
     assert {t.size - 1, t.size - 2, t.size - 3} <= kept  # the short tail is kept whole
 
 
+@pytest.mark.parametrize('archetype, fields', [
+    ('LineStrips2D', {'strips': 'list'}), ('LineStrips2D', {'strips': 'stack'}),
+    ('Points2D', {'positions': 'points', 'labels': 'texts'}),
+    ('Points2D', {'positions': 'points', 'colors': 'rgb'}),
+    ('Points2D', {'positions': 'none'}),
+    ('EncodedImage', {'blob': 'bytes', 'media_type': 'jpeg'}),
+])
+def test_field_encoder_builds_the_sdks_own_arrays(archetype: str, fields: Dict) -> None:
+    """The vectorised Arrow arrays equal the SDK's for the same data (its own conversion)."""
+    from rotor_monitor.viz import sdk
+
+    rng = np.random.default_rng(7)
+    make = {
+        'list': lambda: [rng.normal(size=(n, 2)) * 1e3 for n in (1, 7, 300, 2)],
+        'stack': lambda: rng.normal(size=(410, 2, 2)),
+        'points': lambda: rng.normal(size=(5, 2)),
+        'none': lambda: np.zeros((0, 2)),
+        'texts': lambda: ['-180.0 Hz: 240 µm pk-pk', '', 'Ω_c 771 rpm', 'x', 'y'],
+        'rgb': lambda: rng.integers(0, 256, size=(5, 3)).astype(np.uint8),
+        'bytes': lambda: bytes(rng.integers(0, 256, size=999).astype(np.uint8)),
+        'jpeg': lambda: 'image/jpeg',
+    }
+    data = {f: make[kind]() for f, kind in fields.items()}
+    enc = sdk.FieldEncoder(archetype, tuple(sorted(data)))
+    assert enc.ok, 'the fast path is off for this SDK: every view would take the slow one'
+    mine = enc._arrays(data)
+    theirs = {b.component_descriptor(): b.as_arrow_array() for b in
+              getattr(rr, archetype).from_fields(**data).as_component_batches()}
+    for desc, arr in mine.items():
+        assert theirs[desc].equals(arr), desc
+
+
 # ---------------------------------------------------------------------------- recordings
 
 def test_status_level_series_and_one_event_per_level_change(tmp_path: Path) -> None:

@@ -133,6 +133,7 @@ class RerunLogger:
         self.shaft.log_static(rec)
         self.spectrum.log_static(rec)
         self.cascade.log_static(rec)
+        self.machinery.log_static(rec)
 
     # -- columns ---------------------------------------------------------------------------
     def flush_columns(self) -> None:

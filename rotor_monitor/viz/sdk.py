@@ -201,24 +201,168 @@ def log_style(rec: Any, path: str, archetype: str, **fields: Any) -> None:
 
 
 def log_fields(rec: Any, path: str, archetype: str, **fields: Any) -> None:
-    """Log some components of an archetype at the stream's current time (see log_style)."""
-    rec.log(path, getattr(rr(), archetype).from_fields(**fields))
-
-
-def jpeg(rgb: np.ndarray, quality: int) -> Any:
     """
-    Return an RGB uint8 image as a JPEG ``EncodedImage``, encoded with Pillow directly.
+    Log some components of an archetype at the stream's current time (see log_style).
+
+    The values are turned into Arrow arrays here, vectorised, and handed to the SDK's
+    native call (:class:`FieldEncoder`); where that is not possible, through the SDK's
+    archetype (the same data, about three times the CPU per call).
+    """
+    key = (archetype, tuple(sorted(fields)))
+    enc = _ENCODERS.get(key)
+    if enc is None:
+        enc = _ENCODERS[key] = FieldEncoder(archetype, key[1])
+    if not enc.log(rec, path, fields):
+        rec.log(path, getattr(rr(), archetype).from_fields(**fields))
+
+
+#: One :class:`FieldEncoder` per (archetype, fields) logged with :func:`log_fields`.
+_ENCODERS: Dict[tuple, 'FieldEncoder'] = {}
+
+
+def _as_points(value: Any) -> np.ndarray:
+    """Return ``value`` (points, a list of pairs) as a contiguous float32 array (n, 2)."""
+    return np.ascontiguousarray(value, dtype=np.float32).reshape(-1, 2)
+
+
+class FieldEncoder:
+    """
+    Components of one archetype built as Arrow arrays from NumPy data, logged natively.
+
+    The SDK's ``rr.log(path, Archetype.from_fields(...))`` spends two thirds of its CPU in
+    Python: validating and converting each field (a line strip's offsets in a Python loop
+    over the strips), building descriptors, wrapping errors.  This builds the same Arrow
+    arrays in a few vectorised calls and passes them to the native ``log_arrow_msg`` the
+    SDK itself ends in (the same signature in 0.23.1 and 0.46).  The descriptors and
+    Arrow types are the SDK's own, taken from a sample archetype at construction, and
+    the encoder is used only if its arrays for that sample equal the SDK's: where the
+    internals differ, :meth:`log` returns False and the caller takes the SDK's path.
+
+    Parameters
+    ----------
+    archetype : str
+        Name of the archetype in ``rerun`` (``LineStrips2D``, ``Points2D``).
+    fields : sequence of str
+        Its fields given to each :meth:`log`: ``strips`` (a list of (n, 2) point arrays
+        or one (k, n, 2) array), ``positions`` ((n, 2) points), ``labels`` (strings) or
+        ``colors`` ((n, 3) or (n, 4) uint8 RGB(A)); ``blob`` (bytes) and ``media_type``
+        (a string) of an ``EncodedImage``.
+
+    """
+
+    _SAMPLES = {'strips': [np.array([[1.0, 2.0], [3.0, 4.0]]), np.array([[5.0, 6.0]])],
+                'positions': np.array([[1.0, 2.0], [3.0, 4.0]]), 'labels': ['a', 'bc'],
+                'colors': np.array([[255, 0, 10], [0, 128, 255]], dtype=np.uint8),
+                'blob': b'\xff\xd8\x00\x01', 'media_type': 'image/jpeg'}
+
+    def __init__(self, archetype: str, fields: Sequence[str]) -> None:
+        """Learn the descriptors and Arrow types from a sample; check the encoding."""
+        self.fields = tuple(fields)
+        self._desc: Dict[str, Any] = {}
+        self._type: Dict[str, Any] = {}
+        self._extra: Dict[Any, Any] = {}  # the archetype's indicator (rerun-sdk < 0.24)
+        self.ok = False
+        try:
+            self._learn(archetype)
+        except Exception:  # noqa: B902 - any difference of the internals: the SDK's path
+            self.ok = False
+
+    def _learn(self, archetype: str) -> None:
+        import pyarrow as pa
+
+        r = rr()
+        self._pa = pa
+        self._log_arrow = r.bindings.log_arrow_msg
+        if any(f not in self._SAMPLES for f in self.fields):
+            return
+        sample = {f: self._SAMPLES[f] for f in self.fields}
+        batches = list(getattr(r, archetype).from_fields(**sample).as_component_batches())
+        want: Dict[str, Any] = {}
+        for field in self.fields:
+            one = list(getattr(r, archetype).from_fields(
+                **{field: self._SAMPLES[field]}).as_component_batches())
+            data = [b for b in one if not pa.types.is_null(b.as_arrow_array().type)]
+            if len(data) != 1:
+                return
+            self._desc[field] = data[0].component_descriptor()
+            self._type[field] = data[0].as_arrow_array().type
+        for b in batches:
+            arr = b.as_arrow_array()
+            if pa.types.is_null(arr.type):
+                self._extra[b.component_descriptor()] = arr
+            else:
+                want[b.component_descriptor()] = arr
+        mine = self._arrays(sample)
+        if mine is None or len(mine) + len(self._extra) != len(batches):
+            return
+        self.ok = all(d in want and want[d].equals(a) for d, a in mine.items())
+
+    def _array(self, field: str, value: Any) -> Any:
+        pa = self._pa
+        t = self._type[field]
+        if field == 'labels':
+            return pa.array([str(v) for v in value], type=t)
+        if field == 'media_type':
+            return pa.array([str(value)], type=t)
+        if field == 'blob':  # one blob: a list of its bytes
+            data = pa.array(np.frombuffer(value, dtype=np.uint8))
+            return pa.ListArray.from_arrays(pa.array([0, len(value)], type=pa.int32()), data,
+                                            type=t)
+        if field == 'colors':  # packed 0xRRGGBBAA, as the SDK's Color
+            c = np.asarray(value, dtype=np.uint32).reshape(len(value), -1)
+            alpha = c[:, 3] if c.shape[1] == 4 else np.uint32(255)
+            return pa.array((c[:, 0] << 24) | (c[:, 1] << 16) | (c[:, 2] << 8) | alpha,
+                            type=t)
+        if field == 'positions':
+            return pa.FixedSizeListArray.from_arrays(pa.array(_as_points(value).reshape(-1)),
+                                                     type=t)
+        # strips: a list of (n, 2) arrays, or one (k, n, 2) array of k strips of n points
+        if isinstance(value, np.ndarray) and value.ndim == 3:
+            k, n = value.shape[:2]
+            pts = _as_points(value)
+            offsets = np.arange(0, (k + 1) * n, n, dtype=np.int32)
+        else:
+            parts = [_as_points(v) for v in value]
+            pts = np.concatenate(parts) if parts else np.zeros((0, 2), np.float32)
+            offsets = np.zeros(len(parts) + 1, dtype=np.int32)
+            np.cumsum([len(v) for v in parts], out=offsets[1:])
+        inner = pa.FixedSizeListArray.from_arrays(pa.array(pts.reshape(-1)), type=t.value_type)
+        return pa.ListArray.from_arrays(pa.array(offsets), inner, type=t)
+
+    def _arrays(self, fields: Dict[str, Any]) -> Optional[Dict[Any, Any]]:
+        try:
+            return {self._desc[f]: self._array(f, fields[f]) for f in self.fields}
+        except (KeyError, ValueError, TypeError):
+            return None
+
+    def log(self, rec: Any, path: str, fields: Dict[str, Any]) -> bool:
+        """Log ``fields`` at ``path`` on ``rec``'s current time; False: use the SDK's path."""
+        if not self.ok:
+            return False
+        arrays = self._arrays(fields)
+        if arrays is None:
+            return False
+        arrays.update(self._extra)
+        self._log_arrow(path, components=arrays, static_=False, recording=rec.to_native())
+        return True
+
+
+def log_jpeg(rec: Any, path: str, rgb: np.ndarray, quality: int) -> None:
+    """
+    Log an RGB uint8 image as a JPEG ``EncodedImage``, encoded with Pillow directly.
 
     ``rr.Image(rgb).compress()`` makes the same JPEG with the same Pillow call, but first
     converts the raw pixels to an Arrow buffer and back (about two thirds of its cost for
-    the cascade); Pillow is a dependency of every supported rerun-sdk.  Without Pillow
-    the SDK's own path is used.
+    the cascade), and ``rr.EncodedImage`` decodes the header again; the bytes go through
+    :func:`log_fields` instead.  Pillow is a dependency of every supported rerun-sdk;
+    without it the SDK's own path is used.
     """
     try:
         from PIL import Image
     except ImportError:  # pragma: no cover - rerun-sdk requires pillow
-        return rr().Image(rgb).compress(jpeg_quality=quality)
+        rec.log(path, rr().Image(rgb).compress(jpeg_quality=quality))
+        return
     out = io.BytesIO()
     Image.fromarray(np.ascontiguousarray(rgb, dtype=np.uint8), 'RGB').save(
         out, format='JPEG', quality=quality)
-    return rr().EncodedImage(contents=out.getvalue(), media_type='image/jpeg')
+    log_fields(rec, path, 'EncodedImage', blob=out.getvalue(), media_type='image/jpeg')

@@ -65,6 +65,22 @@ class BodePolarPanel:
         self._bode_axes: Optional[tuple] = None
         self._polar_scale: Optional[float] = None
 
+    def log_static(self, rec: Any) -> None:
+        """Log the fixed look of the plots' data entities (each log then sends only data)."""
+        colours = [c for _, c in _PROBES]
+        sdk.log_style(rec, 'bode/amplitude', 'LineStrips2D', colors=colours, radii=[-0.75],
+                      draw_order=2.0)
+        sdk.log_style(rec, 'bode/phase', 'Points2D', radii=[-1.5], draw_order=2.0)
+        sdk.log_style(rec, 'polar/curves', 'LineStrips2D', colors=colours, radii=[-0.75],
+                      draw_order=2.0)
+        sdk.log_style(rec, 'polar/now', 'Points2D', colors=colours, radii=[-4.0],
+                      draw_order=3.0)
+        # The readings in text under the plot: at the points they would cover it.
+        sdk.log_style(rec, 'polar/readings', 'Points2D',
+                      positions=[(0.0, 1.25 * POLAR_R), (0.0, 1.47 * POLAR_R),
+                                 (0.0, 1.69 * POLAR_R)],
+                      colors=colours + [style.GRID], radii=[-3.0, -3.0, 0.01], draw_order=3.0)
+
     def add(self, view: WindowView, readings: Optional[Sequence[Tuple[float, float]]]
             ) -> None:
         """Take one window's speed and the probes' 1X readings (0-pk [m], lag [deg])."""
@@ -99,7 +115,6 @@ class BodePolarPanel:
         self._log_polar(rec)
 
     def _log_bode(self, rec: Any) -> None:
-        rr = sdk.rr()
         pts = self._pts
         top = max(float(np.max(pts[:, 0])), self._critical if math.isfinite(
             self._critical) else 0.0)
@@ -112,11 +127,10 @@ class BodePolarPanel:
             self._bode_axes = (rpm_max, amp_max, self._critical)
             self._log_bode_axes(rec, amp, phase)
         strips = [amp.to_scene(pts[:, 0], pts[:, 1 + 2 * i]) for i in range(2)]
-        rec.log('bode/amplitude', rr.LineStrips2D(
-            strips, colors=[c for _, c in _PROBES], radii=[-0.75], draw_order=2.0))
+        sdk.log_fields(rec, 'bode/amplitude', 'LineStrips2D', strips=strips)
         xy = np.concatenate([phase.to_scene(pts[:, 0], pts[:, 2 + 2 * i]) for i in range(2)])
         colours = np.repeat(np.array([c for _, c in _PROBES], dtype=np.uint8), len(pts), axis=0)
-        rec.log('bode/phase', rr.Points2D(xy, colors=colours, radii=[-1.5], draw_order=2.0))
+        sdk.log_fields(rec, 'bode/phase', 'Points2D', positions=xy, colors=colours)
 
     def _log_bode_axes(self, rec: Any, amp: plot2d.Frame, phase: plot2d.Frame) -> None:
         """Axes, legend and the Ω_c line: logged again only when a range changes."""
@@ -146,7 +160,6 @@ class BodePolarPanel:
                                            draw_order=3.0))
 
     def _log_polar(self, rec: Any) -> None:
-        rr = sdk.rr()
         pts = self._pts
         amp_max = plot2d.nice_ceil(1.05 * max(float(np.max(pts[:, [1, 3]])), 1e-3))
         if self._polar_scale != amp_max:
@@ -155,19 +168,12 @@ class BodePolarPanel:
 
         curves = [self._xy_many(pts[:, 1 + 2 * i] / amp_max * POLAR_R, pts[:, 2 + 2 * i])
                   for i in range(2)]
-        colours = [c for _, c in _PROBES]
-        rec.log('polar/curves', rr.LineStrips2D(curves, colors=colours, radii=[-0.75],
-                                                draw_order=2.0))
-        rec.log('polar/now', rr.Points2D([c[-1] for c in curves], colors=colours,
-                                         radii=[-4.0], draw_order=3.0))
+        sdk.log_fields(rec, 'polar/curves', 'LineStrips2D', strips=curves)
+        sdk.log_fields(rec, 'polar/now', 'Points2D', positions=[c[-1] for c in curves])
         last = pts[-1]
-        # The readings in text under the plot: at the points they would cover it.
-        rec.log('polar/readings', rr.Points2D(
-            [(0.0, 1.25 * POLAR_R), (0.0, 1.47 * POLAR_R), (0.0, 1.69 * POLAR_R)],
-            colors=colours + [style.GRID], radii=[-3.0, -3.0, 0.01],
-            labels=[f'{name}: {last[1 + 2 * i]:.0f} µm, {last[2 + 2 * i]:.0f}°'
-                    for i, (name, _) in enumerate(_PROBES)]
-            + [f'{self.unit}, lag at {last[0]:.0f} rpm'], draw_order=3.0))
+        sdk.log_fields(rec, 'polar/readings', 'Points2D', labels=[
+            f'{name}: {last[1 + 2 * i]:.0f} µm, {last[2 + 2 * i]:.0f}°'
+            for i, (name, _) in enumerate(_PROBES)] + [f'{self.unit}, lag at {last[0]:.0f} rpm'])
 
     def _log_polar_grid(self, rec: Any, amp_max: float) -> None:
         """Amplitude rings and phase spokes: logged again only when the scale changes."""

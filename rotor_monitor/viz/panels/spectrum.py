@@ -198,7 +198,7 @@ class CascadePanel:
         order = np.roll(np.arange(self.rows), -self._next)
         rgb = self._rgb[np.repeat(order, k)]
         # JPEG: the image is the largest item (147 KB raw for 120 x 410), ~10x smaller so.
-        rec.log('cascade/image', sdk.jpeg(rgb, 85))
+        sdk.log_jpeg(rec, 'cascade/image', rgb, 85)
         # Row labels from the newest row up, evenly spaced over the image's height.
         gap = max(1, self.rows // CASCADE_ROW_LABELS)
         pick = [i for i in range(self.rows - 1, -1, -gap) if math.isfinite(rpm[i])]
