@@ -228,12 +228,13 @@ def test_saved_recording_is_complete_and_reads_back(tmp_path: Path) -> None:
     assert abs(wt[-1] - round(t[-1] * 1e9)) <= 1
 
 
-def test_traces_are_logged_as_columns_not_per_sample(tmp_path: Path) -> None:
+def test_traces_are_logged_as_columns_not_per_sample(tmp_path: Path, monkeypatch) -> None:
     """log_block makes a few send_columns calls and no per-sample log calls."""
     logger = RerunLogger('save', path=str(tmp_path / 'cols.rrd'))
     calls = {'log': 0, 'send_columns': 0}
-    rec = logger.sink.rec
-    orig_log, orig_send = rec.log, rec.send_columns
+    # The SDK's native calls, which its log/send_columns and the logger's own Arrow
+    # path (sdk.FieldEncoder, sdk.ScalarSender) all end in.
+    orig_log, orig_send = rr.bindings.log_arrow_msg, rr.bindings.send_arrow_chunk
 
     def count_log(*a, **k):
         calls['log'] += 1
@@ -243,7 +244,8 @@ def test_traces_are_logged_as_columns_not_per_sample(tmp_path: Path) -> None:
         calls['send_columns'] += 1
         return orig_send(*a, **k)
 
-    rec.log, rec.send_columns = count_log, count_send
+    monkeypatch.setattr(rr.bindings, 'log_arrow_msg', count_log)
+    monkeypatch.setattr(rr.bindings, 'send_arrow_chunk', count_send)
     t = EPOCH + np.arange(4096) / FS
     logger.log_block(t, np.sin(t), np.cos(t), np.mod(2 * math.pi * 50.0 * t, 2 * math.pi))
     logger.close()

@@ -123,6 +123,26 @@ def test_field_encoder_builds_the_sdks_own_arrays(archetype: str, fields: Dict) 
         assert theirs[desc].equals(arr), desc
 
 
+@pytest.mark.parametrize('width', [1, 3])
+def test_scalar_sender_builds_the_sdks_own_columns(width: int) -> None:
+    """The series' columns and time columns equal the SDK's send_columns arguments."""
+    from rotor_monitor.viz import sdk
+
+    rng = np.random.default_rng(width)
+    values = rng.normal(size=(17, width)) * 1e4
+    values = values[:, 0] if width == 1 else values
+    sender = sdk.ScalarSender()
+    assert sender.ok, 'the fast path is off for this SDK: every flush would take the slow one'
+    mine = sender._columns(values)
+    for col in rr.Scalars.columns(scalars=values):
+        assert col.as_arrow_array().equals(mine[col.component_descriptor()])
+    ns = np.sort(rng.integers(0, 2 ** 62, size=17))
+    for kind, dtype in sdk.TIME_KINDS.items():
+        import pyarrow as pa
+        theirs = rr.TimeColumn('stamp', **{kind: ns.astype(dtype)}).as_arrow_array()
+        assert theirs.equals(pa.array(ns, type=sender._time_types[kind]))
+
+
 # ---------------------------------------------------------------------------- recordings
 
 def test_status_level_series_and_one_event_per_level_change(tmp_path: Path) -> None:

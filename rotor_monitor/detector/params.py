@@ -127,7 +127,7 @@ class DetectorConfig(Machine, ParamConfig):
                                     'samples (and for one third of a pixel column of a 350-px '
                                     'panel), so every peak is kept; 1: every sample (the '
                                     'analysis uses all)', 1, 100000)
-    rerun_view_rate_hz: float = param(5.0, 'Hz', 'highest wall-clock rate of the orbit, spectrum '
+    rerun_view_rate_hz: float = param(1.0, 'Hz', 'highest wall-clock rate of the orbit, spectrum '
                                       'and cascade views and, live, of sending queued series (0: '
                                       'every window; mode save sends every 2 s)', 0.0, 1000.0)
     rerun_bind: str = param('127.0.0.1', '', "listen address of mode 'serve' (web viewer and "

@@ -44,13 +44,11 @@ class StampTimeline:
             self.epoch = first_ns >= EPOCH_THRESHOLD_S * 1e9
         return self.epoch
 
-    def column(self, t_s: np.ndarray) -> Any:
-        """Time column of stamps ``t_s`` [s]."""
-        rr = sdk.rr()
+    def column(self, t_s: np.ndarray) -> Tuple[str, str, np.ndarray]:
+        """Time column of stamps ``t_s`` [s]: (timeline, kind, ns) for sdk.send_scalars."""
         ns = np.round(np.asarray(t_s, dtype=float) * 1e9).astype(np.int64)
-        if self._decide(int(ns[0]) if ns.size else 0):
-            return rr.TimeColumn(TIMELINE, timestamp=ns.astype('datetime64[ns]'))
-        return rr.TimeColumn(TIMELINE, duration=ns.astype('timedelta64[ns]'))
+        kind = 'timestamp' if self._decide(int(ns[0]) if ns.size else 0) else 'duration'
+        return TIMELINE, kind, ns
 
     def set_time(self, rec: Any, t_s: float) -> None:
         """Set the stream's current time to ``t_s`` [s] (for ``log`` calls)."""
@@ -179,15 +177,12 @@ class ColumnQueue:
 
     def flush(self, rec: Any, timeline: StampTimeline) -> None:
         """Send everything queued, one ``send_columns`` call per entity."""
-        rr = sdk.rr()
-        scalars = rr.Scalars
         for path in list(self._blocks):
             self._compact(path)
         for path, ready in self._ready.items():
             t = np.concatenate([r[0] for r in ready])
             v = np.concatenate([r[1] for r in ready])
-            rec.send_columns(path, indexes=[timeline.column(t)],
-                             columns=scalars.columns(scalars=v))
+            sdk.send_scalars(rec, path, [timeline.column(t)], v)
         for path, pts in self._points.items():
             self._send_rows(rec, timeline, path, np.array(pts, dtype=float))
         self.clear()
@@ -195,7 +190,6 @@ class ColumnQueue:
     @staticmethod
     def _send_rows(rec: Any, timeline: StampTimeline, path: str, tv: np.ndarray) -> None:
         """Send rows (stamp, rpm, values...) on the stamp and, where known, rpm timelines."""
-        rr = sdk.rr()
         known = np.isfinite(tv[:, 1])
         values = tv[:, 2:] if tv.shape[1] > 3 else tv[:, 2]
         for sel, with_rpm in ((known, True), (~known, False)):
@@ -203,10 +197,9 @@ class ColumnQueue:
                 continue
             indexes = [timeline.column(tv[sel, 0])]
             if with_rpm:
-                indexes.append(rr.TimeColumn(
-                    RPM_TIMELINE, sequence=np.round(tv[sel, 1]).astype(np.int64)))
-            rec.send_columns(path, indexes=indexes,
-                             columns=rr.Scalars.columns(scalars=values[sel]))
+                indexes.append((RPM_TIMELINE, 'sequence',
+                                np.round(tv[sel, 1]).astype(np.int64)))
+            sdk.send_scalars(rec, path, indexes, values[sel])
 
     def clear(self) -> None:
         """Drop everything queued."""

@@ -16,7 +16,7 @@ import io
 import os
 from pathlib import Path
 import sys
-from typing import Any, Dict, Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -272,7 +272,7 @@ class FieldEncoder:
 
         r = rr()
         self._pa = pa
-        self._log_arrow = r.bindings.log_arrow_msg
+        self._bindings = r.bindings
         if any(f not in self._SAMPLES for f in self.fields):
             return
         sample = {f: self._SAMPLES[f] for f in self.fields}
@@ -343,8 +343,111 @@ class FieldEncoder:
         if arrays is None:
             return False
         arrays.update(self._extra)
-        self._log_arrow(path, components=arrays, static_=False, recording=rec.to_native())
+        self._bindings.log_arrow_msg(path, components=arrays, static_=False,
+                                     recording=rec.to_native())
         return True
+
+
+#: The kinds of time columns: TimeColumn's keyword and the NumPy type of its values.
+TIME_KINDS = {'timestamp': 'datetime64[ns]', 'duration': 'timedelta64[ns]', 'sequence': 'int64'}
+
+
+class ScalarSender:
+    """
+    ``send_columns`` of ``Scalars`` with the Arrow arrays built here, sent natively.
+
+    The same idea as :class:`FieldEncoder` for the columns of the series: the SDK's
+    ``TimeColumn`` and ``Scalars.columns`` cost about 0.2 ms of Python per call, and a
+    flush makes one or two calls per entity.  The descriptors and types come from the
+    SDK's own columns for a sample, and the arrays built here must equal them, or
+    :meth:`send` takes the SDK's path.
+    """
+
+    def __init__(self) -> None:
+        """Learn the columns' descriptors and types; check the encoding on a sample."""
+        self.ok = False
+        try:
+            self._learn()
+        except Exception:  # noqa: B902 - any difference of the internals: the SDK's path
+            self.ok = False
+
+    def _learn(self) -> None:
+        import pyarrow as pa
+
+        r = rr()
+        self._pa = pa
+        self._bindings = r.bindings
+        self._time_types = {k: r.TimeColumn('t', **{k: np.array([1, 2], dtype=v)})
+                            .as_arrow_array().type for k, v in TIME_KINDS.items()}
+        ok = True
+        for sample in (np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.5]]), np.array([1.5, -2.0])):
+            cols = list(r.Scalars.columns(scalars=sample))
+            # (descriptor, type, whether it carries no data: the indicator before 0.24)
+            self._cols = [(c.component_descriptor(), c.as_arrow_array().type,
+                           pa.types.is_null(c.as_arrow_array().type.value_type)) for c in cols]
+            mine = self._columns(sample)
+            ok &= all(c.as_arrow_array().equals(mine[c.component_descriptor()]) for c in cols)
+        for kind, dtype in TIME_KINDS.items():
+            v = np.array([3, 1_700_000_000_000_000_000], dtype=np.int64)
+            ok &= r.TimeColumn('t', **{kind: v.astype(dtype)}).as_arrow_array().equals(
+                pa.array(v, type=self._time_types[kind]))
+        self.ok = bool(ok)
+
+    def _columns(self, values: np.ndarray) -> Dict[Any, Any]:
+        pa = self._pa
+        n = len(values)
+        k = 1 if values.ndim == 1 else values.shape[1]
+        data = pa.array(np.ascontiguousarray(values, dtype=np.float64).reshape(-1))
+        out = {}
+        for desc, t, empty in self._cols:
+            if empty:
+                out[desc] = pa.ListArray.from_arrays(
+                    pa.array(np.zeros(n + 1, dtype=np.int32)), pa.nulls(0), type=t)
+            else:
+                offsets = pa.array(np.arange(0, n * k + 1, k, dtype=np.int32))
+                out[desc] = pa.ListArray.from_arrays(offsets, data, type=t)
+        return out
+
+    def send(self, rec: Any, path: str, indexes: Sequence[Tuple[str, str, np.ndarray]],
+             values: np.ndarray) -> None:
+        """
+        Send rows of scalars at ``path``.
+
+        Parameters
+        ----------
+        rec : RecordingStream
+            The stream.
+        path : str
+            Entity.
+        indexes : sequence of (timeline, kind, values)
+            Time columns: name, a key of :data:`TIME_KINDS`, int64 values (ns or sequence).
+        values : numpy.ndarray
+            (n,) or (n, k) float values, one row per time.
+
+        """
+        if not self.ok:
+            r = rr()
+            rec.send_columns(path, indexes=[
+                r.TimeColumn(name, **{kind: np.asarray(v).astype(TIME_KINDS[kind])})
+                for name, kind, v in indexes], columns=r.Scalars.columns(scalars=values))
+            return
+        pa = self._pa
+        times = {name: pa.array(np.asarray(v, dtype=np.int64), type=self._time_types[kind])
+                 for name, kind, v in indexes}
+        self._bindings.send_arrow_chunk(path, timelines=times,
+                                        components=self._columns(np.asarray(values)),
+                                        recording=rec.to_native())
+
+
+_SENDER: List[ScalarSender] = []
+
+
+def send_scalars(rec: Any, path: str, indexes: Sequence[Tuple[str, str, np.ndarray]],
+                 values: np.ndarray) -> None:
+    """Send rows of scalars (see :meth:`ScalarSender.send`; one sender per process)."""
+    if not _SENDER:
+        _SENDER.append(ScalarSender())
+    _SENDER[0].send(rec, path, indexes, values)
 
 
 def log_jpeg(rec: Any, path: str, rgb: np.ndarray, quality: int) -> None:

@@ -121,7 +121,7 @@ class VizSettings:
     cascade_rows: int = 120
     cascade_every: int = 1
     trace_stride: int = 1
-    view_rate_hz: float = 5.0
+    view_rate_hz: float = 1.0
     recording_id: Optional[str] = None
     web_port: Optional[int] = None
     grpc_port: Optional[int] = None
