@@ -63,6 +63,7 @@ from rotor_monitor.sim.probes import keyphasor_phase, ProbeModel  # noqa: E402
 BLOCK = 2048
 FS = 10000.0
 WARMUP_BLOCKS = 8  # blocks a detector process gets before its CPU time is measured
+VIEW_RATE_HZ = DetectorConfig().rerun_view_rate_hz  # the detector's default
 
 
 def make_stream(seconds: float, rpm: float = 2400.0, mu: float = 0.2) -> List[Any]:
@@ -94,8 +95,8 @@ class Clock:
         return self.t
 
 
-def run_core(msgs: List[Any], rerun: str, path: str, friction: bool = True
-             ) -> Dict[str, float]:
+def run_core(msgs: List[Any], rerun: str, path: str, friction: bool = True,
+             view_rate_hz: float = VIEW_RATE_HZ) -> Dict[str, float]:
     """
     Feed all messages to a fresh DetectorCore; return CPU/wall time and counters.
 
@@ -104,7 +105,7 @@ def run_core(msgs: List[Any], rerun: str, path: str, friction: bool = True
     of its work counts.  ``thread_cpu`` is the detector's own thread (its hot path).
     """
     cfg = DetectorConfig(rerun_mode=rerun, rerun_path=path, rerun_max_file_mb=0.0,
-                         friction_estimation=friction)
+                         friction_estimation=friction, rerun_view_rate_hz=view_rate_hz)
     logger = cfg.rerun_logger()
     core = DetectorCore(cfg, lambda topic, msg: None, lambda level, text: None,
                         rerun=logger, clock=Clock())
@@ -161,7 +162,8 @@ def _proc_cpu(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def run_dds(msgs: List[Any], rerun: str, path: str, domain_id: int) -> Dict[str, float]:
+def run_dds(msgs: List[Any], rerun: str, path: str, domain_id: int,
+            view_rate_hz: float = VIEW_RATE_HZ) -> Dict[str, float]:
     """Run scripts/detector as a process, publish the messages to it, measure its CPU."""
     import rclpy
     from rclpy.context import Context
@@ -176,7 +178,7 @@ def run_dds(msgs: List[Any], rerun: str, path: str, domain_id: int) -> Dict[str,
             '-p', f'rerun_mode:={rerun}', '-p', f'rerun_path:={path}',
             '-p', 'rerun_max_file_mb:=0.0', '-p', 'reliable:=true', '-p', 'qos_depth:=2000',
             '-p', 'stale_timeout_s:=30.0', '-p', 'diagnostics_period_s:=0.2',
-            '-p', 'machine_name:=bench']
+            '-p', 'machine_name:=bench', '-p', f'rerun_view_rate_hz:={float(view_rate_hz)}']
     proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, stdin=subprocess.DEVNULL, start_new_session=True)
     context = Context()
@@ -231,7 +233,8 @@ def run_dds(msgs: List[Any], rerun: str, path: str, domain_id: int) -> Dict[str,
             'exit': proc.returncode}
 
 
-def run_paced(msgs: List[Any], rerun: str, path: str, friction: bool) -> float:
+def run_paced(msgs: List[Any], rerun: str, path: str, friction: bool,
+              view_rate_hz: float = VIEW_RATE_HZ) -> float:
     """
     Feed the messages at real time (one block per block duration); return the CPU time.
 
@@ -239,7 +242,7 @@ def run_paced(msgs: List[Any], rerun: str, path: str, friction: bool) -> float:
     (``rerun_view_rate_hz``), so a faster-than-real-time run draws far fewer of them.
     """
     cfg = DetectorConfig(rerun_mode=rerun, rerun_path=path, rerun_max_file_mb=0.0,
-                         friction_estimation=friction)
+                         friction_estimation=friction, rerun_view_rate_hz=view_rate_hz)
     logger = cfg.rerun_logger()
     core = DetectorCore(cfg, lambda topic, msg: None, lambda level, text: None,
                         rerun=logger)
@@ -268,6 +271,9 @@ def main() -> int:
     parser.add_argument('--no-dds', action='store_true', help='skip part 2')
     parser.add_argument('--real-time', type=float, default=20.0, metavar='SECONDS',
                         help='part 3: signal fed at real time per run [s] (0 skips; 20)')
+    parser.add_argument('--view-rate', type=float, default=VIEW_RATE_HZ, metavar='HZ',
+                        help="rerun_view_rate_hz of every run (default: the detector's, "
+                        f'{VIEW_RATE_HZ:g})')
     args = parser.parse_args()
 
     t0 = time.perf_counter()
@@ -276,8 +282,8 @@ def main() -> int:
     for m in msgs[:WARMUP_BLOCKS]:  # one-time costs (numba compilation) before timing
         DetectorCore(DetectorConfig(rerun_mode='off'), lambda t, x: None,
                      lambda level, text: None, clock=Clock()).on_probes(m)
-    print(f'stream: {len(msgs)} blocks of {BLOCK} = {signal_s:.1f} s at {FS:g} Hz '
-          f'(simulated in {time.perf_counter() - t0:.1f} s)')
+    print(f'rerun_view_rate_hz {args.view_rate:g}; stream: {len(msgs)} blocks of {BLOCK} = '
+          f'{signal_s:.1f} s at {FS:g} Hz (simulated in {time.perf_counter() - t0:.1f} s)')
     tmp = tempfile.mkdtemp(prefix='bench_detector_')
     ok = True
 
@@ -293,7 +299,8 @@ def main() -> int:
         for mode in order if r % 2 == 0 else order[::-1]:
             res[mode].append(run_core(msgs, 'save' if mode.startswith('save') else 'off',
                                       os.path.join(tmp, f'{mode}_{r}.rrd'),
-                                      friction=not mode.endswith('nofriction')))
+                                      friction=not mode.endswith('nofriction'),
+                                      view_rate_hz=args.view_rate))
     # The friction estimator (issue 16) side by side, both with Rerun off.
     rtf = {m: signal_s / statistics.median(x['cpu'] for x in res[m])
            for m in ('off', 'nofriction')}
@@ -345,7 +352,8 @@ def main() -> int:
         with reserve_domain_id(*([[int(mine)]] if mine.isdigit() else [])) as domain_id:
             for r in range(max(1, args.rounds // 2)):
                 for mode in ('off', 'save') if r % 2 == 0 else ('save', 'off'):
-                    d = run_dds(msgs, mode, os.path.join(tmp, f'dds_{mode}.rrd'), domain_id)
+                    d = run_dds(msgs, mode, os.path.join(tmp, f'dds_{mode}.rrd'), domain_id,
+                                args.view_rate)
                     dds[mode].append(d)
                     ok &= d['blocks'] == len(msgs) and d['exit'] == 0
         measured_s = (len(msgs) - WARMUP_BLOCKS) * BLOCK / FS
@@ -368,9 +376,9 @@ def main() -> int:
         for friction in (False, True):
             for mode in ('off', 'save'):
                 cpu[friction, mode] = run_paced(paced, mode, os.path.join(
-                    tmp, f'paced_{mode}_{friction}.rrd'), friction)
+                    tmp, f'paced_{mode}_{friction}.rrd'), friction, args.view_rate)
         cost = cpu[False, 'save'] - cpu[False, 'off']
-        print(f'at real time ({live_s:.1f} s, views at most every 1/rerun_view_rate_hz s): '
+        print(f'at real time ({live_s:.1f} s, views at most {args.view_rate:g} per s): '
               f'detector CPU {cpu[False, "off"]:.3f} s (friction estimation off), '
               f'{cpu[True, "off"]:.3f} s (on); Rerun save adds {cost:.3f} s = '
               f'{100 * cost / cpu[False, "off"]:.0f} % of the detector without the '

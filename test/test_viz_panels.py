@@ -93,6 +93,7 @@ def test_min_max_decimation_keeps_every_bucket_extreme() -> None:
 
 @pytest.mark.parametrize('archetype, fields', [
     ('LineStrips2D', {'strips': 'list'}), ('LineStrips2D', {'strips': 'stack'}),
+    ('LineStrips2D', {'strips': 'one'}), ('LineStrips2D', {'strips': 'one_pairs'}),
     ('Points2D', {'positions': 'points', 'labels': 'texts'}),
     ('Points2D', {'positions': 'points', 'colors': 'rgb'}),
     ('Points2D', {'positions': 'none'}),
@@ -106,6 +107,8 @@ def test_field_encoder_builds_the_sdks_own_arrays(archetype: str, fields: Dict) 
     make = {
         'list': lambda: [rng.normal(size=(n, 2)) * 1e3 for n in (1, 7, 300, 2)],
         'stack': lambda: rng.normal(size=(410, 2, 2)),
+        'one': lambda: [rng.normal(size=(1024, 2)) * 1e3],  # an orbit: the one-strip path
+        'one_pairs': lambda: [[tuple(p) for p in rng.normal(size=(240, 2))]],  # a trail
         'points': lambda: rng.normal(size=(5, 2)),
         'none': lambda: np.zeros((0, 2)),
         'texts': lambda: ['-180.0 Hz: 240 µm pk-pk', '', 'Ω_c 771 rpm', 'x', 'y'],
@@ -141,6 +144,70 @@ def test_scalar_sender_builds_the_sdks_own_columns(width: int) -> None:
         import pyarrow as pa
         theirs = rr.TimeColumn('stamp', **{kind: ns.astype(dtype)}).as_arrow_array()
         assert theirs.equals(pa.array(ns, type=sender._time_types[kind]))
+
+
+def recording_contents(path: Path) -> Dict:
+    """Return every column of a recording: {(entity, column): [(stamp ns or None, value)]}."""
+    out: Dict = {}
+    try:
+        from rerun.chunk import RrdReader
+    except ImportError:  # rerun-sdk 0.23: the dataframe API
+        import warnings
+        rec = rr.dataframe.load_recording(str(path))
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore')
+            tbl = rec.view(index=TIMELINE, contents='/**').select().read_all()
+        t = tbl.column(TIMELINE).to_numpy().astype('int64')
+        for name in tbl.schema.names:
+            if ':' in name:
+                out[name] = [(int(ti), v) for ti, v in zip(t, tbl.column(name).to_pylist())]
+        return out
+    for ch in RrdReader(str(path)).stream():
+        if str(ch.entity_path).startswith('/__'):
+            continue  # the recording's properties (its start time: the wall clock)
+        rb = ch.to_record_batch()
+        t = ([None] * rb.num_rows if ch.is_static or TIMELINE not in ch.timeline_names
+             else rb.column(TIMELINE).to_numpy().astype('int64').tolist())
+        for name in rb.schema.names:
+            if ':' in name:
+                out.setdefault((ch.entity_path, name), []).extend(
+                    (ti, v) for ti, v in zip(t, rb.column(name).to_pylist()) if v is not None)
+    return {k: sorted(v, key=lambda r: (r[0] is not None, r[0] or 0, repr(r[1])))
+            for k, v in out.items()}
+
+
+def test_a_recording_through_the_encoders_reads_back_as_through_the_sdk(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every view, series and image logged by the fast paths equals the SDK's own path."""
+    from rotor_monitor.viz import sdk
+
+    def record(path: Path) -> Dict:
+        lg = RerunLogger(settings=VizSettings(mode='save', path=str(path), clearance_m=2e-4,
+                                              view_rate_hz=0.0, recording_id='same'))
+        for k, rpm in enumerate(np.linspace(900.0, 2700.0, 9)):
+            lg.machinery._last_log = -math.inf  # every window's Bode and polar plots
+            stamp = EPOCH + 0.2 * (k + 1)
+            t = stamp - np.arange(2048)[::-1] / 1e4
+            lg.log_block(t, 1e-4 * np.sin(50 * t), 1e-4 * np.cos(50 * t),
+                         np.mod(2 * math.pi * rpm / 60.0 * t, 2 * math.pi))
+            lg.log_window(view(stamp, rpm=float(rpm), fwd=(300 - 20 * k) * 1e-6))
+        lg.close()
+        return recording_contents(path)
+
+    fast = record(tmp_path / 'fast.rrd')
+    assert sdk._ENCODERS and all(e.ok for e in sdk._ENCODERS.values()) and sdk._SENDER[0].ok
+    monkeypatch.setattr(sdk, '_ENCODERS', {})
+    monkeypatch.setattr(sdk, '_SENDER', [])
+    monkeypatch.setattr(sdk.FieldEncoder, 'log', lambda self, rec, path, fields: False)
+    monkeypatch.setattr(sdk.ScalarSender, '_learn', lambda self: None)  # ok stays False
+    slow = record(tmp_path / 'slow.rrd')
+    assert not sdk._SENDER[0].ok
+    assert set(fast) == set(slow)
+    for key in ('/orbit/unfiltered', '/shaft/trail', '/cascade/image', '/spectrum/stems',
+                '/traces/probes', '/bode/amplitude'):
+        assert any(key in str(k) for k in fast), f'{key} was not recorded'
+    for key in fast:
+        assert fast[key] == slow[key], key
 
 
 # ---------------------------------------------------------------------------- recordings

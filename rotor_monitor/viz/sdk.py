@@ -321,6 +321,9 @@ class FieldEncoder:
             k, n = value.shape[:2]
             pts = _as_points(value)
             offsets = np.arange(0, (k + 1) * n, n, dtype=np.int32)
+        elif len(value) == 1:  # one strip (orbit, trail): no concatenation, no cumsum
+            pts = _as_points(value[0])
+            offsets = np.array([0, len(pts)], dtype=np.int32)
         else:
             parts = [_as_points(v) for v in value]
             pts = np.concatenate(parts) if parts else np.zeros((0, 2), np.float32)
