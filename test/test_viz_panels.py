@@ -154,13 +154,16 @@ def recording_contents(path: Path) -> Dict:
     except ImportError:  # rerun-sdk 0.23: the dataframe API
         import warnings
         rec = rr.dataframe.load_recording(str(path))
-        with warnings.catch_warnings():
-            warnings.simplefilter('ignore')
-            tbl = rec.view(index=TIMELINE, contents='/**').select().read_all()
-        t = tbl.column(TIMELINE).to_numpy().astype('int64')
-        for name in tbl.schema.names:
-            if ':' in name:
-                out[name] = [(int(ti), v) for ti, v in zip(t, tbl.column(name).to_pylist())]
+        # One entity at a time: a view of them all at once takes minutes in 0.23.
+        for ent in sorted({c.entity_path for c in rec.schema().component_columns()}):
+            with warnings.catch_warnings():
+                warnings.simplefilter('ignore')
+                tbl = rec.view(index=TIMELINE, contents=ent).select().read_all()
+            t = tbl.column(TIMELINE).to_numpy().astype('int64')
+            for name in tbl.schema.names:
+                if ':' in name:
+                    out[name] = [(int(ti), v) for ti, v in
+                                 zip(t, tbl.column(name).to_pylist())]
         return out
     for ch in RrdReader(str(path)).stream():
         if str(ch.entity_path).startswith('/__'):

@@ -14,6 +14,7 @@ from typing import Any, Deque, Optional, Tuple
 import numpy as np
 
 from rotor_monitor.viz import sdk, style
+from rotor_monitor.viz.changes import ChangeFilter, tolerance
 from rotor_monitor.viz.plot2d import nice_step
 from rotor_monitor.viz.settings import VizSettings
 from rotor_monitor.viz.view import ellipse_points, WindowView
@@ -53,10 +54,12 @@ class OrbitPanel:
         """Remember the geometry."""
         self.settings = settings
         self._scale: Optional[float] = None
+        self._logged = ChangeFilter()
 
     def reset(self) -> None:
         """Forget what the current file holds (a new file starts)."""
         self._scale = None
+        self._logged.reset()
 
     def log_static(self, rec: Any) -> None:
         """Log the clearance circle."""
@@ -84,11 +87,17 @@ class OrbitPanel:
             if self._scale is None or abs(lim / self._scale - 1.0) > 0.2:
                 self._log_scale(rec, lim)
         if view.fwd_1x is not None and view.bwd_1x is not None:
+            # The 1X ellipse and dot are logged when they moved visibly on the panel's
+            # scale (at a steady state they stay put; see viz.changes).
+            tol = tolerance(2.0 * self._scale) if self._scale is not None else 0.0
             pts = ellipse_points(view.fwd_1x * UM, view.bwd_1x * UM)
             pts[:, 1] *= -1.0
-            sdk.log_fields(rec, 'orbit/ellipse_1x', 'LineStrips2D', strips=[pts])
+            if self._logged.changed('ellipse_1x', pts, tol):
+                sdk.log_fields(rec, 'orbit/ellipse_1x', 'LineStrips2D', strips=[pts])
             kp = (view.fwd_1x + view.bwd_1x) * UM  # 1X position at the keyphasor mark
-            sdk.log_fields(rec, 'orbit/keyphasor', 'Points2D', positions=[(kp.real, -kp.imag)])
+            dot = [(kp.real, -kp.imag)]
+            if self._logged.changed('keyphasor', dot, tol):
+                sdk.log_fields(rec, 'orbit/keyphasor', 'Points2D', positions=dot)
 
     def _log_scale(self, rec: Any, lim: float) -> None:
         """Probe axes, frame axes and scale rings reaching ``lim`` µm."""
@@ -128,9 +137,29 @@ class ShaftPositionPanel:
         self.settings = settings
         self._trail: Deque[Tuple[float, float]] = deque(maxlen=SHAFT_TRAIL)
         self._weights: Optional[np.ndarray] = None  # normalised Hann weights of the mean
+        self._logged = ChangeFilter()
+        self._trail_logged: Optional[np.ndarray] = None
 
     def reset(self) -> None:
-        """Keep the trail (it is history), nothing else to forget."""
+        """Keep the trail (it is history); log it and the position again (a new file)."""
+        self._logged.reset()
+        self._trail_logged = None
+
+    def _trail_moved(self, trail: np.ndarray, tol: float) -> bool:
+        """
+        Whether the drawn trail would differ from the last logged one by ``tol`` or more.
+
+        Point by point: the same number of points (a full trail, shifted by one per
+        window), or the logged points followed by new ones that all lie within ``tol``
+        of the logged head (a growing trail of a shaft at rest).
+        """
+        last = self._trail_logged
+        if last is None or len(trail) < len(last):
+            return True
+        n = len(last)
+        if float(np.max(np.abs(trail[:n] - last))) >= tol:
+            return True
+        return n < len(trail) and float(np.max(np.abs(trail[n:] - last[-1]))) >= tol
 
     def log_static(self, rec: Any) -> None:
         """Log the clearance circle and the centre cross."""
@@ -158,7 +187,17 @@ class ShaftPositionPanel:
         mx = float(np.dot(w, ox)) * UM
         my = float(np.dot(w, np.asarray(view.orbit_y, dtype=float))) * UM
         self._trail.append((mx, -my))
+        # Logged when the position or its text changed visibly on the panel (2.3 r0
+        # wide): a shaft at rest jitters by a fraction of a µm (see viz.changes).
+        r = self.settings.clearance_m * UM if math.isfinite(self.settings.clearance_m) \
+            else 100.0
+        tol = tolerance(2.3 * r)
+        label = [f'({round(mx):+d}, {round(my):+d}) µm']  # never '-0'
         if len(self._trail) > 1:
-            sdk.log_fields(rec, 'shaft/trail', 'LineStrips2D', strips=[np.array(self._trail)])
-        sdk.log_fields(rec, 'shaft/position', 'Points2D', positions=[(mx, -my)],
-                       labels=[f'({mx:+.0f}, {my:+.0f}) µm'])
+            trail = np.array(self._trail)
+            if self._trail_moved(trail, tol):
+                self._trail_logged = trail
+                sdk.log_fields(rec, 'shaft/trail', 'LineStrips2D', strips=[trail])
+        if self._logged.changed('position', [(mx, -my)], tol, label):
+            sdk.log_fields(rec, 'shaft/position', 'Points2D', positions=[(mx, -my)],
+                           labels=label)

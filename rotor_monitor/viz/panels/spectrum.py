@@ -16,6 +16,7 @@ from typing import Any, List, Optional, Tuple
 import numpy as np
 
 from rotor_monitor.viz import plot2d, sdk, style
+from rotor_monitor.viz.changes import ChangeFilter, tolerance
 from rotor_monitor.viz.settings import VizSettings
 from rotor_monitor.viz.view import WindowView
 
@@ -61,11 +62,14 @@ class SpectrumPanel:
         self.unit = f'µm {settings.amplitude}'
         self._axes: Optional[Tuple[float, float]] = None
         self._colours: Optional[np.ndarray] = None
+        self._logged = ChangeFilter()
+        self._tol = tolerance(plot2d.WIDTH)  # the plot is WIDTH scene units wide
 
     def reset(self) -> None:
-        """Forget the logged axes and stem colours (a new file starts)."""
+        """Forget the logged axes, stem colours and stems (a new file starts)."""
         self._axes = None
         self._colours = None
+        self._logged.reset()
 
     def log_static(self, rec: Any) -> None:
         """Log the look of the stems and of the labelled lines (static)."""
@@ -92,8 +96,11 @@ class SpectrumPanel:
             self._colours = np.where((f < 0)[:, None], np.array(style.BACKWARD, np.uint8),
                                      np.array(style.FORWARD, np.uint8)).astype(np.uint8)
             sdk.log_style(rec, 'spectrum/stems', 'LineStrips2D', colors=self._colours)
-        sdk.log_fields(rec, 'spectrum/stems', 'LineStrips2D',
-                       strips=np.stack([base, tops], axis=1))
+        # The stems are logged when a top moved visibly (the noise floor's bins move by
+        # far less than a pixel from window to window; see viz.changes).
+        if self._logged.changed('stems', tops, self._tol):
+            sdk.log_fields(rec, 'spectrum/stems', 'LineStrips2D',
+                           strips=np.stack([base, tops], axis=1))
         self._log_lines(rec, view, frame, f, a_um)
 
     def _log_axes(self, rec: Any, fmax: float, ymax: float) -> None:
@@ -126,12 +133,15 @@ class SpectrumPanel:
                 continue  # a line in the noise floor: no label to read as a finding
             pts.append(tuple(frame.to_scene([hz], [min(amp, frame.y1)])[0]))
             labels.append(line_label(hz, amp, self.unit) + tag)
-        sdk.log_fields(rec, 'spectrum/lines', 'Points2D', positions=np.array(pts).reshape(-1, 2))
+        marks = np.array(pts).reshape(-1, 2)
+        if self._logged.changed('lines', marks, self._tol):
+            sdk.log_fields(rec, 'spectrum/lines', 'Points2D', positions=marks)
         # The texts above the marked tops, never over the frequency axis.
-        above = [(x, max(min(y - 0.07 * plot2d.HEIGHT, 0.85 * plot2d.HEIGHT),
-                         0.03 * plot2d.HEIGHT)) for x, y in pts]
-        sdk.log_fields(rec, 'spectrum/line_labels', 'Points2D',
-                       positions=np.array(above).reshape(-1, 2), labels=labels)
+        above = np.array([(x, max(min(y - 0.07 * plot2d.HEIGHT, 0.85 * plot2d.HEIGHT),
+                                  0.03 * plot2d.HEIGHT)) for x, y in pts]).reshape(-1, 2)
+        if self._logged.changed('line_labels', above, self._tol, labels):
+            sdk.log_fields(rec, 'spectrum/line_labels', 'Points2D', positions=above,
+                           labels=labels)
 
 
 class CascadePanel:
