@@ -91,6 +91,41 @@ def test_min_max_decimation_keeps_every_bucket_extreme() -> None:
     assert {t.size - 1, t.size - 2, t.size - 3} <= kept  # the short tail is kept whole
 
 
+def test_change_filter_logs_visible_moves_texts_and_after_a_reset() -> None:
+    """A view entity is logged again once it moved a tenth of a pixel or its text changed."""
+    from rotor_monitor.viz.changes import ChangeFilter, tolerance
+
+    tol = tolerance(1600.0)  # a panel 1600 units wide on the 1600-px screen: 0.1 unit
+    assert tol == pytest.approx(0.1)
+    f = ChangeFilter()
+    pts = np.array([[0.0, 1.0], [2.0, 3.0]])
+    assert f.changed('a', pts, tol, ['x'])
+    assert not f.changed('a', pts + 0.09, tol, ['x'])  # less than 0.1 px from the logged
+    assert not f.changed('a', pts - 0.09, tol, ['x'])  # still measured against the logged
+    assert f.changed('a', pts + 0.1, tol, ['x'])
+    assert f.changed('a', pts + 0.1, tol, ['y'])  # the text changed
+    assert f.changed('a', pts[:1] + 0.1, tol, ['y'])  # fewer points
+    assert f.changed('a', np.full((1, 2), np.nan), tol, ['y'])  # NaN is a change
+    assert f.changed('b', pts, tol)  # entities are independent
+    f.reset()
+    assert f.changed('b', pts, tol)  # a new file: everything is logged again
+
+
+def test_steady_views_are_logged_once_and_moves_again(tmp_path: Path) -> None:
+    """Identical windows log the 1X ellipse, stems and lines once; a moved 1X again."""
+    path = tmp_path / 'steady.rrd'
+    lg = RerunLogger('save', path=str(path), view_rate_hz=0.0, clearance_m=2e-4)
+    for k in range(4):
+        lg.log_window(view(EPOCH + 0.2 * (k + 1)))
+    lg.log_window(view(EPOCH + 1.0, fwd=330e-6))  # the 1X grows by 10 %
+    lg.close()
+    stamps = [round(t / 1e9 - EPOCH, 3) for t, _ in rows(path, '/orbit/ellipse_1x', '')]
+    assert stamps == [0.2, 1.0]
+    assert len(rows(path, '/orbit/unfiltered', '')) == 5  # the trace: every view
+    assert len(rows(path, '/spectrum/line_labels', 'labels')) == 1  # the same lines
+    assert len(rows(path, '/shaft/position', 'positions')) == 1  # at rest
+
+
 @pytest.mark.parametrize('archetype, fields', [
     ('LineStrips2D', {'strips': 'list'}), ('LineStrips2D', {'strips': 'stack'}),
     ('LineStrips2D', {'strips': 'one'}), ('LineStrips2D', {'strips': 'one_pairs'}),
