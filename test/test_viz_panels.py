@@ -91,6 +91,163 @@ def test_min_max_decimation_keeps_every_bucket_extreme() -> None:
     assert {t.size - 1, t.size - 2, t.size - 3} <= kept  # the short tail is kept whole
 
 
+def test_change_filter_logs_visible_moves_texts_and_after_a_reset() -> None:
+    """A view entity is logged again once it moved a tenth of a pixel or its text changed."""
+    from rotor_monitor.viz.changes import ChangeFilter, tolerance
+
+    tol = tolerance(1600.0)  # a panel 1600 units wide on the 1600-px screen: 0.1 unit
+    assert tol == pytest.approx(0.1)
+    f = ChangeFilter()
+    pts = np.array([[0.0, 1.0], [2.0, 3.0]])
+    assert f.changed('a', pts, tol, ['x'])
+    assert not f.changed('a', pts + 0.09, tol, ['x'])  # less than 0.1 px from the logged
+    assert not f.changed('a', pts - 0.09, tol, ['x'])  # still measured against the logged
+    assert f.changed('a', pts + 0.1, tol, ['x'])
+    assert f.changed('a', pts + 0.1, tol, ['y'])  # the text changed
+    assert f.changed('a', pts[:1] + 0.1, tol, ['y'])  # fewer points
+    assert f.changed('a', np.full((1, 2), np.nan), tol, ['y'])  # NaN is a change
+    assert f.changed('b', pts, tol)  # entities are independent
+    f.reset()
+    assert f.changed('b', pts, tol)  # a new file: everything is logged again
+
+
+def test_steady_views_are_logged_once_and_moves_again(tmp_path: Path) -> None:
+    """Identical windows log the 1X ellipse, stems and lines once; a moved 1X again."""
+    path = tmp_path / 'steady.rrd'
+    lg = RerunLogger('save', path=str(path), view_rate_hz=0.0, clearance_m=2e-4)
+    for k in range(4):
+        lg.log_window(view(EPOCH + 0.2 * (k + 1)))
+    lg.log_window(view(EPOCH + 1.0, fwd=330e-6))  # the 1X grows by 10 %
+    lg.close()
+    stamps = [round(t / 1e9 - EPOCH, 3) for t, _ in rows(path, '/orbit/ellipse_1x', '')]
+    assert stamps == [0.2, 1.0]
+    assert len(rows(path, '/orbit/unfiltered', '')) == 5  # the trace: every view
+    assert len(rows(path, '/spectrum/line_labels', 'labels')) == 1  # the same lines
+    assert len(rows(path, '/shaft/position', 'positions')) == 1  # at rest
+
+
+@pytest.mark.parametrize('archetype, fields', [
+    ('LineStrips2D', {'strips': 'list'}), ('LineStrips2D', {'strips': 'stack'}),
+    ('LineStrips2D', {'strips': 'one'}), ('LineStrips2D', {'strips': 'one_pairs'}),
+    ('Points2D', {'positions': 'points', 'labels': 'texts'}),
+    ('Points2D', {'positions': 'points', 'colors': 'rgb'}),
+    ('Points2D', {'positions': 'none'}),
+    ('EncodedImage', {'blob': 'bytes', 'media_type': 'jpeg'}),
+])
+def test_field_encoder_builds_the_sdks_own_arrays(archetype: str, fields: Dict) -> None:
+    """The vectorised Arrow arrays equal the SDK's for the same data (its own conversion)."""
+    from rotor_monitor.viz import sdk
+
+    rng = np.random.default_rng(7)
+    make = {
+        'list': lambda: [rng.normal(size=(n, 2)) * 1e3 for n in (1, 7, 300, 2)],
+        'stack': lambda: rng.normal(size=(410, 2, 2)),
+        'one': lambda: [rng.normal(size=(1024, 2)) * 1e3],  # an orbit: the one-strip path
+        'one_pairs': lambda: [[tuple(p) for p in rng.normal(size=(240, 2))]],  # a trail
+        'points': lambda: rng.normal(size=(5, 2)),
+        'none': lambda: np.zeros((0, 2)),
+        'texts': lambda: ['-180.0 Hz: 240 µm pk-pk', '', 'Ω_c 771 rpm', 'x', 'y'],
+        'rgb': lambda: rng.integers(0, 256, size=(5, 3)).astype(np.uint8),
+        'bytes': lambda: bytes(rng.integers(0, 256, size=999).astype(np.uint8)),
+        'jpeg': lambda: 'image/jpeg',
+    }
+    data = {f: make[kind]() for f, kind in fields.items()}
+    enc = sdk.FieldEncoder(archetype, tuple(sorted(data)))
+    assert enc.ok, 'the fast path is off for this SDK: every view would take the slow one'
+    mine = enc._arrays(data)
+    theirs = {b.component_descriptor(): b.as_arrow_array() for b in
+              getattr(rr, archetype).from_fields(**data).as_component_batches()}
+    for desc, arr in mine.items():
+        assert theirs[desc].equals(arr), desc
+
+
+@pytest.mark.parametrize('width', [1, 3])
+def test_scalar_sender_builds_the_sdks_own_columns(width: int) -> None:
+    """The series' columns and time columns equal the SDK's send_columns arguments."""
+    from rotor_monitor.viz import sdk
+
+    rng = np.random.default_rng(width)
+    values = rng.normal(size=(17, width)) * 1e4
+    values = values[:, 0] if width == 1 else values
+    sender = sdk.ScalarSender()
+    assert sender.ok, 'the fast path is off for this SDK: every flush would take the slow one'
+    mine = sender._columns(values)
+    for col in rr.Scalars.columns(scalars=values):
+        assert col.as_arrow_array().equals(mine[col.component_descriptor()])
+    ns = np.sort(rng.integers(0, 2 ** 62, size=17))
+    for kind, dtype in sdk.TIME_KINDS.items():
+        import pyarrow as pa
+        theirs = rr.TimeColumn('stamp', **{kind: ns.astype(dtype)}).as_arrow_array()
+        assert theirs.equals(pa.array(ns, type=sender._time_types[kind]))
+
+
+def recording_contents(path: Path) -> Dict:
+    """Return every column of a recording: {(entity, column): [(stamp ns or None, value)]}."""
+    out: Dict = {}
+    try:
+        from rerun.chunk import RrdReader
+    except ImportError:  # rerun-sdk 0.23: the dataframe API
+        import warnings
+        rec = rr.dataframe.load_recording(str(path))
+        # One entity at a time: a view of them all at once takes minutes in 0.23.
+        for ent in sorted({c.entity_path for c in rec.schema().component_columns()}):
+            with warnings.catch_warnings():
+                warnings.simplefilter('ignore')
+                tbl = rec.view(index=TIMELINE, contents=ent).select().read_all()
+            t = tbl.column(TIMELINE).to_numpy().astype('int64')
+            for name in tbl.schema.names:
+                if ':' in name:
+                    out[name] = [(int(ti), v) for ti, v in
+                                 zip(t, tbl.column(name).to_pylist())]
+        return out
+    for ch in RrdReader(str(path)).stream():
+        if str(ch.entity_path).startswith('/__'):
+            continue  # the recording's properties (its start time: the wall clock)
+        rb = ch.to_record_batch()
+        t = ([None] * rb.num_rows if ch.is_static or TIMELINE not in ch.timeline_names
+             else rb.column(TIMELINE).to_numpy().astype('int64').tolist())
+        for name in rb.schema.names:
+            if ':' in name:
+                out.setdefault((ch.entity_path, name), []).extend(
+                    (ti, v) for ti, v in zip(t, rb.column(name).to_pylist()) if v is not None)
+    return {k: sorted(v, key=lambda r: (r[0] is not None, r[0] or 0, repr(r[1])))
+            for k, v in out.items()}
+
+
+def test_a_recording_through_the_encoders_reads_back_as_through_the_sdk(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every view, series and image logged by the fast paths equals the SDK's own path."""
+    from rotor_monitor.viz import sdk
+
+    def record(path: Path) -> Dict:
+        lg = RerunLogger(settings=VizSettings(mode='save', path=str(path), clearance_m=2e-4,
+                                              view_rate_hz=0.0, recording_id='same'))
+        for k, rpm in enumerate(np.linspace(900.0, 2700.0, 9)):
+            lg.machinery._last_log = -math.inf  # every window's Bode and polar plots
+            stamp = EPOCH + 0.2 * (k + 1)
+            t = stamp - np.arange(2048)[::-1] / 1e4
+            lg.log_block(t, 1e-4 * np.sin(50 * t), 1e-4 * np.cos(50 * t),
+                         np.mod(2 * math.pi * rpm / 60.0 * t, 2 * math.pi))
+            lg.log_window(view(stamp, rpm=float(rpm), fwd=(300 - 20 * k) * 1e-6))
+        lg.close()
+        return recording_contents(path)
+
+    fast = record(tmp_path / 'fast.rrd')
+    assert sdk._ENCODERS and all(e.ok for e in sdk._ENCODERS.values()) and sdk._SENDER[0].ok
+    monkeypatch.setattr(sdk, '_ENCODERS', {})
+    monkeypatch.setattr(sdk, '_SENDER', [])
+    monkeypatch.setattr(sdk.FieldEncoder, 'log', lambda self, rec, path, fields: False)
+    monkeypatch.setattr(sdk.ScalarSender, '_learn', lambda self: None)  # ok stays False
+    slow = record(tmp_path / 'slow.rrd')
+    assert not sdk._SENDER[0].ok
+    assert set(fast) == set(slow)
+    for key in ('/orbit/unfiltered', '/shaft/trail', '/cascade/image', '/spectrum/stems',
+                '/traces/probes', '/bode/amplitude'):
+        assert any(key in str(k) for k in fast), f'{key} was not recorded'
+    for key in fast:
+        assert fast[key] == slow[key], key
+
+
 # ---------------------------------------------------------------------------- recordings
 
 def test_status_level_series_and_one_event_per_level_change(tmp_path: Path) -> None:
