@@ -102,9 +102,12 @@ class Periods:
 
     @classmethod
     def from_records(cls, rec: np.ndarray) -> 'Periods':
-        """Build from the engine's period records (n × 13); ``records`` keeps them."""
-        out = cls(*_columns(rec, len(cls._FIELDS)))
-        out.records = rec   # the fields are its columns (RunRecord takes it as it is)
+        """Build from the engine's period records (n × 13); ``records`` holds them as rows."""
+        cols = _columns(rec, len(cls._FIELDS))
+        out = cls(*cols)
+        # The fields' own floats as rows (a view, not the engine's buffer, which the next
+        # call reuses): RunRecord takes them as they are.
+        out.records = cols.T
         return out
 
     @classmethod
@@ -152,9 +155,12 @@ class Sections:
 
     @classmethod
     def from_records(cls, rec: np.ndarray) -> 'Sections':
-        """Build from the engine's extremum records (n × 9); ``records`` keeps them."""
-        out = cls(*_columns(rec, len(cls._FIELDS)))
-        out.records = rec   # the fields are its columns (RunRecord takes it as it is)
+        """Build from the engine's extremum records (n × 9); ``records`` holds them as rows."""
+        cols = _columns(rec, len(cls._FIELDS))
+        out = cls(*cols)
+        # The fields' own floats as rows (a view, not the engine's buffer, which the next
+        # call reuses): RunRecord takes them as they are.
+        out.records = cols.T
         return out
 
     @classmethod
