@@ -123,7 +123,9 @@ def test_steady_views_are_logged_once_and_moves_again(tmp_path: Path) -> None:
     assert stamps == [0.2, 1.0]
     assert len(rows(path, '/orbit/unfiltered', '')) == 5  # the trace: every view
     assert len(rows(path, '/spectrum/line_labels', 'labels')) == 1  # the same lines
-    assert len(rows(path, '/shaft/position', 'positions')) == 1  # at rest
+    # The mean of a 2.05-revolution window follows the 1X: at rest, then moved with it.
+    assert [round(t / 1e9 - EPOCH, 3) for t, _ in rows(path, '/shaft/position', 'positions')] \
+        == [0.2, 1.0]
 
 
 @pytest.mark.parametrize('archetype, fields', [
