@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from rotor_monitor.dsp.orbit import demodulate_1x, Ellipse1X, orbit_stats
+from rotor_monitor.dsp.orbit import demodulate_1x, Ellipse1X, orbit_stats, probe_pkpk
 from rotor_monitor.dsp.windows import make_window
 
 
@@ -110,3 +110,17 @@ def test_orbit_stats_against_the_clearance():
         orbit_stats(z.real, z.imag, 0.0)
     with pytest.raises(ValueError, match='NaN or inf'):
         orbit_stats(np.array([np.inf]), np.array([0.0]), 1.0)
+
+
+@pytest.mark.parametrize('angles_deg', [(45.0, 135.0), (0.0, 90.0), (135.0, 45.0), (30.0, 80.0)])
+def test_probe_pkpk_of_an_ellipse_is_its_width_along_each_probe(angles_deg):
+    """An ellipse's extent along direction u is 2·sqrt(a² (u·e1)² + b² (u·e2)²)."""
+    a, b, incl = 3.0, 1.2, math.radians(25.0)
+    th = np.linspace(0.0, 2 * math.pi, 20001)
+    x = a * np.cos(th) * math.cos(incl) - b * np.sin(th) * math.sin(incl) + 0.4
+    y = a * np.cos(th) * math.sin(incl) + b * np.sin(th) * math.cos(incl) - 0.2
+    got = probe_pkpk(x, y, tuple(math.radians(d) for d in angles_deg))
+    for g, d in zip(got, angles_deg):
+        rel = math.radians(d) - incl
+        want = 2.0 * math.hypot(a * math.cos(rel), b * math.sin(rel))
+        assert g == pytest.approx(want, rel=1e-6)

@@ -18,6 +18,7 @@ import numpy as np
 
 from rotor_monitor.core.machine import Machine
 from rotor_monitor.core.regimes import Regime
+from rotor_monitor.dsp.orbit import probe_pkpk
 from rotor_monitor.interface.diagnostics import fmt, OK, Status
 from rotor_monitor.viz import WindowView
 
@@ -243,14 +244,6 @@ def whirl_status(r: WindowReport, name: str, machine_name: str) -> Status:
                   whirl_values(r))
 
 
-def _probe_pkpk(r: WindowReport, angles_rad: Tuple[float, float]) -> Tuple[float, float]:
-    """Peak-to-peak of the orbit projected on each probe axis [m] (one matrix product)."""
-    axes = np.array([[math.cos(a), math.sin(a)] for a in angles_rad])
-    d = axes @ np.vstack((r.x_m, r.y_m))
-    pp = d.max(axis=1) - d.min(axis=1)
-    return float(pp[0]), float(pp[1])
-
-
 def window_view(r: WindowReport, level: str, new_from_s: float, orbit_points: int,
                 reason: str = '', probe_angles_rad: Optional[Tuple[float, float]] = None
                 ) -> WindowView:
@@ -286,6 +279,6 @@ def window_view(r: WindowReport, level: str, new_from_s: float, orbit_points: in
         speed_rpm=r.speed_rpm, critical_rpm=r.critical_rpm, reason=reason,
         omega_ratio=r.omega_ratio, rolling_possible=r.rolling_possible,
         disagreement=r.disagreement, max_over_clearance=r.max_over_clearance,
-        probe_pkpk_m=None if probe_angles_rad is None else _probe_pkpk(r, probe_angles_rad),
+        probe_pkpk_m=None if probe_angles_rad is None else probe_pkpk(r.x_m, r.y_m, probe_angles_rad),
         backward_line=(r.backward_hz, r.backward_amp_m),
         forward_line=(r.forward_hz, r.forward_amp_m))

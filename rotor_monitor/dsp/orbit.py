@@ -319,3 +319,43 @@ def _min_max_count(r, clearance):  # pragma: no cover - compiled
             rmax = v
         count += v >= clearance
     return rmin, rmax, count
+
+
+def probe_pkpk(x: np.ndarray, y: np.ndarray, angles_rad: Tuple[float, float]
+               ) -> Tuple[float, float]:
+    """
+    Peak-to-peak of the orbit (x, y) projected on each of two probe axes, one pass.
+
+    Parameters
+    ----------
+    x, y : numpy.ndarray
+        Orbit samples (float64, same length, non-empty).
+    angles_rad : tuple of float
+        Mounting angles of the two probes [rad] from the x axis.
+
+    Returns
+    -------
+    tuple of float
+        The direct pk-pk each probe would read, in the unit of x and y.
+
+    """
+    a, b = angles_rad
+    p = _projected_pkpk(np.ascontiguousarray(x, dtype=np.float64),
+                        np.ascontiguousarray(y, dtype=np.float64),
+                        math.cos(a), math.sin(a), math.cos(b), math.sin(b))
+    return float(p[0]), float(p[1])
+
+
+@nb.njit(cache=True, nogil=True)
+def _projected_pkpk(x, y, ca, sa, cb, sb):  # pragma: no cover - compiled
+    """Return the ranges of ca·x + sa·y and cb·x + sb·y (x, y non-empty)."""
+    lo_a = hi_a = ca * x[0] + sa * y[0]
+    lo_b = hi_b = cb * x[0] + sb * y[0]
+    for i in range(1, x.size):
+        da = ca * x[i] + sa * y[i]
+        db = cb * x[i] + sb * y[i]
+        lo_a = min(lo_a, da)
+        hi_a = max(hi_a, da)
+        lo_b = min(lo_b, db)
+        hi_b = max(hi_b, db)
+    return hi_a - lo_a, hi_b - lo_b
