@@ -279,6 +279,7 @@ def window_view(r: WindowReport, level: str, new_from_s: float, orbit_points: in
         speed_rpm=r.speed_rpm, critical_rpm=r.critical_rpm, reason=reason,
         omega_ratio=r.omega_ratio, rolling_possible=r.rolling_possible,
         disagreement=r.disagreement, max_over_clearance=r.max_over_clearance,
-        probe_pkpk_m=None if probe_angles_rad is None else probe_pkpk(r.x_m, r.y_m, probe_angles_rad),
+        probe_pkpk_m=None if probe_angles_rad is None
+        else probe_pkpk(r.x_m, r.y_m, probe_angles_rad),
         backward_line=(r.backward_hz, r.backward_amp_m),
         forward_line=(r.forward_hz, r.forward_amp_m))

@@ -11,6 +11,7 @@ README.md, docs/sim.md and docs/detector.md between ``<!-- PARAMS name -->`` and
 
 from __future__ import annotations
 
+import argparse
 from dataclasses import replace
 from pathlib import Path
 import sys
@@ -117,8 +118,13 @@ def expected_files(repo: Path) -> Dict[str, str]:
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Rewrite the generated files of the repository given (default: the working dir)."""
-    args = list(sys.argv[1:] if argv is None else argv)
-    repo = Path(args[0] if args else '.')
+    parser = argparse.ArgumentParser(
+        prog='python -m rotor_monitor.params.files',
+        description='Rewrite the parameter files and tables generated from the declarations.')
+    parser.add_argument('repo', nargs='?', default='.', help='repository root (default: .)')
+    repo = Path(parser.parse_args(argv).repo)
+    if not (repo / 'package.xml').is_file():
+        parser.error(f'{repo} is not the repository root (no package.xml)')
     for rel, text in expected_files(repo).items():
         path = repo / rel
         if not path.exists() or path.read_text() != text:
