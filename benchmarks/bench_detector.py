@@ -45,7 +45,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from typing import Any, Dict, List
+from typing import Any, Dict, List, Sequence
 
 import numpy as np
 
@@ -64,9 +64,12 @@ BLOCK = 2048
 FS = 10000.0
 WARMUP_BLOCKS = 8  # blocks a detector process gets before its CPU time is measured
 VIEW_RATE_HZ = DetectorConfig().rerun_view_rate_hz  # the detector's default
+FIRST_NS = 1_700_000_000_000_000_000  # stamp of the measured stream's first block
+PREFIX_S = 10.0  # signal a detector gets before the steady-state measurement [s]
 
 
-def make_stream(seconds: float, rpm: float = 2400.0, mu: float = 0.2) -> List[Any]:
+def make_stream(seconds: float, rpm: float = 2400.0, mu: float = 0.2,
+                first_ns: int = FIRST_NS) -> List[Any]:
     """Simulate ``seconds`` of probe blocks (after a 2 s transient) as PointCloud2."""
     cfg = SimConfig(speed_rpm=rpm, mu=mu, block_size=BLOCK)
     sim = Simulator(cfg.rotor_params(rpm), start='backward')
@@ -77,7 +80,7 @@ def make_stream(seconds: float, rpm: float = 2400.0, mu: float = 0.2) -> List[An
     for k in range(int(seconds * FS / BLOCK)):
         traj = sim.advance(BLOCK, cfg.dt_tau)
         x, y = probe.measure(traj.x, traj.y, traj.theta)
-        stamp = 1_700_000_000_000_000_000 + int(round(k * BLOCK * 1e9 / FS))
+        stamp = first_ns + int(round(k * BLOCK * 1e9 / FS))
         msgs.append(encode_block(stamp, t_off, x, y, keyphasor_phase(traj.theta)))
     return msgs
 
@@ -96,19 +99,27 @@ class Clock:
 
 
 def run_core(msgs: List[Any], rerun: str, path: str, friction: bool = True,
-             view_rate_hz: float = VIEW_RATE_HZ) -> Dict[str, float]:
+             view_rate_hz: float = VIEW_RATE_HZ, prefix: Sequence[Any] = ()
+             ) -> Dict[str, float]:
     """
     Feed all messages to a fresh DetectorCore; return CPU/wall time and counters.
 
     With ``friction`` the μ estimator runs in its thread (the default configuration); its
     queue is drained and its core columns finished before the CPU time is read, so all
     of its work counts.  ``thread_cpu`` is the detector's own thread (its hot path).
+    ``prefix`` (earlier blocks of the same machine) is fed first and not timed: the
+    estimator's one-time core columns for the speed are then computed, as in a detector
+    that has been running.
     """
     cfg = DetectorConfig(rerun_mode=rerun, rerun_path=path, rerun_max_file_mb=0.0,
                          friction_estimation=friction, rerun_view_rate_hz=view_rate_hz)
     logger = cfg.rerun_logger()
     core = DetectorCore(cfg, lambda topic, msg: None, lambda level, text: None,
                         rerun=logger, clock=Clock())
+    for m in prefix:
+        core.on_probes(m)
+    if prefix and core.friction is not None:
+        core.friction.sync()
     per_window: List[float] = []
     c0, w0, t0 = time.process_time(), time.perf_counter(), time.thread_time()
     windows = 0
@@ -342,6 +353,15 @@ def main() -> int:
           f"of the default detector's CPU time ({100 * cost / bare:.1f} % of the detector "
           'without the estimator)')
     ok &= over <= 0.20 and rtf_off >= 100.0 and rtf_save >= 100.0
+    # The runs above start cold: the estimator computes its core columns for the speed
+    # (about 0.2 s CPU each, once per speed bin and γ) inside the measured minute.
+    prefix = make_stream(PREFIX_S, first_ns=FIRST_NS - int(round((PREFIX_S + 1.0) * 1e9)))
+    steady = [run_core(msgs, 'off', os.path.join(tmp, f'steady_{r}.rrd'), prefix=prefix)
+              for r in range(max(2, args.rounds // 2))]
+    rtf_steady = signal_s / statistics.median(x['cpu'] for x in steady)
+    print(f'steady state, rerun off: {rtf_steady:6.1f}x real time (the estimator\'s columns '
+          f'for this speed computed in a {PREFIX_S:g} s prefix, as in a detector that has '
+          f'been running; cold start above {rtf_off:.1f}x)')
 
     if not args.no_dds:
         from support.domains import reserve_domain_id
