@@ -359,7 +359,7 @@ def main() -> int:
     steady = [run_core(msgs, 'off', os.path.join(tmp, f'steady_{r}.rrd'), prefix=prefix)
               for r in range(max(2, args.rounds // 2))]
     rtf_steady = signal_s / statistics.median(x['cpu'] for x in steady)
-    print(f'steady state, rerun off: {rtf_steady:6.1f}x real time (the estimator\'s columns '
+    print(f'steady state, rerun off: {rtf_steady:6.1f}x real time (the estimator columns '
           f'for this speed computed in a {PREFIX_S:g} s prefix, as in a detector that has '
           f'been running; cold start above {rtf_off:.1f}x)')
 
