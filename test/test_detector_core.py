@@ -9,6 +9,7 @@ The core publishes plain data; the harness turns it into messages as the node do
 (rotor_monitor.interface.messages.to_message), so the assertions read the wire format.
 """
 
+from dataclasses import replace
 import math
 from typing import Any, List, Tuple
 
@@ -221,7 +222,10 @@ def test_published_levels_with_faults_and_stale_are_the_recorded_status_series(t
     assert any(t.startswith('WARN -> ERROR: sustained dry whip') for t in texts)
     assert any(t.startswith('input fault malformed_non_finite: x[512] is nan') for t in texts)
     assert not any(t.startswith('ERROR -> WARN') for t in texts)
-    assert sum('-> STALE' in t for t in texts) == 1
+    # No verdict before the first window: STALE, not OK ("no contact"); then the stream's.
+    assert texts[0] == 'START -> STALE: waiting for the first complete window'
+    assert [t for t in texts if '-> STALE' in t][1:] == [
+        'ERROR -> STALE: probe stream stale: no block for 8.0 s']
 
 
 # ------------------------------------------------------------------------ bad input
@@ -628,6 +632,41 @@ def test_a_standing_error_is_not_lowered_by_a_gap():
     levels = [level(a.status[0]) for a in h.published('diagnostics')]
     assert levels[levels.index(ERROR):] == [ERROR] * (len(levels) - levels.index(ERROR))
     assert 'before the window restart' not in h.status().message
+
+
+def test_a_parameter_change_keeps_the_verdict_until_the_next_window():
+    """Dry whip at ERROR, then a run-time change of mu: ERROR held (never OK), then anew."""
+    h = Harness(diagnostics_period_s=0.0)
+    msgs = _dry_whip_error(h, 3.6864)
+    h.core.reconfigure(replace(h.cfg, mu=0.25))
+    h.core.tick()
+    st_ = h.status()
+    assert level(st_) == ERROR and 'sustained dry whip' in st_.message
+    assert 'before the parameter change' in st_.message
+    published = len(h.published('diagnostics'))
+    h.feed(_good(1.2288, start=len(msgs) * 1024))
+    levels = [level(a.status[0]) for a in h.published('diagnostics')[published:]]
+    assert OK not in levels and levels[-1] == ERROR
+    assert 'before the parameter change' not in h.status().message
+
+
+def test_before_the_first_window_there_is_no_verdict():
+    """Blocks arrive, the first window is not complete yet: STALE, not OK (no contact)."""
+    h = Harness(diagnostics_period_s=0.0)
+    assert h.feed(_good(0.2048)) == 0
+    st_ = h.status()
+    assert level(st_) == STALE and st_.message == 'waiting for the first complete window'
+
+
+def test_a_verdict_change_at_the_same_level_is_logged():
+    """An orbit over Danger holds ERROR; pure rolling that lasts into a dry whip is logged."""
+    h = Harness(diagnostics_period_s=0.0, orbit_alert_ratio=0.5, orbit_danger_ratio=0.9,
+                dry_whip_windows=3)
+    h.feed(_good(2.4576))
+    texts = [t for lv, t in h.logs if lv == ERROR]
+    assert texts[0].startswith('status STALE -> ERROR: pure rolling')
+    assert any(t.startswith('status ERROR: sustained dry whip') for t in texts)
+    assert sum('sustained dry whip' in t for t in texts) == 1  # once, not every window
 
 
 def test_lost_blocks_are_counted_from_the_publisher_sequence():

@@ -156,6 +156,9 @@ class DetectorCore:
         """
         Apply a new configuration (run-time parameter change); the window restarts.
 
+        The verdict stays until the first window analysed with the new configuration: new
+        settings are no evidence that the machine's state changed.
+
         Parameters
         ----------
         cfg : DetectorConfig
@@ -167,7 +170,7 @@ class DetectorCore:
         self.status.dry_whip_windows = cfg.dry_whip_windows
         self.status.stale_timeout_s = cfg.stale_timeout_s
         self._build(cfg, cfg.sample_rate_hz)
-        self.status.reset()
+        self.status.hold('the parameter change')
 
     # -- input ---------------------------------------------------------------------------
     def _fault(self, kind: str, detail: str, now: float) -> None:

@@ -70,7 +70,7 @@ class StatusPublisher:
         #: None once the detector listens.
         self.starting_since: Optional[float] = None
         self._published_level: Optional[int] = None
-        self._published_regime: Optional[str] = None
+        self._published_verdict: Optional[Tuple[str, bool]] = None  # (regime, dry whip)
         self._next_publish = -math.inf   # when the period makes the next status due
         # The node logs the start-up warning; the tick repeats it while it holds.
         self._viewer_problem = rerun.viewer_problem()
@@ -118,8 +118,9 @@ class StatusPublisher:
 
         """
         last = self.status.last
-        regime = last.regime.value if last is not None else ''
-        changed = regime != self._published_regime
+        # The verdict: the regime, and whether a pure rolling has lasted into a dry whip.
+        verdict = (last.regime.value if last is not None else '', self.status.dry_whip)
+        changed = verdict != self._published_verdict
         period = self.cfg.diagnostics_period_s
         due = now >= self._next_publish
         if not (force or changed or due):
@@ -138,16 +139,18 @@ class StatusPublisher:
                      f'status {level_name(self._published_level)} -> '
                      f'{level_name(st.level)}: {st.message}')
         # The published status is the recording's level series: with input faults and
-        # STALE; its level changes are the events (one line each), so a regime change
-        # at the same level is the only other line.
+        # STALE; its level changes are the events (one line each), so a change of the
+        # verdict at the same level (e.g. intermittent rub → dry whip while an orbit over
+        # Danger holds ERROR) is the only other line, in the log and in the recording.
         self.rerun.log_status(last_stamp_s, level_name(st.level), st.message,
                               last.speed_rpm if last is not None else math.nan)
-        if regime != self._published_regime and last is not None and \
+        if verdict != self._published_verdict and last is not None and \
                 st.level == self._published_level:
+            self.log(st.level, f'status {level_name(st.level)}: {st.message}')
             self.rerun.log_event(last.stamp_s, f'{level_name(st.level)}: {st.message}',
                                  level_name(st.level))
         self._published_level = st.level
-        self._published_regime = regime
+        self._published_verdict = verdict
         self.publish('diagnostics', DiagnosticsReport(self.stamp_clock(), [st]))
 
     def watch_viewer(self, now: float) -> None:

@@ -26,9 +26,11 @@ at or above Alert at least WARN, at or above Danger ERROR; the message says so.
 Input faults (:class:`FaultTracker`) raise the level to their own (WARN for stream timing,
 ERROR for unusable data) for ``hold_s`` after their last occurrence; the level is the
 higher of the machine's and the fault's, and the message names both. A window restart
-forced by an input fault (a gap, a step back, a refused window) keeps the last verdict
-(:meth:`StatusBuilder.hold`): a gap in the data is no evidence that a dry whip stopped.
-A stream without blocks for ``stale_timeout_s`` is STALE.
+forced by an input fault (a gap, a step back, a refused window) or by a run-time parameter
+change keeps the last verdict (:meth:`StatusBuilder.hold`): a gap in the data, or new
+settings, are no evidence that a dry whip stopped.  Before the first window there is no
+verdict: the level is STALE (or that of an active input fault).  A stream without blocks
+for ``stale_timeout_s`` is STALE.
 """
 
 from __future__ import annotations
@@ -105,6 +107,7 @@ class StatusBuilder:
         self.last: Optional[WindowReport] = None
         #: Whether ``last`` is the verdict from before a window restart (:meth:`hold`).
         self.held = False
+        self._held_why = ''
         self.rolling_run = 0  #: consecutive pure-rolling windows
         self.windows = 0  #: windows analysed since the start
         self.regime_counts: Dict[str, int] = {}
@@ -121,32 +124,39 @@ class StatusBuilder:
         else:
             self.rolling_run = 0
 
+    @property
+    def dry_whip(self) -> bool:
+        """Whether pure rolling has lasted ``dry_whip_windows`` windows (the ERROR rule)."""
+        return (self.last is not None and self.last.regime == Regime.PURE_ROLLING
+                and self.rolling_run >= self.dry_whip_windows)
+
     def reset(self) -> None:
         """Forget the current regime (after a gap or a stale stream: no stale verdict)."""
         self.last = None
         self.held = False
         self.rolling_run = 0
 
-    def hold(self) -> None:
+    def hold(self, why: str = 'the window restart') -> None:
         """
-        Keep the last verdict through a window restart forced by an input fault.
+        Keep the last verdict through a window restart (an input fault, new parameters).
 
         The level and the consecutive pure-rolling count stay until the next window
-        replaces them; the message says that the verdict is the one from before the
-        restart.
+        replaces them; the message says that the verdict is the one from before ``why``.
         """
         self.held = self.last is not None
+        self._held_why = why
 
     def regime_level(self) -> Tuple[int, str]:
-        """Level and text of the current regime alone (OK before the first window)."""
+        """Level and text of the current regime alone (STALE before the first window)."""
         s = self.last
         if s is None:
-            return OK, 'waiting for the first complete window'
+            # No verdict yet: OK would claim "no contact" for a machine nobody has seen.
+            return STALE, 'waiting for the first complete window'
         level = REGIME_LEVELS[s.regime]
         text = _REGIME_TEXT[s.regime]
         if s.regime == Regime.PURE_ROLLING:
             whirl = f'{s.whirl_hz:+.1f} Hz' if math.isfinite(s.whirl_hz) else 'n/a'
-            if self.rolling_run >= self.dry_whip_windows:
+            if self.dry_whip:
                 level = ERROR
                 text = (f'sustained dry whip: pure rolling backward whirl at {whirl} for '
                         f'{self.rolling_run} windows')
@@ -163,7 +173,7 @@ class StatusBuilder:
         if sep:
             text = f'{text}; {limit}'
         if self.held:
-            text += ' (last window, before the window restart)'
+            text += f' (last window, before {self._held_why})'
         return self._orbit_level(s, level, text)
 
     def _orbit_level(self, s: WindowReport, level: int, text: str) -> Tuple[int, str]:
@@ -182,8 +192,11 @@ class StatusBuilder:
         """Return the level :meth:`status` would report (without building it)."""
         if last_block is None or now - last_block > self.stale_timeout_s:
             return STALE
-        return max([self.regime_level()[0]] + [f.level for f in faults]
-                   + [WARN for _ in warnings])
+        others = [f.level for f in faults] + [WARN for _ in warnings]
+        if self.last is None:
+            # Without a verdict an input fault or a warning is what is known; STALE else.
+            return max(others) if others else STALE
+        return max([self.regime_level()[0]] + others)
 
     def status(self, now: float, last_block: Optional[float],
                faults: Sequence[FaultRecord] = (), extra: Sequence[Tuple[str, str]] = (),
