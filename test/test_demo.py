@@ -102,7 +102,9 @@ def test_friction_line_reads_the_latest_detector_estimate():
                                     'friction_mu': '0.9'}, 25.0, hw='other')]
     line = friction_line(records, 10.0, MACHINE)
     assert line == (' 14.0 s    557 rpm  mu 0.201 [..]; speed/Omega_c 0.73 [0.71, 0.75], 207 '
-                    'rpm to Omega_c; model check: mu 0.201 (estimate); TYPED MU FLAGGED')
+                    'rpm below Omega_c; model check: mu 0.201 (estimate); TYPED MU FLAGGED')
+    est['friction_rpm_to_omega_c'] = '-3333.0'   # well above Ω_c: said so, not "-3333 to"
+    assert '3333 rpm above Omega_c;' in friction_line([rec(est, 24.0)], 10.0, MACHINE)
 
 
 def test_scenario_critical_speeds_are_eq_19_on_the_machine():

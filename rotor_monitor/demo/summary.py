@@ -255,7 +255,7 @@ def friction_line(records: Sequence[Dict[str, Any]], t0: float, machine: str
     -------
     str or None
         e.g. ``' 14.0 s   557 rpm  mu 0.201 [0.197, 0.203], dry whip possible from
-        ...; speed/Omega_c 0.73 [0.71, 0.75], 207 rpm to Omega_c; model check: mu 0.201
+        ...; speed/Omega_c 0.73 [0.71, 0.75], 207 rpm below Omega_c; model check: mu 0.201
         (estimate); TYPED MU FLAGGED'``.
 
     """
@@ -270,9 +270,16 @@ def friction_line(records: Sequence[Dict[str, Any]], t0: float, machine: str
                 f"speed/Omega_c {_float(v['friction_speed_ratio']):.2f} "
                 f"[{_float(v['friction_speed_ratio_lo']):.2f}, "
                 f"{_float(v['friction_speed_ratio_hi']):.2f}], "
-                f"{_float(v['friction_rpm_to_omega_c']):.0f} rpm to Omega_c; model check: mu "
+                f"{_to_omega_c(_float(v['friction_rpm_to_omega_c']))}; model check: mu "
                 f"{_float(v.get('mu_used', 'nan')):.3f} ({v.get('mu_source', '?')})")
         if v.get('typed_mu_check', '').startswith('flagged'):
             line += '; TYPED MU FLAGGED'
         return line
     return None
+
+
+def _to_omega_c(rpm: float) -> str:
+    """Distance of the speed to the estimated Ω_c in words (positive: Ω_c is above)."""
+    if not math.isfinite(rpm):
+        return 'Omega_c unknown'
+    return f'{rpm:.0f} rpm below Omega_c' if rpm >= 0 else f'{-rpm:.0f} rpm above Omega_c'

@@ -254,7 +254,8 @@ class FrictionPosterior:
             m = max(m, min(self.config.mu_range[1], est.mu_lim + 0.05))
         oc = self.whip_speed(m, est.gamma)
         n = f'{rpm(oc):.0f} rpm' if math.isfinite(oc) else 'no speed'
-        head = (f'mu >= {est.mu_min:.3f}' if est.mu_lower_bounded
+        # A lower bound that rounds to 0 says nothing a reader can use.
+        head = (f'mu >= {est.mu_min:.3f}' if est.mu_lower_bounded and est.mu_min >= 5e-4
                 else 'mu not constrained yet')
         return f'{head}: dry whip possible above {n} if mu >= {m:.3f}'
 
