@@ -11,3 +11,11 @@ import rclpy.  The model: docs/model.md.
 """
 
 __version__ = '0.1.0'
+
+import logging as _logging
+
+# A library leaves the handlers to its application (the logging HOWTO): the nodes and the
+# command lines report what the package logs through their own channels (e.g. the
+# detector's ROS logger prints the Rerun sink's start-up warnings), and without this
+# handler Python's last-resort handler would print every warning a second time.
+_logging.getLogger(__name__).addHandler(_logging.NullHandler())

@@ -108,7 +108,8 @@ def test_a_restarted_detector_keeps_the_previous_recording(tmp_path: Path) -> No
     assert hashlib.sha256(path.read_bytes()).hexdigest() == digest  # run 1 untouched
     second = next(f for f in files if f != path)
     assert second.stem.startswith('rotor_monitor_') and second.stem.endswith('Z')
-    assert 'holds a previous run' in (tmp_path / 'detector1.log').read_text()
+    # Said once, in the node's log (not again by Python's last-resort handler).
+    assert (tmp_path / 'detector1.log').read_text().count('holds a previous run') == 1
     for f in files:
         ok, out = verify_recording(f)
         assert ok, out

@@ -35,7 +35,7 @@ from rotor_monitor.interface.messages import (DiagnosticArray, DiagnosticStatus,
 from rotor_monitor.ros.params import (candidate, changed_text, coerce_parameters,
                                       declare_config, NODE_OPTIONS, refusal)
 from rotor_monitor.ros.qos import OUTPUT_DEPTH, stream_qos
-from rotor_monitor.ros.runner import log_at, parse_cli, run_node
+from rotor_monitor.ros.runner import log_at, parse_cli, RosLogHandler, run_node
 from rotor_monitor.viz import RerunLogger
 
 __all__ = ['DetectorNode', 'DiagnosticArray', 'DiagnosticStatus', 'main']
@@ -66,6 +66,9 @@ class DetectorNode(Node):
         """Validate the parameters, declare them, create publishers and subscriptions."""
         super().__init__(node_name, **NODE_OPTIONS, **kwargs)
         cfg = declare_config(self, DetectorConfig)
+        # The ROS-free modules' log lines (the Rerun sink's start-up and close-time
+        # warnings) go to this node's log, once.
+        self._log_handler = RosLogHandler(self.get_logger()).attach()
         self.add_pre_set_parameters_callback(self._coerce_parameters)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -105,8 +108,6 @@ class DetectorNode(Node):
             f'{cfg.window_overlap:g}) at {cfg.sample_rate_hz:g} Hz; rerun '
             f'{cfg.rerun_mode}' + (f' -> {self.core.rerun.path or cfg.rerun_path}'
                                    if cfg.rerun_mode == 'save' else ''))
-        for text in self.core.rerun.startup_warnings:  # e.g. serving beyond loopback
-            self.get_logger().warn(text)
         if cfg.rerun_mode == 'save' and cfg.rerun_max_file_mb <= 0.0:
             # The SDK keeps metadata of every chunk in memory until the file closes.
             self.get_logger().warn(
@@ -191,6 +192,7 @@ class DetectorNode(Node):
     def destroy_node(self) -> None:
         """Close the recording, then destroy the node."""
         self.core.close()
+        self._log_handler.detach()
         super().destroy_node()
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import _thread
 import argparse
+import logging
 import os
 import re
 import signal
@@ -32,6 +33,52 @@ def log_at(logger: Any, level: int, text: str) -> None:
         logger.warn(text)
     else:
         logger.info(text)
+
+
+class RosLogHandler(logging.Handler):
+    """
+    Forward the package's Python log records (``rotor_monitor.*``) to a node's rclpy logger.
+
+    The ROS-free modules log with :mod:`logging` (e.g. the Rerun sink: a recording that
+    could not reach its viewer at close); in a node their lines belong in the node's log,
+    with its name and the ROS log configuration, once.
+
+    Parameters
+    ----------
+    logger : rclpy logger
+        ``node.get_logger()``.
+
+    """
+
+    def __init__(self, logger: Any) -> None:
+        super().__init__(logging.INFO)
+        self._ros = logger
+
+    def emit(self, record: logging.LogRecord) -> None:
+        """Log the record's message at the matching rclpy severity."""
+        try:
+            text = record.getMessage()
+        except Exception:  # noqa: B902 - a bad format string must not stop the node
+            self.handleError(record)
+            return
+        if record.levelno >= logging.ERROR:
+            self._ros.error(text)
+        elif record.levelno >= logging.WARNING:
+            self._ros.warn(text)
+        else:
+            self._ros.info(text)
+
+    def attach(self) -> 'RosLogHandler':
+        """Start forwarding (the package logger passes INFO and above); return self."""
+        root = logging.getLogger('rotor_monitor')
+        root.addHandler(self)
+        if root.level == logging.NOTSET or root.level > logging.INFO:
+            root.setLevel(logging.INFO)
+        return self
+
+    def detach(self) -> None:
+        """Stop forwarding (the node is destroyed)."""
+        logging.getLogger('rotor_monitor').removeHandler(self)
 
 
 #: Where in rcl's sources an error was raised (``, at /path/arguments.c:352``).
