@@ -114,3 +114,48 @@ def test_scenario_critical_speeds_are_eq_19_on_the_machine():
                                     rel=1e-12)
     assert omega_c == pytest.approx(0.0528, abs=1e-4) and rpm == pytest.approx(6000 * omega_c)
     assert critical_speed_rpm(SCENARIOS['coastdown'])[1] == pytest.approx(771.36, abs=0.01)
+
+
+def test_explicit_recording_that_exists_is_refused(tmp_path, capsys):
+    """`--recording PATH` of an existing file: one line, exit 2, the file untouched."""
+    from rotor_monitor.demo.run import main
+
+    mine = tmp_path / 'mine.rrd'
+    mine.write_text('precious\n')
+    with pytest.raises(SystemExit) as exc:
+        main(['--recording', str(mine)])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert str(mine) in err and 'exists' in err
+    assert mine.read_text() == 'precious\n'
+    # A rotation of the run named counts as well: the detector would record elsewhere.
+    rotated = tmp_path / 'run.0001.rrd'
+    rotated.write_text('part 2\n')
+    with pytest.raises(SystemExit):
+        main(['--recording', str(tmp_path / 'run.rrd')])
+    assert rotated.read_text() == 'part 2\n'
+
+
+def test_previous_default_recording_is_kept_under_its_time(tmp_path):
+    """The previous run's file and rotations are renamed with its UTC time, not removed."""
+    from rotor_monitor.demo.recording import keep_previous
+
+    path = tmp_path / 'rotor_monitor.rrd'
+    assert keep_previous(path) == []
+    path.write_text('run 1\n')
+    (tmp_path / 'rotor_monitor.0001.rrd').write_text('run 1, part 2\n')
+    os.utime(path, (1766398500, 1766398500))  # 2025-12-22 10:15:00 UTC
+    os.utime(tmp_path / 'rotor_monitor.0001.rrd', (1766398440, 1766398440))
+    moves = keep_previous(path)
+    kept = tmp_path / 'rotor_monitor_20251222T101500Z.rrd'
+    assert moves == [(path, kept),
+                     (tmp_path / 'rotor_monitor.0001.rrd',
+                      tmp_path / 'rotor_monitor_20251222T101500Z.0001.rrd')]
+    assert not path.exists() and kept.read_text() == 'run 1\n'
+    assert moves[1][1].read_text() == 'run 1, part 2\n'
+    # A second previous run of the same second gets a name of its own.
+    path.write_text('run 2\n')
+    os.utime(path, (1766398500, 1766398500))
+    assert keep_previous(path) == [
+        (path, tmp_path / 'rotor_monitor_20251222T101500Z-2.rrd')]
+    assert kept.read_text() == 'run 1\n'

@@ -1,14 +1,52 @@
-"""Checks of the detector's recording: ``rerun rrd verify``, and what it holds, read back."""
+"""The detector's recording: keeping a previous one, ``rerun rrd verify``, its contents."""
 
 from __future__ import annotations
 
+from datetime import datetime, timezone
 from pathlib import Path
 import shutil
 import subprocess
 import sys
-from typing import Any, Dict, Optional, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
+
+from rotor_monitor.viz.sink import fresh_path, rotated_path, run_files
+
+
+def keep_previous(path: Path) -> List[Tuple[Path, Path]]:
+    """
+    Move a previous run's recording at ``path``, with its rotations, aside.
+
+    The new names are the ones the detector gives a run that finds ``path`` taken
+    (:func:`rotor_monitor.viz.sink.fresh_path`): ``name_<UTC>.rrd``, its rotations
+    ``name_<UTC>.0001.rrd``, ..., stamped with the time the previous run last wrote.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        Where this run will record.
+
+    Returns
+    -------
+    list of (pathlib.Path, pathlib.Path)
+        Each moved file and its new name; empty if nothing was recorded at ``path``.
+
+    """
+    files = run_files(str(path))
+    if not files:
+        return []
+    written = datetime.fromtimestamp(max(f.stat().st_mtime for f in files), timezone.utc)
+    target = fresh_path(str(path), written)
+    moves = []
+    for old in files:
+        index = 0 if old == path else int(old.stem.rsplit('.', 1)[1])
+        new = Path(rotated_path(target, index))
+        # fresh_path chose a name none of whose files exist, so nothing is replaced; the
+        # same directory makes it a rename, nothing is copied.
+        old.rename(new)
+        moves.append((old, new))
+    return moves
 
 
 def verify_recording(path: Path, rerun: Optional[str] = None) -> Tuple[bool, str]:

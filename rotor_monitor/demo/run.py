@@ -17,6 +17,11 @@ f_n = 100 Hz, e = 0.2 mm):
 The nodes are started through ``<prefix>/lib/rotor_monitor/<exe>`` as ``ros2 run`` does,
 the detector saves ``recordings/rotor_monitor.rrd``, both are stopped with SIGINT and
 must exit 0, and the recording is checked with ``rerun rrd verify``.
+
+Nothing of the user's is replaced: a ``--recording`` that exists is refused, and the
+previous run's default recording is renamed with the time it was written
+(:func:`~rotor_monitor.demo.recording.keep_previous`); only the node logs of the
+default ``recordings/logs`` are the demo's to replace.
 """
 
 from __future__ import annotations
@@ -32,7 +37,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 from rotor_monitor.core.machine import Machine
 from rotor_monitor.demo.processes import (child_env, DEMO_DOMAIN_ID, DiagnosticsListener,
                                           NodeProcess, resolve_executable)
-from rotor_monitor.demo.recording import verify_recording
+from rotor_monitor.demo.recording import keep_previous, verify_recording
 from rotor_monitor.demo.summary import (agreement, format_segments, friction_line,
                                         regime_segments, split_reports)
 from rotor_monitor.viz.sink import run_files
@@ -62,7 +67,10 @@ SCENARIOS: Dict[str, Dict[str, Any]] = {
 }
 SCENARIO = SCENARIOS['runup']
 DURATION_S = 20.0
-RECORDING = Path('recordings') / 'rotor_monitor.rrd'
+#: The demo's own outputs (``scripts/demo``: the repository's recordings/).
+OUTPUT_DIR = Path('recordings')
+RECORDING_NAME = 'rotor_monitor.rrd'
+LOG_NAMES = ('sim.log', 'detector.log')
 
 
 def ros_args(params: Mapping[str, Any]) -> List[str]:
@@ -166,23 +174,40 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                         help='seconds of sim time to run (default %(default)s)')
     parser.add_argument('--domain-id', type=int, default=DEMO_DOMAIN_ID,
                         help='ROS_DOMAIN_ID of the demo (default %(default)s)')
-    parser.add_argument('--recording', type=Path, default=RECORDING,
-                        help='where the detector saves the Rerun recording')
+    parser.add_argument('--output-dir', type=Path, default=OUTPUT_DIR,
+                        help="the demo's own outputs (default %(default)s): "
+                             f'OUTPUT_DIR/{RECORDING_NAME}, a previous one there renamed with '
+                             'the time it was written, and OUTPUT_DIR/logs, replaced')
+    parser.add_argument('--recording', type=Path, default=None,
+                        help='where the detector saves the Rerun recording instead; it must '
+                             'not exist yet')
     parser.add_argument('--typed-mu', type=float, default=None,
                         help="the mu typed into the detector (default: the sim's); the "
                              'detector estimates mu from the windows and flags a typed mu '
                              'far from it')
-    parser.add_argument('--log-dir', type=Path, default=Path('recordings') / 'logs',
-                        help='where the node outputs are written')
+    parser.add_argument('--log-dir', type=Path, default=None,
+                        help=f"where the node outputs ({', '.join(LOG_NAMES)}) are written "
+                             'instead; they must not exist yet')
     args = parser.parse_args(argv)
     scenario = SCENARIOS[args.scenario]
 
-    recording = args.recording.resolve()
+    # Explicit paths are the user's: refused if taken (a recording's rotations count, the
+    # detector would record elsewhere then, see viz.sink.fresh_path).
+    if args.recording is not None:
+        taken = run_files(str(args.recording.resolve()))
+        if taken:
+            parser.error(f'--recording {args.recording}: {taken[0]} exists; the demo does '
+                         'not replace it, name a new file')
+    if args.log_dir is not None:
+        taken = [args.log_dir / n for n in LOG_NAMES if (args.log_dir / n).exists()]
+        if taken:
+            parser.error(f'--log-dir {args.log_dir}: {taken[0]} exists; the demo does not '
+                         'replace it, name a new directory')
+    recording = (args.recording or args.output_dir / RECORDING_NAME).resolve()
+    log_dir = args.log_dir or args.output_dir / 'logs'
     recording.parent.mkdir(parents=True, exist_ok=True)
-    # The demo replaces its own previous output, rotations included: otherwise the
-    # detector would keep it and record this run under a name of its own (viz.sink).
-    for old in run_files(str(recording)):
-        old.unlink()
+    for old, new in keep_previous(recording):
+        print(f'demo: the previous recording {old.name} is kept as {new}', flush=True)
     env = child_env(args.domain_id)
     print('demo: compiling (or loading the cached) JIT code of the nodes ...', flush=True)
     t_warm = time.monotonic()
@@ -215,13 +240,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     codes: Dict[str, int] = {}
     try:
         procs['detector'] = NodeProcess(det_exe, ros_args(det_params), env,
-                                        args.log_dir / 'detector.log')
+                                        log_dir / 'detector.log')
         # The detector subscribes before the ramp starts, so it sees the whole ramp.
         first = listener.wait_for(lambda r: r['hardware_id'] == machine, 30.0)
         if first is None and not procs['detector'].running():
             raise RuntimeError('detector exited at start-up:\n' + procs['detector'].output())
         procs['sim'] = NodeProcess(sim_exe, ros_args(sim_params), env,
-                                   args.log_dir / 'sim.log')
+                                   log_dir / 'sim.log')
         # The run starts at the sim's first block (its start-up may compile the core).
         first = None
         while first is None:
@@ -288,8 +313,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         f'{n} {codes[n]}' for n in ('sim', 'detector') if n in codes))
     verdict = 'ok' if ok else 'FAILED'
     lines.append(f'Recording: {recording} ({size_mb:.1f} MB, rerun rrd verify: {verdict})')
-    lines.append(f'Open it:   .venv/bin/rerun {args.recording}')
-    lines.append(f'Node logs: {args.log_dir}/sim.log, {args.log_dir}/detector.log')
+    lines.append(f'Open it:   .venv/bin/rerun {recording}')
+    lines.append(f'Node logs: {log_dir}/sim.log, {log_dir}/detector.log')
     print('\n'.join(lines))
     if not ok:
         print(verify_out, file=sys.stderr)
