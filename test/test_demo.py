@@ -159,3 +159,43 @@ def test_previous_default_recording_is_kept_under_its_time(tmp_path):
     assert keep_previous(path) == [
         (path, tmp_path / 'rotor_monitor_20251222T101500Z-2.rrd')]
     assert kept.read_text() == 'run 1\n'
+
+
+@pytest.mark.parametrize('argv, says', [
+    (['--duration', '-5'], 'argument --duration: must be a finite number of seconds above 0'),
+    (['--duration', '0'], 'argument --duration: must be a finite number of seconds above 0'),
+    (['--duration', 'nan'], 'argument --duration: must be a finite number of seconds above 0'),
+    (['--duration', 'abc'], "argument --duration: not a number of seconds: 'abc'"),
+    (['--scenario', 'bogus'], "argument --scenario: invalid choice: 'bogus'"),
+    (['--typed-mu', '-1'], 'detector: invalid parameter mu: must be in [0, 10]; got -1.0'),
+    (['--typed-mu', 'inf'], 'detector: invalid parameter mu: must be finite'),
+])
+def test_bad_demo_input_is_one_line_and_exit_2(argv, says, tmp_path, capsys):
+    """Refused before anything starts: one line, no usage, nothing written."""
+    from rotor_monitor.demo.run import main
+
+    with pytest.raises(SystemExit) as exc:
+        main([*argv, '--output-dir', str(tmp_path / 'out')])
+    assert exc.value.code == 2
+    out, err = capsys.readouterr()
+    assert out == '' and err.count('\n') == 1, err
+    assert err.startswith(f'rotor_monitor demo: error: {says}'), err
+    assert not (tmp_path / 'out').exists()
+
+
+def test_exit_line_names_status_and_last_output_line(tmp_path):
+    """A node that ended by itself is told in one line: status, last line, log file."""
+    import sys
+
+    from rotor_monitor.demo.processes import NodeProcess
+    from rotor_monitor.demo.run import exit_line
+
+    code = ("import sys; print('starting'); "
+            "print('detector: invalid parameter mu: bad', file=sys.stderr); sys.exit(2)")
+    proc = NodeProcess(sys.executable, ['-c', code], dict(os.environ),
+                       tmp_path / 'detector.log')
+    proc.popen.wait(60)
+    line = exit_line('detector', proc, 'at start-up')
+    proc.stop()
+    assert line == ('detector exited at start-up with status 2: detector: invalid parameter '
+                    f"mu: bad (log: {tmp_path / 'detector.log'})")

@@ -27,12 +27,13 @@ default ``recordings/logs`` are the demo's to replace.
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Mapping, NoReturn, Optional, Sequence, Tuple
 
 from rotor_monitor.core.machine import Machine
 from rotor_monitor.demo.processes import (child_env, DEMO_DOMAIN_ID, DiagnosticsListener,
@@ -40,6 +41,7 @@ from rotor_monitor.demo.processes import (child_env, DEMO_DOMAIN_ID, Diagnostics
 from rotor_monitor.demo.recording import keep_previous, verify_recording
 from rotor_monitor.demo.summary import (agreement, format_segments, friction_line,
                                         regime_segments, split_reports)
+from rotor_monitor.params.spec import ConfigError
 from rotor_monitor.viz.sink import run_files
 
 #: Parameters of the scenarios (names of config/machine.yaml and config/sim.yaml).
@@ -71,6 +73,67 @@ DURATION_S = 20.0
 OUTPUT_DIR = Path('recordings')
 RECORDING_NAME = 'rotor_monitor.rrd'
 LOG_NAMES = ('sim.log', 'detector.log')
+
+
+class DemoArgumentParser(argparse.ArgumentParser):
+    """The demo's parser: a refused argument is one line (no usage) and exit status 2."""
+
+    def error(self, message: str) -> NoReturn:  # noqa: D102 (argparse's own method)
+        print(f'rotor_monitor demo: error: {message}', file=sys.stderr)
+        sys.exit(2)
+
+
+def positive_seconds(text: str) -> float:
+    """Parse ``--duration``: a finite number of seconds above 0 (argparse type)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'not a number of seconds: {text!r}') from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f'must be a finite number of seconds above 0, '
+                                         f'got {text}')
+    return value
+
+
+def check_node_params(sim_params: Mapping[str, Any],
+                      det_params: Mapping[str, Any]) -> Optional[str]:
+    """
+    Check the nodes' parameters as the nodes will, before either is started.
+
+    Parameters
+    ----------
+    sim_params, det_params : mapping
+        The ``-p`` parameters of the sim and of the detector.
+
+    Returns
+    -------
+    str or None
+        ``'<node>: invalid parameter <name>: <reason>'`` (the nodes' own words, from
+        their configuration classes), or None if both would start.
+
+    """
+    from rotor_monitor.detector.params import DetectorConfig
+    from rotor_monitor.sim.params import SimConfig
+
+    for node, config, params in (('sim', SimConfig, sim_params),
+                                 ('detector', DetectorConfig, det_params)):
+        try:
+            config.from_mapping(params)
+        except ConfigError as exc:
+            return f'{node}: invalid parameter {exc}'
+    return None
+
+
+def exit_line(name: str, proc: NodeProcess, when: str) -> str:
+    """Return one line on a node that exited by itself: its status and last output line."""
+    lines = [line.strip() for line in proc.output().splitlines() if line.strip()]
+    last = lines[-1] if lines else '(no output)'
+    return (f'{name} exited {when} with status {proc.popen.poll()}: {last} '
+            f'(log: {proc.log_path})')
+
+
+class StartupError(RuntimeError):
+    """A node exited before the run started; the demo has nothing to summarize."""
 
 
 def ros_args(params: Mapping[str, Any]) -> List[str]:
@@ -164,13 +227,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         0 if both nodes ran, exited 0 on SIGINT and the recording verified.
 
     """
-    parser = argparse.ArgumentParser(
+    parser = DemoArgumentParser(
         prog='scripts/demo', description='Run sim and detector as two processes over DDS '
         'on localhost through a speed ramp across the critical speed, then summarize.')
     parser.add_argument('--scenario', choices=sorted(SCENARIOS), default='runup',
                         help='run-up through Ω_c into dry whip (default) or coast-down '
                              'from backward whirl through Ω_c')
-    parser.add_argument('--duration', type=float, default=DURATION_S,
+    parser.add_argument('--duration', type=positive_seconds, default=DURATION_S,
                         help='seconds of sim time to run (default %(default)s)')
     parser.add_argument('--domain-id', type=int, default=DEMO_DOMAIN_ID,
                         help='ROS_DOMAIN_ID of the demo (default %(default)s)')
@@ -205,6 +268,17 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                          'replace it, name a new directory')
     recording = (args.recording or args.output_dir / RECORDING_NAME).resolve()
     log_dir = args.log_dir or args.output_dir / 'logs'
+    # One machine for both nodes, as config/machine.yaml gives it to both.
+    machine_params = {n: v for n, v in scenario.items() if n in Machine.field_names()}
+    det_params = dict(machine_params, rerun_mode='save', rerun_path=str(recording))
+    if args.typed_mu is not None:
+        det_params['mu'] = float(args.typed_mu)
+    sim_params = dict(scenario, duration_s=0.0)
+    # The nodes' own checks, before anything starts: a node that refuses its parameters
+    # at start-up would otherwise leave a summary of nothing.
+    problem = check_node_params(sim_params, det_params)
+    if problem is not None:
+        parser.error(problem)
     recording.parent.mkdir(parents=True, exist_ok=True)
     for old, new in keep_previous(recording):
         print(f'demo: the previous recording {old.name} is kept as {new}', flush=True)
@@ -230,21 +304,19 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
           f"gamma = {scenario['gamma']}; Omega_c = {omega_c:.4f} ({rpm_c:.0f} rpm)")
 
     listener = DiagnosticsListener(args.domain_id, 'rotor_monitor_demo')
-    # One machine for both nodes, as config/machine.yaml gives it to both.
-    machine_params = {n: v for n, v in scenario.items() if n in Machine.field_names()}
-    det_params = dict(machine_params, rerun_mode='save', rerun_path=str(recording))
-    if args.typed_mu is not None:
-        det_params['mu'] = float(args.typed_mu)
-    sim_params = dict(scenario, duration_s=0.0)
     procs: Dict[str, NodeProcess] = {}
     codes: Dict[str, int] = {}
     try:
         procs['detector'] = NodeProcess(det_exe, ros_args(det_params), env,
                                         log_dir / 'detector.log')
-        # The detector subscribes before the ramp starts, so it sees the whole ramp.
-        first = listener.wait_for(lambda r: r['hardware_id'] == machine, 30.0)
-        if first is None and not procs['detector'].running():
-            raise RuntimeError('detector exited at start-up:\n' + procs['detector'].output())
+        # The detector subscribes before the ramp starts, so it sees the whole ramp; an
+        # exit at start-up is reported at once, not after the 30 s.
+        deadline = time.monotonic() + 30.0
+        first = None
+        while first is None and time.monotonic() < deadline:
+            first = listener.wait_for(lambda r: r['hardware_id'] == machine, 1.0)
+            if first is None and not procs['detector'].running():
+                raise StartupError(exit_line('detector', procs['detector'], 'at start-up'))
         procs['sim'] = NodeProcess(sim_exe, ros_args(sim_params), env,
                                    log_dir / 'sim.log')
         # The run starts at the sim's first block (its start-up may compile the core).
@@ -252,14 +324,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         while first is None:
             first = listener.wait_for(lambda r: r['topic'] == 'sim/ground_truth', 1.0)
             if first is None and not procs['sim'].running():
-                raise RuntimeError('sim exited at start-up:\n' + procs['sim'].output())
+                raise StartupError(exit_line('sim', procs['sim'], 'at start-up'))
         t0 = first['wall']
         shown = ''
         shown_friction, last_friction = '', -1.0
         while time.monotonic() - t0 < args.duration:
             for name, proc in procs.items():
                 if not proc.running():
-                    raise RuntimeError(f'{name} exited early:\n{proc.output()}')
+                    raise RuntimeError(exit_line(name, proc, 'during the run'))
             detector, truth = split_reports(listener.snapshot(), t0, machine)
             if detector and detector[-1].regime != shown:
                 t, shown, rpm, _ = detector[-1]
@@ -275,15 +347,21 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except KeyboardInterrupt:
         print('demo: interrupted', file=sys.stderr)
     except (RuntimeError, LookupError) as exc:
-        print(f'demo: {exc}', file=sys.stderr)
+        print(f'demo: {exc}', file=sys.stderr, flush=True)
         codes['error'] = 1
+        if isinstance(exc, StartupError):
+            codes['startup'] = 1
     finally:
+        # Which nodes ended by themselves, before the stop below (its status is theirs).
+        crashed = {name for name, proc in procs.items() if not proc.running()}
         # The sim first: the detector sees the stream end, then gets its own SIGINT.
         for name in ('sim', 'detector'):
             if name in procs:
                 codes[name] = procs[name].stop(signal.SIGINT, timeout=20.0)
         records = listener.snapshot()
         listener.close()
+    if codes.get('startup'):
+        return 1
 
     t0_wall = records[0]['wall'] if records else 0.0
     start = min((r['wall'] for r in records if r['topic'] == 'sim/ground_truth'),
@@ -291,8 +369,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     detector, truth = split_reports(records, start, machine)
     # Before the sim's first block the detector can only say that it waits for data.
     detector = [r for r in detector if r.t >= 0.0]
-    ok, verify_out = verify_recording(recording) if recording.exists() else (False, 'missing')
-    size_mb = recording.stat().st_size / 1e6 if recording.exists() else 0.0
+    written = recording.is_file() and recording.stat().st_size > 0
+    ok, verify_out = verify_recording(recording) if written else (False, '')
+    size_mb = recording.stat().st_size / 1e6 if written else 0.0
     share = agreement(detector, truth)
     lines = ['', f'rotor_monitor demo: {args.duration:.0f} s, '
              f"{scenario['ramp_start_rpm']:.0f} -> {scenario['ramp_end_rpm']:.0f} rpm, "
@@ -310,13 +389,17 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         lines.append(f'Detector agrees with the ground truth in {100 * share:.0f}% of its '
                      f'{len(detector)} reports')
     lines.append('Exit status after SIGINT: ' + ', '.join(
-        f'{n} {codes[n]}' for n in ('sim', 'detector') if n in codes))
-    verdict = 'ok' if ok else 'FAILED'
-    lines.append(f'Recording: {recording} ({size_mb:.1f} MB, rerun rrd verify: {verdict})')
-    lines.append(f'Open it:   .venv/bin/rerun {recording}')
+        f'{n} {codes[n]}' + (' (had exited by itself)' if n in crashed else '')
+        for n in ('sim', 'detector') if n in codes))
+    if written:
+        verdict = 'ok' if ok else 'FAILED'
+        lines.append(f'Recording: {recording} ({size_mb:.1f} MB, rerun rrd verify: {verdict})')
+        lines.append(f'Open it:   .venv/bin/rerun {recording}')
+    else:
+        lines.append(f'Recording: none written at {recording}')
     lines.append(f'Node logs: {log_dir}/sim.log, {log_dir}/detector.log')
     print('\n'.join(lines))
-    if not ok:
+    if written and not ok:
         print(verify_out, file=sys.stderr)
     good = (not codes.get('error') and codes.get('sim') == 0 and codes.get('detector') == 0
             and ok and bool(detector))
