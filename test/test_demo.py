@@ -199,3 +199,33 @@ def test_exit_line_names_status_and_last_output_line(tmp_path):
     proc.stop()
     assert line == ('detector exited at start-up with status 2: detector: invalid parameter '
                     f"mu: bad (log: {tmp_path / 'detector.log'})")
+
+
+def test_demo_domain_honours_ros_domain_id_first():
+    """ROS_DOMAIN_ID, then ROTOR_MONITOR_DEMO_DOMAIN_ID, then 42; a bad value is named."""
+    from rotor_monitor.demo.processes import demo_domain_id
+
+    assert demo_domain_id({}) == 42
+    assert demo_domain_id({'ROS_DOMAIN_ID': ''}) == 42
+    assert demo_domain_id({'ROTOR_MONITOR_DEMO_DOMAIN_ID': '7'}) == 7
+    assert demo_domain_id({'ROS_DOMAIN_ID': '75', 'ROTOR_MONITOR_DEMO_DOMAIN_ID': '7'}) == 75
+    for bad in ('abc', '233', '-1'):
+        with pytest.raises(ValueError, match=f'^ROS_DOMAIN_ID={bad}: must be an integer in 0 '
+                                             'to 232'):
+            demo_domain_id({'ROS_DOMAIN_ID': bad})
+
+
+@pytest.mark.parametrize('argv, env, says', [
+    (['--domain-id', '300'], {}, 'argument --domain-id: must be an integer in 0 to 232, got 300'),
+    ([], {'ROS_DOMAIN_ID': 'x'}, "ROS_DOMAIN_ID=x: must be an integer in 0 to 232, got 'x'"),
+])
+def test_bad_domain_id_is_one_line_and_exit_2(argv, env, says, monkeypatch, capsys):
+    """A domain outside ROS 2's range, from the option or the environment, is refused."""
+    from rotor_monitor.demo.run import main
+
+    for name, value in env.items():
+        monkeypatch.setenv(name, value)
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert capsys.readouterr().err == f'rotor_monitor demo: error: {says}\n'

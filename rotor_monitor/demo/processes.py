@@ -19,8 +19,65 @@ import time
 from typing import Any, Dict, List, Optional, Sequence
 
 PACKAGE = 'rotor_monitor'
-#: DDS domain of the demo (the tests reserve theirs, see test/support/domains.py).
+#: DDS domain of the demo unless the environment names one (the tests reserve theirs, see
+#: test/support/domains.py).
 DEMO_DOMAIN_ID = 42
+#: Variables naming the demo's domain, first one set wins (then :data:`DEMO_DOMAIN_ID`).
+DOMAIN_ID_VARIABLES = ('ROS_DOMAIN_ID', 'ROTOR_MONITOR_DEMO_DOMAIN_ID')
+#: Largest ROS_DOMAIN_ID (ROS 2's documented range is 0 to 232).
+MAX_DOMAIN_ID = 232
+
+
+def domain_id(text: str) -> int:
+    """
+    Parse a ROS_DOMAIN_ID.
+
+    Raises
+    ------
+    ValueError
+        If ``text`` is not an integer in 0 to :data:`MAX_DOMAIN_ID`.
+
+    """
+    try:
+        value = int(text)
+    except ValueError:
+        raise ValueError(f'must be an integer in 0 to {MAX_DOMAIN_ID}, got {text!r}') from None
+    if not 0 <= value <= MAX_DOMAIN_ID:
+        raise ValueError(f'must be an integer in 0 to {MAX_DOMAIN_ID}, got {value}')
+    return value
+
+
+def demo_domain_id(env: Optional[Dict[str, str]] = None) -> int:
+    """
+    Return the demo's domain: the first of :data:`DOMAIN_ID_VARIABLES` set, else 42.
+
+    An exported ``ROS_DOMAIN_ID`` is honoured as by any ROS tool.
+
+    Parameters
+    ----------
+    env : dict, optional
+        Environment to read (default ``os.environ``); an empty value counts as unset.
+
+    Returns
+    -------
+    int
+        The domain id.
+
+    Raises
+    ------
+    ValueError
+        ``'<VARIABLE>=<value>: <reason>'`` if the value is not a domain id.
+
+    """
+    env = os.environ if env is None else env
+    for name in DOMAIN_ID_VARIABLES:
+        text = env.get(name, '').strip()
+        if text:
+            try:
+                return domain_id(text)
+            except ValueError as exc:
+                raise ValueError(f'{name}={text}: {exc}') from None
+    return DEMO_DOMAIN_ID
 _LOG_ROOT = Path(os.environ.get('TMPDIR', '/tmp'))
 
 

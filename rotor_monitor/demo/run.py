@@ -36,8 +36,9 @@ import time
 from typing import Any, Dict, List, Mapping, NoReturn, Optional, Sequence, Tuple
 
 from rotor_monitor.core.machine import Machine
-from rotor_monitor.demo.processes import (child_env, DEMO_DOMAIN_ID, DiagnosticsListener,
-                                          NodeProcess, resolve_executable)
+from rotor_monitor.demo.processes import (child_env, DEMO_DOMAIN_ID, demo_domain_id,
+                                          DiagnosticsListener, domain_id, NodeProcess,
+                                          resolve_executable)
 from rotor_monitor.demo.recording import keep_previous, verify_recording
 from rotor_monitor.demo.summary import (agreement, format_segments, friction_line,
                                         regime_segments, split_reports)
@@ -93,6 +94,14 @@ def positive_seconds(text: str) -> float:
         raise argparse.ArgumentTypeError(f'must be a finite number of seconds above 0, '
                                          f'got {text}')
     return value
+
+
+def domain_id_arg(text: str) -> int:
+    """Parse ``--domain-id`` (argparse type): an integer in ROS 2's domain range."""
+    try:
+        return domain_id(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def check_node_params(sim_params: Mapping[str, Any],
@@ -235,8 +244,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                              'from backward whirl through Ω_c')
     parser.add_argument('--duration', type=positive_seconds, default=DURATION_S,
                         help='seconds of sim time to run (default %(default)s)')
-    parser.add_argument('--domain-id', type=int, default=DEMO_DOMAIN_ID,
-                        help='ROS_DOMAIN_ID of the demo (default %(default)s)')
+    parser.add_argument('--domain-id', type=domain_id_arg, default=None,
+                        help='ROS_DOMAIN_ID of the demo (default: $ROS_DOMAIN_ID if set, '
+                             f'else $ROTOR_MONITOR_DEMO_DOMAIN_ID, else {DEMO_DOMAIN_ID})')
     parser.add_argument('--output-dir', type=Path, default=OUTPUT_DIR,
                         help="the demo's own outputs (default %(default)s): "
                              f'OUTPUT_DIR/{RECORDING_NAME}, a previous one there renamed with '
@@ -253,6 +263,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                              'instead; they must not exist yet')
     args = parser.parse_args(argv)
     scenario = SCENARIOS[args.scenario]
+    if args.domain_id is None:
+        try:
+            args.domain_id = demo_domain_id()
+        except ValueError as exc:
+            parser.error(str(exc))
 
     # Explicit paths are the user's: refused if taken (a recording's rotations count, the
     # detector would record elsewhere then, see viz.sink.fresh_path).
