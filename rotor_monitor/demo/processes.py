@@ -78,6 +78,8 @@ def demo_domain_id(env: Optional[Dict[str, str]] = None) -> int:
             except ValueError as exc:
                 raise ValueError(f'{name}={text}: {exc}') from None
     return DEMO_DOMAIN_ID
+
+
 _LOG_ROOT = Path(os.environ.get('TMPDIR', '/tmp'))
 
 
