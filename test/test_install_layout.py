@@ -188,3 +188,80 @@ def test_pip_only_dependencies_are_in_setup_py():
     assert len(pins) == 1 and '>=' in pins[0] and '<' in pins[0].split('>=')[1], pins
     assert f"'{pins[0]}'" in setup_py
     assert 'rerun-sdk' in (REPO / 'package.xml').read_text()
+
+
+def _wrapper_layout(root: Path, layout: str, exe: str = 'sim') -> 'tuple[Path, Path]':
+    """Copy the wrapper as installed (<prefix>/lib/rotor_monitor) or as in the repository."""
+    if layout == 'installed':
+        wrapper, bin_dir = root / 'lib' / PACKAGE / exe, root / 'bin'
+    else:
+        wrapper, bin_dir = root / 'scripts' / exe, root / '.venv' / 'bin'
+    wrapper.parent.mkdir(parents=True)
+    wrapper.write_bytes((REPO / 'scripts' / exe).read_bytes())
+    wrapper.chmod(0o755)
+    return wrapper, bin_dir
+
+
+def _fake_python(bin_dir: Path, *flags: str) -> Path:
+    """<bin_dir>/python3: this venv's interpreter (with flags), as the prefix's own python."""
+    bin_dir.mkdir(parents=True, exist_ok=True)
+    python = bin_dir / 'python3'
+    python.write_text(f'#!/bin/sh\nexec {sys.executable} {" ".join(flags)} "$@"\n')
+    python.chmod(0o755)
+    return python
+
+
+def _run_plain(wrapper: Path, tmp_path: Path) -> subprocess.CompletedProcess:
+    """Run a wrapper with an interpreter that cannot import rotor_monitor (-S: no site)."""
+    env = child_env(int(os.environ['ROS_DOMAIN_ID']))
+    env.pop('PYTHONPATH', None)
+    return subprocess.run([sys.executable, '-S', '-E', str(wrapper), '--help'], cwd=tmp_path,
+                          env=env, timeout=120, capture_output=True, text=True,
+                          stdin=subprocess.DEVNULL)
+
+
+@pytest.mark.parametrize('layout', ['installed', 'repository'])
+def test_wrapper_reexecs_with_the_prefix_python(layout: str, tmp_path: Path):
+    """Started by a python3 that cannot import rotor_monitor, it goes on in <prefix>'s."""
+    wrapper, bin_dir = _wrapper_layout(tmp_path / 'prefix', layout)
+    _fake_python(bin_dir)
+    proc = _run_plain(wrapper, tmp_path)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out
+    assert proc.stdout.startswith('usage: sim'), out
+    assert 'Traceback' not in out, out
+
+
+def test_wrapper_without_an_interpreter_says_so_in_one_line(tmp_path: Path):
+    """No <prefix>/bin/python3: one line naming the interpreter, exit 2, no traceback."""
+    wrapper, _ = _wrapper_layout(tmp_path / 'prefix', 'installed', 'detector')
+    proc = _run_plain(wrapper, tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stdout == ''
+    assert proc.stderr == (
+        f'rotor_monitor detector: cannot import rotor_monitor with {sys.executable}; activate '
+        "the environment it is installed in (a venv's bin/activate, or a colcon workspace's "
+        'install/setup.bash)\n')
+
+
+def test_wrapper_reexecs_once_at_most(tmp_path: Path):
+    """If <prefix>'s python cannot import it either, one line names both, no exec loop."""
+    wrapper, bin_dir = _wrapper_layout(tmp_path / 'prefix', 'installed')
+    _fake_python(bin_dir, '-S', '-E')
+    (bin_dir / 'activate').write_text('')
+    proc = _run_plain(wrapper, tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr == (
+        f'rotor_monitor sim: cannot import rotor_monitor with {sys.executable} nor with '
+        f'{sys.executable}; activate the environment it is installed in '
+        f"(source {bin_dir / 'activate'})\n")
+
+
+def test_wrappers_differ_only_in_their_node():
+    """The two wrappers share their start-up code: one copy of it to keep right."""
+    sim, detector = ((REPO / 'scripts' / e).read_text().splitlines() for e in EXECUTABLES)
+    assert len(sim) == len(detector)
+    differ = [(a, b) for a, b in zip(sim, detector) if a != b]
+    assert [a.split('(')[0] if a.startswith('run(') else a[:3] for a, _ in differ] == [
+        '"""', 'run'], differ
+    assert differ[1] == ("run('rotor_monitor.sim.node')", "run('rotor_monitor.detector.node')")

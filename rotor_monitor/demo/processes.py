@@ -139,7 +139,8 @@ def child_env(domain_id: int, prefix: Optional[str] = None,
         Install prefix holding ``lib/rotor_monitor`` (default: this interpreter's
         ``sys.prefix``, i.e. the venv). It goes first on ``AMENT_PREFIX_PATH``, and its
         ``bin`` first on ``PATH`` so that the wrappers' ``#!/usr/bin/env python3`` finds
-        the interpreter the package is installed in, as in an activated venv.
+        the interpreter the package is installed in, as in an activated venv (without it
+        they re-execute themselves with ``<prefix>/bin/python3``: one exec more).
     base : dict, optional
         Environment to start from (default ``os.environ``).
 

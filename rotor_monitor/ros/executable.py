@@ -1,7 +1,9 @@
 """
 The executables ``ros2 run`` starts (``lib/rotor_monitor/sim`` and ``.../detector``).
 
-Each is a two-line script that calls :func:`run` with its node module. Only the standard
+Each is a small script that first makes sure its interpreter can import rotor_monitor
+(else it re-executes itself with ``<prefix>/bin/python3``, or says in one line that it
+cannot), then calls :func:`run` with its node module. Only the standard
 library is imported here: the node module takes seconds to import (numba, rclpy), and a
 Ctrl-C meanwhile must end the process as quietly as one later on.
 """
