@@ -229,3 +229,17 @@ def test_bad_domain_id_is_one_line_and_exit_2(argv, env, says, monkeypatch, caps
         main(argv)
     assert exc.value.code == 2
     assert capsys.readouterr().err == f'rotor_monitor demo: error: {says}\n'
+
+
+def test_output_dir_that_is_a_file_is_one_line(tmp_path, capsys):
+    """An output directory that cannot be created is refused, the file left as it was."""
+    from rotor_monitor.demo.run import main
+
+    taken = tmp_path / 'out'
+    taken.write_text('mine\n')
+    with pytest.raises(SystemExit) as exc:
+        main(['--output-dir', str(taken)])
+    assert exc.value.code == 2
+    assert capsys.readouterr().err == (
+        f'rotor_monitor demo: error: cannot create the directory {taken}: File exists\n')
+    assert taken.read_text() == 'mine\n'

@@ -294,7 +294,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     problem = check_node_params(sim_params, det_params)
     if problem is not None:
         parser.error(problem)
-    recording.parent.mkdir(parents=True, exist_ok=True)
+    for directory in (recording.parent, log_dir):
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            parser.error(f'cannot create the directory {directory}: {exc.strerror}')
     for old, new in keep_previous(recording):
         print(f'demo: the previous recording {old.name} is kept as {new}', flush=True)
     env = child_env(args.domain_id)
