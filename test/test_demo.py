@@ -116,3 +116,132 @@ def test_scenario_critical_speeds_are_eq_19_on_the_machine():
                                     rel=1e-12)
     assert omega_c == pytest.approx(0.0528, abs=1e-4) and rpm == pytest.approx(6000 * omega_c)
     assert critical_speed_rpm(SCENARIOS['coastdown'])[1] == pytest.approx(771.36, abs=0.01)
+
+
+def test_explicit_recording_that_exists_is_refused(tmp_path, capsys):
+    """`--recording PATH` of an existing file: one line, exit 2, the file untouched."""
+    from rotor_monitor.demo.run import main
+
+    mine = tmp_path / 'mine.rrd'
+    mine.write_text('precious\n')
+    with pytest.raises(SystemExit) as exc:
+        main(['--recording', str(mine)])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert str(mine) in err and 'exists' in err
+    assert mine.read_text() == 'precious\n'
+    # A rotation of the run named counts as well: the detector would record elsewhere.
+    rotated = tmp_path / 'run.0001.rrd'
+    rotated.write_text('part 2\n')
+    with pytest.raises(SystemExit):
+        main(['--recording', str(tmp_path / 'run.rrd')])
+    assert rotated.read_text() == 'part 2\n'
+
+
+def test_previous_default_recording_is_kept_under_its_time(tmp_path):
+    """The previous run's file and rotations are renamed with its UTC time, not removed."""
+    from rotor_monitor.demo.recording import keep_previous
+
+    path = tmp_path / 'rotor_monitor.rrd'
+    assert keep_previous(path) == []
+    path.write_text('run 1\n')
+    (tmp_path / 'rotor_monitor.0001.rrd').write_text('run 1, part 2\n')
+    os.utime(path, (1766398500, 1766398500))  # 2025-12-22 10:15:00 UTC
+    os.utime(tmp_path / 'rotor_monitor.0001.rrd', (1766398440, 1766398440))
+    moves = keep_previous(path)
+    kept = tmp_path / 'rotor_monitor_20251222T101500Z.rrd'
+    assert moves == [(path, kept),
+                     (tmp_path / 'rotor_monitor.0001.rrd',
+                      tmp_path / 'rotor_monitor_20251222T101500Z.0001.rrd')]
+    assert not path.exists() and kept.read_text() == 'run 1\n'
+    assert moves[1][1].read_text() == 'run 1, part 2\n'
+    # A second previous run of the same second gets a name of its own.
+    path.write_text('run 2\n')
+    os.utime(path, (1766398500, 1766398500))
+    assert keep_previous(path) == [
+        (path, tmp_path / 'rotor_monitor_20251222T101500Z-2.rrd')]
+    assert kept.read_text() == 'run 1\n'
+
+
+@pytest.mark.parametrize('argv, says', [
+    (['--duration', '-5'], 'argument --duration: must be a finite number of seconds above 0'),
+    (['--duration', '0'], 'argument --duration: must be a finite number of seconds above 0'),
+    (['--duration', 'nan'], 'argument --duration: must be a finite number of seconds above 0'),
+    (['--duration', 'abc'], "argument --duration: not a number of seconds: 'abc'"),
+    (['--scenario', 'bogus'], "argument --scenario: invalid choice: 'bogus'"),
+    (['--typed-mu', '-1'], 'detector: invalid parameter mu: must be in [0, 10]; got -1.0'),
+    (['--typed-mu', 'inf'], 'detector: invalid parameter mu: must be finite'),
+])
+def test_bad_demo_input_is_one_line_and_exit_2(argv, says, tmp_path, capsys):
+    """Refused before anything starts: one line, no usage, nothing written."""
+    from rotor_monitor.demo.run import main
+
+    with pytest.raises(SystemExit) as exc:
+        main([*argv, '--output-dir', str(tmp_path / 'out')])
+    assert exc.value.code == 2
+    out, err = capsys.readouterr()
+    assert out == '' and err.count('\n') == 1, err
+    assert err.startswith(f'rotor_monitor demo: error: {says}'), err
+    assert not (tmp_path / 'out').exists()
+
+
+def test_exit_line_names_status_and_last_output_line(tmp_path):
+    """A node that ended by itself is told in one line: status, last line, log file."""
+    import sys
+
+    from rotor_monitor.demo.processes import NodeProcess
+    from rotor_monitor.demo.run import exit_line
+
+    code = ("import sys; print('starting'); "
+            "print('detector: invalid parameter mu: bad', file=sys.stderr); sys.exit(2)")
+    proc = NodeProcess(sys.executable, ['-c', code], dict(os.environ),
+                       tmp_path / 'detector.log')
+    proc.popen.wait(60)
+    line = exit_line('detector', proc, 'at start-up')
+    proc.stop()
+    assert line == ('detector exited at start-up with status 2: detector: invalid parameter '
+                    f"mu: bad (log: {tmp_path / 'detector.log'})")
+
+
+def test_demo_domain_honours_ros_domain_id_first():
+    """ROS_DOMAIN_ID, then ROTOR_MONITOR_DEMO_DOMAIN_ID, then 42; a bad value is named."""
+    from rotor_monitor.demo.processes import demo_domain_id
+
+    assert demo_domain_id({}) == 42
+    assert demo_domain_id({'ROS_DOMAIN_ID': ''}) == 42
+    assert demo_domain_id({'ROTOR_MONITOR_DEMO_DOMAIN_ID': '7'}) == 7
+    assert demo_domain_id({'ROS_DOMAIN_ID': '75', 'ROTOR_MONITOR_DEMO_DOMAIN_ID': '7'}) == 75
+    for bad in ('abc', '233', '-1'):
+        with pytest.raises(ValueError, match=f'^ROS_DOMAIN_ID={bad}: must be an integer in 0 '
+                                             'to 232'):
+            demo_domain_id({'ROS_DOMAIN_ID': bad})
+
+
+@pytest.mark.parametrize('argv, env, says', [
+    (['--domain-id', '300'], {}, 'argument --domain-id: must be an integer in 0 to 232, got 300'),
+    ([], {'ROS_DOMAIN_ID': 'x'}, "ROS_DOMAIN_ID=x: must be an integer in 0 to 232, got 'x'"),
+])
+def test_bad_domain_id_is_one_line_and_exit_2(argv, env, says, monkeypatch, capsys):
+    """A domain outside ROS 2's range, from the option or the environment, is refused."""
+    from rotor_monitor.demo.run import main
+
+    for name, value in env.items():
+        monkeypatch.setenv(name, value)
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert capsys.readouterr().err == f'rotor_monitor demo: error: {says}\n'
+
+
+def test_output_dir_that_is_a_file_is_one_line(tmp_path, capsys):
+    """An output directory that cannot be created is refused, the file left as it was."""
+    from rotor_monitor.demo.run import main
+
+    taken = tmp_path / 'out'
+    taken.write_text('mine\n')
+    with pytest.raises(SystemExit) as exc:
+        main(['--output-dir', str(taken)])
+    assert exc.value.code == 2
+    assert capsys.readouterr().err == (
+        f'rotor_monitor demo: error: cannot create the directory {taken}: File exists\n')
+    assert taken.read_text() == 'mine\n'
