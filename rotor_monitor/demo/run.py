@@ -312,6 +312,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except (subprocess.CalledProcessError, subprocess.TimeoutExpired) as exc:
         print(f'demo: the warm-up of the installed package failed: {exc}', file=sys.stderr)
         return 1
+    except KeyboardInterrupt:  # Ctrl-C before any node started: nothing to stop
+        print('demo: interrupted during the warm-up', file=sys.stderr)
+        return 130
     print(f'demo: ready after {time.monotonic() - t_warm:.1f} s', flush=True)
     sim_exe, det_exe = resolve_executable('sim'), resolve_executable('detector')
     machine = scenario['machine_name']
