@@ -100,6 +100,13 @@ _NUMBER_TYPES = {False: ((int,), (int, float)),
                  True: ((int, np.integer), (int, float, np.number))}
 
 
+def interval_text(spec: ParamSpec) -> str:
+    """Return '[lo, hi]' of a ranged parameter, integers as integers ('[16, 1048576]')."""
+    if isinstance(spec.default, int) and not isinstance(spec.default, bool):
+        return f'[{int(spec.lo)}, {int(spec.hi)}]'
+    return f'[{spec.lo:g}, {spec.hi:g}]'
+
+
 def check_value(spec: ParamSpec, value: Any, numpy_scalars: bool = False) -> Any:
     """
     Return a value checked against its parameter: type, then choices and range.
@@ -149,7 +156,7 @@ def check_value(spec: ParamSpec, value: Any, numpy_scalars: bool = False) -> Any
                                      f'got {value!r}')
     if spec.lo is not None and not spec.lo <= value <= spec.hi:
         unit = f' {spec.unit}' if spec.unit else ''
-        raise ConfigError(spec.name, f'must be in [{spec.lo:g}, {spec.hi:g}]{unit}; '
+        raise ConfigError(spec.name, f'must be in {interval_text(spec)}{unit}; '
                                      f'got {value!r}')
     return value
 

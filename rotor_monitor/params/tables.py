@@ -12,7 +12,7 @@ from __future__ import annotations
 import textwrap
 from typing import Any, Iterable, List, Sequence
 
-from rotor_monitor.params.spec import ParamSpec
+from rotor_monitor.params.spec import interval_text, ParamSpec
 
 #: Columns of YAML comment lines.
 YAML_WIDTH = 99
@@ -40,9 +40,7 @@ def range_text(spec: ParamSpec) -> str:
         return 'one of ' + ', '.join(spec.choices)
     if spec.lo is None:
         return ''
-    if isinstance(spec.default, int) and not isinstance(spec.default, bool):
-        return f'[{int(spec.lo)}, {int(spec.hi)}]'
-    return f'[{spec.lo:g}, {spec.hi:g}]'
+    return interval_text(spec)
 
 
 def help_lines(specs: Iterable[ParamSpec]) -> List[str]:

@@ -118,7 +118,8 @@ class SimConfig(Machine, ParamConfig):
                                                 f'{MIN_SAMPLES_PER_PERIOD:g} samples per '
                                                 f'period of the fastest motion '
                                                 f'({top_hz:g} Hz: f_n or the highest 1X '
-                                                f'speed)')
+                                                f'speed); at least '
+                                                f'{MIN_SAMPLES_PER_PERIOD * top_hz:g} Hz')
         # The nondimensional model must accept the geometry at every configured speed.
         for rpm in {self.speed_rpm, self.ramp_start_rpm, self.ramp_end_rpm}:
             self.rotor_params(rpm)
