@@ -181,7 +181,7 @@ def test_bad_demo_input_is_one_line_and_exit_2(argv, says, tmp_path, capsys):
     assert exc.value.code == 2
     out, err = capsys.readouterr()
     assert out == '' and err.count('\n') == 1, err
-    assert err.startswith(f'rotor_monitor demo: error: {says}'), err
+    assert err.startswith(f'scripts/demo: error: {says}'), err
     assert not (tmp_path / 'out').exists()
 
 
@@ -230,7 +230,7 @@ def test_bad_domain_id_is_one_line_and_exit_2(argv, env, says, monkeypatch, caps
     with pytest.raises(SystemExit) as exc:
         main(argv)
     assert exc.value.code == 2
-    assert capsys.readouterr().err == f'rotor_monitor demo: error: {says}\n'
+    assert capsys.readouterr().err == f'scripts/demo: error: {says}\n'
 
 
 def test_output_dir_that_is_a_file_is_one_line(tmp_path, capsys):
@@ -243,5 +243,5 @@ def test_output_dir_that_is_a_file_is_one_line(tmp_path, capsys):
         main(['--output-dir', str(taken)])
     assert exc.value.code == 2
     assert capsys.readouterr().err == (
-        f'rotor_monitor demo: error: cannot create the directory {taken}: File exists\n')
+        f'scripts/demo: error: cannot create the directory {taken}: File exists\n')
     assert taken.read_text() == 'mine\n'

@@ -33,9 +33,10 @@ import signal
 import subprocess
 import sys
 import time
-from typing import Any, Dict, List, Mapping, NoReturn, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 from rotor_monitor.core.machine import Machine
+from rotor_monitor.core.one_line_parser import OneLineParser
 from rotor_monitor.demo.processes import (child_env, DEMO_DOMAIN_ID, demo_domain_id,
                                           DiagnosticsListener, domain_id, NodeProcess,
                                           resolve_executable)
@@ -74,14 +75,6 @@ DURATION_S = 20.0
 OUTPUT_DIR = Path('recordings')
 RECORDING_NAME = 'rotor_monitor.rrd'
 LOG_NAMES = ('sim.log', 'detector.log')
-
-
-class DemoArgumentParser(argparse.ArgumentParser):
-    """The demo's parser: a refused argument is one line (no usage) and exit status 2."""
-
-    def error(self, message: str) -> NoReturn:  # noqa: D102 (argparse's own method)
-        print(f'rotor_monitor demo: error: {message}', file=sys.stderr)
-        sys.exit(2)
 
 
 def positive_seconds(text: str) -> float:
@@ -236,7 +229,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         0 if both nodes ran, exited 0 on SIGINT and the recording verified.
 
     """
-    parser = DemoArgumentParser(
+    parser = OneLineParser(
         prog='scripts/demo', description='Run sim and detector as two processes over DDS '
         'on localhost through a speed ramp across the critical speed, then summarize.')
     parser.add_argument('--scenario', choices=sorted(SCENARIOS), default='runup',

@@ -20,6 +20,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
+from rotor_monitor.core.one_line_parser import OneLineParser
 from rotor_monitor.interface.diagnostics import ERROR, WARN
 from rotor_monitor.params.spec import ParamSpec
 from rotor_monitor.params.tables import help_lines
@@ -129,7 +130,7 @@ def parse_cli(argv: Sequence[str], prog: str, description: str,
 
     """
     lines = help_lines(params)
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog=prog, formatter_class=argparse.RawDescriptionHelpFormatter,
         description=description,
         epilog='ROS parameters (--ros-args -p name:=value, or --params-file '
