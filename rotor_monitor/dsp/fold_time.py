@@ -307,35 +307,33 @@ def _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis, le
 
     :func:`_fold_time`, :func:`_time_profile`, the scale correction of
     :func:`_sticking_plateau`, :func:`_fold_profile` and the per-sample stick mask, with
-    the checks between them.  Returns (ok, bin of each sample, counts, profile, dτ/dψ
-    per bin, T1, steadiness ratio, cover, intervals, crossings, whether every bin is
-    fully stuck, turns, stick mask, the scale error g the plateau showed); ok False: no
-    estimate (None).
+    the checks between them.  Returns (ok, bin of each sample, counts, the profile, dτ/dψ
+    per bin and the cover as the rows of one (3, bins) array (each array handed back to
+    Python costs ~0.5 µs), T1, steadiness ratio, intervals, crossings, whether every bin
+    is fully stuck, turns, stick mask, the scale error g the plateau showed); ok False:
+    no estimate (None).
     """
     n = psi.size
     sgn = 1.0 if psi[n - 1] >= psi[0] else -1.0
     if sgn < 0:
         psi = -psi
     e_i = np.empty(0, np.intp)
-    e_f = np.empty(0)
+    e_r = np.empty((3, 0))
     e_b = np.empty(0, np.bool_)
     e_iv = np.empty((0, 2))
     if n < 4 * bins or psi[n - 1] - psi[0] <= 0:
-        return (False, e_i, e_i, e_f, e_f, math.nan, math.nan, e_f, e_iv, 0, False, math.nan,
-                e_b, 0.0)
+        return False, e_i, e_i, e_r, math.nan, math.nan, e_iv, 0, False, math.nan, e_b, 0.0
     b, cnt, s, pos, rbin, a, s2, s2_drift = _fold_time(psi, r, h, bins)
     nv = 0
     for j in range(bins):
         nv += cnt[j] != 0
     if nv < max(8, bins // 4) or not (a > 0) or not math.isfinite(s2):
-        return (False, e_i, e_i, e_f, e_f, math.nan, math.nan, e_f, e_iv, 0, False, math.nan,
-                e_b, 0.0)
+        return False, e_i, e_i, e_r, math.nan, math.nan, e_iv, 0, False, math.nan, e_b, 0.0
     ok, prof, dtau, t1, ratio = _time_profile(
         pos, s, rbin, cnt, a, s2, s2_drift, omega, rd, sgn, sigma, k_sigma, target_rel,
         smooth_bins, max_smooth_bins, noise_excess, floor_rel)
     if not ok:  # ψ does not advance monotonically: not a steady rub
-        return (False, e_i, e_i, e_f, e_f, math.nan, math.nan, e_f, e_iv, 0, False, math.nan,
-                e_b, 0.0)
+        return False, e_i, e_i, e_r, math.nan, math.nan, e_iv, 0, False, math.nan, e_b, 0.0
     # The sticks' plateau off 0 (a scale error within the tolerance): the profile is
     # mapped back, V = (V_meas − c) / (1 − c / ΩRd), exact for a common scale error.
     roll = omega * rd
@@ -350,5 +348,9 @@ def _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis, le
         if not cover[j] >= 1.0:
             all_stuck = False
     turns = (psi[n - 1] - psi[0]) / TWO_PI
-    return (True, b, cnt, prof, dtau, t1, ratio, cover, iv, crossings, all_stuck, turns,
+    rows = np.empty((3, bins))
+    rows[0] = prof
+    rows[1] = dtau
+    rows[2] = cover
+    return (True, b, cnt, rows, t1, ratio, iv, crossings, all_stuck, turns,
             _stick_mask(cover, b), -c / roll if c != 0.0 else 0.0)

@@ -53,7 +53,7 @@ from rotor_monitor.dsp.kinematics_samples import (_half_span, _kinematics_pass,
                                                   sample_plateau, TWO_PI)
 from rotor_monitor.dsp.savgol import SavitzkyGolay  # noqa: F401 - re-exported
 from rotor_monitor.dsp.sticking import (  # noqa: F401 - fold_sticking re-exported
-    _fold_time_sticking, FLOOR_REL, fold_sticking, fold_time_sticking, LEVEL_RATIO)
+    _fold_time_checked, FLOOR_REL, fold_sticking, fold_time_sticking, LEVEL_RATIO)
 
 __all__ = ['Kinematics', 'KinematicsEstimator', 'SavitzkyGolay']
 
@@ -330,8 +330,8 @@ class KinematicsEstimator:
             th, xy, h, self.rd, self.r0,
             0 if self.fixed_half_span is None else self.fixed_half_span,
             self.span_bins, self.fold_bins, self.max_half_span, max(1, n // 512))
-        (omega, r, dphi, vrel, psi, contact, n_contact, finite, dphi2, r_raw, omega_mean,
-         vrel_mean) = per_sample
+        rows, contact, n_contact, finite, dphi2, omega_mean, vrel_mean = per_sample
+        omega, r, dphi, vrel, psi, r_raw = rows  # (views of one array, see _ROWS)
         duration = (n - 1) * h
         # ψ = θ − φ only matters modulo 2π (for the bins); its turns come from the sums
         # of the wrapped steps, its mean rate sets the derivative span.
@@ -367,7 +367,7 @@ class KinematicsEstimator:
         if (n_contact == n or near) and turns >= self.min_turns and sigma > 0:
             # The raw radius: the bins average its noise, and smoothing would bias
             # it where R curves (coarse sampling).
-            folded, stick = _fold_time_sticking(
+            folded, stick = _fold_time_checked(
                 psi, r_raw, h, omega_mean, self.rd, sigma, self.fold_bins, self.k_sigma,
                 self.hysteresis, LEVEL_RATIO, self.departure_exponent, self.smooth_bins,
                 self.noise_excess, self.fold_target_rel, self.max_smooth_bins, FLOOR_REL,

@@ -28,6 +28,9 @@ _MAD4_TO_SIGMA = 1.482602218505602 / math.sqrt(70.0)
 _jit = nb.njit(cache=True, nogil=True)
 _INV_TWO_PI = 1.0 / TWO_PI
 
+#: The rows of the per-sample array of :func:`_per_sample_span`.
+_ROWS = ('omega', 'r', 'dphi', 'vrel', 'psi', 'r_raw')
+
 
 @_jit
 def _angle_steps(th, phi):  # pragma: no cover - compiled
@@ -64,21 +67,24 @@ def _per_sample_span(xs, ys, dth, dps, th, phi, k, h, rd, r0):  # pragma: no cov
     modulation), R the mean radius over the same samples; the span shrinks
     symmetrically at the window's ends (one-sided steps at the first and last sample).
     Returns (omega, r, dphi, vrel, psi, contact, n_contact, finite, mean φ'², raw R,
-    mean Ω, mean V_rel).
+    mean Ω, mean V_rel); the six float arrays are the rows of one (6, n) array, the
+    order of :data:`_ROWS` (one array to hand back to Python instead of six: each
+    returned array costs ~0.5 µs).
     """
     n = xs.size
     cum = np.empty(n)
     cum[0] = 0.0
     for i in range(n - 1):
         cum[i + 1] = cum[i] + dps[i]
-    rraw = np.empty(n)
+    rows = np.empty((6, n))
+    omega = rows[0]
+    r = rows[1]
+    dphi = rows[2]
+    vrel = rows[3]
+    psi = rows[4]
+    rraw = rows[5]
     for i in range(n):
         rraw[i] = math.sqrt(xs[i] * xs[i] + ys[i] * ys[i])
-    omega = np.empty(n)
-    r = np.empty(n)
-    dphi = np.empty(n)
-    vrel = np.empty(n)
-    psi = np.empty(n)
     contact = np.empty(n, np.bool_)
     n_contact = 0
     r_sum = 0.0
@@ -141,8 +147,7 @@ def _per_sample_span(xs, ys, dth, dps, th, phi, k, h, rd, r0):  # pragma: no cov
         v_sum += v
         om_sum += om
     finite = math.isfinite(r_sum) and math.isfinite(v_sum)
-    return (omega, r, dphi, vrel, psi, contact, n_contact, finite, d2 / n, rraw, om_sum / n,
-            v_sum / n)
+    return rows, contact, n_contact, finite, d2 / n, om_sum / n, v_sum / n
 
 
 @_jit
@@ -198,7 +203,7 @@ def _kinematics_pass(th, xy, h, rd, r0, fixed_k, span_bins, fold_bins, max_half_
                        fold_bins, h, max_half_span)
     out = _per_sample_span(xy[0], xy[1], dth, dps, th, phi, k, h, rd, r0)
     mad = _mad4(xy, stride) if n >= 5 else np.zeros(2)
-    r = out[1]
+    r = out[0][1]
     r_min = r[0]
     r_max = r[0]
     for i in range(1, n):

@@ -118,15 +118,34 @@ def _fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, 
                         floor_rel: float, scale_tolerance: float = 0.0
                         ) -> Tuple[Optional[FoldedSticking], Optional[np.ndarray]]:
     """Return :func:`fold_time_sticking` and its per-sample stick mask (None, None)."""
-    (ok, b, cnt, prof, dtau, t1, ratio, cover, iv, crossings, all_stuck, turns,
-     stick, scale_error) = _fold_time_driver(
+    return _fold_time_checked(
         np.ascontiguousarray(psi, dtype=float), np.ascontiguousarray(r, dtype=float),
         float(h), float(omega), float(rd), float(sigma), int(bins), float(k_sigma),
         float(hysteresis), float(level_ratio), float(departure_exponent), int(smooth_bins),
         float(noise_excess), float(target_rel), int(max_smooth_bins), float(floor_rel),
         float(scale_tolerance))
+
+
+def _fold_time_checked(psi: np.ndarray, r: np.ndarray, h: float, omega: float, rd: float,
+                       sigma: float, bins: int, k_sigma: float, hysteresis: float,
+                       level_ratio: float, departure_exponent: float, smooth_bins: int,
+                       noise_excess: float, target_rel: float, max_smooth_bins: int,
+                       floor_rel: float, scale_tolerance: float
+                       ) -> Tuple[Optional[FoldedSticking], Optional[np.ndarray]]:
+    """
+    Run :func:`_fold_time_sticking` on arguments already of their types.
+
+    C-contiguous float64 arrays, Python floats and ints (the kinematics' own values):
+    the conversions cost ~2 µs a window.
+    """
+    (ok, b, cnt, rows, t1, ratio, iv, crossings, all_stuck, turns, stick,
+     scale_error) = _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma,
+                                      hysteresis, level_ratio, departure_exponent,
+                                      smooth_bins, noise_excess, target_rel,
+                                      max_smooth_bins, floor_rel, scale_tolerance)
     if not ok:
         return None, None
+    prof, dtau, cover = rows  # (views of one array)
     intervals = [(lo, hi) for lo, hi in iv.tolist()]
     # Time weight of each bin: dτ/dψ (exact, whatever the sampling pattern).
     # (exactly 1 when every bin sticks, exactly 0 when none does)
