@@ -323,7 +323,7 @@ class KinematicsEstimator:
         """Run :meth:`estimate` on X, Y = (x, y) / e as a C-contiguous (2, n) array."""
         n = xy.shape[1]
         h = self.h
-        # φ in float32 inside the pass (see _whirl_angle32); no numpy warning can come
+        # φ in float32 inside the pass (see _angles); no numpy warning can come
         # from the compiled code, so the error state is only needed around numpy
         # arithmetic on values that may overflow.
         k, s_th, swept, per_sample, mad_x, mad_y, r_min, r_max = _kinematics_pass(

@@ -33,121 +33,166 @@ _ROWS = ('omega', 'r', 'dphi', 'vrel', 'psi', 'r_raw')
 
 
 @_jit
-def _angle_steps(th, phi):  # pragma: no cover - compiled
+def _angles(th, xy, psi, cum):  # pragma: no cover - compiled
     """
-    Return the wrapped steps of θ and φ and their sums (compiled).
+    Return the whirl angle's and θ's wrapped steps; fill ψ and the running sum of φ's.
 
-    Returns (dth, dphi_steps, Σ dth, Σ dphi_steps).
+    φ = atan2(Y, X) in float32 of the (2, n) float64 X, Y, widened to float64: float32
+    atan2 is ~5x cheaper than float64 and exact to ~1e-7 rad, far below the noise (σ/R
+    ~ 1e-3 rad); the steps are taken and summed in float64.  The same libm atan2f as
+    ``np.arctan2`` of ``xy.astype(np.float32)``, hence the same values.  One pass: the
+    running sums (Σ dθ, Σ dφ into ``cum``, and the unwrapped ψ = θ − φ into ``psi``)
+    are sequential chains of additions that run in the shadow of the atan2 calls.
+    Returns (dth, dphi_steps, Σ dth, Σ dphi_steps); ``cum[i]`` = Σ of the first i
+    steps of φ.
     """
     n = th.size
     dth = np.empty(n - 1)
     dps = np.empty(n - 1)
     s_th = 0.0
     s_ps = 0.0
+    phi_prev = np.float64(math.atan2(np.float32(xy[1, 0]), np.float32(xy[0, 0])))
+    p = th[0] - phi_prev
+    psi[0] = p
+    cum[0] = 0.0
     for i in range(n - 1):
+        phi_next = np.float64(math.atan2(np.float32(xy[1, i + 1]), np.float32(xy[0, i + 1])))
         d = th[i + 1] - th[i]
         d -= TWO_PI * np.rint(d * _INV_TWO_PI)
         dth[i] = d
         s_th += d
-        d = phi[i + 1] - phi[i]
-        d -= TWO_PI * np.rint(d * _INV_TWO_PI)
-        dps[i] = d
-        s_ps += d
+        e = phi_next - phi_prev
+        e -= TWO_PI * np.rint(e * _INV_TWO_PI)
+        dps[i] = e
+        s_ps += e
+        cum[i + 1] = s_ps
+        # ψ = θ − φ, unwrapped (from the wrapped steps of both angles).
+        p = p + d - e
+        psi[i + 1] = p
+        phi_prev = phi_next
     return dth, dps, s_th, s_ps
 
 
 @_jit
-def _per_sample_span(xs, ys, dth, dps, th, phi, k, h, rd, r0):  # pragma: no cover
+def _per_sample_span(xs, ys, dth, dps, cum, k, h, rd, r0, rows):  # pragma: no cover
     """
-    Return the per-sample kinematics of one window with a derivative half-span k.
+    Fill the per-sample kinematics of one window with a derivative half-span k.
 
     φ' is the least-squares slope of the unwrapped whirl angle over the 2k + 1 samples
     centred on each sample (a first-order Savitzky–Golay derivative of the angle, which
     is nearly linear in time: no bias from the whirl itself, only from its
     modulation), R the mean radius over the same samples; the span shrinks
     symmetrically at the window's ends (one-sided steps at the first and last sample).
-    Returns (omega, r, dphi, vrel, psi, contact, n_contact, finite, mean φ'², raw R,
-    mean Ω, mean V_rel); the six float arrays are the rows of one (6, n) array, the
-    order of :data:`_ROWS` (one array to hand back to Python instead of six: each
-    returned array costs ~0.5 µs).
+    ``cum`` is the running sum of the steps of φ (:func:`_angles`).  Fills the rows
+    omega, r, dphi, vrel and raw R of ``rows`` (a (6, n) array, rows in the order of
+    :data:`_ROWS`; ψ is filled by :func:`_angles`: one array to hand back to Python
+    instead of six, each returned array costs ~0.5 µs).  Returns (contact, n_contact,
+    finite, mean φ'², mean Ω, mean V_rel, min R, max R).
     """
     n = xs.size
-    cum = np.empty(n)
-    cum[0] = 0.0
-    for i in range(n - 1):
-        cum[i + 1] = cum[i] + dps[i]
-    rows = np.empty((6, n))
     omega = rows[0]
     r = rows[1]
     dphi = rows[2]
     vrel = rows[3]
-    psi = rows[4]
     rraw = rows[5]
     for i in range(n):
         rraw[i] = math.sqrt(xs[i] * xs[i] + ys[i] * ys[i])
     contact = np.empty(n, np.bool_)
+    half_h = 0.5 / h
+    # The samples with the full span (k <= i < n - k) share the fit's denominator and
+    # need no end handling.  Their sums over the span are accumulated one offset j at a
+    # time over all of them (the same additions, in the same order j = 1 ... k, as a
+    # sum per sample), so that every pass here is a loop over independent samples that
+    # the compiler vectorises; the running sums follow in one sequential pass below.
+    den_k = h * (k * (k + 1) * (2 * k + 1) / 3.0)
+    w_k = float(2 * k + 1)
+    lo = min(k, n)
+    hi = max(n - k, lo)
+    # (Views from the first interior sample: indices counted from 0 need no check for
+    # negative indices, which would keep the loops scalar.)
+    m = hi - lo
+    num_v = dphi[lo:hi]
+    rs_v = r[lo:hi]
+    raw_v = rraw[lo:hi]
+    for q in range(m):
+        num_v[q] = 0.0
+        rs_v[q] = raw_v[q]
+    for j in range(1, k + 1):
+        cp = cum[lo + j:hi + j]
+        cm = cum[lo - j:hi - j]
+        rp = rraw[lo + j:hi + j]
+        rm = rraw[lo - j:hi - j]
+        for q in range(m):
+            num_v[q] += j * (cp[q] - cm[q])
+            rs_v[q] += rp[q] + rm[q]
+    if m > 0:
+        d_prev = dth[lo - 1:hi - 1]
+        d_next = dth[lo:hi]
+        om_v = omega[lo:hi]
+        v_v = vrel[lo:hi]
+        c_v = contact[lo:hi]
+        for q in range(m):
+            om = (d_prev[q] + d_next[q]) * half_h
+            d = num_v[q] / den_k
+            rs = rs_v[q] / w_k
+            om_v[q] = om
+            num_v[q] = d
+            rs_v[q] = rs
+            v_v[q] = om * rd + d * rs
+            c_v[q] = rs >= r0
+    # The samples near the ends (i < lo, i >= hi): the span shrinks.
+    for e in range(lo + n - hi):
+        i = e if e < lo else hi + (e - lo)
+        if i == 0:
+            om = dth[0] / h
+        elif i == n - 1:
+            om = dth[n - 2] / h
+        else:
+            om = (dth[i - 1] + dth[i]) * half_h
+        kk = k
+        if i < kk:
+            kk = i
+        if n - 1 - i < kk:
+            kk = n - 1 - i
+        if kk == 0:
+            d = (dps[0] if i == 0 else dps[n - 2]) / h
+            rs = rraw[i]
+        else:
+            num = 0.0
+            rs = rraw[i]
+            for j in range(1, kk + 1):
+                num += j * (cum[i + j] - cum[i - j])
+                rs += rraw[i + j] + rraw[i - j]
+            d = num / (h * (kk * (kk + 1) * (2 * kk + 1) / 3.0))
+            rs /= 2 * kk + 1
+        omega[i] = om
+        dphi[i] = d
+        r[i] = rs
+        vrel[i] = om * rd + d * rs
+        contact[i] = rs >= r0
+    # The running sums and the extremes of R, in sample order.
     n_contact = 0
     r_sum = 0.0
     v_sum = 0.0
     om_sum = 0.0
     d2 = 0.0
-    half_h = 0.5 / h
-    # The samples with the full span (k <= i < n - k) share the fit's denominator and
-    # need no end handling: the same expressions, computed once.
-    den_k = h * (k * (k + 1) * (2 * k + 1) / 3.0)
-    w_k = float(2 * k + 1)
-    p = th[0] - phi[0]
+    r_min = r[0]
+    r_max = r[0]
     for i in range(n):
-        if k <= i < n - k:
-            om = (dth[i - 1] + dth[i]) * half_h
-            num = 0.0
-            rs = rraw[i]
-            for j in range(1, k + 1):
-                num += j * (cum[i + j] - cum[i - j])
-                rs += rraw[i + j] + rraw[i - j]
-            d = num / den_k
-            rs /= w_k
-        else:
-            if i == 0:
-                om = dth[0] / h
-            elif i == n - 1:
-                om = dth[n - 2] / h
-            else:
-                om = (dth[i - 1] + dth[i]) * half_h
-            kk = k
-            if i < kk:
-                kk = i
-            if n - 1 - i < kk:
-                kk = n - 1 - i
-            if kk == 0:
-                d = (dps[0] if i == 0 else dps[n - 2]) / h
-                rs = rraw[i]
-            else:
-                num = 0.0
-                rs = rraw[i]
-                for j in range(1, kk + 1):
-                    num += j * (cum[i + j] - cum[i - j])
-                    rs += rraw[i + j] + rraw[i - j]
-                d = num / (h * (kk * (kk + 1) * (2 * kk + 1) / 3.0))
-                rs /= 2 * kk + 1
-        omega[i] = om
-        dphi[i] = d
+        d = dphi[i]
         d2 += d * d
-        r[i] = rs
-        v = om * rd + d * rs
-        vrel[i] = v
-        # ψ = θ − φ, unwrapped (from the wrapped steps of both angles).
+        n_contact += contact[i]
+        ri = r[i]
+        r_sum += ri
+        v_sum += vrel[i]
+        om_sum += omega[i]
         if i > 0:
-            p = p + dth[i - 1] - dps[i - 1]
-        psi[i] = p
-        c = rs >= r0
-        contact[i] = c
-        n_contact += c
-        r_sum += rs
-        v_sum += v
-        om_sum += om
+            if ri < r_min:
+                r_min = ri
+            elif ri > r_max:
+                r_max = ri
     finite = math.isfinite(r_sum) and math.isfinite(v_sum)
-    return rows, contact, n_contact, finite, d2 / n, om_sum / n, v_sum / n
+    return contact, n_contact, finite, d2 / n, om_sum / n, v_sum / n, r_min, r_max
 
 
 @_jit
@@ -163,55 +208,33 @@ def _half_span(psi_rate, span_bins, fold_bins, h, max_half_span):  # pragma: no 
 
 
 @_jit
-def _whirl_angle32(xy):  # pragma: no cover - compiled
-    """
-    Return atan2(Y, X) in float32 of a (2, n) float64 array, widened to float64.
-
-    float32 atan2 is ~5x cheaper than float64 and exact to ~1e-7 rad, far below the
-    noise (σ/R ~ 1e-3 rad); the steps are summed in float64.  The same libm atan2f as
-    ``np.arctan2`` of ``xy.astype(np.float32)``, hence the same values, without the two
-    float32 temporaries.
-    """
-    n = xy.shape[1]
-    phi = np.empty(n)
-    for i in range(n):
-        phi[i] = math.atan2(np.float32(xy[1, i]), np.float32(xy[0, i]))
-    return phi
-
-
-@_jit
 def _kinematics_pass(th, xy, h, rd, r0, fixed_k, span_bins, fold_bins, max_half_span,
                      stride):  # pragma: no cover - compiled
     """
     Run the per-sample kinematics of one window in one compiled call.
 
-    The whirl angle φ (:func:`_whirl_angle32`), :func:`_angle_steps`, the half-span of
+    The whirl angle φ and its steps (:func:`_angles`), the half-span of
     :meth:`rotor_monitor.dsp.kinematics.KinematicsEstimator.half_span` (``fixed_k`` ≥ 1
-    fixes it), :func:`_per_sample_span`, the MAD of the fourth differences of X and Y
-    (:func:`_mad4`, every ``stride``-th) and the extremes of the span-averaged R.
-    Returns (k, Σ dθ, Σ dφ, the outputs of :func:`_per_sample_span`, MAD4 of X, MAD4 of
+    fixes it), :func:`_per_sample_span` and the MAD of the fourth differences of X and
+    Y (:func:`_mad4`, every ``stride``-th).  Returns (k, Σ dθ, Σ dφ, (the (6, n)
+    per-sample rows, then the outputs of :func:`_per_sample_span`), MAD4 of X, MAD4 of
     Y, min R, max R).
     """
-    phi = _whirl_angle32(xy)
-    dth, dps, s_th, swept = _angle_steps(th, phi)
     n = th.size
+    rows = np.empty((6, n))
+    cum = np.empty(n)
+    dth, dps, s_th, swept = _angles(th, xy, rows[4], cum)
     if fixed_k >= 1:
         k = fixed_k
     else:
         duration = (n - 1) * h
         k = _half_span((s_th - swept) / duration if duration > 0 else math.nan, span_bins,
                        fold_bins, h, max_half_span)
-    out = _per_sample_span(xy[0], xy[1], dth, dps, th, phi, k, h, rd, r0)
+    (contact, n_contact, finite, d2, om_mean, v_mean, r_min,
+     r_max) = _per_sample_span(xy[0], xy[1], dth, dps, cum, k, h, rd, r0, rows)
     mad = _mad4(xy, stride) if n >= 5 else np.zeros(2)
-    r = out[0][1]
-    r_min = r[0]
-    r_max = r[0]
-    for i in range(1, n):
-        if r[i] < r_min:
-            r_min = r[i]
-        elif r[i] > r_max:
-            r_max = r[i]
-    return k, s_th, swept, out, mad[0], mad[1], r_min, r_max
+    return (k, s_th, swept, (rows, contact, n_contact, finite, d2, om_mean, v_mean),
+            mad[0], mad[1], r_min, r_max)
 
 
 @_jit
