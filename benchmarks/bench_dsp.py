@@ -27,7 +27,7 @@ import numpy as np
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.dsp import AnalyzerConfig, WindowAnalyzer, WindowSpec
 from rotor_monitor.dsp.analyzer import _orbit_front
-from rotor_monitor.dsp.orbit import _demodulate
+from rotor_monitor.dsp.orbit import _ellipse
 from rotor_monitor.dsp.regime import analytic_check, classify
 from rotor_monitor.dsp.synthetic import rubbing_orbit
 from scipy import fft as scipy_fft
@@ -60,24 +60,29 @@ def stage_times(an: WindowAnalyzer, win) -> List[float]:
     """
     Time the stages of one window separately (the analyzer's own internal calls).
 
-    Returns [probes → orbit + kinematics + sticking, spectrum, 1X + orbit, regime +
+    Returns [probes → orbit (with the 1X fit's sums, taken in the same pass) +
+    kinematics + sticking, spectrum, 1X basis (cos θ, sin θ) + ellipse, regime +
     check] [s].
     """
     t, px, py, ph = win
     e = an.config.scale.eccentricity_m
     c0 = time.perf_counter()
-    x, y, xy, zw, _, _ = _orbit_front(px, py, ph, an._inv, 1.0 / e, an.spectrum._fft_weights)
-    kin = an.kinematics._estimate_nd(xy, ph)
-    c1 = time.perf_counter()
-    an.spectrum._compute_weighted(zw)
-    c2 = time.perf_counter()
     th32 = ph.astype(np.float32)
-    _demodulate(x, y, np.cos(th32), np.sin(th32), an._weights)
+    cos, sin = np.cos(th32), np.sin(th32)
+    c1 = time.perf_counter()
+    x, y, xy, zw, ok, af, ab, off = _orbit_front(px, py, an._inv, 1.0 / e,
+                                                 an.spectrum._fft_weights, cos, sin,
+                                                 an._weights)
+    kin = an.kinematics._estimate_nd(xy, ph)
+    c2 = time.perf_counter()
+    an.spectrum._compute_weighted(zw)
     c3 = time.perf_counter()
+    _ellipse(ok, af, ab, off)
+    c4 = time.perf_counter()
     reg = classify(kin)
     analytic_check(an.config.machine, kin.omega_mean, reg.regime)
-    c4 = time.perf_counter()
-    return [c1 - c0, c2 - c1, c3 - c2, c4 - c3]
+    c5 = time.perf_counter()
+    return [c2 - c1, c3 - c2, (c1 - c0) + (c4 - c3), c5 - c4]
 
 
 def bare_fft(z: np.ndarray) -> np.ndarray:
@@ -118,8 +123,9 @@ def run_length(n_win: int, n_windows: int, repeat: int) -> float:
           f'analysis {np.median(ta):.3f} ms (p90 {np.percentile(ta, 90):.3f}), bare FFT '
           f'{np.median(tf):.4f} ms -> {ratio:.1f}x the FFT; per-window ratio median '
           f'{np.median(ta / tf):.1f}x')
-    print(f'        stages (median ms): orbit+kinematics+sticking {st[0]:.3f}, spectrum '
-          f'{st[1]:.3f}, 1X {st[2]:.3f}, regime+check {st[3]:.3f}; real time '
+    print(f'        stages (median ms): orbit (+1X sums)+kinematics+sticking {st[0]:.3f}, '
+          f'spectrum {st[1]:.3f}, 1X basis+ellipse {st[2]:.3f}, regime+check {st[3]:.3f}; '
+          f'real time '
           f'{hop_s / (np.median(ta) * 1e-3):.0f}x at 50 % overlap')
     return ratio
 

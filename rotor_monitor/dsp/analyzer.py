@@ -19,7 +19,7 @@ from rotor_monitor.core.params import MachineScale, RotorParams
 from rotor_monitor.dsp._records import fast_init
 from rotor_monitor.dsp.geometry import ProbePair
 from rotor_monitor.dsp.kinematics import Kinematics, KinematicsEstimator
-from rotor_monitor.dsp.orbit import _demodulate, Ellipse1X, OrbitStats
+from rotor_monitor.dsp.orbit import _demod_from_sums, _ellipse, Ellipse1X, OrbitStats
 from rotor_monitor.dsp.regime import (_analytic_check, _limits, AnalyticCheck, classify,
                                       regime_statement, RegimeEstimate, RegimeThresholds)
 from rotor_monitor.dsp.runout import RunoutStatus, SlowRollCompensator
@@ -37,31 +37,49 @@ _jit = nb.njit(cache=True, nogil=True)
 
 
 @_jit
-def _all_finite(a, b, c):  # pragma: no cover - compiled
-    """Return whether the equal-length 1-D arrays a, b and c are all finite."""
-    for i in range(a.size):
-        if not (math.isfinite(a[i]) and math.isfinite(b[i]) and math.isfinite(c[i])):
-            return False
-    return True
+def _window_checks(dx, dy, th, t, dt):  # pragma: no cover - compiled
+    """
+    Check a window's samples and float times in one pass.
+
+    Returns (whether the equal-length 1-D arrays dx, dy and th are all finite, min θ,
+    max θ, whether the times t are all finite, max |t[i+1] − t[i] − dt| as
+    :func:`rotor_monitor.dsp.timebase.step_error` (nan for fewer than 2 times)); an
+    empty t (no times given) is finite.
+    """
+    ok = True
+    th_min = th[0]
+    th_max = th[0]
+    for i in range(dx.size):
+        if not (math.isfinite(dx[i]) and math.isfinite(dy[i]) and math.isfinite(th[i])):
+            ok = False
+        if th[i] < th_min:
+            th_min = th[i]
+        elif th[i] > th_max:
+            th_max = th[i]
+    t_ok = True
+    for i in range(t.size):
+        if not math.isfinite(t[i]):
+            t_ok = False
+    err = math.nan
+    if t.size >= 2:
+        err = abs((t[1] - t[0]) - dt)
+        for i in range(1, t.size - 1):
+            e = abs((t[i + 1] - t[i]) - dt)
+            if e > err:
+                err = e
+    return ok, th_min, th_max, t_ok, err
 
 
 @_jit
-def _finite(a):  # pragma: no cover - compiled
-    """Return whether the 1-D array a is all finite."""
-    for i in range(a.size):
-        if not math.isfinite(a[i]):
-            return False
-    return True
-
-
-@_jit
-def _orbit_front(dx, dy, th, m, inv_e, fft_weights):  # pragma: no cover - compiled
+def _orbit_front(dx, dy, m, inv_e, fft_weights, c, s, w):  # pragma: no cover - compiled
     """
     Turn probe readings into the orbit and everything the stages read from it, in one pass.
 
     Returns (x, y [m], X and Y = (x, y) / e as a (2, n) array, the windowed complex
-    orbit for the FFT (x + i y) · w, min θ, max θ): the same scalar operations as the
-    numpy expressions they replace, without their temporaries.
+    orbit for the FFT (x + i y) · w, then the 1X fit (ok, a_f, a_b, c) of
+    :func:`rotor_monitor.dsp.orbit._demod_solve` with the basis cos θ, sin θ (c, s)
+    and the weights w): the same scalar operations as the numpy expressions and the
+    kernels they replace, without their temporaries and passes.
     """
     n = dx.size
     x = np.empty(n)
@@ -72,8 +90,9 @@ def _orbit_front(dx, dy, th, m, inv_e, fft_weights):  # pragma: no cover - compi
     m01 = m[0, 1]
     m10 = m[1, 0]
     m11 = m[1, 1]
-    th_min = th[0]
-    th_max = th[0]
+    # The sums of the 1X fit, as _demod_sums.
+    s0 = sc = ss = scc = sss = scs = 0.0
+    xc = ys_ = yc = xs = wx = wy = 0.0
     for i in range(n):
         xi = m00 * dx[i] + m01 * dy[i]
         yi = m10 * dx[i] + m11 * dy[i]
@@ -81,13 +100,31 @@ def _orbit_front(dx, dy, th, m, inv_e, fft_weights):  # pragma: no cover - compi
         y[i] = yi
         xy[0, i] = xi * inv_e
         xy[1, i] = yi * inv_e
-        wi = fft_weights[i]
-        zw[i] = complex(xi * wi, yi * wi)
-        if th[i] < th_min:
-            th_min = th[i]
-        elif th[i] > th_max:
-            th_max = th[i]
-    return x, y, xy, zw, th_min, th_max
+        fi = fft_weights[i]
+        zw[i] = complex(xi * fi, yi * fi)
+        wi = w[i]
+        ci = np.float64(c[i])
+        si = np.float64(s[i])
+        wc = wi * ci
+        ws = wi * si
+        s0 += wi
+        sc += wc
+        ss += ws
+        scc += wc * ci
+        sss += ws * si
+        scs += wc * si
+        xc += wc * xi
+        ys_ += ws * yi
+        yc += wc * yi
+        xs += ws * xi
+        wx += wi * xi
+        wy += wi * yi
+    ok, af, ab, c0 = _demod_from_sums(s0, sc, ss, scc, sss, scs, xc, ys_, yc, xs, wx, wy)
+    return x, y, xy, zw, ok, af, ab, c0
+
+
+# The times of a window given without them (an empty array, finite).
+_NO_TIMES = np.empty(0)
 
 
 @dataclass(frozen=True)
@@ -378,13 +415,21 @@ class WindowAnalyzer:
             raise ValueError(f'window analysis needs probe_x, probe_y and phase of shape '
                              f'({n},), got {[a.shape for a in arrays]}')
         dx, dy, th = arrays
-        if not _all_finite(dx, dy, th):
-            raise ValueError('window analysis: probe_x, probe_y or phase contains NaN or inf')
         stamp = 0.0
         stamp_ns = None if t0_ns is None else int(t0_ns)
+        t_rel = None
         if t is not None:
             t = np.asarray(t)
-            slack = 0.0
+            if t.dtype.kind not in 'iu':
+                t_rel = np.asarray(t, dtype=float)
+        # The samples, the float times and the range of θ checked in one pass; the
+        # errors are raised in the order of the tests.
+        finite, th_min, th_max, t_ok, t_err = _window_checks(
+            dx, dy, th, t_rel if t_rel is not None and t_rel.shape == (n,) else _NO_TIMES,
+            self._dt)
+        if not finite:
+            raise ValueError('window analysis: probe_x, probe_y or phase contains NaN or inf')
+        if t is not None:
             if t.dtype.kind in 'iu':
                 # Integer nanosecond stamps: differences are exact; each stamp is
                 # rounded to the nanosecond.
@@ -393,15 +438,19 @@ class WindowAnalyzer:
                                      f'{t.shape}')
                 stamp_ns = int(t[0]) if stamp_ns is None else stamp_ns + int(t[0])
                 t_rel = offsets_from_ns(t)
-                slack = NS_ROUNDING_S
+                problem = check_uniform(t_rel, self.config.sample_rate_hz, DT_TOLERANCE,
+                                        NS_ROUNDING_S)
             else:
-                t_rel = np.asarray(t, dtype=float)
-                if t_rel.shape != (n,) or not _finite(t_rel):
+                if t_rel.shape != (n,) or not t_ok:
                     raise ValueError(f'window analysis: t must be finite with shape ({n},), '
                                      f'got {t_rel.shape}')
                 if stamp_ns is None:
                     stamp = float(t_rel[0])
-            problem = check_uniform(t_rel, self.config.sample_rate_hz, DT_TOLERANCE, slack)
+                # check_uniform's test on the step error of the pass above (it is
+                # called for its message only).
+                problem = (None if math.isnan(t_err) or t_err <= DT_TOLERANCE * self._dt
+                           else check_uniform(t_rel, self.config.sample_rate_hz,
+                                              DT_TOLERANCE))
             if problem is not None:
                 raise ValueError(f'window analysis: {problem}')
             if stamp_ns is not None and t.dtype.kind not in 'iu':
@@ -418,15 +467,16 @@ class WindowAnalyzer:
         if comp.active:
             dx, dy = comp.apply(dx, dy, th)
         e = self.config.scale.eccentricity_m
-        x, y, xy, zw, th_min, th_max = _orbit_front(dx, dy, th, self._inv, 1.0 / e,
-                                                    self.spectrum._fft_weights)
-        kin = self.kinematics._estimate_nd(xy, th)
-        spec = self.spectrum._compute_weighted(zw)
         # The 1X basis in float32: cos/sin are an order of magnitude cheaper and good
         # to ~1e-7, far below the probe noise; wrap first so the angle keeps its precision.
         th32 = (th if -TWO_PI <= th_min and th_max <= 2 * TWO_PI
                 else np.mod(th, TWO_PI)).astype(np.float32)
-        ell = _demodulate(x, y, np.cos(th32), np.sin(th32), self._weights)
+        x, y, xy, zw, ok_1x, af, ab, c0 = _orbit_front(
+            dx, dy, self._inv, 1.0 / e, self.spectrum._fft_weights, np.cos(th32),
+            np.sin(th32), self._weights)
+        kin = self.kinematics._estimate_nd(xy, th)
+        spec = self.spectrum._compute_weighted(zw)
+        ell = _ellipse(ok_1x, af, ab, c0)
         # Radius of the orbit from the kinematics' (lightly smoothed) R: the same
         # unfiltered orbit, without recomputing the radius of the noisy samples.
         r0 = self.config.machine.r0 * e

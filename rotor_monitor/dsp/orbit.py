@@ -156,7 +156,11 @@ def _demodulate(x: np.ndarray, y: np.ndarray, c: np.ndarray, s: np.ndarray, w: n
     The sums are taken in real arithmetic (dot products), avoiding complex temporaries;
     c and s may be float32 (the analyzer's cheap basis), the sums are float64.
     """
-    ok, af, ab, c0 = _demod_solve(x, y, c, s, w)
+    return _ellipse(*_demod_solve(x, y, c, s, w))
+
+
+def _ellipse(ok: bool, af: complex, ab: complex, c0: complex) -> Ellipse1X:
+    """Return the ellipse of a solved 1X fit (:func:`_demod_solve`), nan if not ``ok``."""
     if not ok:
         return Ellipse1X(complex(math.nan, math.nan), complex(math.nan, math.nan),
                          complex(math.nan, math.nan))
@@ -208,6 +212,12 @@ def _demod_solve(x, y, c, s, w):  # pragma: no cover - compiled
     1 for a uniform spread, goes to 0.
     """
     (s0, sc, ss, scc, sss, scs, xc, ys_, yc, xs, wx, wy) = _demod_sums(x, y, c, s, w)
+    return _demod_from_sums(s0, sc, ss, scc, sss, scs, xc, ys_, yc, xs, wx, wy)
+
+
+@nb.njit(cache=True, nogil=True)
+def _demod_from_sums(s0, sc, ss, scc, sss, scs, xc, ys_, yc, xs, wx, wy):  # pragma: no cover
+    """Return :func:`_demod_solve` from the sums of :func:`_demod_sums` (compiled)."""
     g0 = complex(s0, 0.0)
     s1 = complex(sc, ss)                                   # Σ w u
     s2 = complex(scc - sss, 2.0 * scs)                     # Σ w u²
