@@ -481,8 +481,8 @@ class WindowAnalyzer:
         # unfiltered orbit, without recomputing the radius of the noisy samples.
         r0 = self.config.machine.r0 * e
         r_max = kin.r_max * e
-        ost = OrbitStats(kin.r_min * e, float(np.add.reduce(kin.r)) / n * e, r_max, r0,
-                         r_max / r0, kin.contact_fraction)
+        ost = OrbitStats(kin.r_min * e, kin.r_mean * e, r_max, r0, r_max / r0,
+                         kin.contact_fraction)
         speed_hz = kin.omega_mean * self.config.scale.natural_frequency_hz
         lines = self._lines(spec, speed_hz, ell)
         reg = classify(kin, self.config.thresholds)

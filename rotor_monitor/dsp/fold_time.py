@@ -12,10 +12,11 @@ import math
 
 import numpy as np
 from rotor_monitor.dsp.folded_profile import _fold_profile, _jit, _stick_mask, TWO_PI
+from rotor_monitor.dsp.kinematics_samples import _np_sum
 
 
 @_jit
-def _fold_time(psi, r, h, bins):  # pragma: no cover - compiled
+def _fold_time(psi, r, h, bins, psi_sum, psi_min, have_stats):  # pragma: no cover
     """
     Fold the sample times and radii over ψ (equivalent-time sampling).
 
@@ -23,15 +24,21 @@ def _fold_time(psi, r, h, bins):  # pragma: no cover - compiled
     least-squares slope (1 / mean ψ rate) and s periodic in ψ for a steady motion.
     Returns (bin of each sample, counts, mean s, mean ψ offset within the turn [rad],
     mean R per bin, a, the variance of s per sample seen by the bin means from the
-    even/odd-turn difference, the same from the early/late-half difference).
+    even/odd-turn difference, the same from the early/late-half difference).  With
+    ``have_stats`` the sum Σ ψ (from 0.0, in sample order) and min ψ are given (the
+    kinematics pass takes them on the way: a pass less here).
     """
     n = psi.size
-    mp = 0.0
-    pmin = psi[0]
-    for i in range(n):
-        mp += psi[i]
-        if psi[i] < pmin:
-            pmin = psi[i]
+    if have_stats:
+        mp = psi_sum
+        pmin = psi_min
+    else:
+        mp = 0.0
+        pmin = psi[0]
+        for i in range(n):
+            mp += psi[i]
+            if psi[i] < pmin:
+                pmin = psi[i]
     mp /= n
     mt = 0.5 * (n - 1) * h
     cov = 0.0
@@ -301,7 +308,8 @@ def _sticking_plateau(prof, t1, level):  # pragma: no cover - compiled
 @_jit
 def _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis, level_ratio,
                       departure_exponent, smooth_bins, noise_excess, target_rel,
-                      max_smooth_bins, floor_rel, scale_tolerance):  # pragma: no cover
+                      max_smooth_bins, floor_rel, scale_tolerance, psi_sum, psi_min,
+                      have_stats):  # pragma: no cover
     """
     Run :func:`fold_time_sticking` up to its numpy reductions in one compiled call.
 
@@ -310,30 +318,36 @@ def _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis, le
     the checks between them.  Returns (ok, bin of each sample, counts, the profile, dτ/dψ
     per bin and the cover as the rows of one (3, bins) array (each array handed back to
     Python costs ~0.5 µs), T1, steadiness ratio, intervals, crossings, whether every bin
-    is fully stuck, turns, stick mask, the scale error g the plateau showed); ok False:
-    no estimate (None).
+    is fully stuck, turns, stick mask, the scale error g the plateau showed, Σ dτ/dψ as
+    numpy sums it); ok False: no estimate (None).  ``have_stats``: Σ ψ and min ψ of
+    the samples are given (see :func:`_fold_time`; used only for an increasing ψ).
     """
     n = psi.size
     sgn = 1.0 if psi[n - 1] >= psi[0] else -1.0
     if sgn < 0:
         psi = -psi
+        have_stats = False
     e_i = np.empty(0, np.intp)
     e_r = np.empty((3, 0))
     e_b = np.empty(0, np.bool_)
     e_iv = np.empty((0, 2))
     if n < 4 * bins or psi[n - 1] - psi[0] <= 0:
-        return False, e_i, e_i, e_r, math.nan, math.nan, e_iv, 0, False, math.nan, e_b, 0.0
-    b, cnt, s, pos, rbin, a, s2, s2_drift = _fold_time(psi, r, h, bins)
+        return (False, e_i, e_i, e_r, math.nan, math.nan, e_iv, 0, False, math.nan, e_b, 0.0,
+                0.0)
+    b, cnt, s, pos, rbin, a, s2, s2_drift = _fold_time(psi, r, h, bins, psi_sum, psi_min,
+                                                       have_stats)
     nv = 0
     for j in range(bins):
         nv += cnt[j] != 0
     if nv < max(8, bins // 4) or not (a > 0) or not math.isfinite(s2):
-        return False, e_i, e_i, e_r, math.nan, math.nan, e_iv, 0, False, math.nan, e_b, 0.0
+        return (False, e_i, e_i, e_r, math.nan, math.nan, e_iv, 0, False, math.nan, e_b, 0.0,
+                0.0)
     ok, prof, dtau, t1, ratio = _time_profile(
         pos, s, rbin, cnt, a, s2, s2_drift, omega, rd, sgn, sigma, k_sigma, target_rel,
         smooth_bins, max_smooth_bins, noise_excess, floor_rel)
     if not ok:  # ψ does not advance monotonically: not a steady rub
-        return False, e_i, e_i, e_r, math.nan, math.nan, e_iv, 0, False, math.nan, e_b, 0.0
+        return (False, e_i, e_i, e_r, math.nan, math.nan, e_iv, 0, False, math.nan, e_b, 0.0,
+                0.0)
     # The sticks' plateau off 0 (a scale error within the tolerance): the profile is
     # mapped back, V = (V_meas − c) / (1 − c / ΩRd), exact for a common scale error.
     roll = omega * rd
@@ -353,4 +367,4 @@ def _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis, le
     rows[1] = dtau
     rows[2] = cover
     return (True, b, cnt, rows, t1, ratio, iv, crossings, all_stuck, turns,
-            _stick_mask(cover, b), -c / roll if c != 0.0 else 0.0)
+            _stick_mask(cover, b), -c / roll if c != 0.0 else 0.0, _np_sum(rows[1]))

@@ -115,6 +115,8 @@ class Kinematics:
     scale_error : float
         The common scale error g of the radii shown by a sticking plateau off 0 (V_rel
         and the sticks are corrected for it); 0.0 when none was seen.
+    r_mean : float
+        Mean of ``r`` (numpy's sum of it over its length, bit for bit).
 
     """
 
@@ -145,6 +147,7 @@ class Kinematics:
     r_min: float = math.nan
     r_max: float = math.nan
     scale_error: float = 0.0
+    r_mean: float = math.nan
 
 
 class KinematicsEstimator:
@@ -326,7 +329,8 @@ class KinematicsEstimator:
         # φ in float32 inside the pass (see _angles); no numpy warning can come
         # from the compiled code, so the error state is only needed around numpy
         # arithmetic on values that may overflow.
-        k, s_th, swept, per_sample, mad_x, mad_y, r_min, r_max = _kinematics_pass(
+        (k, s_th, swept, per_sample, mad_x, mad_y, r_min, r_max, r_mean, psi_sum,
+         psi_min) = _kinematics_pass(
             th, xy, h, self.rd, self.r0,
             0 if self.fixed_half_span is None else self.fixed_half_span,
             self.span_bins, self.fold_bins, self.max_half_span, max(1, n // 512))
@@ -371,7 +375,7 @@ class KinematicsEstimator:
                 psi, r_raw, h, omega_mean, self.rd, sigma, self.fold_bins, self.k_sigma,
                 self.hysteresis, LEVEL_RATIO, self.departure_exponent, self.smooth_bins,
                 self.noise_excess, self.fold_target_rel, self.max_smooth_bins, FLOOR_REL,
-                self.scale_tolerance)
+                self.scale_tolerance, psi_sum, psi_min)
             if folded is not None and folded.residual_ratio > self.max_fold_residual:
                 folded = None
             if near and folded is not None:
@@ -426,4 +430,4 @@ class KinematicsEstimator:
             noise_sigma=sigma, vrel_sigma=vrel_sigma, stick_threshold=thr,
             stick_method=method, psi_turns=turns, folded=folded, half_span=k,
             detection_limit=float(limit), psi=psi, r_min=float(r_min), r_max=float(r_max),
-            scale_error=float(scale_error))
+            scale_error=float(scale_error), r_mean=r_mean)

@@ -33,6 +33,98 @@ _ROWS = ('omega', 'r', 'dphi', 'vrel', 'psi', 'r_raw')
 
 
 @_jit
+def _pairwise_block(a, lo, n):  # pragma: no cover - compiled
+    """Return numpy's pairwise sum of a block a[lo:lo + n], n <= 128 (8 accumulators)."""
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0 = a[lo]
+    r1 = a[lo + 1]
+    r2 = a[lo + 2]
+    r3 = a[lo + 3]
+    r4 = a[lo + 4]
+    r5 = a[lo + 5]
+    r6 = a[lo + 6]
+    r7 = a[lo + 7]
+    m = n - n % 8
+    for i in range(lo + 8, lo + m, 8):
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    for i in range(lo + m, lo + n):
+        res += a[i]
+    return res
+
+
+@_jit
+def _pairwise(a, lo, n):  # pragma: no cover - compiled
+    """
+    Return numpy's pairwise sum of a[lo:lo + n] (its blocks of 8 and 128, its order).
+
+    numpy halves a range of more than 128 values (the first half a multiple of 8) and
+    adds the two halves' sums; the recursion is unrolled onto an explicit stack here
+    (a recursive compiled function segfaults when numba loads it from its cache).
+    """
+    if n <= 128:
+        return _pairwise_block(a, lo, n)
+    s_lo = np.empty(64, np.intp)
+    s_n = np.empty(64, np.intp)
+    s_stage = np.empty(64, np.intp)  # 0: new, 1: left half done, 2: right half done
+    s_left = np.empty(64)
+    d = 0
+    s_lo[0] = lo
+    s_n[0] = n
+    s_stage[0] = 0
+    ret = 0.0
+    while True:
+        cn = s_n[d]
+        if cn <= 128:
+            ret = _pairwise_block(a, s_lo[d], cn)
+            d -= 1
+        else:
+            n2 = cn // 2
+            n2 -= n2 % 8
+            if s_stage[d] == 0:
+                s_stage[d] = 1
+                s_lo[d + 1] = s_lo[d]
+                s_n[d + 1] = n2
+                s_stage[d + 1] = 0
+                d += 1
+                continue
+            if s_stage[d] == 1:
+                s_left[d] = ret
+                s_stage[d] = 2
+                s_lo[d + 1] = s_lo[d] + n2
+                s_n[d + 1] = cn - n2
+                s_stage[d + 1] = 0
+                d += 1
+                continue
+            ret = s_left[d] + ret
+            d -= 1
+        if d < 0:
+            return ret
+
+
+@_jit
+def _np_sum(a):  # pragma: no cover - compiled
+    """
+    Return ``np.add.reduce(a)`` of a contiguous 1-D float64 array, bit for bit (compiled).
+
+    numpy adds a contiguous array pairwise onto the identity 0.0; the same additions
+    here, without a numpy call's ~1 µs from Python.
+    """
+    return 0.0 + _pairwise(a, 0, a.size)
+
+
+@_jit
 def _angles(th, xy, psi, cum):  # pragma: no cover - compiled
     """
     Return the whirl angle's and θ's wrapped steps; fill ψ and the running sum of φ's.
@@ -43,8 +135,9 @@ def _angles(th, xy, psi, cum):  # pragma: no cover - compiled
     ``np.arctan2`` of ``xy.astype(np.float32)``, hence the same values.  One pass: the
     running sums (Σ dθ, Σ dφ into ``cum``, and the unwrapped ψ = θ − φ into ``psi``)
     are sequential chains of additions that run in the shadow of the atan2 calls.
-    Returns (dth, dphi_steps, Σ dth, Σ dphi_steps); ``cum[i]`` = Σ of the first i
-    steps of φ.
+    Returns (dth, dphi_steps, Σ dth, Σ dphi_steps, Σ ψ, min ψ) (the last two in
+    sample order, as the time fold takes them); ``cum[i]`` = Σ of the first i steps
+    of φ.
     """
     n = th.size
     dth = np.empty(n - 1)
@@ -54,6 +147,8 @@ def _angles(th, xy, psi, cum):  # pragma: no cover - compiled
     phi_prev = np.float64(math.atan2(np.float32(xy[1, 0]), np.float32(xy[0, 0])))
     p = th[0] - phi_prev
     psi[0] = p
+    p_sum = 0.0 + p
+    p_min = p
     cum[0] = 0.0
     for i in range(n - 1):
         phi_next = np.float64(math.atan2(np.float32(xy[1, i + 1]), np.float32(xy[0, i + 1])))
@@ -69,8 +164,11 @@ def _angles(th, xy, psi, cum):  # pragma: no cover - compiled
         # ψ = θ − φ, unwrapped (from the wrapped steps of both angles).
         p = p + d - e
         psi[i + 1] = p
+        p_sum += p
+        if p < p_min:
+            p_min = p
         phi_prev = phi_next
-    return dth, dps, s_th, s_ps
+    return dth, dps, s_th, s_ps, p_sum, p_min
 
 
 @_jit
@@ -87,7 +185,8 @@ def _per_sample_span(xs, ys, dth, dps, cum, k, h, rd, r0, rows):  # pragma: no c
     omega, r, dphi, vrel and raw R of ``rows`` (a (6, n) array, rows in the order of
     :data:`_ROWS`; ψ is filled by :func:`_angles`: one array to hand back to Python
     instead of six, each returned array costs ~0.5 µs).  Returns (contact, n_contact,
-    finite, mean φ'², mean Ω, mean V_rel, min R, max R).
+    finite, mean φ'², mean Ω, mean V_rel, min R, max R, mean R as numpy's
+    ``np.add.reduce(r) / n``).
     """
     n = xs.size
     omega = rows[0]
@@ -192,7 +291,8 @@ def _per_sample_span(xs, ys, dth, dps, cum, k, h, rd, r0, rows):  # pragma: no c
             elif ri > r_max:
                 r_max = ri
     finite = math.isfinite(r_sum) and math.isfinite(v_sum)
-    return contact, n_contact, finite, d2 / n, om_sum / n, v_sum / n, r_min, r_max
+    return (contact, n_contact, finite, d2 / n, om_sum / n, v_sum / n, r_min, r_max,
+            _np_sum(r) / n)
 
 
 @_jit
@@ -218,23 +318,23 @@ def _kinematics_pass(th, xy, h, rd, r0, fixed_k, span_bins, fold_bins, max_half_
     fixes it), :func:`_per_sample_span` and the MAD of the fourth differences of X and
     Y (:func:`_mad4`, every ``stride``-th).  Returns (k, Σ dθ, Σ dφ, (the (6, n)
     per-sample rows, then the outputs of :func:`_per_sample_span`), MAD4 of X, MAD4 of
-    Y, min R, max R).
+    Y, min R, max R, mean R (numpy's sum), Σ ψ and min ψ (in sample order)).
     """
     n = th.size
     rows = np.empty((6, n))
     cum = np.empty(n)
-    dth, dps, s_th, swept = _angles(th, xy, rows[4], cum)
+    dth, dps, s_th, swept, psi_sum, psi_min = _angles(th, xy, rows[4], cum)
     if fixed_k >= 1:
         k = fixed_k
     else:
         duration = (n - 1) * h
         k = _half_span((s_th - swept) / duration if duration > 0 else math.nan, span_bins,
                        fold_bins, h, max_half_span)
-    (contact, n_contact, finite, d2, om_mean, v_mean, r_min,
-     r_max) = _per_sample_span(xy[0], xy[1], dth, dps, cum, k, h, rd, r0, rows)
+    (contact, n_contact, finite, d2, om_mean, v_mean, r_min, r_max,
+     r_mean) = _per_sample_span(xy[0], xy[1], dth, dps, cum, k, h, rd, r0, rows)
     mad = _mad4(xy, stride) if n >= 5 else np.zeros(2)
     return (k, s_th, swept, (rows, contact, n_contact, finite, d2, om_mean, v_mean),
-            mad[0], mad[1], r_min, r_max)
+            mad[0], mad[1], r_min, r_max, r_mean, psi_sum, psi_min)
 
 
 @_jit

@@ -123,26 +123,29 @@ def _fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, 
         float(h), float(omega), float(rd), float(sigma), int(bins), float(k_sigma),
         float(hysteresis), float(level_ratio), float(departure_exponent), int(smooth_bins),
         float(noise_excess), float(target_rel), int(max_smooth_bins), float(floor_rel),
-        float(scale_tolerance))
+        float(scale_tolerance), 0.0, 0.0, False)
 
 
 def _fold_time_checked(psi: np.ndarray, r: np.ndarray, h: float, omega: float, rd: float,
                        sigma: float, bins: int, k_sigma: float, hysteresis: float,
                        level_ratio: float, departure_exponent: float, smooth_bins: int,
                        noise_excess: float, target_rel: float, max_smooth_bins: int,
-                       floor_rel: float, scale_tolerance: float
+                       floor_rel: float, scale_tolerance: float, psi_sum: float,
+                       psi_min: float, have_stats: bool = True
                        ) -> Tuple[Optional[FoldedSticking], Optional[np.ndarray]]:
     """
     Run :func:`_fold_time_sticking` on arguments already of their types.
 
     C-contiguous float64 arrays, Python floats and ints (the kinematics' own values):
-    the conversions cost ~2 µs a window.
+    the conversions cost ~2 µs a window.  ``psi_sum`` and ``psi_min``: Σ ψ (from 0.0,
+    in sample order) and min ψ, which the kinematics pass takes on the way
+    (``have_stats`` False: not given, the fold takes them).
     """
-    (ok, b, cnt, rows, t1, ratio, iv, crossings, all_stuck, turns, stick,
-     scale_error) = _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma,
-                                      hysteresis, level_ratio, departure_exponent,
-                                      smooth_bins, noise_excess, target_rel,
-                                      max_smooth_bins, floor_rel, scale_tolerance)
+    (ok, b, cnt, rows, t1, ratio, iv, crossings, all_stuck, turns, stick, scale_error,
+     dtau_sum) = _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis,
+                                   level_ratio, departure_exponent, smooth_bins,
+                                   noise_excess, target_rel, max_smooth_bins, floor_rel,
+                                   scale_tolerance, psi_sum, psi_min, have_stats)
     if not ok:
         return None, None
     prof, dtau, cover = rows  # (views of one array)
@@ -150,7 +153,7 @@ def _fold_time_checked(psi: np.ndarray, r: np.ndarray, h: float, omega: float, r
     # Time weight of each bin: dτ/dψ (exact, whatever the sampling pattern).
     # (exactly 1 when every bin sticks, exactly 0 when none does)
     tau_rel = 1.0 if all_stuck else min(1.0, max(
-        0.0, float(np.dot(dtau, cover) / dtau.sum())))
+        0.0, float(np.dot(dtau, cover) / dtau_sum)))
     limit = hysteresis * t1
     if all_stuck and scale_tolerance > 0:
         # Every bin on the plateau: a constant slip within the scale tolerance of 0
