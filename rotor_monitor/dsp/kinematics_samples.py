@@ -342,38 +342,40 @@ def _kth_smallest(a, k):  # pragma: no cover - compiled
     """
     Return the k-th smallest value (0-based) of a NaN-free 1-D array, reordering it.
 
-    Hoare's selection (median-of-three pivot, in place): the same value as
-    ``np.partition(a, k)[k]``, which a NaN-free array's order statistic fixes, at a
-    third of the cost of numba's ``np.partition`` (that copies and is generic).
+    Quickselect with branch-free partitions (a median-of-three pivot; the values below
+    it moved to the front by a conditional increment instead of a branch, then the
+    values equal to it): the same value as ``np.partition(a, k)[k]``, which a NaN-free
+    array's order statistic fixes.  On new data in every window the branches of a
+    classic (Hoare) partition mispredict about every other comparison, which cost 3x
+    the partition's own work.
     """
     lo = 0
     hi = a.size - 1
     while hi > lo:
-        mid = (lo + hi) >> 1
-        if a[mid] < a[lo]:
-            a[mid], a[lo] = a[lo], a[mid]
-        if a[hi] < a[lo]:
-            a[hi], a[lo] = a[lo], a[hi]
-        if a[hi] < a[mid]:
-            a[hi], a[mid] = a[mid], a[hi]
-        pivot = a[mid]
-        i = lo
-        j = hi
-        while i <= j:
-            while a[i] < pivot:
-                i += 1
-            while a[j] > pivot:
-                j -= 1
-            if i <= j:
-                a[i], a[j] = a[j], a[i]
-                i += 1
-                j -= 1
-        if k <= j:
-            hi = j
-        elif k >= i:
-            lo = i
-        else:
-            return a[k]
+        x = a[lo]
+        y = a[(lo + hi) >> 1]
+        z = a[hi]
+        pivot = max(min(x, y), min(max(x, y), z))
+        j = lo
+        for i in range(lo, hi + 1):
+            v = a[i]
+            a[i] = a[j]
+            a[j] = v
+            j += v < pivot
+        if k < j:
+            hi = j - 1
+            continue
+        # a[j:hi + 1] >= pivot, and the pivot is one of them: the values equal to it
+        # next (at least one, so every round makes progress).
+        e = j
+        for i in range(j, hi + 1):
+            v = a[i]
+            a[i] = a[e]
+            a[e] = v
+            e += v <= pivot
+        if k < e:
+            return pivot
+        lo = e
     return a[k]
 
 
