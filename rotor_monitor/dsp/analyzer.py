@@ -23,7 +23,7 @@ from rotor_monitor.dsp.orbit import _demod_from_sums, _ellipse, Ellipse1X, Orbit
 from rotor_monitor.dsp.regime import (_analytic_check, _limits, AnalyticCheck, classify,
                                       regime_statement, RegimeEstimate, RegimeThresholds)
 from rotor_monitor.dsp.runout import RunoutStatus, SlowRollCompensator
-from rotor_monitor.dsp.spectrum import FullSpectrum, FullSpectrumAnalyzer
+from rotor_monitor.dsp.spectrum import _lines_in_bands, FullSpectrum, FullSpectrumAnalyzer
 from rotor_monitor.dsp.timebase import check_uniform, NS_ROUNDING_S, offsets_from_ns
 from rotor_monitor.dsp.windows import SampleWindow, WindowSpec
 
@@ -362,6 +362,15 @@ class WindowAnalyzer:
         self._weights = self.spectrum.window
         # μ_lim and Ω_c of the configured machine, for the analytic check of every window.
         self._mu_lim, self._omega_c = _limits(config.machine)
+        # The arguments of the line search that do not change from window to window:
+        # the bin ranges of the backward and forward bands, the bin width and the
+        # window's tabulated response (FullSpectrumAnalyzer._two_peaks, once).
+        sa = self.spectrum
+        fs = config.sample_rate_hz
+        lo = config.min_line_hz
+        self._line_args = (sa.sample_rate_hz / sa.freqs_hz.size,
+                           *sa._band_of_freqs(-0.5 * fs, -lo), *sa._band_of_freqs(lo, 0.5 * fs),
+                           sa._interp_ok, sa._rho, sa._delta, sa._half, sa._gain)
 
     def analyze_window(self, window: SampleWindow) -> WindowResult:
         """
@@ -496,10 +505,8 @@ class WindowAnalyzer:
                             lim / roll if roll > 0 else math.nan)
 
     def _lines(self, spec: FullSpectrum, speed_hz: float, ell: Ellipse1X) -> SpectrumLines:
-        lo = self.config.min_line_hz
-        fs = self.config.sample_rate_hz
-        b_hz, b_amp, f_hz, f_amp = self.spectrum._two_peaks(spec, (-0.5 * fs, -lo),
-                                                            (lo, 0.5 * fs))
+        b_hz, b_amp, f_hz, f_amp = _lines_in_bands(spec.amplitude, spec.freqs_hz,
+                                                   *self._line_args)
         f1 = ell.forward_radius
         if math.isnan(f1) or math.isnan(b_amp):
             ratio = math.nan

@@ -306,6 +306,23 @@ def _sticking_plateau(prof, t1, level):  # pragma: no cover - compiled
 
 
 @_jit
+def _tau_rel(dtau, cover, all_stuck):  # pragma: no cover - compiled
+    """
+    Return the sticking fraction: the bins' cover weighted by their time dτ/dψ.
+
+    Exact, whatever the sampling pattern; exactly 1 when every bin sticks and exactly
+    0 when none does.  The same operations as numpy's ``min(1.0, max(0.0, float(
+    np.dot(dtau, cover) / dtau.sum())))`` (numba's ``np.dot`` calls the same BLAS dot,
+    :func:`_np_sum` is numpy's sum), with Python's min/max order.
+    """
+    if all_stuck:
+        return 1.0
+    v = np.dot(dtau, cover) / _np_sum(dtau)
+    m = v if v > 0.0 else 0.0
+    return m if m < 1.0 else 1.0
+
+
+@_jit
 def _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis, level_ratio,
                       departure_exponent, smooth_bins, noise_excess, target_rel,
                       max_smooth_bins, floor_rel, scale_tolerance, psi_sum, psi_min,
@@ -318,8 +335,8 @@ def _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis, le
     the checks between them.  Returns (ok, bin of each sample, counts, the profile, dτ/dψ
     per bin and the cover as the rows of one (3, bins) array (each array handed back to
     Python costs ~0.5 µs), T1, steadiness ratio, intervals, crossings, whether every bin
-    is fully stuck, turns, stick mask, the scale error g the plateau showed, Σ dτ/dψ as
-    numpy sums it); ok False: no estimate (None).  ``have_stats``: Σ ψ and min ψ of
+    is fully stuck, turns, stick mask, the scale error g the plateau showed, τ_rel
+    (:func:`_tau_rel`)); ok False: no estimate (None).  ``have_stats``: Σ ψ and min ψ of
     the samples are given (see :func:`_fold_time`; used only for an increasing ψ).
     """
     n = psi.size
@@ -367,4 +384,5 @@ def _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis, le
     rows[1] = dtau
     rows[2] = cover
     return (True, b, cnt, rows, t1, ratio, iv, crossings, all_stuck, turns,
-            _stick_mask(cover, b), -c / roll if c != 0.0 else 0.0, _np_sum(rows[1]))
+            _stick_mask(cover, b), -c / roll if c != 0.0 else 0.0,
+            _tau_rel(rows[1], rows[2], all_stuck))

@@ -280,6 +280,10 @@ class FullSpectrumAnalyzer:
                 self._bands[(f_lo_hz, f_hi_hz)] = band
         return band
 
+    def _band_of_freqs(self, f_lo_hz: float, f_hi_hz: float) -> Tuple[int, int]:
+        """Bin range of a band in this analyzer's bins (:meth:`_band_of` of its spectra)."""
+        return _band(self.freqs_hz, f_lo_hz, f_hi_hz)
+
     def _two_peaks(self, spectrum: FullSpectrum, band1: Tuple[float, float],
                    band2: Tuple[float, float]) -> Tuple[float, float, float, float]:
         """Return :meth:`peak` of two bands in one compiled call (f1, a1, f2, a2)."""

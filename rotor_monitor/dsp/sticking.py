@@ -142,25 +142,21 @@ def _fold_time_checked(psi: np.ndarray, r: np.ndarray, h: float, omega: float, r
     (``have_stats`` False: not given, the fold takes them).
     """
     (ok, b, cnt, rows, t1, ratio, iv, crossings, all_stuck, turns, stick, scale_error,
-     dtau_sum) = _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis,
-                                   level_ratio, departure_exponent, smooth_bins,
-                                   noise_excess, target_rel, max_smooth_bins, floor_rel,
-                                   scale_tolerance, psi_sum, psi_min, have_stats)
+     tau_rel) = _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis,
+                                  level_ratio, departure_exponent, smooth_bins,
+                                  noise_excess, target_rel, max_smooth_bins, floor_rel,
+                                  scale_tolerance, psi_sum, psi_min, have_stats)
     if not ok:
         return None, None
-    prof, dtau, cover = rows  # (views of one array)
     intervals = [(lo, hi) for lo, hi in iv.tolist()]
-    # Time weight of each bin: dτ/dψ (exact, whatever the sampling pattern).
-    # (exactly 1 when every bin sticks, exactly 0 when none does)
-    tau_rel = 1.0 if all_stuck else min(1.0, max(
-        0.0, float(np.dot(dtau, cover) / dtau_sum)))
     limit = hysteresis * t1
     if all_stuck and scale_tolerance > 0:
         # Every bin on the plateau: a constant slip within the scale tolerance of 0
         # would read the same (only sticks between slips show where 0 is).
         limit = max(limit, scale_tolerance * abs(omega) * rd)
-    return FoldedSticking(prof, cnt, cover, intervals, tau_rel, len(intervals), crossings,
-                          t1, ratio, turns, b, limit, scale_error), stick
+    # (the profile and the cover: rows of one array, see _fold_time_driver)
+    return FoldedSticking(rows[0], cnt, rows[2], intervals, tau_rel, len(intervals),
+                          crossings, t1, ratio, turns, b, limit, scale_error), stick
 
 
 def fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, rd: float,
