@@ -419,11 +419,13 @@ class WindowAnalyzer:
 
         """
         n = self.length
-        arrays = [np.asarray(a, dtype=float) for a in (probe_x, probe_y, phase)]
-        if any(a.shape != (n,) for a in arrays):
+        dx = np.asarray(probe_x, dtype=float)
+        dy = np.asarray(probe_y, dtype=float)
+        th = np.asarray(phase, dtype=float)
+        shape = (n,)
+        if dx.shape != shape or dy.shape != shape or th.shape != shape:
             raise ValueError(f'window analysis needs probe_x, probe_y and phase of shape '
-                             f'({n},), got {[a.shape for a in arrays]}')
-        dx, dy, th = arrays
+                             f'({n},), got {[a.shape for a in (dx, dy, th)]}')
         stamp = 0.0
         stamp_ns = None if t0_ns is None else int(t0_ns)
         t_rel = None
@@ -485,7 +487,13 @@ class WindowAnalyzer:
             np.sin(th32), self._weights)
         kin = self.kinematics._estimate_nd(xy, th)
         spec = self.spectrum._compute_weighted(zw)
-        ell = _ellipse(ok_1x, af, ab, c0)
+        if ok_1x:
+            ell = Ellipse1X(af, ab, c0)
+            f1 = abs(af)  # (its forward_radius and backward_radius)
+            b1 = abs(ab)
+        else:
+            ell = _ellipse(ok_1x, af, ab, c0)
+            f1 = b1 = math.nan
         # Radius of the orbit from the kinematics' (lightly smoothed) R: the same
         # unfiltered orbit, without recomputing the radius of the noisy samples.
         r0 = self.config.machine.r0 * e
@@ -493,7 +501,14 @@ class WindowAnalyzer:
         ost = OrbitStats(kin.r_min * e, kin.r_mean * e, r_max, r0, r_max / r0,
                          kin.contact_fraction)
         speed_hz = kin.omega_mean * self.config.scale.natural_frequency_hz
-        lines = self._lines(spec, speed_hz, ell)
+        # The dominant backward and forward lines, and the backward line against 1X.
+        b_hz, b_amp, f_hz, f_amp = _lines_in_bands(spec.amplitude, spec.freqs_hz,
+                                                   *self._line_args)
+        if math.isnan(f1) or math.isnan(b_amp):
+            ratio = math.nan
+        else:
+            ratio = b_amp / f1 if f1 > 0 else math.inf
+        lines = SpectrumLines(float(speed_hz), f1, b1, b_hz, b_amp, f_hz, f_amp, ratio)
         reg = classify(kin, self.config.thresholds)
         chk = _analytic_check(self.config.machine, self._mu_lim, self._omega_c, kin.omega_mean,
                               reg.regime)
@@ -503,14 +518,3 @@ class WindowAnalyzer:
         return WindowResult(stamp, n * self._dt, x, y, spec, lines, ell, ost, kin, reg, chk,
                             comp.status(capturing), stamp_ns, lim * v_unit,
                             lim / roll if roll > 0 else math.nan)
-
-    def _lines(self, spec: FullSpectrum, speed_hz: float, ell: Ellipse1X) -> SpectrumLines:
-        b_hz, b_amp, f_hz, f_amp = _lines_in_bands(spec.amplitude, spec.freqs_hz,
-                                                   *self._line_args)
-        f1 = ell.forward_radius
-        if math.isnan(f1) or math.isnan(b_amp):
-            ratio = math.nan
-        else:
-            ratio = b_amp / f1 if f1 > 0 else math.inf
-        return SpectrumLines(float(speed_hz), f1, ell.backward_radius, b_hz, b_amp, f_hz,
-                             f_amp, ratio)

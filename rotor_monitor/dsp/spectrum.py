@@ -243,7 +243,8 @@ class FullSpectrumAnalyzer:
         phasor = fft_inplace(zw)
         if not self._shift:
             phasor = np.fft.fftshift(phasor)
-        return FullSpectrum(self.freqs_hz, phasor, self.sample_rate_hz, self.enbw_bins)
+        return FullSpectrum(self.freqs_hz, phasor, self.sample_rate_hz, self.enbw_bins,
+                            np.abs(phasor))
 
     def peak(self, spectrum: FullSpectrum, f_lo_hz: float, f_hi_hz: float
              ) -> Tuple[float, float]:
