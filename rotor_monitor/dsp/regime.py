@@ -98,6 +98,33 @@ def _undetermined(reason: str) -> RegimeEstimate:
     return RegimeEstimate(Regime.UNDETERMINED, 0.0, 0.0, '', reason)
 
 
+# The thresholds as the reasons print them (f'{x:g}'), for the last thresholds seen
+# (the analyzer asks with the same ones every window; formatting floats is a good part
+# of a classification's cost).
+_TEXTS_LAST: list = [None, None]
+
+
+def _threshold_texts(th: 'RegimeThresholds') -> Tuple[str, str, str, str, str]:
+    """Return f'{x:g}' of contact_min, contact_full, omega_min, rolling_min, stick_min."""
+    last = _TEXTS_LAST
+    th_last, texts = last[0], last[1]
+    if th_last is th:
+        return texts
+    texts = (f'{th.contact_min:g}', f'{th.contact_full:g}', f'{th.omega_min:g}',
+             f'{th.rolling_min:g}', f'{th.stick_min:g}')
+    last[0], last[1] = th, texts  # (a reference: the id cannot be reused meanwhile)
+    return texts
+
+
+def _estimate(regime: Regime, m: float, scale: float, name: str, reason: str, cap: float,
+              c_c: float, m_c: float) -> RegimeEstimate:
+    """Return a full-contact estimate, its confidence capped by cap and the contact's."""
+    conf = min(cap, m / scale) if scale > 0 else cap
+    if c_c < conf:
+        return RegimeEstimate(regime, c_c, m_c, 'contact_fraction', reason)
+    return RegimeEstimate(regime, conf, m, name, reason)
+
+
 def classify(kin: Optional[Kinematics],
              thresholds: RegimeThresholds = RegimeThresholds()) -> RegimeEstimate:
     """
@@ -128,54 +155,48 @@ def classify(kin: Optional[Kinematics],
     if not (math.isfinite(cf) and math.isfinite(sf) and 0.0 <= cf <= 1.0
             and 0.0 <= sf <= 1.0 and math.isfinite(kin.omega_mean)):
         return _undetermined('statistics not finite or out of range')
+    t_cmin, t_cfull, t_omin, t_rmin, t_smin = _threshold_texts(th)
     if cf < th.contact_min:
         m = th.contact_min - cf
         return RegimeEstimate(Regime.NO_CONTACT, min(1.0, m / th.contact_min), m,
-                              'contact_fraction', f'contact fraction {cf:.3f} < '
-                              f'{th.contact_min:g}')
+                              'contact_fraction', f'contact fraction {cf:.3f} < {t_cmin}')
     if kin.omega_mean < th.omega_min:
         return _undetermined(f'contact with the rotor (almost) stopped: Ω = '
-                             f'{kin.omega_mean:.3g} < {th.omega_min:g}')
+                             f'{kin.omega_mean:.3g} < {t_omin}')
     if cf < th.contact_full:
         m = min(cf - th.contact_min, th.contact_full - cf)
         width = 0.5 * (th.contact_full - th.contact_min)
         return RegimeEstimate(Regime.INTERMITTENT_RUB, min(1.0, m / width), m,
                               'contact_fraction', f'contact fraction {cf:.3f} between '
-                              f'{th.contact_min:g} and {th.contact_full:g}')
+                              f'{t_cmin} and {t_cfull}')
     m_c = cf - th.contact_full
     c_c = min(1.0, m_c / (1.0 - th.contact_full)) if th.contact_full < 1.0 else 1.0
 
     cap = th.unsteady_confidence if kin.stick_method == 'threshold' else 1.0
 
-    def est(regime: Regime, m: float, scale: float, name: str, reason: str
-            ) -> RegimeEstimate:
-        conf = min(cap, m / scale) if scale > 0 else cap
-        if c_c < conf:
-            return RegimeEstimate(regime, c_c, m_c, 'contact_fraction', reason)
-        return RegimeEstimate(regime, conf, m, name, reason)
-
     if sf >= th.rolling_min:
-        return est(Regime.PURE_ROLLING, sf - th.rolling_min, 1.0 - th.rolling_min,
-                   'stick_fraction', f'full contact, sticking fraction {sf:.3f} >= '
-                   f'{th.rolling_min:g}')
+        return _estimate(Regime.PURE_ROLLING, sf - th.rolling_min, 1.0 - th.rolling_min,
+                         'stick_fraction', f'full contact, sticking fraction {sf:.3f} >= '
+                         f'{t_rmin}', cap, c_c, m_c)
     if sf >= th.stick_min:
         m = min(sf - th.stick_min, th.rolling_min - sf)
-        return est(Regime.STICK_SLIP, m, th.stick_min, 'stick_fraction',
-                   f'full contact, sticking fraction {sf:.3f} between {th.stick_min:g} '
-                   f'and {th.rolling_min:g}')
+        return _estimate(Regime.STICK_SLIP, m, th.stick_min, 'stick_fraction',
+                         f'full contact, sticking fraction {sf:.3f} between {t_smin} '
+                         f'and {t_rmin}', cap, c_c, m_c)
     m_s = th.stick_min - sf
     if kin.crossings > 0:
-        return est(Regime.CONTINUOUS_CROSSING, m_s, th.stick_min, 'stick_fraction',
-                   f'full contact, {kin.crossings} V_rel zero crossings, sticking '
-                   f'fraction {sf:.3f} < {th.stick_min:g}')
+        return _estimate(Regime.CONTINUOUS_CROSSING, m_s, th.stick_min, 'stick_fraction',
+                         f'full contact, {kin.crossings} V_rel zero crossings, sticking '
+                         f'fraction {sf:.3f} < {t_smin}', cap, c_c, m_c)
     # Continuous slip one way: the margin is how far the mean V_rel is from the band.
     mv = kin.mean_vrel
     if not math.isfinite(mv):
         return _undetermined('mean V_rel not finite')
     regime = Regime.FORWARD_RUB if mv > 0 else Regime.BACKWARD_SLIP
     m_v = abs(mv) / kin.stick_threshold - 1.0 if kin.stick_threshold > 0 else 1.0
-    res = est(regime, m_s, th.stick_min, 'stick_fraction',
-              f'full contact, no sticking, no V_rel crossing, mean V_rel {mv:+.3g}')
+    res = _estimate(regime, m_s, th.stick_min, 'stick_fraction',
+                    f'full contact, no sticking, no V_rel crossing, mean V_rel {mv:+.3g}',
+                    cap, c_c, m_c)
     if m_v < res.confidence:
         return RegimeEstimate(regime, max(0.0, min(cap, m_v)), abs(mv), 'mean_vrel',
                               res.reason)
