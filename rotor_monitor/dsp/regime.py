@@ -244,6 +244,8 @@ class AnalyticCheck:
     note: str
 
 
+_DISAGREES = ' (disagrees with the unbalance-free analysis)'
+
 _FULL_CONTACT = (Regime.PURE_ROLLING, Regime.STICK_SLIP, Regime.CONTINUOUS_CROSSING,
                  Regime.FORWARD_RUB, Regime.BACKWARD_SLIP)
 
@@ -297,13 +299,14 @@ def _analytic_check(params: RotorParams, ml: float, oc: float, omega: float,
     observed = regime == Regime.PURE_ROLLING
     disagree = (observed and not possible) or (
         possible and regime in _FULL_CONTACT and not observed)
+    # (one f-string each: the same text with fewer intermediate strings)
     if not math.isfinite(oc):
-        note = f'μ = {params.mu:g} <= μ_lim = {ml:.3f}: no rolling at any speed'
+        note = (f'μ = {params.mu:g} <= μ_lim = {ml:.3f}: no rolling at any speed'
+                f'{_DISAGREES if disagree else ""}')
     else:
-        note = (f'Ω/Ω_c = {ratio:.3f}: rolling ' + ('possible' if possible else 'impossible')
-                + ', ' + ('observed' if observed else 'not observed'))
-    if disagree:
-        note += ' (disagrees with the unbalance-free analysis)'
+        note = (f'Ω/Ω_c = {ratio:.3f}: rolling {"possible" if possible else "impossible"}, '
+                f'{"observed" if observed else "not observed"}'
+                f'{_DISAGREES if disagree else ""}')
     return AnalyticCheck(float(omega), oc, ratio, ml, possible, observed, disagree, note)
 
 
