@@ -28,121 +28,271 @@ _MAD4_TO_SIGMA = 1.482602218505602 / math.sqrt(70.0)
 _jit = nb.njit(cache=True, nogil=True)
 _INV_TWO_PI = 1.0 / TWO_PI
 
+#: The rows of the per-sample array of :func:`_per_sample_span`.
+_ROWS = ('omega', 'r', 'dphi', 'vrel', 'psi', 'r_raw')
+
 
 @_jit
-def _angle_steps(th, phi):  # pragma: no cover - compiled
-    """
-    Return the wrapped steps of θ and φ and their sums (compiled).
+def _pairwise_block(a, lo, n):  # pragma: no cover - compiled
+    """Return numpy's pairwise sum of a block a[lo:lo + n], n <= 128 (8 accumulators)."""
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0 = a[lo]
+    r1 = a[lo + 1]
+    r2 = a[lo + 2]
+    r3 = a[lo + 3]
+    r4 = a[lo + 4]
+    r5 = a[lo + 5]
+    r6 = a[lo + 6]
+    r7 = a[lo + 7]
+    m = n - n % 8
+    for i in range(lo + 8, lo + m, 8):
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    for i in range(lo + m, lo + n):
+        res += a[i]
+    return res
 
-    Returns (dth, dphi_steps, Σ dth, Σ dphi_steps).
+
+@_jit
+def _pairwise(a, lo, n):  # pragma: no cover - compiled
+    """
+    Return numpy's pairwise sum of a[lo:lo + n] (its blocks of 8 and 128, its order).
+
+    numpy halves a range of more than 128 values (the first half a multiple of 8) and
+    adds the two halves' sums; the recursion is unrolled onto an explicit stack here
+    (a recursive compiled function segfaults when numba loads it from its cache).
+    """
+    if n <= 128:
+        return _pairwise_block(a, lo, n)
+    s_lo = np.empty(64, np.intp)
+    s_n = np.empty(64, np.intp)
+    s_stage = np.empty(64, np.intp)  # 0: new, 1: left half done, 2: right half done
+    s_left = np.empty(64)
+    d = 0
+    s_lo[0] = lo
+    s_n[0] = n
+    s_stage[0] = 0
+    ret = 0.0
+    while True:
+        cn = s_n[d]
+        if cn <= 128:
+            ret = _pairwise_block(a, s_lo[d], cn)
+            d -= 1
+        else:
+            n2 = cn // 2
+            n2 -= n2 % 8
+            if s_stage[d] == 0:
+                s_stage[d] = 1
+                s_lo[d + 1] = s_lo[d]
+                s_n[d + 1] = n2
+                s_stage[d + 1] = 0
+                d += 1
+                continue
+            if s_stage[d] == 1:
+                s_left[d] = ret
+                s_stage[d] = 2
+                s_lo[d + 1] = s_lo[d] + n2
+                s_n[d + 1] = cn - n2
+                s_stage[d + 1] = 0
+                d += 1
+                continue
+            ret = s_left[d] + ret
+            d -= 1
+        if d < 0:
+            return ret
+
+
+@_jit
+def _np_sum(a):  # pragma: no cover - compiled
+    """
+    Return ``np.add.reduce(a)`` of a contiguous 1-D float64 array, bit for bit (compiled).
+
+    numpy adds a contiguous array pairwise onto the identity 0.0; the same additions
+    here, without a numpy call's ~1 µs from Python.
+    """
+    return 0.0 + _pairwise(a, 0, a.size)
+
+
+@_jit
+def _angles(th, xy, psi, cum):  # pragma: no cover - compiled
+    """
+    Return the whirl angle's and θ's wrapped steps; fill ψ and the running sum of φ's.
+
+    φ = atan2(Y, X) in float32 of the (2, n) float64 X, Y, widened to float64: float32
+    atan2 is ~5x cheaper than float64 and exact to ~1e-7 rad, far below the noise (σ/R
+    ~ 1e-3 rad); the steps are taken and summed in float64.  The same libm atan2f as
+    ``np.arctan2`` of ``xy.astype(np.float32)``, hence the same values.  One pass: the
+    running sums (Σ dθ, Σ dφ into ``cum``, and the unwrapped ψ = θ − φ into ``psi``)
+    are sequential chains of additions that run in the shadow of the atan2 calls.
+    Returns (dth, dphi_steps, Σ dth, Σ dphi_steps, Σ ψ, min ψ) (the last two in
+    sample order, as the time fold takes them); ``cum[i]`` = Σ of the first i steps
+    of φ.
     """
     n = th.size
     dth = np.empty(n - 1)
     dps = np.empty(n - 1)
     s_th = 0.0
     s_ps = 0.0
+    phi_prev = np.float64(math.atan2(np.float32(xy[1, 0]), np.float32(xy[0, 0])))
+    p = th[0] - phi_prev
+    psi[0] = p
+    p_sum = 0.0 + p
+    p_min = p
+    cum[0] = 0.0
     for i in range(n - 1):
+        phi_next = np.float64(math.atan2(np.float32(xy[1, i + 1]), np.float32(xy[0, i + 1])))
         d = th[i + 1] - th[i]
         d -= TWO_PI * np.rint(d * _INV_TWO_PI)
         dth[i] = d
         s_th += d
-        d = phi[i + 1] - phi[i]
-        d -= TWO_PI * np.rint(d * _INV_TWO_PI)
-        dps[i] = d
-        s_ps += d
-    return dth, dps, s_th, s_ps
+        e = phi_next - phi_prev
+        e -= TWO_PI * np.rint(e * _INV_TWO_PI)
+        dps[i] = e
+        s_ps += e
+        cum[i + 1] = s_ps
+        # ψ = θ − φ, unwrapped (from the wrapped steps of both angles).
+        p = p + d - e
+        psi[i + 1] = p
+        p_sum += p
+        if p < p_min:
+            p_min = p
+        phi_prev = phi_next
+    return dth, dps, s_th, s_ps, p_sum, p_min
 
 
 @_jit
-def _per_sample_span(xs, ys, dth, dps, th, phi, k, h, rd, r0):  # pragma: no cover
+def _per_sample_span(xs, ys, dth, dps, cum, k, h, rd, r0, rows):  # pragma: no cover
     """
-    Return the per-sample kinematics of one window with a derivative half-span k.
+    Fill the per-sample kinematics of one window with a derivative half-span k.
 
     φ' is the least-squares slope of the unwrapped whirl angle over the 2k + 1 samples
     centred on each sample (a first-order Savitzky–Golay derivative of the angle, which
     is nearly linear in time: no bias from the whirl itself, only from its
     modulation), R the mean radius over the same samples; the span shrinks
     symmetrically at the window's ends (one-sided steps at the first and last sample).
-    Returns (omega, r, dphi, vrel, psi, contact, n_contact, finite, mean φ'², raw R,
-    mean Ω, mean V_rel).
+    ``cum`` is the running sum of the steps of φ (:func:`_angles`).  Fills the rows
+    omega, r, dphi, vrel and raw R of ``rows`` (a (6, n) array, rows in the order of
+    :data:`_ROWS`; ψ is filled by :func:`_angles`: one array to hand back to Python
+    instead of six, each returned array costs ~0.5 µs).  Returns (contact, n_contact,
+    finite, mean φ'², mean Ω, mean V_rel, min R, max R, mean R as numpy's
+    ``np.add.reduce(r) / n``).
     """
     n = xs.size
-    cum = np.empty(n)
-    cum[0] = 0.0
-    for i in range(n - 1):
-        cum[i + 1] = cum[i] + dps[i]
-    rraw = np.empty(n)
+    omega = rows[0]
+    r = rows[1]
+    dphi = rows[2]
+    vrel = rows[3]
+    rraw = rows[5]
     for i in range(n):
         rraw[i] = math.sqrt(xs[i] * xs[i] + ys[i] * ys[i])
-    omega = np.empty(n)
-    r = np.empty(n)
-    dphi = np.empty(n)
-    vrel = np.empty(n)
-    psi = np.empty(n)
     contact = np.empty(n, np.bool_)
+    half_h = 0.5 / h
+    # The samples with the full span (k <= i < n - k) share the fit's denominator and
+    # need no end handling.  Their sums over the span are accumulated one offset j at a
+    # time over all of them (the same additions, in the same order j = 1 ... k, as a
+    # sum per sample), so that every pass here is a loop over independent samples that
+    # the compiler vectorises; the running sums follow in one sequential pass below.
+    den_k = h * (k * (k + 1) * (2 * k + 1) / 3.0)
+    w_k = float(2 * k + 1)
+    lo = min(k, n)
+    hi = max(n - k, lo)
+    # (Views from the first interior sample: indices counted from 0 need no check for
+    # negative indices, which would keep the loops scalar.)
+    m = hi - lo
+    num_v = dphi[lo:hi]
+    rs_v = r[lo:hi]
+    raw_v = rraw[lo:hi]
+    for q in range(m):
+        num_v[q] = 0.0
+        rs_v[q] = raw_v[q]
+    for j in range(1, k + 1):
+        cp = cum[lo + j:hi + j]
+        cm = cum[lo - j:hi - j]
+        rp = rraw[lo + j:hi + j]
+        rm = rraw[lo - j:hi - j]
+        for q in range(m):
+            num_v[q] += j * (cp[q] - cm[q])
+            rs_v[q] += rp[q] + rm[q]
+    if m > 0:
+        d_prev = dth[lo - 1:hi - 1]
+        d_next = dth[lo:hi]
+        om_v = omega[lo:hi]
+        v_v = vrel[lo:hi]
+        c_v = contact[lo:hi]
+        for q in range(m):
+            om = (d_prev[q] + d_next[q]) * half_h
+            d = num_v[q] / den_k
+            rs = rs_v[q] / w_k
+            om_v[q] = om
+            num_v[q] = d
+            rs_v[q] = rs
+            v_v[q] = om * rd + d * rs
+            c_v[q] = rs >= r0
+    # The samples near the ends (i < lo, i >= hi): the span shrinks.
+    for e in range(lo + n - hi):
+        i = e if e < lo else hi + (e - lo)
+        if i == 0:
+            om = dth[0] / h
+        elif i == n - 1:
+            om = dth[n - 2] / h
+        else:
+            om = (dth[i - 1] + dth[i]) * half_h
+        kk = k
+        if i < kk:
+            kk = i
+        if n - 1 - i < kk:
+            kk = n - 1 - i
+        if kk == 0:
+            d = (dps[0] if i == 0 else dps[n - 2]) / h
+            rs = rraw[i]
+        else:
+            num = 0.0
+            rs = rraw[i]
+            for j in range(1, kk + 1):
+                num += j * (cum[i + j] - cum[i - j])
+                rs += rraw[i + j] + rraw[i - j]
+            d = num / (h * (kk * (kk + 1) * (2 * kk + 1) / 3.0))
+            rs /= 2 * kk + 1
+        omega[i] = om
+        dphi[i] = d
+        r[i] = rs
+        vrel[i] = om * rd + d * rs
+        contact[i] = rs >= r0
+    # The running sums and the extremes of R, in sample order.
     n_contact = 0
     r_sum = 0.0
     v_sum = 0.0
     om_sum = 0.0
     d2 = 0.0
-    half_h = 0.5 / h
-    # The samples with the full span (k <= i < n - k) share the fit's denominator and
-    # need no end handling: the same expressions, computed once.
-    den_k = h * (k * (k + 1) * (2 * k + 1) / 3.0)
-    w_k = float(2 * k + 1)
-    p = th[0] - phi[0]
+    r_min = r[0]
+    r_max = r[0]
     for i in range(n):
-        if k <= i < n - k:
-            om = (dth[i - 1] + dth[i]) * half_h
-            num = 0.0
-            rs = rraw[i]
-            for j in range(1, k + 1):
-                num += j * (cum[i + j] - cum[i - j])
-                rs += rraw[i + j] + rraw[i - j]
-            d = num / den_k
-            rs /= w_k
-        else:
-            if i == 0:
-                om = dth[0] / h
-            elif i == n - 1:
-                om = dth[n - 2] / h
-            else:
-                om = (dth[i - 1] + dth[i]) * half_h
-            kk = k
-            if i < kk:
-                kk = i
-            if n - 1 - i < kk:
-                kk = n - 1 - i
-            if kk == 0:
-                d = (dps[0] if i == 0 else dps[n - 2]) / h
-                rs = rraw[i]
-            else:
-                num = 0.0
-                rs = rraw[i]
-                for j in range(1, kk + 1):
-                    num += j * (cum[i + j] - cum[i - j])
-                    rs += rraw[i + j] + rraw[i - j]
-                d = num / (h * (kk * (kk + 1) * (2 * kk + 1) / 3.0))
-                rs /= 2 * kk + 1
-        omega[i] = om
-        dphi[i] = d
+        d = dphi[i]
         d2 += d * d
-        r[i] = rs
-        v = om * rd + d * rs
-        vrel[i] = v
-        # ψ = θ − φ, unwrapped (from the wrapped steps of both angles).
+        n_contact += contact[i]
+        ri = r[i]
+        r_sum += ri
+        v_sum += vrel[i]
+        om_sum += omega[i]
         if i > 0:
-            p = p + dth[i - 1] - dps[i - 1]
-        psi[i] = p
-        c = rs >= r0
-        contact[i] = c
-        n_contact += c
-        r_sum += rs
-        v_sum += v
-        om_sum += om
+            if ri < r_min:
+                r_min = ri
+            elif ri > r_max:
+                r_max = ri
     finite = math.isfinite(r_sum) and math.isfinite(v_sum)
-    return (omega, r, dphi, vrel, psi, contact, n_contact, finite, d2 / n, rraw, om_sum / n,
-            v_sum / n)
+    return (contact, n_contact, finite, d2 / n, om_sum / n, v_sum / n, r_min, r_max,
+            _np_sum(r) / n)
 
 
 @_jit
@@ -158,55 +308,33 @@ def _half_span(psi_rate, span_bins, fold_bins, h, max_half_span):  # pragma: no 
 
 
 @_jit
-def _whirl_angle32(xy):  # pragma: no cover - compiled
-    """
-    Return atan2(Y, X) in float32 of a (2, n) float64 array, widened to float64.
-
-    float32 atan2 is ~5x cheaper than float64 and exact to ~1e-7 rad, far below the
-    noise (σ/R ~ 1e-3 rad); the steps are summed in float64.  The same libm atan2f as
-    ``np.arctan2`` of ``xy.astype(np.float32)``, hence the same values, without the two
-    float32 temporaries.
-    """
-    n = xy.shape[1]
-    phi = np.empty(n)
-    for i in range(n):
-        phi[i] = math.atan2(np.float32(xy[1, i]), np.float32(xy[0, i]))
-    return phi
-
-
-@_jit
 def _kinematics_pass(th, xy, h, rd, r0, fixed_k, span_bins, fold_bins, max_half_span,
                      stride):  # pragma: no cover - compiled
     """
     Run the per-sample kinematics of one window in one compiled call.
 
-    The whirl angle φ (:func:`_whirl_angle32`), :func:`_angle_steps`, the half-span of
+    The whirl angle φ and its steps (:func:`_angles`), the half-span of
     :meth:`rotor_monitor.dsp.kinematics.KinematicsEstimator.half_span` (``fixed_k`` ≥ 1
-    fixes it), :func:`_per_sample_span`, the MAD of the fourth differences of X and Y
-    (:func:`_mad4`, every ``stride``-th) and the extremes of the span-averaged R.
-    Returns (k, Σ dθ, Σ dφ, the outputs of :func:`_per_sample_span`, MAD4 of X, MAD4 of
-    Y, min R, max R).
+    fixes it), :func:`_per_sample_span` and the MAD of the fourth differences of X and
+    Y (:func:`_mad4`, every ``stride``-th).  Returns (k, Σ dθ, Σ dφ, (the (6, n)
+    per-sample rows, then the outputs of :func:`_per_sample_span`), MAD4 of X, MAD4 of
+    Y, min R, max R, mean R (numpy's sum), Σ ψ and min ψ (in sample order)).
     """
-    phi = _whirl_angle32(xy)
-    dth, dps, s_th, swept = _angle_steps(th, phi)
     n = th.size
+    rows = np.empty((6, n))
+    cum = np.empty(n)
+    dth, dps, s_th, swept, psi_sum, psi_min = _angles(th, xy, rows[4], cum)
     if fixed_k >= 1:
         k = fixed_k
     else:
         duration = (n - 1) * h
         k = _half_span((s_th - swept) / duration if duration > 0 else math.nan, span_bins,
                        fold_bins, h, max_half_span)
-    out = _per_sample_span(xy[0], xy[1], dth, dps, th, phi, k, h, rd, r0)
+    (contact, n_contact, finite, d2, om_mean, v_mean, r_min, r_max,
+     r_mean) = _per_sample_span(xy[0], xy[1], dth, dps, cum, k, h, rd, r0, rows)
     mad = _mad4(xy, stride) if n >= 5 else np.zeros(2)
-    r = out[1]
-    r_min = r[0]
-    r_max = r[0]
-    for i in range(1, n):
-        if r[i] < r_min:
-            r_min = r[i]
-        elif r[i] > r_max:
-            r_max = r[i]
-    return k, s_th, swept, out, mad[0], mad[1], r_min, r_max
+    return (k, s_th, swept, (rows, contact, n_contact, finite, d2, om_mean, v_mean),
+            mad[0], mad[1], r_min, r_max, r_mean, psi_sum, psi_min)
 
 
 @_jit
@@ -214,38 +342,40 @@ def _kth_smallest(a, k):  # pragma: no cover - compiled
     """
     Return the k-th smallest value (0-based) of a NaN-free 1-D array, reordering it.
 
-    Hoare's selection (median-of-three pivot, in place): the same value as
-    ``np.partition(a, k)[k]``, which a NaN-free array's order statistic fixes, at a
-    third of the cost of numba's ``np.partition`` (that copies and is generic).
+    Quickselect with branch-free partitions (a median-of-three pivot; the values below
+    it moved to the front by a conditional increment instead of a branch, then the
+    values equal to it): the same value as ``np.partition(a, k)[k]``, which a NaN-free
+    array's order statistic fixes.  On new data in every window the branches of a
+    classic (Hoare) partition mispredict about every other comparison, which cost 3x
+    the partition's own work.
     """
     lo = 0
     hi = a.size - 1
     while hi > lo:
-        mid = (lo + hi) >> 1
-        if a[mid] < a[lo]:
-            a[mid], a[lo] = a[lo], a[mid]
-        if a[hi] < a[lo]:
-            a[hi], a[lo] = a[lo], a[hi]
-        if a[hi] < a[mid]:
-            a[hi], a[mid] = a[mid], a[hi]
-        pivot = a[mid]
-        i = lo
-        j = hi
-        while i <= j:
-            while a[i] < pivot:
-                i += 1
-            while a[j] > pivot:
-                j -= 1
-            if i <= j:
-                a[i], a[j] = a[j], a[i]
-                i += 1
-                j -= 1
-        if k <= j:
-            hi = j
-        elif k >= i:
-            lo = i
-        else:
-            return a[k]
+        x = a[lo]
+        y = a[(lo + hi) >> 1]
+        z = a[hi]
+        pivot = max(min(x, y), min(max(x, y), z))
+        j = lo
+        for i in range(lo, hi + 1):
+            v = a[i]
+            a[i] = a[j]
+            a[j] = v
+            j += v < pivot
+        if k < j:
+            hi = j - 1
+            continue
+        # a[j:hi + 1] >= pivot, and the pivot is one of them: the values equal to it
+        # next (at least one, so every round makes progress).
+        e = j
+        for i in range(j, hi + 1):
+            v = a[i]
+            a[i] = a[e]
+            a[e] = v
+            e += v <= pivot
+        if k < e:
+            return pivot
+        lo = e
     return a[k]
 
 

@@ -243,7 +243,8 @@ class FullSpectrumAnalyzer:
         phasor = fft_inplace(zw)
         if not self._shift:
             phasor = np.fft.fftshift(phasor)
-        return FullSpectrum(self.freqs_hz, phasor, self.sample_rate_hz, self.enbw_bins)
+        return FullSpectrum(self.freqs_hz, phasor, self.sample_rate_hz, self.enbw_bins,
+                            np.abs(phasor))
 
     def peak(self, spectrum: FullSpectrum, f_lo_hz: float, f_hi_hz: float
              ) -> Tuple[float, float]:
@@ -279,6 +280,10 @@ class FullSpectrumAnalyzer:
             if f is self.freqs_hz and len(self._bands) < 16:
                 self._bands[(f_lo_hz, f_hi_hz)] = band
         return band
+
+    def _band_of_freqs(self, f_lo_hz: float, f_hi_hz: float) -> Tuple[int, int]:
+        """Bin range of a band in this analyzer's bins (:meth:`_band_of` of its spectra)."""
+        return _band(self.freqs_hz, f_lo_hz, f_hi_hz)
 
     def _two_peaks(self, spectrum: FullSpectrum, band1: Tuple[float, float],
                    band2: Tuple[float, float]) -> Tuple[float, float, float, float]:
