@@ -117,3 +117,50 @@ def test_local_dask_cluster_rows_equal_serial_and_resume_after_a_kill(serial, tm
         rows = run_sweep(SPEC, output=out, client=client, chunk_size=2)
     same_rows(rows, serial)
     same_rows(read_sweep(out), serial)
+
+
+# Two points of this grid diverge (γ = 0.12, μ = 0.01: the integration stops near τ = 4700
+# with FilippovError), the two with μ = 0.3 converge; all four in about half a second.
+DIVERGING = SweepSpec(RotorParams(), {'omega': (0.07157894736842105, 0.6), 'mu': (0.01, 0.3),
+                                      'gamma': (0.12,)}, max_time=5000.0)
+
+
+def test_a_point_whose_integration_fails_is_a_row_and_the_sweep_goes_on(tmp_path):
+    from rotor_monitor.core.simulate import FilippovError
+    from rotor_monitor.core.sweep_spec import FAILED
+    with pytest.raises(FilippovError, match='diverged'):
+        classify(DIVERGING.params(0), max_time=5000.0)
+    rows = run_sweep(DIVERGING, workers=1)
+    assert [r['point'] for r in rows] == [0, 1, 2, 3]
+    for r in rows[:2]:  # μ = 0.01
+        assert (r['regime'], r['criterion'], r['converged']) == ('diverged', FAILED, False)
+        assert 'the orbit diverged' in r['reason'] and '\n' not in r['reason']
+        assert 4000 < r['tau_end'] < 5000
+        assert math.isnan(r['tau_rel']) and math.isnan(r['mean_radius'])
+        assert r['period'] is None and r['mu_lim'] > 0
+    for r in rows[2:]:  # μ = 0.3
+        assert r['converged'] and r['criterion'] != FAILED
+    same_rows(run_sweep(DIVERGING, workers=2, chunk_size=1), rows)
+    # Written and read back like any row; a rerun treats the failed points as done.
+    for ext in ('.csv', '.parquet'):
+        out = str(tmp_path / f'div{ext}')
+        run_sweep(DIVERGING, output=out, workers=2, chunk_size=1)
+        same_rows(read_sweep(out), rows)
+        import rotor_monitor.core.sweep_backends as backends
+        real = backends.classify_chunk
+        calls = []
+        backends.classify_chunk = lambda task, points: calls.extend(points) or []
+        try:
+            same_rows(run_sweep(DIVERGING, output=out, workers=1), rows)
+        finally:
+            backends.classify_chunk = real
+        assert calls == []
+
+
+def test_a_failed_point_is_the_same_row_on_a_local_dask_cluster():
+    distributed = pytest.importorskip('distributed')
+    serial_rows = run_sweep(DIVERGING, workers=1)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        same_rows(run_sweep(DIVERGING, client=client, chunk_size=1), serial_rows)

@@ -7,7 +7,8 @@ Command line of the core: ``rotor-monitor simulate|classify|critical-speed|sweep
 Every model parameter has a flag with the paper's base set as default; ``--json`` gives
 machine-readable output.  The contract: exit status 0 on success; 2 with one line on
 stderr that names the flag for a bad value (or an output that cannot be written); 1 with
-one line when the integration itself fails (Zeno point, divergence).  Never a traceback.
+one line when the integration itself fails (Zeno point, divergence) in ``classify`` or
+``simulate`` (``sweep`` records such a point as a row and goes on).  Never a traceback.
 
 Only what a verb needs is imported, and only when it runs: ``--help`` and
 ``critical-speed`` load neither numba nor scipy.integrate (``rotor-monitor --help`` starts

@@ -32,6 +32,14 @@ _STATUS_TEXT = {
     eng.STATUS_DIVERGED: 'the orbit diverged (non-finite or |R| > 1e9)',
     eng.STATUS_PERIOD_BUFFER: 'too many relative-angle periods in one call',
 }
+#: Short name of each failure (:attr:`FilippovError.kind`; a failed sweep row's regime).
+_STATUS_KIND = {
+    eng.STATUS_EVENT_BUDGET: 'event_budget',
+    eng.STATUS_ZENO: 'zeno',
+    eng.STATUS_STEP_TOO_SMALL: 'step_too_small',
+    eng.STATUS_DIVERGED: 'diverged',
+    eng.STATUS_PERIOD_BUFFER: 'period_buffer',
+}
 
 
 #: Record buffers kept per thread between engine calls, up to this many float64 each.
@@ -58,7 +66,30 @@ def _record_buffer(name: str, rows: int, cols: int) -> np.ndarray:
 
 
 class FilippovError(RuntimeError):
-    """The integration could not be continued (Zeno point, event budget, divergence)."""
+    """
+    The integration could not be continued (Zeno point, event budget, divergence).
+
+    Parameters
+    ----------
+    message : str
+        What stopped, where and for which parameters.
+    kind : str
+        Short name of the failure: 'diverged', 'zeno', 'event_budget', 'step_too_small',
+        'period_buffer', or 'failed' when not known.
+    tau : float
+        Time at which the integration stopped (NaN when not known).
+
+    """
+
+    def __init__(self, message: str, kind: str = 'failed', tau: float = math.nan) -> None:
+        super().__init__(message)
+        self.kind = kind
+        self.tau = tau
+
+    def __reduce__(self):
+        # Pickled to pool and Dask workers' parents with its kind and τ (the default
+        # reduce of an exception passes only its args).
+        return (type(self), (str(self), self.kind, self.tau))
 
 
 class Simulator:
@@ -274,7 +305,8 @@ class Simulator:
             raise FilippovError(
                 f'integration stopped at τ = {counters[eng.C_T]:.9g} in mode '
                 f'{Mode(int(counters[eng.C_MODE])).name}: {_STATUS_TEXT[status]} '
-                f'(params {self._params.as_dict()})')
+                f'(params {self._params.as_dict()})', _STATUS_KIND[status],
+                float(counters[eng.C_T]))
         self._mode = int(mode)
         self._tau = float(t_end)
         self._h = float(counters[eng.C_H])

@@ -14,7 +14,9 @@ import os
 from typing import Any, Dict, List, Sequence, Tuple
 
 from rotor_monitor.core import defaults
+from rotor_monitor.core.analytic import critical_speed, mu_lim
 from rotor_monitor.core.params import RotorParams
+from rotor_monitor.core.simulate import FilippovError
 from rotor_monitor.core.steady import classify, SteadyResult
 
 
@@ -26,6 +28,8 @@ SETTINGS = ('unbalance', 'start', 'tol', 'max_time')
 #: Columns of a sweep row: grid index, parameters, settings, then the steady result.
 RESULT_FIELDS = tuple(f.name for f in fields(SteadyResult) if f.name != 'start')
 ROW_COLUMNS = ('point',) + AXES + SETTINGS + RESULT_FIELDS
+#: ``criterion`` of a row whose integration failed (its ``regime`` is the failure kind).
+FAILED = 'integration_failed'
 
 
 @dataclass(frozen=True)
@@ -108,18 +112,55 @@ def classify_chunk(task: Dict[str, Any], points: Sequence[int]) -> List[Dict[str
     Returns
     -------
     list of dict
-        One row (``ROW_COLUMNS``) per point.
+        One row (``ROW_COLUMNS``) per point.  A point whose integration fails
+        (:class:`~rotor_monitor.core.simulate.FilippovError`) has a row of its own: regime
+        the failure kind (e.g. 'diverged'), criterion ``FAILED``, converged False, the
+        error text as reason, tau_end where it stopped, the analytic omega_c and mu_lim,
+        NaN statistics.
 
     """
     spec = SweepSpec.from_task(task)
     rows = []
     for i in points:
-        r = classify(spec.params(int(i)), start=spec.start, tol=spec.tol,
-                     max_time=spec.max_time).as_dict()
+        p = spec.params(int(i))
+        try:
+            r = classify(p, start=spec.start, tol=spec.tol, max_time=spec.max_time).as_dict()
+        except FilippovError as err:
+            # The point is done (a rerun would fail the same way); the sweep goes on.
+            r = failed_result(p, err)
         row = {'point': int(i), **spec.values(int(i)), **spec.settings()}
         row.update({k: r[k] for k in RESULT_FIELDS})
         rows.append(row)
     return rows
+
+
+def failed_result(params: RotorParams, err: FilippovError) -> Dict[str, Any]:
+    """
+    Return the result fields of a point whose integration failed.
+
+    Parameters
+    ----------
+    params : RotorParams
+        The point.
+    err : FilippovError
+        The failure.
+
+    Returns
+    -------
+    dict
+        ``RESULT_FIELDS``: see :func:`classify_chunk`.
+
+    """
+    nan = math.nan
+    oc = float(critical_speed(params.mu, params.beta, params.zeta, params.gamma, params.r0,
+                              params.rd))
+    return {'regime': getattr(err, 'kind', 'failed'), 'tau_rel': nan, 'whirl_frequency': nan,
+            'mean_radius': nan, 'r_min': nan, 'r_max': nan, 'contact_fraction': nan,
+            'period': None, 'crossings': nan, 'converged': False,
+            'tau_end': float(getattr(err, 'tau', nan)), 'period_multiplicity': 0,
+            'omega_c': None if math.isnan(oc) else oc,
+            'mu_lim': float(mu_lim(params.beta, params.zeta, params.gamma)),
+            'criterion': FAILED, 'reason': ' '.join(str(err).split()), 'stretch': nan}
 
 
 def warm_engine() -> str:
