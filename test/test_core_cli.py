@@ -17,10 +17,10 @@ from rotor_monitor.core.sweep import read_csv
 REPO = Path(__file__).resolve().parents[1]
 
 
-def run_cli(*args, check=True):
+def run_cli(*args, check=True, cwd=REPO):
     """Run ``python -m rotor_monitor.core.cli`` on the source tree."""
     env = dict(os.environ, PYTHONPATH=str(REPO))
-    proc = subprocess.run([sys.executable, '-m', 'rotor_monitor.core.cli', *args], cwd=REPO,
+    proc = subprocess.run([sys.executable, '-m', 'rotor_monitor.core.cli', *args], cwd=cwd,
                           env=env, capture_output=True, text=True, timeout=600)
     if check:
         assert proc.returncode == 0, proc.stderr
@@ -85,6 +85,47 @@ def test_simulate_writes_what_the_core_computes(tmp_path):
         assert json.loads(str(z['params']))['mu'] == 0.2
 
 
+def refused(proc, name):
+    """Exit 2 with one line on stderr naming the existing file."""
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and name in lines[0] and 'refusing to overwrite' in lines[0], lines
+    return lines[0]
+
+
+@pytest.mark.parametrize('existing, output', [
+    ('traj.csv', 'traj.csv'),          # the trajectory itself, run twice
+    ('t2_events.csv', 't2.csv'),       # only its events file
+    ('traj.npz', 'traj.npz'),
+    ('trajectory.csv', None),          # the default output, -o omitted
+])
+def test_simulate_refuses_to_overwrite_any_file_it_would_write(tmp_path, existing, output):
+    (tmp_path / existing).write_text('user data\n')
+    before = sorted(p.name for p in tmp_path.iterdir())
+    args = ['simulate', '--t-end', '5'] + (['-o', output] if output else [])
+    line = refused(run_cli(*args, check=False, cwd=tmp_path), existing)
+    assert '--output' in line
+    assert (tmp_path / existing).read_text() == 'user data\n'
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # nothing written
+
+
+def test_simulate_writes_into_a_free_name_next_to_existing_files(tmp_path):
+    (tmp_path / 'other_events.csv').write_text('user data\n')
+    run_cli('simulate', '--t-end', '5', '-o', 'run.csv', cwd=tmp_path)
+    assert (tmp_path / 'run.csv').exists() and (tmp_path / 'run_events.csv').exists()
+    assert (tmp_path / 'other_events.csv').read_text() == 'user data\n'
+
+
+def test_figures_refuses_an_outdir_holding_a_file_it_would_write(tmp_path):
+    from rotor_monitor.core.figures import output_files
+    (tmp_path / 'notes.txt').write_text('unrelated\n')
+    (tmp_path / 'summary.md').write_text('my summary\n')
+    assert 'summary.md' in output_files(quick=True)
+    refused(run_cli('figures', str(tmp_path), '--quick', check=False), 'summary.md')
+    assert (tmp_path / 'summary.md').read_text() == 'my summary\n'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['notes.txt', 'summary.md']
+
+
 def test_sweep_json_and_csv_agree(tmp_path):
     csv = tmp_path / 'sweep.csv'
     out = json.loads(run_cli('sweep', '--omega', '0.2:0.8:3', '--mu', '0.3', '--workers', '2',
@@ -100,11 +141,13 @@ def test_sweep_json_and_csv_agree(tmp_path):
 
 @pytest.mark.slow
 def test_figures_quick_writes_every_plot_and_table(tmp_path):
+    from rotor_monitor.core.figures import output_files
+    (tmp_path / 'notes.txt').write_text('unrelated\n')  # an unrelated file is no obstacle
     run_cli('figures', str(tmp_path), '--quick', '--workers', '2')
-    for name in ('figure_cases.png', 'fig9_tau_rel.png', 'fig10_regime_map.png',
-                 'fig11_critical_speed.png', 'figure_cases.csv', 'fig9_tau_rel.csv',
-                 'fig10_regime_map.csv', 'fig11_critical_speed.csv', 'threshold_fig6.csv',
-                 'summary.md'):
+    # Exactly the declared files (the ones an existing OUTDIR is checked for).
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        output_files(quick=True) + ['notes.txt'])
+    for name in output_files(quick=True):
         assert (tmp_path / name).stat().st_size > 100, name
     assert (tmp_path / 'fig9_tau_rel.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     fig11 = read_csv(str(tmp_path / 'fig11_critical_speed.csv'))

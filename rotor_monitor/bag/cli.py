@@ -30,7 +30,7 @@ from rotor_monitor.bag.reader import BagError, MessageStream, open_bag
 from rotor_monitor.bag.report_row import COLUMN_TYPES, COLUMNS, row_values, WindowRow
 from rotor_monitor.bag.sim_recording import record_sim, select_topics
 from rotor_monitor.bag.writer import BagExistsError
-from rotor_monitor.core.cli import UsageError
+from rotor_monitor.core.cli import refuse_existing, UsageError
 from rotor_monitor.core.machine import Machine
 
 #: Sim parameters that make no sense for a recording (it is stamped as a real-time run).
@@ -82,12 +82,6 @@ def _config(cls: Any, values: Dict[str, Any]) -> Any:
         raise UsageError(f'-p {exc}') from None
 
 
-def _refuse_existing(path: Path, what: str) -> None:
-    if path.exists() or path.is_symlink():
-        raise UsageError(f'{what} {path} exists; refusing to overwrite it (choose another '
-                         'name or remove it)')
-
-
 def _progress(total: Optional[float], enabled: bool, unit: str) -> Any:
     if not enabled:
         return None
@@ -118,7 +112,7 @@ def cmd_record_sim(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise UsageError(f'--topics: {exc}') from None
     out = Path(args.output)
-    _refuse_existing(out, 'output')
+    refuse_existing(out, 'output')
     epoch = time.time_ns() if args.start_ns is None else args.start_ns
     if epoch < 0:
         raise UsageError(f'--start-ns: must be >= 0, got {epoch}')
@@ -256,9 +250,9 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     values.update(rerun_mode='off' if rerun_path is None else 'save',
                   rerun_path=str(rerun_path or ''))
     cfg = _config(DetectorConfig, values)
-    _refuse_existing(report_path, 'report')
+    refuse_existing(report_path, 'report')
     if rerun_path is not None:
-        _refuse_existing(rerun_path, 'recording')
+        refuse_existing(rerun_path, 'recording')
     mismatch = _machine_mismatch(info.metadata, cfg)
     if mismatch:
         info.warnings.append('the bag was recorded from a sim with ' + ', '.join(mismatch)

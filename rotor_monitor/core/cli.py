@@ -130,6 +130,28 @@ def _writable(flag: str, path: str) -> None:
         raise UsageError(f'{flag}: {path!r} is a folder')
 
 
+def refuse_existing(path: Any, what: str) -> None:
+    """
+    Refuse to overwrite: raise if ``path`` exists (a dangling symlink counts).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A file or folder the command would write.
+    what : str
+        What it is, for the message (the flag, or the file's role).
+
+    Raises
+    ------
+    UsageError
+        Naming ``what`` and ``path``.
+
+    """
+    if os.path.lexists(path):
+        raise UsageError(f'{what} {os.fspath(path)} exists; refusing to overwrite it (choose '
+                         'another name or remove it)')
+
+
 def _out(a: argparse.Namespace, obj: dict, text: str) -> None:
     if a.json:
         print(json.dumps(obj, allow_nan=False, default=_json_default))
@@ -203,6 +225,10 @@ def cmd_simulate(a: argparse.Namespace) -> int:
     if ext not in ('.csv', '.npz'):
         raise UsageError(f'--output: must end in .csv or .npz, got {a.output!r}')
     _writable('--output', a.output)
+    ev_path = a.output if ext == '.npz' else os.path.splitext(a.output)[0] + '_events.csv'
+    refuse_existing(a.output, '--output:')
+    if ev_path != a.output:
+        refuse_existing(ev_path, '--output: its events file')
     import numpy as np
     from rotor_monitor.core.simulate import simulate
     tr = simulate(p, a.t_end, a.dt, start=a.start, rtol=a.rtol, atol=a.atol,
@@ -210,17 +236,18 @@ def cmd_simulate(a: argparse.Namespace) -> int:
     cols = ('tau', 'x', 'y', 'r', 'dr', 'phi', 'dphi', 'theta', 'vrel', 'mode')
     ev = tr.events
     if ext == '.npz':
-        np.savez_compressed(a.output, **{c: getattr(tr, c) for c in cols},
-                            event_tau=ev.tau, event_kind=ev.kind, event_mode=ev.mode,
-                            params=json.dumps(p.as_dict()))
-        ev_path = a.output
+        # 'x': a file that appeared since the check above is not overwritten either.
+        with open(a.output, 'xb') as fh:
+            np.savez_compressed(fh, **{c: getattr(tr, c) for c in cols},
+                                event_tau=ev.tau, event_kind=ev.kind, event_mode=ev.mode,
+                                params=json.dumps(p.as_dict()))
     else:
         data = np.column_stack([getattr(tr, c) for c in cols])
-        np.savetxt(a.output, data, delimiter=',', header=','.join(cols), comments='',
-                   fmt=['%.12g'] * 9 + ['%d'])
-        ev_path = os.path.splitext(a.output)[0] + '_events.csv'
+        with open(a.output, 'x', encoding='utf-8') as fh:
+            np.savetxt(fh, data, delimiter=',', header=','.join(cols), comments='',
+                       fmt=['%.12g'] * 9 + ['%d'])
         from rotor_monitor.core.modes import EventKind, Mode
-        with open(ev_path, 'w', encoding='utf-8') as fh:
+        with open(ev_path, 'x', encoding='utf-8') as fh:
             fh.write('tau,kind,mode_after,x,y\n')
             for t, k, m, x, y in zip(ev.tau, ev.kind, ev.mode, ev.x, ev.y):
                 fh.write(f'{t:.15g},{EventKind(int(k)).name.lower()},'
@@ -325,7 +352,10 @@ def cmd_figures(a: argparse.Namespace) -> int:
     parent = os.path.dirname(os.path.abspath(a.outdir))
     if not os.path.isdir(parent) or not os.access(parent, os.W_OK):
         raise UsageError(f'outdir: cannot create {a.outdir!r} in {parent!r}')
-    from rotor_monitor.core.figures import make_all
+    from rotor_monitor.core.figures import make_all, output_files
+    if os.path.isdir(a.outdir):  # an empty or unrelated folder is fine
+        for name in output_files(a.quick):
+            refuse_existing(os.path.join(a.outdir, name), 'outdir: file')
     quiet = a.quiet or a.json or not sys.stderr.isatty()
     path = make_all(a.outdir, quick=a.quick, workers=workers,
                     stream=None if a.json else sys.stderr, progress=not quiet)

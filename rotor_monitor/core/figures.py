@@ -70,6 +70,26 @@ def rolling_mu_at(omega: float, p: RotorParams) -> float:
     return brentq(f, lim + 1e-12, 5.0, xtol=1e-14)
 
 
+#: Every file :func:`make_all` writes into its folder (see :func:`output_files`).
+OUTPUT_FILES = ('figure_cases.csv', 'figure_cases.png', 'threshold_fig6.csv',
+                'limit_friction.csv', 'fig9_tau_rel.csv', 'fig9_tau_rel.png',
+                'fig10_regime_map.csv', 'fig10_regime_map.png', 'fig11_critical_speed.csv',
+                'fig11_critical_speed.png', 'summary.md')
+
+
+def output_files(quick: bool = False) -> List[str]:
+    """Return the names of the files :func:`make_all` writes (quick: no limit_friction.csv)."""
+    return [f for f in OUTPUT_FILES if not (quick and f == 'limit_friction.csv')]
+
+
+def _file(outdir: str, name: str) -> str:
+    # The CLI refuses an OUTDIR holding any of OUTPUT_FILES; a file not declared there
+    # would be overwritten unchecked, so writing one is a bug.
+    if name not in OUTPUT_FILES:
+        raise AssertionError(f'{name} is not in figures.OUTPUT_FILES')
+    return os.path.join(outdir, name)
+
+
 def figure_cases(outdir: str, base: RotorParams, stream: Optional[TextIO],
                  bars: Optional[TextIO] = None) -> List[Dict]:
     """Regime and τ_rel of the six figure cases, converged in the tolerance; orbit plots."""
@@ -90,7 +110,7 @@ def figure_cases(outdir: str, base: RotorParams, stream: Optional[TextIO],
         prog.update()
         _say(stream, f'  Fig. {fig}: Ω = {om}, μ = {mu}: {r12.regime}, '
                      f'τ_rel = {r12.tau_rel:.7f} (paper: {claim})')
-    with open(os.path.join(outdir, 'figure_cases.csv'), 'w', encoding='utf-8') as fh:
+    with open(_file(outdir, 'figure_cases.csv'), 'w', encoding='utf-8') as fh:
         keys = list(rows[0])
         fh.write(','.join(keys) + '\n')
         for r in rows:
@@ -145,7 +165,7 @@ def plot_cases(outdir: str, base: RotorParams) -> None:
     fig.suptitle('Figure cases of Lu et al. (2024), γ = 0.05, β = 0.04, ζ = 0.05, '
                  'R0 = 1.05, Rd = 21 — exact Filippov simulation')
     fig.tight_layout()
-    fig.savefig(os.path.join(outdir, 'figure_cases.png'))
+    fig.savefig(_file(outdir, 'figure_cases.png'))
     plt.close(fig)
 
 
@@ -154,7 +174,7 @@ def threshold_study(outdir: str, base: RotorParams) -> List[tuple]:
     p = base.replace(omega=0.4, mu=0.2, gamma=0.05)
     eps = np.array([1e-6, 1e-4, 1e-3, 3e-3, 1e-2, 1.2e-2, 1.5e-2, 2e-2, 5e-2, 1e-1])
     vals = tau_rel_threshold(p, eps)
-    with open(os.path.join(outdir, 'threshold_fig6.csv'), 'w', encoding='utf-8') as fh:
+    with open(_file(outdir, 'threshold_fig6.csv'), 'w', encoding='utf-8') as fh:
         fh.write('vrel_threshold,vrel_threshold_over_omega_rd,tau_rel_threshold\n')
         for e, v in zip(eps, vals):
             fh.write(f'{e:.6g},{e / (p.omega * p.rd):.6g},{v:.7f}\n')
@@ -179,7 +199,7 @@ def limit_friction(outdir: str, base: RotorParams, stream: Optional[TextIO],
         _say(stream, f'  γ = {g}: μ_lim = {lim:.5f}; rolling boundary at Ω = 1: '
                      f'{rows[-3]["mu_rolling_simulated"]:.5f} (simulated), '
                      f'{rows[-3]["mu_rolling_analytic"]:.5f} (Eq. 19)')
-    with open(os.path.join(outdir, 'limit_friction.csv'), 'w', encoding='utf-8') as fh:
+    with open(_file(outdir, 'limit_friction.csv'), 'w', encoding='utf-8') as fh:
         fh.write('gamma,mu_lim,omega,mu_rolling_analytic,mu_rolling_simulated\n')
         for r in rows:
             fh.write(','.join(f'{v:.8g}' for v in r.values()) + '\n')
@@ -193,7 +213,7 @@ def fig9(outdir: str, base: RotorParams, n: int, workers: Optional[int],
     params = [base.replace(omega=float(o), mu=0.3, gamma=g) for g in GAMMAS for o in omegas]
     prog = Progress(len(params), '  Fig. 9 ', stream)
     res = run_points(params, workers=workers, progress=prog)
-    path = os.path.join(outdir, 'fig9_tau_rel.csv')
+    path = _file(outdir, 'fig9_tau_rel.csv')
     with open(path, 'w', encoding='utf-8') as fh:
         fh.write('gamma,omega,tau_rel,regime,whirl_frequency,mean_radius,converged,omega_c\n')
         for q, r in zip(params, res):
@@ -219,7 +239,7 @@ def fig9(outdir: str, base: RotorParams, n: int, workers: Optional[int],
     ax.set_title('Fig. 9: relative sliding time versus speed, μ = 0.3')
     ax.legend(fontsize=8, loc='lower left')
     fig.tight_layout()
-    fig.savefig(os.path.join(outdir, 'fig9_tau_rel.png'))
+    fig.savefig(_file(outdir, 'fig9_tau_rel.png'))
     plt.close(fig)
     return path
 
@@ -243,7 +263,7 @@ def fig10(outdir: str, base: RotorParams, n_omega: int, n_mu: int, workers: Opti
     mus = np.linspace(0.01, 0.4, n_mu)
     pts = grid(base, omegas, mus, gamma=gamma, workers=workers,
                progress=Progress(n_omega * n_mu, '  Fig. 10', stream))
-    path = os.path.join(outdir, 'fig10_regime_map.csv')
+    path = _file(outdir, 'fig10_regime_map.csv')
     write_csv(path, pts)
     cols = read_csv(path)
     regime = cols['regime'].reshape(n_mu, n_omega)
@@ -287,7 +307,7 @@ def fig10(outdir: str, base: RotorParams, n_omega: int, n_mu: int, workers: Opti
     axes[1].set_title('τ_rel of backward whirl (forward rub blank)')
     axes[0].legend(fontsize=7, loc='lower right', framealpha=0.9)
     fig.tight_layout()
-    fig.savefig(os.path.join(outdir, 'fig10_regime_map.png'))
+    fig.savefig(_file(outdir, 'fig10_regime_map.png'))
     plt.close(fig)
     return path
 
@@ -297,7 +317,7 @@ def fig11(outdir: str, base: RotorParams, n_sim: int, stream: Optional[TextIO]) 
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 5.5))
     colors = {0.0: 'k', 0.05: '#1f78b4', 0.12: '#e31a1c'}
-    path = os.path.join(outdir, 'fig11_critical_speed.csv')
+    path = _file(outdir, 'fig11_critical_speed.csv')
     prog = Progress(len(GAMMAS) * n_sim, '  Fig. 11', stream)
     with open(path, 'w', encoding='utf-8') as fh:
         fh.write('gamma,mu,omega_c_analytic,omega_c_simulated,mu_lim\n')
@@ -326,7 +346,7 @@ def fig11(outdir: str, base: RotorParams, n_sim: int, stream: Optional[TextIO]) 
     ax.set_title('Fig. 11: critical speed of continuous pure rolling')
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
-    fig.savefig(os.path.join(outdir, 'fig11_critical_speed.png'))
+    fig.savefig(_file(outdir, 'fig11_critical_speed.png'))
     plt.close(fig)
     return path
 
@@ -364,7 +384,7 @@ def make_all(outdir: str, base: Optional[RotorParams] = None, quick: bool = Fals
     fig9(outdir, base, 12 if quick else 60, workers, bars)
     fig10(outdir, base, 15 if quick else 60, 10 if quick else 40, workers, bars)
     fig11(outdir, base, 2 if quick else 6, bars)
-    path = os.path.join(outdir, 'summary.md')
+    path = _file(outdir, 'summary.md')
     with open(path, 'w', encoding='utf-8') as fh:
         fh.write(summary_markdown(cases, thr, lims))
     _say(stream, f'wrote {outdir}/: figure_cases.png, fig9_tau_rel.png, '
