@@ -158,6 +158,55 @@ def test_an_existing_output_is_never_overwritten(tmp_path, capsys):
         BagWriter(out)
 
 
+def test_a_missing_parent_folder_is_refused_not_created(tmp_path, capsys):
+    """record-sim /missing/dir/bag: one line naming the folder, exit 2, nothing created."""
+    out = tmp_path / 'missing' / 'dir' / 'bag'
+    assert main(['record-sim', str(out), '--duration', '0.2']) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and 'output' in err and 'does not exist' in err, err
+    assert str(tmp_path / 'missing' / 'dir') in err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize('signame', ['SIGTERM', 'SIGINT'])
+def test_a_signal_closes_the_bag_with_its_metadata_and_every_message(tmp_path, signame):
+    """A recording ended by SIGTERM (kill, docker stop) or Ctrl-C reads back complete."""
+    import os
+    from pathlib import Path
+    import signal
+    import subprocess
+    import sys
+    import time
+    from rotor_monitor.bag.reader import MessageStream, open_bag
+    out = tmp_path / 'long'
+    repo = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=str(repo))
+    proc = subprocess.Popen([sys.executable, '-m', 'rotor_monitor.core.cli', 'record-sim',
+                             str(out), '--duration', '100000', '-q', '--topics', 'probes'],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        mcap = out / 'long_0.mcap'
+        deadline = time.monotonic() + 60
+        # Some blocks written (a chunk flushed), the run far from its end.
+        while not (mcap.exists() and mcap.stat().st_size > 0):
+            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+            time.sleep(0.05)
+        time.sleep(0.5)
+        proc.send_signal(getattr(signal, signame))
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert 'interrupted' in err and 'Traceback' not in err, err
+    meta = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    n = meta['message_count']
+    assert 0 < n < 100000 * 5000 / 512
+    # Every message counted is in the file (the signal never cuts a chunk being flushed).
+    assert len(list(MessageStream(open_bag(out), ['/probes']))) == n
+
+
 @pytest.mark.parametrize('args, needle', [
     (['-p', 'mu=abc'], '-p mu'),
     (['-p', 'nope=1'], '-p nope: unknown'),

@@ -18,7 +18,9 @@ import gc
 import json
 import math
 from pathlib import Path
+import signal
 import sys
+import threading
 import time
 from typing import Any, Dict, List, Mapping, Optional, Sequence
 
@@ -30,7 +32,7 @@ from rotor_monitor.bag.reader import BagError, MessageStream, open_bag
 from rotor_monitor.bag.report_row import COLUMN_TYPES, COLUMNS, row_values, WindowRow
 from rotor_monitor.bag.sim_recording import record_sim, select_topics
 from rotor_monitor.bag.writer import BagExistsError
-from rotor_monitor.core.cli import refuse_existing, UsageError
+from rotor_monitor.core.cli import check_writable, refuse_existing, UsageError
 from rotor_monitor.core.machine import Machine
 
 #: Sim parameters that make no sense for a recording (it is stamped as a real-time run).
@@ -97,6 +99,45 @@ def _interactive(args: argparse.Namespace) -> bool:
 
 # ------------------------------------------------------------------------- record-sim
 
+class _StopAtBlock:
+    """
+    SIGINT and SIGTERM stop the recording at the next block boundary.
+
+    SIGTERM's default ends the process at once and leaves the bag without metadata.yaml;
+    a KeyboardInterrupt raised wherever the signal lands can cut the MCAP writer in the
+    middle of flushing a chunk (its messages are lost while metadata.yaml counts them).
+    So a signal only sets a flag, :meth:`check` (called after each written block) raises
+    KeyboardInterrupt and the writer's ``with`` closes the bag as after Ctrl-C.  A second
+    signal interrupts at once.  Nothing is installed outside the main thread.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: Dict[int, Any] = {}
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def check(self) -> None:
+        """Raise KeyboardInterrupt if a signal came since the last check."""
+        if self.requested:
+            raise KeyboardInterrupt
+
+    def __enter__(self) -> '_StopAtBlock':
+        if threading.current_thread() is threading.main_thread():
+            for s in self.SIGNALS:
+                self._previous[s] = signal.signal(s, self._handle)
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        for s, h in self._previous.items():
+            signal.signal(s, h)
+
+
 def cmd_record_sim(args: argparse.Namespace) -> int:
     """Write a bag of the sim's topics."""
     values = parse_params(args.param, SIM_PARAMS)
@@ -113,19 +154,25 @@ def cmd_record_sim(args: argparse.Namespace) -> int:
         raise UsageError(f'--topics: {exc}') from None
     out = Path(args.output)
     refuse_existing(out, 'output')
+    # The bag directory is created, its parent never (a typo would scatter folders).
+    check_writable('output', str(out))
     epoch = time.time_ns() if args.start_ns is None else args.start_ns
     if epoch < 0:
         raise UsageError(f'--start-ns: must be >= 0, got {epoch}')
     bar = _progress(args.duration, _interactive(args), 's')
     t0 = time.perf_counter()
 
+    stop = _StopAtBlock()
+
     def step(block: Any) -> None:
         if bar is not None:
             bar.update(cfg.block_period_s)
+        stop.check()
 
     try:
-        bag = record_sim(cfg, str(out), args.duration, epoch, args.compression, step,
-                         topics=args.topics)
+        with stop:
+            bag = record_sim(cfg, str(out), args.duration, epoch, args.compression, step,
+                             topics=args.topics)
     except BagExistsError as exc:
         raise UsageError(str(exc)) from None
     except (RuntimeError, ValueError) as exc:  # the integrator failed; the bag is closed

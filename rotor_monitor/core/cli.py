@@ -120,7 +120,23 @@ def _workers(a: argparse.Namespace) -> Optional[int]:
     return a.workers
 
 
-def _writable(flag: str, path: str) -> None:
+def check_writable(flag: str, path: str) -> None:
+    """
+    Refuse an output whose folder does not exist or is not writable, or that is a folder.
+
+    Parameters
+    ----------
+    flag : str
+        The option (or argument) naming the output, for the message.
+    path : str
+        The file (or a ``.parquet`` folder) to write; its folder is never created.
+
+    Raises
+    ------
+    UsageError
+        Naming ``flag`` and the folder or path.
+
+    """
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise UsageError(f'{flag}: folder {folder!r} does not exist')
@@ -224,7 +240,7 @@ def cmd_simulate(a: argparse.Namespace) -> int:
     ext = os.path.splitext(a.output)[1].lower()
     if ext not in ('.csv', '.npz'):
         raise UsageError(f'--output: must end in .csv or .npz, got {a.output!r}')
-    _writable('--output', a.output)
+    check_writable('--output', a.output)
     ev_path = a.output if ext == '.npz' else os.path.splitext(a.output)[0] + '_events.csv'
     refuse_existing(a.output, '--output:')
     if ev_path != a.output:
@@ -306,7 +322,7 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     if a.output:
         if not a.output.endswith(('.csv', '.parquet')):
             raise UsageError(f'--output: must end in .csv or .parquet, got {a.output!r}')
-        _writable('--output', a.output)
+        check_writable('--output', a.output)
     scheduler = a.scheduler
     if scheduler is not None and scheduler != 'local' and '://' not in scheduler:
         raise UsageError(f'--scheduler: expected local or an address such as '
