@@ -207,6 +207,23 @@ def test_a_signal_closes_the_bag_with_its_metadata_and_every_message(tmp_path, s
     assert len(list(MessageStream(open_bag(out), ['/probes']))) == n
 
 
+@pytest.mark.parametrize('args, text', [
+    (['-p', 'mu=abc'], "-p mu: 'abc' is not a number"),
+    (['-p', 'block_size=abc'], "-p block_size: 'abc' is not an integer"),
+    (['-p', 'reliable=yes'], "-p reliable: 'yes' is not true or false"),
+])
+def test_an_unreadable_value_is_named_in_words(tmp_path, capsys, args, text):
+    assert main(['record-sim', str(tmp_path / 'x'), *args]) == 2
+    assert capsys.readouterr().err.strip() == f'rotor-monitor record-sim: error: {text}'
+
+
+def test_a_hint_gives_this_command_lines_syntax_not_ros(tmp_path, capsys):
+    """The sim config's hint (reliable:=true for the node) as record-sim takes it."""
+    assert main(['record-sim', str(tmp_path / 'x'), '-p', 'block_size=16384']) == 2
+    err = capsys.readouterr().err.strip()
+    assert 'use -p reliable=true or' in err and ':=' not in err, err
+
+
 @pytest.mark.parametrize('args, needle', [
     (['-p', 'mu=abc'], '-p mu'),
     (['-p', 'nope=1'], '-p nope: unknown'),

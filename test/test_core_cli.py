@@ -126,6 +126,48 @@ def test_figures_refuses_an_outdir_holding_a_file_it_would_write(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ['notes.txt', 'summary.md']
 
 
+VERBS = ('classify', 'critical-speed', 'simulate', 'sweep', 'figures', 'record-sim',
+         'analyze')
+
+
+def test_top_level_help_names_every_verb_in_plain_text():
+    out = run_cli('--help').stdout
+    description = ' '.join(out.split('positional arguments')[0].split())
+    for verb in VERBS:
+        assert verb in description.replace('- ', '-'), (verb, description)
+    assert '``' not in out and '`' not in description
+
+
+def test_every_option_and_argument_of_every_verb_has_help():
+    from rotor_monitor.core.cli import build_parser
+    top = build_parser()
+    sub = next(a for a in top._actions if a.choices and 'sweep' in a.choices)
+    assert set(sub.choices) == set(VERBS)
+    missing = [f'{verb} {a.dest}' for verb, p in sub.choices.items() for a in p._actions
+               if not a.help and a.dest != 'help']
+    assert missing == []
+
+
+@pytest.mark.parametrize('verb, flag, path', [
+    (['sweep', '--omega', '0.5', '-q'], '--output', '/proc/a.csv'),
+    (['sweep', '--omega', '0.5', '-q'], '--output', '/proc/a.parquet'),
+    (['simulate', '--t-end', '1'], '--output', '/proc/a.csv'),
+])
+def test_an_output_the_system_refuses_names_the_option_and_the_path(verb, flag, path):
+    proc = run_cli(*verb, flag, path, check=False)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and f'{flag} {path}: cannot write' in lines[0], lines
+    assert 'Errno' not in lines[0]
+
+
+def test_bag_verbs_report_usage_errors_as_errors_under_python_m(tmp_path):
+    # python -m runs the CLI as __main__; the bag verbs' UsageError must still be one.
+    proc = run_cli('record-sim', str(tmp_path / 'b'), '-p', 'mu=abc', check=False)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.strip() == "rotor-monitor record-sim: error: -p mu: 'abc' is not a number"
+
+
 def test_sweep_json_and_csv_agree(tmp_path):
     csv = tmp_path / 'sweep.csv'
     out = json.loads(run_cli('sweep', '--omega', '0.2:0.8:3', '--mu', '0.3', '--workers', '2',

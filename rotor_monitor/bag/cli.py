@@ -18,6 +18,7 @@ import gc
 import json
 import math
 from pathlib import Path
+import re
 import signal
 import sys
 import threading
@@ -35,6 +36,10 @@ from rotor_monitor.bag.writer import BagExistsError
 from rotor_monitor.core.cli import check_writable, refuse_existing, UsageError
 from rotor_monitor.core.machine import Machine
 
+#: How a -p value that cannot be read is described (bool: true or false).
+_KIND_TEXT = {int: 'an integer', float: 'a number', str: 'a string', bool: 'true or false'}
+#: A ROS parameter assignment in a hint: ``name:=value``.
+_ROS_ASSIGN = re.compile(r'\b(\w+):=(\S+)')
 #: Sim parameters that make no sense for a recording (it is stamped as a real-time run).
 _NOT_FOR_RECORDING = ('rate_factor', 'duration_s')
 #: Detector parameters that ``analyze`` sets from its own options.
@@ -67,12 +72,13 @@ def parse_params(items: Sequence[str], specs: Mapping[str, Any]) -> Dict[str, An
         try:
             if kind is bool:
                 if text.lower() not in ('true', 'false'):
-                    raise ValueError('expected true or false')
+                    raise ValueError
                 value: Any = text.lower() == 'true'
             else:
                 value = kind(text)
-        except ValueError as exc:
-            raise UsageError(f'-p {name}: {text!r} is not a {kind.__name__} ({exc})') from None
+        except ValueError:
+            raise UsageError(f'-p {name}: {text!r} is not {_KIND_TEXT.get(kind, kind.__name__)}'
+                             ) from None
         out[name] = value
     return out
 
@@ -81,7 +87,9 @@ def _config(cls: Any, values: Dict[str, Any]) -> Any:
     try:
         return cls.from_mapping(values)
     except ValueError as exc:  # ConfigError names the parameter
-        raise UsageError(f'-p {exc}') from None
+        # The configs' hints are written for the nodes (``reliable:=true``, ROS syntax);
+        # here they are given as this command line takes them.
+        raise UsageError('-p ' + _ROS_ASSIGN.sub(r'-p \1=\2', str(exc))) from None
 
 
 def _progress(total: Optional[float], enabled: bool, unit: str) -> Any:

@@ -1,8 +1,8 @@
 """
-Command line of the core: ``rotor-monitor simulate|classify|critical-speed|sweep|figures``.
+Command line: ``rotor-monitor classify|critical-speed|simulate|sweep|figures`` (the core).
 
 ``record-sim`` and ``analyze`` (recorded data) are registered from
-:mod:`rotor_monitor.bag.cli`.
+:mod:`rotor_monitor.bag.commands`.
 
 Every model parameter has a flag with the paper's base set as default; ``--json`` gives
 machine-readable output.  The contract: exit status 0 on success; 2 with one line on
@@ -35,6 +35,8 @@ _HELP_OF = {'omega': 'speed Ω = ω/ω2', 'mu': 'friction coefficient μ',
             'gamma': 'cross-coupling stiffness γ = Q_s/k_b', 'beta': 'stiffness ratio β = k_s/k_b',
             'zeta': 'damping ratio ζ', 'r0': 'clearance R0 = r0/e',
             'rd': 'disk radius Rd = r_d/e (default 20 R0)'}
+_START_HELP = ('initial state: backward on Σs at the rolling radius (default) or a small '
+               'forward orbit')
 #: Most samples one ``simulate`` may write.
 MAX_SAMPLES = 5e7
 #: Largest sweep grid.
@@ -69,8 +71,7 @@ def _add_model(p: argparse.ArgumentParser, with_speed: bool = True, axes: bool =
 
 def _add_run(p: argparse.ArgumentParser) -> None:
     p.add_argument('--start', choices=('backward', 'forward'), default='backward',
-                   help='initial state: backward on Σs at the rolling radius (default) or a '
-                        'small forward orbit')
+                   help=_START_HELP)
     p.add_argument('--rtol', type=float, default=defaults.RTOL,
                    help='integrator rtol, > 1e-14 (%(default)g)')
     p.add_argument('--atol', type=float, default=defaults.ATOL,
@@ -168,6 +169,12 @@ def refuse_existing(path: Any, what: str) -> None:
                          'another name or remove it)')
 
 
+def _cannot_write(flag: str, path: str, err: OSError) -> UsageError:
+    """Return the error of an output that the system refused (naming the option)."""
+    where = 'it' if err.filename in (None, path) else err.filename
+    return UsageError(f'{flag} {path}: cannot write {where} ({err.strerror or err})')
+
+
 def _out(a: argparse.Namespace, obj: dict, text: str) -> None:
     if a.json:
         print(json.dumps(obj, allow_nan=False, default=_json_default))
@@ -245,21 +252,34 @@ def cmd_simulate(a: argparse.Namespace) -> int:
     refuse_existing(a.output, '--output:')
     if ev_path != a.output:
         refuse_existing(ev_path, '--output: its events file')
-    import numpy as np
     from rotor_monitor.core.simulate import simulate
     tr = simulate(p, a.t_end, a.dt, start=a.start, rtol=a.rtol, atol=a.atol,
                   t_start=a.t_start)
+    try:
+        _write_trajectory(tr, p, a.output, ev_path)
+    except OSError as err:  # e.g. a folder that refuses files (/proc), a full disk
+        raise _cannot_write('--output', a.output, err) from None
+    ev = tr.events
+    d = {'output': a.output, 'events': ev_path, 'samples': len(tr), 'n_events': len(ev),
+         'params': p.as_dict()}
+    _out(a, d, f'wrote {len(tr)} samples to {a.output} and {len(ev)} events to {ev_path}')
+    return 0
+
+
+def _write_trajectory(tr: Any, p: RotorParams, output: str, ev_path: str) -> None:
+    """Write ``simulate``'s files: .npz (events inside, ``ev_path == output``) or CSVs."""
+    import numpy as np
     cols = ('tau', 'x', 'y', 'r', 'dr', 'phi', 'dphi', 'theta', 'vrel', 'mode')
     ev = tr.events
-    if ext == '.npz':
-        # 'x': a file that appeared since the check above is not overwritten either.
-        with open(a.output, 'xb') as fh:
+    # 'x': a file that appeared since cmd_simulate checked is not overwritten either.
+    if ev_path == output:
+        with open(output, 'xb') as fh:
             np.savez_compressed(fh, **{c: getattr(tr, c) for c in cols},
                                 event_tau=ev.tau, event_kind=ev.kind, event_mode=ev.mode,
                                 params=json.dumps(p.as_dict()))
     else:
         data = np.column_stack([getattr(tr, c) for c in cols])
-        with open(a.output, 'x', encoding='utf-8') as fh:
+        with open(output, 'x', encoding='utf-8') as fh:
             np.savetxt(fh, data, delimiter=',', header=','.join(cols), comments='',
                        fmt=['%.12g'] * 9 + ['%d'])
         from rotor_monitor.core.modes import EventKind, Mode
@@ -268,10 +288,6 @@ def cmd_simulate(a: argparse.Namespace) -> int:
             for t, k, m, x, y in zip(ev.tau, ev.kind, ev.mode, ev.x, ev.y):
                 fh.write(f'{t:.15g},{EventKind(int(k)).name.lower()},'
                          f'{Mode(int(m)).name.lower()},{x:.12g},{y:.12g}\n')
-    d = {'output': a.output, 'events': ev_path, 'samples': len(tr), 'n_events': len(ev),
-         'params': p.as_dict()}
-    _out(a, d, f'wrote {len(tr)} samples to {a.output} and {len(ev)} events to {ev_path}')
-    return 0
 
 
 def parse_axis(text: str, flag: str) -> List[float]:
@@ -344,6 +360,10 @@ def cmd_sweep(a: argparse.Namespace) -> int:
         raise UsageError(f'--output: {err}') from None
     except SchedulerError as err:
         raise UsageError(f'--scheduler: {err}') from None
+    except OSError as err:  # e.g. a folder that refuses files (/proc), a full disk
+        if not a.output:
+            raise
+        raise _cannot_write('--output', a.output, err) from None
     if not collect:
         print(f'{len(spec)} points in {a.output}')
         return 0
@@ -373,16 +393,20 @@ def cmd_figures(a: argparse.Namespace) -> int:
         for name in output_files(a.quick):
             refuse_existing(os.path.join(a.outdir, name), 'outdir: file')
     quiet = a.quiet or a.json or not sys.stderr.isatty()
-    path = make_all(a.outdir, quick=a.quick, workers=workers,
-                    stream=None if a.json else sys.stderr, progress=not quiet)
+    try:
+        path = make_all(a.outdir, quick=a.quick, workers=workers,
+                        stream=None if a.json else sys.stderr, progress=not quiet)
+    except OSError as err:
+        raise _cannot_write('outdir', a.outdir, err) from None
     _out(a, {'outdir': a.outdir, 'summary': path}, f'summary: {path}')
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser of ``rotor-monitor``."""
-    top = _Parser(prog='rotor-monitor', description=__doc__.split('\n')[1])
-    sub = top.add_subparsers(dest='command', required=True, parser_class=_Parser)
+    top = _Parser(prog='rotor-monitor')
+    sub = top.add_subparsers(dest='command', required=True, parser_class=_Parser,
+                             metavar='VERB')
 
     p = sub.add_parser('classify', help='steady regime, τ_rel, whirl, radius of one point')
     _add_model(p)
@@ -412,7 +436,8 @@ def build_parser() -> argparse.ArgumentParser:
                                      'a Dask cluster')
     _add_model(p, axes=True)
     p.set_defaults(omega='0.1:1:10', mu='0.3')
-    p.add_argument('--start', choices=('backward', 'forward'), default='backward')
+    p.add_argument('--start', choices=('backward', 'forward'), default='backward',
+                   help=_START_HELP + ', for every point')
     _add_steady(p)
     p.add_argument('--workers', type=int, default=None,
                    help='processes on this machine (default: all cores); with '
@@ -432,7 +457,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser('figures', help="reproduce the paper's figures into OUTDIR")
-    p.add_argument('outdir')
+    p.add_argument('outdir', metavar='OUTDIR',
+                   help='folder for the PNG figures, their CSV tables and summary.md '
+                        '(created if missing; refused if it holds any of those files)')
     p.add_argument('--quick', action='store_true', help='coarse grids (a quick look)')
     p.add_argument('--workers', type=int, default=None, help='processes (default: all cores)')
     p.add_argument('-q', '--quiet', action='store_true', help='no progress bars')
@@ -441,6 +468,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     from rotor_monitor.bag.commands import add_commands  # record-sim, analyze (recorded data)
     add_commands(sub)
+    # Listed from the parsers themselves, so that a new verb cannot be left out.
+    top.description = ('Friction-induced backward whirl of a rotor rubbing on its stator: '
+                       'the exact Filippov model and the monitor on recorded data. Verbs: '
+                       f'{", ".join(sub.choices)}; rotor-monitor VERB --help for each.')
     return top
 
 
@@ -480,4 +511,8 @@ def main(argv: Optional[List[str]] = None) -> int:
 
 
 if __name__ == '__main__':  # pragma: no cover
-    sys.exit(main())
+    # Run the imported module's main, not this __main__ copy's: the verbs of
+    # rotor_monitor.bag raise rotor_monitor.core.cli.UsageError, which is another class
+    # than __main__.UsageError (their errors were reported as internal errors).
+    from rotor_monitor.core.cli import main as _main
+    sys.exit(_main())
