@@ -164,3 +164,14 @@ def test_a_failed_point_is_the_same_row_on_a_local_dask_cluster():
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
         same_rows(run_sweep(DIVERGING, client=client, chunk_size=1), serial_rows)
+
+
+def test_a_filippov_error_keeps_its_kind_and_time_through_pickling():
+    # As it comes back from a pool or Dask worker.
+    import pickle
+    from rotor_monitor.core.simulate import FilippovError
+    with pytest.raises(FilippovError) as info:
+        classify(DIVERGING.params(0), max_time=5000.0)
+    back = pickle.loads(pickle.dumps(info.value))
+    assert (type(back), str(back), back.kind) == (FilippovError, str(info.value), 'diverged')
+    assert back.tau == info.value.tau and 4000 < back.tau < 5000
