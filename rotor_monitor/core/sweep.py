@@ -7,6 +7,8 @@ worker (loading the compiled engine, ~1 s; ~10 s on a machine that compiles it f
 paid once and not per point.  Rows are written as chunks complete — to a Parquet folder
 of parts (each part written atomically) or to a CSV file — so that an interrupted sweep
 is resumed where it stopped: points already in the output are not computed again.
+A point whose integration fails is a row of its own (its regime the failure kind, see
+:func:`rotor_monitor.core.sweep_spec.classify_chunk`) and the sweep goes on.
 
 Backends: one process (``workers=1``), the local process pool (default), a local Dask
 cluster (``scheduler='local'``) or an existing one (``scheduler='tcp://HOST:8786'``).
