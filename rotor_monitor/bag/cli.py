@@ -18,7 +18,10 @@ import gc
 import json
 import math
 from pathlib import Path
+import re
+import signal
 import sys
+import threading
 import time
 from typing import Any, Dict, List, Mapping, Optional, Sequence
 
@@ -30,9 +33,13 @@ from rotor_monitor.bag.reader import BagError, MessageStream, open_bag
 from rotor_monitor.bag.report_row import COLUMN_TYPES, COLUMNS, row_values, WindowRow
 from rotor_monitor.bag.sim_recording import record_sim, select_topics
 from rotor_monitor.bag.writer import BagExistsError
-from rotor_monitor.core.cli import UsageError
+from rotor_monitor.core.cli import check_writable, refuse_existing, UsageError
 from rotor_monitor.core.machine import Machine
 
+#: How a -p value that cannot be read is described (bool: true or false).
+_KIND_TEXT = {int: 'an integer', float: 'a number', str: 'a string', bool: 'true or false'}
+#: A ROS parameter assignment in a hint: ``name:=value``.
+_ROS_ASSIGN = re.compile(r'\b(\w+):=(\S+)')
 #: Sim parameters that make no sense for a recording (it is stamped as a real-time run).
 _NOT_FOR_RECORDING = ('rate_factor', 'duration_s')
 #: Detector parameters that ``analyze`` sets from its own options.
@@ -65,12 +72,13 @@ def parse_params(items: Sequence[str], specs: Mapping[str, Any]) -> Dict[str, An
         try:
             if kind is bool:
                 if text.lower() not in ('true', 'false'):
-                    raise ValueError('expected true or false')
+                    raise ValueError
                 value: Any = text.lower() == 'true'
             else:
                 value = kind(text)
-        except ValueError as exc:
-            raise UsageError(f'-p {name}: {text!r} is not a {kind.__name__} ({exc})') from None
+        except ValueError:
+            raise UsageError(f'-p {name}: {text!r} is not {_KIND_TEXT.get(kind, kind.__name__)}'
+                             ) from None
         out[name] = value
     return out
 
@@ -79,13 +87,9 @@ def _config(cls: Any, values: Dict[str, Any]) -> Any:
     try:
         return cls.from_mapping(values)
     except ValueError as exc:  # ConfigError names the parameter
-        raise UsageError(f'-p {exc}') from None
-
-
-def _refuse_existing(path: Path, what: str) -> None:
-    if path.exists() or path.is_symlink():
-        raise UsageError(f'{what} {path} exists; refusing to overwrite it (choose another '
-                         'name or remove it)')
+        # The configs' hints are written for the nodes (``reliable:=true``, ROS syntax);
+        # here they are given as this command line takes them.
+        raise UsageError('-p ' + _ROS_ASSIGN.sub(r'-p \1=\2', str(exc))) from None
 
 
 def _progress(total: Optional[float], enabled: bool, unit: str) -> Any:
@@ -103,6 +107,45 @@ def _interactive(args: argparse.Namespace) -> bool:
 
 # ------------------------------------------------------------------------- record-sim
 
+class _StopAtBlock:
+    """
+    SIGINT and SIGTERM stop the recording at the next block boundary.
+
+    SIGTERM's default ends the process at once and leaves the bag without metadata.yaml;
+    a KeyboardInterrupt raised wherever the signal lands can cut the MCAP writer in the
+    middle of flushing a chunk (its messages are lost while metadata.yaml counts them).
+    So a signal only sets a flag, :meth:`check` (called after each written block) raises
+    KeyboardInterrupt and the writer's ``with`` closes the bag as after Ctrl-C.  A second
+    signal interrupts at once.  Nothing is installed outside the main thread.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: Dict[int, Any] = {}
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def check(self) -> None:
+        """Raise KeyboardInterrupt if a signal came since the last check."""
+        if self.requested:
+            raise KeyboardInterrupt
+
+    def __enter__(self) -> '_StopAtBlock':
+        if threading.current_thread() is threading.main_thread():
+            for s in self.SIGNALS:
+                self._previous[s] = signal.signal(s, self._handle)
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        for s, h in self._previous.items():
+            signal.signal(s, h)
+
+
 def cmd_record_sim(args: argparse.Namespace) -> int:
     """Write a bag of the sim's topics."""
     values = parse_params(args.param, SIM_PARAMS)
@@ -118,20 +161,26 @@ def cmd_record_sim(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise UsageError(f'--topics: {exc}') from None
     out = Path(args.output)
-    _refuse_existing(out, 'output')
+    refuse_existing(out, 'output')
+    # The bag directory is created, its parent never (a typo would scatter folders).
+    check_writable('output', str(out))
     epoch = time.time_ns() if args.start_ns is None else args.start_ns
     if epoch < 0:
         raise UsageError(f'--start-ns: must be >= 0, got {epoch}')
     bar = _progress(args.duration, _interactive(args), 's')
     t0 = time.perf_counter()
 
+    stop = _StopAtBlock()
+
     def step(block: Any) -> None:
         if bar is not None:
             bar.update(cfg.block_period_s)
+        stop.check()
 
     try:
-        bag = record_sim(cfg, str(out), args.duration, epoch, args.compression, step,
-                         topics=args.topics)
+        with stop:
+            bag = record_sim(cfg, str(out), args.duration, epoch, args.compression, step,
+                             topics=args.topics)
     except BagExistsError as exc:
         raise UsageError(str(exc)) from None
     except (RuntimeError, ValueError) as exc:  # the integrator failed; the bag is closed
@@ -256,9 +305,9 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     values.update(rerun_mode='off' if rerun_path is None else 'save',
                   rerun_path=str(rerun_path or ''))
     cfg = _config(DetectorConfig, values)
-    _refuse_existing(report_path, 'report')
+    refuse_existing(report_path, 'report')
     if rerun_path is not None:
-        _refuse_existing(rerun_path, 'recording')
+        refuse_existing(rerun_path, 'recording')
     mismatch = _machine_mismatch(info.metadata, cfg)
     if mismatch:
         info.warnings.append('the bag was recorded from a sim with ' + ', '.join(mismatch)
