@@ -26,6 +26,7 @@ from typing import Any, Dict, List, Optional
 import warnings
 
 from rotor_monitor.core import defaults
+from rotor_monitor.core.one_line_parser import OneLineParser
 from rotor_monitor.core.params import RotorParams
 
 #: The model flags, in the order of the sweep axes.
@@ -45,11 +46,6 @@ MAX_POINTS = 10_000_000
 
 class UsageError(Exception):
     """A bad command-line value; the message names the flag."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, status 2
-        self.exit(2, f'{self.prog}: error: {message}\n')
 
 
 def _add_model(p: argparse.ArgumentParser, with_speed: bool = True, axes: bool = False
@@ -404,8 +400,8 @@ def cmd_figures(a: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser of ``rotor-monitor``."""
-    top = _Parser(prog='rotor-monitor')
-    sub = top.add_subparsers(dest='command', required=True, parser_class=_Parser,
+    top = OneLineParser(prog='rotor-monitor')
+    sub = top.add_subparsers(dest='command', required=True, parser_class=OneLineParser,
                              metavar='VERB')
 
     p = sub.add_parser('classify', help='steady regime, τ_rel, whirl, radius of one point')
