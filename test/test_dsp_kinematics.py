@@ -224,3 +224,33 @@ def test_slope_fit_span_follows_the_samples_per_natural_period(fs, k_expected):
     assert k.half_span == est.half_span(psi_rate) == k_expected
     fixed = KinematicsEstimator(fs, SCALE, r0=1.05, rd=21.0, sg_window=9)
     assert fixed.estimate(orb.x_m, orb.y_m, orb.phase).half_span == fixed.half_span(1.0) == 4
+
+
+@pytest.mark.parametrize('scale', [1e-6, 1.0, 1e6])
+def test_angle_steps_are_atan2_of_consecutive_samples(scale):
+    """The vectorised atan2 of the whirl angle's steps against numpy's, in every octant."""
+    from rotor_monitor.dsp.kinematics_samples import _angle_steps
+
+    rng = np.random.default_rng(7)
+    xy = rng.normal(size=(2, 20001)) * scale
+    # Steps of exactly ±π/4, ±π/2, ±3π/4 and π (octant edges) and a backward rotation.
+    edges = np.exp(1j * np.cumsum([0.0, 0.25, 0.25, -0.75, 0.5, 1.0, -1.0]) * np.pi) * scale
+    xy[:, :7] = edges.real, edges.imag
+    out = np.empty(xy.shape[1] - 1)
+    _angle_steps(np.ascontiguousarray(xy), out)
+    x, y = xy
+    want = np.arctan2(x[:-1] * y[1:] - y[:-1] * x[1:], x[:-1] * x[1:] + y[:-1] * y[1:])
+    # ±π are the same step: compare on the circle.
+    diff = np.angle(np.exp(1j * (out - want)))
+    assert np.max(np.abs(diff)) < 1e-10
+    assert np.all(np.abs(out) <= np.pi)
+
+
+def test_angle_step_from_or_to_the_origin_is_zero():
+    """A sample at the origin has no angle: its steps are 0 (no NaN into the sums)."""
+    from rotor_monitor.dsp.kinematics_samples import _angle_steps
+
+    xy = np.array([[1.0, 0.0, -1.0], [0.5, 0.0, 2.0]])
+    out = np.full(2, np.nan)
+    _angle_steps(xy, out)
+    assert out.tolist() == [0.0, 0.0]

@@ -326,7 +326,7 @@ class KinematicsEstimator:
         """Run :meth:`estimate` on X, Y = (x, y) / e as a C-contiguous (2, n) array."""
         n = xy.shape[1]
         h = self.h
-        # φ in float32 inside the pass (see _angles); no numpy warning can come
+        # φ's steps from consecutive samples (see _angles); no numpy warning can come
         # from the compiled code, so the error state is only needed around numpy
         # arithmetic on values that may overflow.
         (k, s_th, swept, per_sample, mad_x, mad_y, r_min, r_max, r_mean, psi_sum,
