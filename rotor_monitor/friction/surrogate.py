@@ -42,10 +42,12 @@ from rotor_monitor.friction.observations import critical_mu
 #: Column classes: the core's regime from the backward start, reduced to what matters.
 NO_BACKWARD, STICK_SLIP, ROLLING = 0, 1, 2
 
-#: The core's steady-state criterion for the surrogate's runs: τ_rel to about 1e-5, far
-#: below the detector's τ_rel error (median 0.006), and irregular motion judged from
-#: τ = 500 (only its regime class matters here); 1.3-3x cheaper than the defaults.
-SURROGATE_STEADY = {'tol': 1e-5, 'stat_min_time': 500.0}
+#: The core's steady-state criterion for the surrogate's runs: tol 1e-4 and irregular
+#: motion judged from τ = 500 (only its regime class matters here).  On 24 columns (the
+#: four machines of bench_friction, γ 0.02 and 0.08, Ω 0.3, 0.6, 1.0) tol 1e-4 gave the
+#: same classes and edges as 1e-5 and τ_rel within 3.6e-5 (the detector's τ_rel error is
+#: ~0.006 median), for 27 % less CPU (5.2 -> 3.8 s); both are cheaper than the defaults.
+SURROGATE_STEADY = {'tol': 1e-4, 'stat_min_time': 500.0}
 
 
 def regime_class(regime: str) -> int:
