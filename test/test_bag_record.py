@@ -270,3 +270,19 @@ def test_every_machine_parameter_of_the_recorded_sim_is_checked_against_the_dete
         sim = SimConfig(**{f.name: value * 0.7 if value else 0.01})
         mismatch = _machine_mismatch({'custom_data': custom_data(sim)}, DetectorConfig())
         assert [m.split('=')[0] for m in mismatch] == [f.name], f.name
+
+
+def test_one_file_of_a_bag_keeps_the_recorded_machine(tmp_path):
+    """An .mcap given alone reads its bag's custom_data (the machine check needs it)."""
+    from rotor_monitor.bag.reader import open_bag
+
+    cfg = SimConfig(block_size=1000, reliable=False, mu=0.31)
+    out = tmp_path / 'run'
+    record_sim(cfg, str(out), 0.2, epoch_ns=1_700_000_000_000_000_000)
+    whole, one = open_bag(out), open_bag(out / 'run_0.mcap')
+    assert one.metadata['custom_data'] == whole.metadata['custom_data']
+    assert float(one.metadata['custom_data']['sim.mu']) == 0.31
+    assert one.start_ns is None     # the bag's times are not this file's
+    copy = tmp_path / 'alone.mcap'      # the same file outside its bag: nothing to take
+    copy.write_bytes((out / 'run_0.mcap').read_bytes())
+    assert open_bag(copy).metadata == {}

@@ -116,6 +116,25 @@ def _check_magic(path: Path) -> None:
         raise BagError(f'{path}: not an MCAP file ({exc})') from None
 
 
+def _sibling_custom_data(mcap: Path) -> Dict[str, Any]:
+    """
+    Return the ``custom_data`` of the bag an .mcap file given alone belongs to (or {}).
+
+    A file of a rosbag2 directory opened on its own keeps what its metadata.yaml says of
+    the recording (e.g. the sim's machine, checked against the detector's); the times
+    and counts there are the whole bag's, not this file's, and are not taken.
+    """
+    meta_path = mcap.parent / METADATA_FILE
+    try:
+        info = (yaml.safe_load(meta_path.read_text(encoding='utf-8')) or {}
+                )['rosbag2_bagfile_information']
+        if mcap.name in list(info['relative_file_paths']) and info.get('custom_data'):
+            return {'custom_data': dict(info['custom_data'])}
+    except (OSError, yaml.YAMLError, KeyError, TypeError, UnicodeDecodeError):
+        pass
+    return {}
+
+
 def open_bag(path: 'str | Path') -> BagInfo:
     """
     Find the files of a bag.
@@ -130,7 +149,7 @@ def open_bag(path: 'str | Path') -> BagInfo:
     path = Path(path)
     if path.is_file():
         _check_magic(path)
-        return BagInfo(path, [path])
+        return BagInfo(path, [path], _sibling_custom_data(path))
     if not path.is_dir():
         raise BagError(f'{path}: no such bag (a rosbag2 directory or an .mcap file)')
     meta_path = path / METADATA_FILE
