@@ -669,6 +669,22 @@ def test_a_verdict_change_at_the_same_level_is_logged():
     assert sum('sustained dry whip' in t for t in texts) == 1  # once, not every window
 
 
+@pytest.mark.parametrize('detector_angles, warned', [
+    ((45.0, 135.0), False), ((45.0, -45.0), True), ((135.0, 45.0), True)])
+def test_a_mirrored_probe_pair_is_flagged_by_the_backward_1x(detector_angles, warned):
+    """Unbalance whirls forward at 1X: seen backward for 5 windows, the layout is flagged."""
+    omega = 0.3
+    h = Harness(probe_x_angle_deg=detector_angles[0], probe_y_angle_deg=detector_angles[1],
+                diagnostics_period_s=0.0)
+    n = h.feed(stream(synchronous_orbit(omega, 0.6), omega, 2.4576, angles_deg=(45.0, 135.0),
+                      noise_m=1e-6))
+    assert n >= 8
+    st_ = h.status()
+    assert ('probe pair mirrored' in st_.message) == warned
+    assert (level(st_) == WARN) == warned      # inside the clearance: OK unless flagged
+    assert (int(h.values()['backward_1x_windows']) == n) == warned
+
+
 def test_lost_blocks_are_counted_from_the_publisher_sequence():
     """With rclpy's message info, the count is the sequence numbers that never came."""
     h = Harness(diagnostics_period_s=0.0)

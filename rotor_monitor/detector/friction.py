@@ -333,12 +333,12 @@ class FrictionTracker:
                 est.close()
 
 
-def friction_values(snap: FrictionSnapshot) -> Tuple[List[Tuple[str, str]], str]:
+def friction_values(snap: FrictionSnapshot) -> List[Tuple[str, str]]:
     """
-    Return the friction key/values of /diagnostics and the warning clause ('' if none).
+    Return the friction key/values of /diagnostics.
 
-    The warning is the typed-μ check's text when the typed μ is far outside the
-    estimate's interval (the status goes to WARN with it).
+    A typed μ far outside the estimate's interval is flagged in ``typed_mu_check``; the
+    status's WARN clause for it is the check's text (the publication's warnings).
     """
     chk = snap.check
     kv = list(snap.estimate_values)
@@ -352,7 +352,7 @@ def friction_values(snap: FrictionSnapshot) -> Tuple[List[Tuple[str, str]], str]
         ('friction_rebuilds', str(snap.rebuilds)),
         ('friction_error', snap.error),
     ]
-    return kv, chk.text if chk is not None and chk.flagged else ''
+    return kv
 
 
 def estimate_values(e: FrictionEstimate) -> List[Tuple[str, str]]:

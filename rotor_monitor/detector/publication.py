@@ -83,22 +83,23 @@ class StatusPublisher:
             return self.status.starting(now - self.starting_since, extra)
         if self.cfg.rerun_mode == 'connect':
             extra.append(('rerun_viewer', self._viewer_problem or 'reachable'))
-        warnings: List[str] = []
         friction = self.friction()
         if friction is not None:
-            values, warning = friction_values(friction.latest)
-            extra.extend(values)
-            if warning:
-                warnings.append(warning)
-        return self.status.status(now, last_block, self.faults.active(now), extra, warnings)
+            extra.extend(friction_values(friction.latest))
+        return self.status.status(now, last_block, self.faults.active(now), extra,
+                                  self._warnings())
 
     def _warnings(self) -> List[str]:
-        """Status clauses at WARN besides faults: a typed μ far outside the estimate."""
+        """Status clauses at WARN besides faults: a mirrored probe layout, a typed μ."""
+        out = []
+        layout = self.status.layout_warning
+        if layout is not None:
+            out.append(layout)
         friction = self.friction()
-        if friction is None:
-            return []
-        chk = friction.latest.check
-        return [chk.text] if chk is not None and chk.flagged else []
+        chk = friction.latest.check if friction is not None else None
+        if chk is not None and chk.flagged:
+            out.append(chk.text)
+        return out
 
     def maybe_publish(self, now: float, last_block: Optional[float], last_stamp_s: float,
                       force: bool = False) -> None:

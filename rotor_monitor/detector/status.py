@@ -43,6 +43,15 @@ from rotor_monitor.detector.faults import FaultRecord
 from rotor_monitor.detector.report import WindowReport
 from rotor_monitor.interface.diagnostics import ERROR, fmt, OK, STALE, Status, WARN
 
+#: Consecutive windows whose 1X orbit precesses backward before the probe layout is
+#: questioned, and what counts: the backward 1X circle at least BACKWARD_1X_RATIO times
+#: the forward one and at least BACKWARD_1X_MIN of the clearance.  Unbalance whirls
+#: forward at 1X on this model's isotropic machine, so a backward 1X that lasts means
+#: the probe pair is mirrored (or the shaft turns from the Y probe to the X probe).
+LAYOUT_WINDOWS = 5
+BACKWARD_1X_RATIO = 2.0
+BACKWARD_1X_MIN = 0.01
+
 #: Message of the status while the detector compiles its analysis code (or loads it
 #: from numba's cache) before it subscribes to the probe stream.
 STARTING_TEXT = 'starting: compiling analysis code'
@@ -109,6 +118,7 @@ class StatusBuilder:
         self.held = False
         self._held_why = ''
         self.rolling_run = 0  #: consecutive pure-rolling windows
+        self.backward_1x_run = 0  #: consecutive windows with a backward 1X (see LAYOUT_*)
         self.windows = 0  #: windows analysed since the start
         self.regime_counts: Dict[str, int] = {}
 
@@ -123,6 +133,21 @@ class StatusBuilder:
             self.rolling_run += 1
         else:
             self.rolling_run = 0
+        fwd, bwd = report.forward_1x_m, report.backward_1x_m
+        backward = (math.isfinite(fwd) and math.isfinite(bwd)
+                    and bwd >= BACKWARD_1X_RATIO * fwd
+                    and bwd >= BACKWARD_1X_MIN * report.clearance_m)
+        self.backward_1x_run = self.backward_1x_run + 1 if backward else 0
+
+    @property
+    def layout_warning(self) -> Optional[str]:
+        """Return the WARN clause of a 1X precessing backward for LAYOUT_WINDOWS windows."""
+        if self.backward_1x_run < LAYOUT_WINDOWS:
+            return None
+        return (f'the 1X orbit precesses backward in {self.backward_1x_run} consecutive '
+                'windows: probe pair mirrored, or the shaft turns from the Y probe to the X '
+                'probe? (probe_x_angle_deg, probe_y_angle_deg; the whirl directions are '
+                'reversed until fixed)')
 
     @property
     def dry_whip(self) -> bool:
@@ -276,6 +301,7 @@ class StatusBuilder:
             ('last_block_age_s', fmt(float(age))),
             ('windows', str(self.windows)),
             ('dry_whip_windows', str(self.rolling_run)),
+            ('backward_1x_windows', str(self.backward_1x_run)),
         ]
         if s is None:
             return [('regime', '')] + kv
