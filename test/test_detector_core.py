@@ -228,6 +228,26 @@ def test_published_levels_with_faults_and_stale_are_the_recorded_status_series(t
         'ERROR -> STALE: probe stream stale: no block for 8.0 s']
 
 
+def test_nothing_is_recorded_before_the_first_stamp(tmp_path):
+    """Statuses published before any block are not on the stamp timeline (not at 1970)."""
+    pytest.importorskip('rerun')
+    from support.recordings import rows  # noqa: I100, I201 - the tests' helpers
+
+    path = tmp_path / 'early.rrd'
+    lg = RerunLogger('save', path=str(path))
+    h = Harness(rerun=lg, diagnostics_period_s=0.0)
+    for _ in range(5):              # STALE 'no probe data received yet', published
+        h.core.tick()
+        h.clock.now += 0.1
+    t0_ns = 1_700_000_000_000_000_000
+    h.feed(_good(1.2288, t0_ns=t0_ns))
+    lg.close()
+    assert level(h.published('diagnostics')[0].status[0]) == STALE
+    stamps = [t for p in ('/status/level/STALE', '/status/level/WARN', '/events')
+              for t, _ in rows(path, p, 'scalars' if p != '/events' else 'text')]
+    assert stamps and min(stamps) >= t0_ns
+
+
 # ------------------------------------------------------------------------ bad input
 
 def _good(seconds: float = 1.2288, t0_ns: int = 0, start: int = 0):

@@ -73,6 +73,9 @@ class StreamIntake:
         self.resets = 0            #: window restarts after a fault
         self.probe_publishers: Tuple[str, ...] = ()   # from the graph, at each tick
         self.last_block: Optional[float] = None   # monotonic time of the last good block
+        #: Stamp of the last sample received [s]; 0 before the first good block, when
+        #: nothing is written on the recording's stamp timeline (a status or fault logged at
+        #: stamp 0 would stretch the recording's time range back to 1970).
         self.last_stamp_s: float = 0.0
         self.rotor_state_rpm = math.nan
         self.stale = True
@@ -90,7 +93,8 @@ class StreamIntake:
         if line is not None:
             level = self.faults.records[kind].level
             self.log(level, line)
-            self.rerun.log_event(self.last_stamp_s, line, level_name(level))
+            if self.last_block is not None:  # else no stamp yet (see last_stamp_s)
+                self.rerun.log_event(self.last_stamp_s, line, level_name(level))
 
     def decode(self, msg: Any, info: Optional[Mapping[str, Any]], max_block_size: int,
                now: float) -> Tuple[Optional[ProbeBlock], bool]:

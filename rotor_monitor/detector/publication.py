@@ -143,8 +143,9 @@ class StatusPublisher:
         # STALE; its level changes are the events (one line each), so a change of the
         # verdict at the same level (e.g. intermittent rub → dry whip while an orbit over
         # Danger holds ERROR) is the only other line, in the log and in the recording.
-        self.rerun.log_status(last_stamp_s, level_name(st.level), st.message,
-                              last.speed_rpm if last is not None else math.nan)
+        if last_block is not None:  # before the first block there is no stamp to log at
+            self.rerun.log_status(last_stamp_s, level_name(st.level), st.message,
+                                  last.speed_rpm if last is not None else math.nan)
         if verdict != self._published_verdict and last is not None and \
                 st.level == self._published_level:
             self.log(st.level, f'status {level_name(st.level)}: {st.message}')
