@@ -19,7 +19,8 @@ from rotor_monitor.core.params import MachineScale, RotorParams
 from rotor_monitor.dsp._records import fast_init
 from rotor_monitor.dsp.geometry import ProbePair
 from rotor_monitor.dsp.kinematics import Kinematics, KinematicsEstimator
-from rotor_monitor.dsp.orbit import _demod_from_sums, _ellipse, Ellipse1X, OrbitStats
+from rotor_monitor.dsp.orbit import (_demod_from_sums, _ellipse, demod_add, DEMOD_ZERO, Ellipse1X,
+                                     OrbitStats)
 from rotor_monitor.dsp.regime import (_analytic_check, _limits, AnalyticCheck, classify,
                                       regime_statement, RegimeEstimate, RegimeThresholds)
 from rotor_monitor.dsp.runout import RunoutStatus, SlowRollCompensator
@@ -90,9 +91,7 @@ def _orbit_front(dx, dy, m, inv_e, fft_weights, c, s, w):  # pragma: no cover - 
     m01 = m[0, 1]
     m10 = m[1, 0]
     m11 = m[1, 1]
-    # The sums of the 1X fit, as _demod_sums.
-    s0 = sc = ss = scc = sss = scs = 0.0
-    xc = ys_ = yc = xs = wx = wy = 0.0
+    acc = DEMOD_ZERO  # the sums of the 1X fit, as orbit._demod_sums
     for i in range(n):
         xi = m00 * dx[i] + m01 * dy[i]
         yi = m10 * dx[i] + m11 * dy[i]
@@ -102,24 +101,8 @@ def _orbit_front(dx, dy, m, inv_e, fft_weights, c, s, w):  # pragma: no cover - 
         xy[1, i] = yi * inv_e
         fi = fft_weights[i]
         zw[i] = complex(xi * fi, yi * fi)
-        wi = w[i]
-        ci = np.float64(c[i])
-        si = np.float64(s[i])
-        wc = wi * ci
-        ws = wi * si
-        s0 += wi
-        sc += wc
-        ss += ws
-        scc += wc * ci
-        sss += ws * si
-        scs += wc * si
-        xc += wc * xi
-        ys_ += ws * yi
-        yc += wc * yi
-        xs += ws * xi
-        wx += wi * xi
-        wy += wi * yi
-    ok, af, ab, c0 = _demod_from_sums(s0, sc, ss, scc, sss, scs, xc, ys_, yc, xs, wx, wy)
+        acc = demod_add(acc, w[i], np.float64(c[i]), np.float64(s[i]), xi, yi)
+    ok, af, ab, c0 = _demod_from_sums(*acc)
     return x, y, xy, zw, ok, af, ab, c0
 
 

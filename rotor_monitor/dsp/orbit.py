@@ -167,30 +167,34 @@ def _ellipse(ok: bool, af: complex, ab: complex, c0: complex) -> Ellipse1X:
     return Ellipse1X(af, ab, c0)
 
 
+#: The 1X fit's twelve sums before the first sample (see :func:`demod_add`).
+DEMOD_ZERO = (0.0,) * 12
+
+
+@nb.njit(cache=True, nogil=True, inline='always')
+def demod_add(acc, wi, ci, si, xi, yi):  # pragma: no cover - compiled
+    """
+    Return the 1X fit's sums ``acc`` with one sample added (weight, cos θ, sin θ, x, y).
+
+    The sums, in order: Σw, Σw cos, Σw sin, Σw cos², Σw sin², Σw cos sin, Σw cos x,
+    Σw sin y, Σw cos y, Σw sin x, Σw x, Σw y.  Inlined into the loops that take a window's
+    samples (here and the analyzer's fused orbit pass), so the sums stay in registers.
+    """
+    s0, sc, ss, scc, sss, scs, xc, ys_, yc, xs, wx, wy = acc
+    wc = wi * ci
+    ws = wi * si
+    return (s0 + wi, sc + wc, ss + ws, scc + wc * ci, sss + ws * si, scs + wc * si,
+            xc + wc * xi, ys_ + ws * yi, yc + wc * yi, xs + ws * xi, wx + wi * xi,
+            wy + wi * yi)
+
+
 @nb.njit(cache=True, nogil=True)
 def _demod_sums(x, y, c, s, w):  # pragma: no cover - compiled
     """Return the weighted sums of the 1X fit in one pass (see :func:`_demodulate`)."""
-    s0 = sc = ss = scc = sss = scs = 0.0
-    xc = ys_ = yc = xs = wx = wy = 0.0
+    acc = DEMOD_ZERO
     for i in range(x.size):
-        wi = w[i]
-        ci = np.float64(c[i])
-        si = np.float64(s[i])
-        wc = wi * ci
-        ws = wi * si
-        s0 += wi
-        sc += wc
-        ss += ws
-        scc += wc * ci
-        sss += ws * si
-        scs += wc * si
-        xc += wc * x[i]
-        ys_ += ws * y[i]
-        yc += wc * y[i]
-        xs += ws * x[i]
-        wx += wi * x[i]
-        wy += wi * y[i]
-    return s0, sc, ss, scc, sss, scs, xc, ys_, yc, xs, wx, wy
+        acc = demod_add(acc, w[i], np.float64(c[i]), np.float64(s[i]), x[i], y[i])
+    return acc
 
 
 @nb.njit(cache=True, nogil=True)
