@@ -26,8 +26,8 @@ import numpy as np
 
 from rotor_monitor.core.params import RotorParams
 from rotor_monitor.dsp import AnalyzerConfig, WindowAnalyzer, WindowSpec
-from rotor_monitor.dsp.analyzer import _orbit_front
 from rotor_monitor.dsp.orbit import _ellipse
+from rotor_monitor.dsp.orbit_front import _orbit_front
 from rotor_monitor.dsp.regime import analytic_check, classify
 from rotor_monitor.dsp.synthetic import rubbing_orbit
 from scipy import fft as scipy_fft

@@ -7,7 +7,8 @@ import pytest
 
 from rotor_monitor.core.params import MachineScale
 from rotor_monitor.dsp.kinematics import KinematicsEstimator, SavitzkyGolay
-from rotor_monitor.dsp.kinematics_samples import clean_runs, count_crossings, noise_sigma
+from rotor_monitor.dsp.kinematics_samples import clean_runs, count_crossings
+from rotor_monitor.dsp.noise import noise_sigma
 from rotor_monitor.dsp.sticking import fold_sticking
 from rotor_monitor.dsp.synthetic import rubbing_orbit
 
@@ -229,7 +230,7 @@ def test_slope_fit_span_follows_the_samples_per_natural_period(fs, k_expected):
 @pytest.mark.parametrize('scale', [1e-6, 1.0, 1e6])
 def test_angle_steps_are_atan2_of_consecutive_samples(scale):
     """The vectorised atan2 of the whirl angle's steps against numpy's, in every octant."""
-    from rotor_monitor.dsp.kinematics_samples import _angle_steps
+    from rotor_monitor.dsp.angle_steps import _angle_steps
 
     rng = np.random.default_rng(7)
     xy = rng.normal(size=(2, 20001)) * scale
@@ -248,7 +249,7 @@ def test_angle_steps_are_atan2_of_consecutive_samples(scale):
 
 def test_angle_step_from_or_to_the_origin_is_zero():
     """A sample at the origin has no angle: its steps are 0 (no NaN into the sums)."""
-    from rotor_monitor.dsp.kinematics_samples import _angle_steps
+    from rotor_monitor.dsp.angle_steps import _angle_steps
 
     xy = np.array([[1.0, 0.0, -1.0], [0.5, 0.0, 2.0]])
     out = np.full(2, np.nan)

@@ -11,7 +11,6 @@ from dataclasses import dataclass, field
 import math
 from typing import Optional
 
-import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -19,8 +18,8 @@ from rotor_monitor.core.params import MachineScale, RotorParams
 from rotor_monitor.dsp._records import fast_init
 from rotor_monitor.dsp.geometry import ProbePair
 from rotor_monitor.dsp.kinematics import Kinematics, KinematicsEstimator
-from rotor_monitor.dsp.orbit import (_demod_from_sums, _ellipse, demod_add, DEMOD_ZERO, Ellipse1X,
-                                     OrbitStats)
+from rotor_monitor.dsp.orbit import _ellipse, Ellipse1X, OrbitStats
+from rotor_monitor.dsp.orbit_front import _orbit_front, _window_checks
 from rotor_monitor.dsp.regime import (_analytic_check, _limits, AnalyticCheck, classify,
                                       regime_statement, RegimeEstimate, RegimeThresholds)
 from rotor_monitor.dsp.runout import RunoutStatus, SlowRollCompensator
@@ -32,79 +31,6 @@ TWO_PI = 2.0 * math.pi
 
 #: Largest relative deviation of a sample interval from 1 / sample_rate accepted.
 DT_TOLERANCE = 0.01
-
-# The input checks, compiled: one pass instead of a temporary array per test.
-_jit = nb.njit(cache=True, nogil=True)
-
-
-@_jit
-def _window_checks(dx, dy, th, t, dt):  # pragma: no cover - compiled
-    """
-    Check a window's samples and float times in one pass.
-
-    Returns (whether the equal-length 1-D arrays dx, dy and th are all finite, min θ,
-    max θ, whether the times t are all finite, max |t[i+1] − t[i] − dt| as
-    :func:`rotor_monitor.dsp.timebase.step_error` (nan for fewer than 2 times)); an
-    empty t (no times given) is finite.
-    """
-    ok = True
-    th_min = th[0]
-    th_max = th[0]
-    for i in range(dx.size):
-        if not (math.isfinite(dx[i]) and math.isfinite(dy[i]) and math.isfinite(th[i])):
-            ok = False
-        if th[i] < th_min:
-            th_min = th[i]
-        elif th[i] > th_max:
-            th_max = th[i]
-    t_ok = True
-    for i in range(t.size):
-        if not math.isfinite(t[i]):
-            t_ok = False
-    err = math.nan
-    if t.size >= 2:
-        err = abs((t[1] - t[0]) - dt)
-        for i in range(1, t.size - 1):
-            e = abs((t[i + 1] - t[i]) - dt)
-            if e > err:
-                err = e
-    return ok, th_min, th_max, t_ok, err
-
-
-@_jit
-def _orbit_front(dx, dy, m, inv_e, fft_weights, c, s, w):  # pragma: no cover - compiled
-    """
-    Turn probe readings into the orbit and everything the stages read from it, in one pass.
-
-    Returns (x, y [m], X and Y = (x, y) / e as a (2, n) array, the windowed complex
-    orbit for the FFT (x + i y) · w, then the 1X fit (ok, a_f, a_b, c) of
-    :func:`rotor_monitor.dsp.orbit._demod_solve` with the basis cos θ, sin θ (c, s)
-    and the weights w): the same scalar operations as the numpy expressions and the
-    kernels they replace, without their temporaries and passes.
-    """
-    n = dx.size
-    x = np.empty(n)
-    y = np.empty(n)
-    xy = np.empty((2, n))
-    zw = np.empty(n, np.complex128)
-    m00 = m[0, 0]
-    m01 = m[0, 1]
-    m10 = m[1, 0]
-    m11 = m[1, 1]
-    acc = DEMOD_ZERO  # the sums of the 1X fit, as orbit._demod_sums
-    for i in range(n):
-        xi = m00 * dx[i] + m01 * dy[i]
-        yi = m10 * dx[i] + m11 * dy[i]
-        x[i] = xi
-        y[i] = yi
-        xy[0, i] = xi * inv_e
-        xy[1, i] = yi * inv_e
-        fi = fft_weights[i]
-        zw[i] = complex(xi * fi, yi * fi)
-        acc = demod_add(acc, w[i], np.float64(c[i]), np.float64(s[i]), xi, yi)
-    ok, af, ab, c0 = _demod_from_sums(*acc)
-    return x, y, xy, zw, ok, af, ab, c0
-
 
 # The times of a window given without them (an empty array, finite).
 _NO_TIMES = np.empty(0)

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 from rotor_monitor.dsp.folded_profile import _fold_profile, _jit, _stick_mask, TWO_PI
-from rotor_monitor.dsp.kinematics_samples import _np_sum
+from rotor_monitor.dsp.numpy_sums import _np_sum
 
 
 @_jit

@@ -48,9 +48,9 @@ from numpy.typing import ArrayLike
 from rotor_monitor.core.params import MachineScale
 from rotor_monitor.dsp._records import fast_init
 from rotor_monitor.dsp.folded_profile import FoldedSticking
-from rotor_monitor.dsp.kinematics_samples import (_half_span, _kinematics_pass,
-                                                  _MAD4_TO_SIGMA, clean_runs, count_crossings,
-                                                  sample_plateau, TWO_PI)
+from rotor_monitor.dsp.kinematics_samples import (_half_span, _kinematics_pass, clean_runs,
+                                                  count_crossings, sample_plateau, TWO_PI)
+from rotor_monitor.dsp.noise import _MAD4_TO_SIGMA
 from rotor_monitor.dsp.savgol import SavitzkyGolay  # noqa: F401 - re-exported
 from rotor_monitor.dsp.sticking import (  # noqa: F401 - fold_sticking re-exported
     _fold_time_checked, FLOOR_REL, fold_sticking, fold_time_sticking, LEVEL_RATIO)

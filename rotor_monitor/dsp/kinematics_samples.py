@@ -2,9 +2,12 @@
 The per-sample arithmetic of the contact kinematics, and the stick-run masks.
 
 :class:`rotor_monitor.dsp.kinematics.KinematicsEstimator` calls the compiled kernels
-here (angle steps, the slope fit's span, the MAD of fourth differences) and the run
-cleaning and crossing count of the ``'threshold'`` sticking estimator; :func:`unwrap`
-and :func:`noise_sigma` are their plain numpy counterparts.
+here (the angles' pass, the slope fit's span, the whole per-sample pass) and the run
+cleaning and crossing count of the ``'threshold'`` sticking estimator; :func:`unwrap` is
+the plain numpy counterpart of the angles' unwrapping.  The kernels they call live in
+:mod:`~rotor_monitor.dsp.angle_steps` (the whirl angle's steps),
+:mod:`~rotor_monitor.dsp.noise` (the noise σ from fourth differences) and
+:mod:`~rotor_monitor.dsp.numpy_sums` (numpy's pairwise sum, compiled).
 """
 
 from __future__ import annotations
@@ -15,11 +18,12 @@ from typing import Tuple
 import numba as nb
 import numpy as np
 
+from rotor_monitor.dsp.angle_steps import _angle_steps
+from rotor_monitor.dsp.noise import _mad4
+from rotor_monitor.dsp.numpy_sums import _np_sum
+
 
 TWO_PI = 2.0 * math.pi
-
-#: Factor from the MAD of a 4th difference of white noise to its σ: 1.4826 / sqrt(70).
-_MAD4_TO_SIGMA = 1.482602218505602 / math.sqrt(70.0)
 
 # The per-sample arithmetic of a window, compiled into one pass: the same scalar
 # operations in the same order as the numpy expressions they replace (no fast-math, so
@@ -30,155 +34,6 @@ _INV_TWO_PI = 1.0 / TWO_PI
 
 #: The rows of the per-sample array of :func:`_per_sample_span`.
 _ROWS = ('omega', 'r', 'dphi', 'vrel', 'psi', 'r_raw')
-
-
-@_jit
-def _pairwise_block(a, lo, n):  # pragma: no cover - compiled
-    """Return numpy's pairwise sum of a block a[lo:lo + n], n <= 128 (8 accumulators)."""
-    if n < 8:
-        res = 0.0
-        for i in range(lo, lo + n):
-            res += a[i]
-        return res
-    r0 = a[lo]
-    r1 = a[lo + 1]
-    r2 = a[lo + 2]
-    r3 = a[lo + 3]
-    r4 = a[lo + 4]
-    r5 = a[lo + 5]
-    r6 = a[lo + 6]
-    r7 = a[lo + 7]
-    m = n - n % 8
-    for i in range(lo + 8, lo + m, 8):
-        r0 += a[i]
-        r1 += a[i + 1]
-        r2 += a[i + 2]
-        r3 += a[i + 3]
-        r4 += a[i + 4]
-        r5 += a[i + 5]
-        r6 += a[i + 6]
-        r7 += a[i + 7]
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    for i in range(lo + m, lo + n):
-        res += a[i]
-    return res
-
-
-@_jit
-def _pairwise(a, lo, n):  # pragma: no cover - compiled
-    """
-    Return numpy's pairwise sum of a[lo:lo + n] (its blocks of 8 and 128, its order).
-
-    numpy halves a range of more than 128 values (the first half a multiple of 8) and
-    adds the two halves' sums; the recursion is unrolled onto an explicit stack here
-    (a recursive compiled function segfaults when numba loads it from its cache).
-    """
-    if n <= 128:
-        return _pairwise_block(a, lo, n)
-    s_lo = np.empty(64, np.intp)
-    s_n = np.empty(64, np.intp)
-    s_stage = np.empty(64, np.intp)  # 0: new, 1: left half done, 2: right half done
-    s_left = np.empty(64)
-    d = 0
-    s_lo[0] = lo
-    s_n[0] = n
-    s_stage[0] = 0
-    ret = 0.0
-    while True:
-        cn = s_n[d]
-        if cn <= 128:
-            ret = _pairwise_block(a, s_lo[d], cn)
-            d -= 1
-        else:
-            n2 = cn // 2
-            n2 -= n2 % 8
-            if s_stage[d] == 0:
-                s_stage[d] = 1
-                s_lo[d + 1] = s_lo[d]
-                s_n[d + 1] = n2
-                s_stage[d + 1] = 0
-                d += 1
-                continue
-            if s_stage[d] == 1:
-                s_left[d] = ret
-                s_stage[d] = 2
-                s_lo[d + 1] = s_lo[d] + n2
-                s_n[d + 1] = cn - n2
-                s_stage[d + 1] = 0
-                d += 1
-                continue
-            ret = s_left[d] + ret
-            d -= 1
-        if d < 0:
-            return ret
-
-
-@_jit
-def _np_sum(a):  # pragma: no cover - compiled
-    """
-    Return ``np.add.reduce(a)`` of a contiguous 1-D float64 array, bit for bit (compiled).
-
-    numpy adds a contiguous array pairwise onto the identity 0.0; the same additions
-    here, without a numpy call's ~1 µs from Python.
-    """
-    return 0.0 + _pairwise(a, 0, a.size)
-
-
-#: Taylor coefficients of atan(u)/u in u² (1, −1/3, 1/5, …), 12 terms: on |u| ≤ tan(π/8)
-#: the first omitted term, u²⁵/25, is below 1.2e-11 rad.
-_ATAN_TERMS = tuple((-1.0) ** k / (2 * k + 1) for k in range(12))
-_TAN_PI_8 = math.tan(math.pi / 8.0)
-_PI_4 = 0.25 * math.pi
-_PI_2 = 0.5 * math.pi
-
-
-# error_model='numpy': no zero-division check (the divisor is kept > 0 here), whose branch
-# would keep the loop from vectorising.
-@nb.njit(cache=True, nogil=True, error_model='numpy')
-def _angle_steps(xy, out):  # pragma: no cover - compiled
-    """
-    Fill ``out[i]`` with the angle from sample i to i + 1 of the (2, n) orbit, in [−π, π].
-
-    atan2(X_i Y_{i+1} − Y_i X_{i+1}, X_i X_{i+1} + Y_i Y_{i+1}): the wrapped step of the
-    whirl angle straight from the two samples, in float64.  atan2 is written out with
-    selects instead of branches (octant reduction to |u| ≤ tan(π/8), then the series,
-    error < 1e-10 rad) so that the loop vectorises: libm's scalar atan2f of every sample
-    cost about as much as the window's FFT.  A sample at the origin gives a step of 0.
-    """
-    n = out.size
-    x = xy[0]
-    y = xy[1]
-    c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11 = _ATAN_TERMS
-    for i in range(n):
-        c = x[i] * y[i + 1] - y[i] * x[i + 1]
-        d = x[i] * x[i + 1] + y[i] * y[i + 1]
-        a = abs(c)
-        b = abs(d)
-        swap = a > b
-        lo = b if swap else a
-        big = a if swap else b
-        big = big if big > 1e-300 else 1e-300
-        t = lo / big
-        hi = t > _TAN_PI_8
-        num = t - 1.0 if hi else t
-        den = t + 1.0 if hi else 1.0
-        u = num / den
-        z = u * u
-        p = c11 * z + c10   # Horner, highest term first
-        p = p * z + c9
-        p = p * z + c8
-        p = p * z + c7
-        p = p * z + c6
-        p = p * z + c5
-        p = p * z + c4
-        p = p * z + c3
-        p = p * z + c2
-        p = p * z + c1
-        p = p * z + c0
-        r = u * p + (_PI_4 if hi else 0.0)
-        r = _PI_2 - r if swap else r
-        r = math.pi - r if d < 0.0 else r
-        out[i] = -r if c < 0.0 else r
 
 
 @_jit
@@ -387,70 +242,6 @@ def _kinematics_pass(th, xy, h, rd, r0, fixed_k, span_bins, fold_bins, max_half_
             mad[0], mad[1], r_min, r_max, r_mean, psi_sum, psi_min)
 
 
-@_jit
-def _kth_smallest(a, k):  # pragma: no cover - compiled
-    """
-    Return the k-th smallest value (0-based) of a NaN-free 1-D array, reordering it.
-
-    Quickselect with branch-free partitions (a median-of-three pivot; the values below
-    it moved to the front by a conditional increment instead of a branch, then the
-    values equal to it): the same value as ``np.partition(a, k)[k]``, which a NaN-free
-    array's order statistic fixes.  On new data in every window the branches of a
-    classic (Hoare) partition mispredict about every other comparison, which cost 3x
-    the partition's own work.
-    """
-    lo = 0
-    hi = a.size - 1
-    while hi > lo:
-        x = a[lo]
-        y = a[(lo + hi) >> 1]
-        z = a[hi]
-        pivot = max(min(x, y), min(max(x, y), z))
-        j = lo
-        for i in range(lo, hi + 1):
-            v = a[i]
-            a[i] = a[j]
-            a[j] = v
-            j += v < pivot
-        if k < j:
-            hi = j - 1
-            continue
-        # a[j:hi + 1] >= pivot, and the pivot is one of them: the values equal to it
-        # next (at least one, so every round makes progress).
-        e = j
-        for i in range(j, hi + 1):
-            v = a[i]
-            a[i] = a[e]
-            a[e] = v
-            e += v <= pivot
-        if k < e:
-            return pivot
-        lo = e
-    return a[k]
-
-
-@_jit
-def _mad4(a, stride):  # pragma: no cover - compiled
-    """Return the middle order statistic of |Δ⁴a| (every stride-th) per row of a 2-D a."""
-    rows, n = a.shape
-    m = (n - 4 + stride - 1) // stride
-    out = np.empty(rows)
-    d4 = np.empty(m)
-    for j in range(rows):
-        nan = False
-        for i in range(m):
-            k = i * stride
-            v = abs(a[j, k + 4] - 4.0 * a[j, k + 3] + 6.0 * a[j, k + 2]
-                    - 4.0 * a[j, k + 1] + a[j, k])
-            d4[i] = v
-            nan |= v != v
-        if nan:  # (overflowing input) numpy's order of NaNs
-            out[j] = np.partition(d4, m // 2)[m // 2]
-        else:
-            out[j] = _kth_smallest(d4, m // 2)
-    return out
-
-
 def unwrap(p: np.ndarray) -> np.ndarray:
     """
     Unwrap an angle sequence (like numpy.unwrap with the default period 2π, but faster).
@@ -465,44 +256,6 @@ def unwrap(p: np.ndarray) -> np.ndarray:
     np.cumsum(d, out=out[1:])
     out[1:] += p[0]
     return out
-
-
-def noise_sigma(a: np.ndarray, stride: int = 1) -> np.ndarray:
-    """
-    Robust σ of white noise on a smooth, well-sampled signal (MAD of 4th differences).
-
-    A sinusoid with P samples per cycle and amplitude A contributes about A (2π/P)⁴ to a
-    4th difference, far below the noise for P ≳ 20; isolated kinks and spikes barely move
-    the median.
-
-    Parameters
-    ----------
-    a : numpy.ndarray
-        Samples along the last axis, shape (..., n).
-    stride : int
-        Use every ``stride``-th fourth difference for the median (cheaper; the MAD of
-        n / stride values is still within a few per cent for n / stride ≳ 500).
-
-    Returns
-    -------
-    numpy.ndarray or float
-        σ per row (0 for fewer than 5 samples).
-
-    """
-    a = np.asarray(a, dtype=float)
-    if a.shape[-1] < 5:
-        return np.zeros(a.shape[:-1]) if a.ndim > 1 else 0.0
-    n = a.shape[-1]
-    s = slice(0, n - 4, stride)
-
-    def at(k: int) -> np.ndarray:
-        return a[..., k:n - 4 + k:stride]
-
-    d4 = np.abs(at(4) - 4.0 * at(3) + 6.0 * at(2) - 4.0 * at(1) + a[..., s])
-    # The middle order statistic (np.partition is much cheaper than np.median here).
-    k = d4.shape[-1] // 2
-    out = _MAD4_TO_SIGMA * np.partition(d4, k, axis=-1)[..., k]
-    return float(out) if a.ndim == 1 else out
 
 
 def _runs(mask: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
