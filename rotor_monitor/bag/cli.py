@@ -33,7 +33,7 @@ from rotor_monitor.bag.reader import BagError, MessageStream, open_bag
 from rotor_monitor.bag.report_row import COLUMN_TYPES, COLUMNS, row_values, WindowRow
 from rotor_monitor.bag.sim_recording import record_sim, select_topics
 from rotor_monitor.bag.writer import BagExistsError
-from rotor_monitor.core.cli import check_writable, refuse_existing, UsageError
+from rotor_monitor.core.cli_outputs import check_writable, refuse_existing, UsageError
 from rotor_monitor.core.machine import Machine
 
 #: How a -p value that cannot be read is described (bool: true or false).

@@ -26,6 +26,8 @@ from typing import Any, Dict, List, Optional
 import warnings
 
 from rotor_monitor.core import defaults
+from rotor_monitor.core.cli_outputs import (cannot_write, check_writable, refuse_existing,
+                                            UsageError, write_trajectory)
 from rotor_monitor.core.one_line_parser import OneLineParser
 from rotor_monitor.core.params import RotorParams
 
@@ -42,10 +44,6 @@ _START_HELP = ('initial state: backward on Σs at the rolling radius (default) o
 MAX_SAMPLES = 5e7
 #: Largest sweep grid.
 MAX_POINTS = 10_000_000
-
-
-class UsageError(Exception):
-    """A bad command-line value; the message names the flag."""
 
 
 def _add_model(p: argparse.ArgumentParser, with_speed: bool = True, axes: bool = False
@@ -115,60 +113,6 @@ def _workers(a: argparse.Namespace) -> Optional[int]:
     if a.workers is not None and a.workers < 1:
         raise UsageError(f'--workers: must be >= 1, got {a.workers}')
     return a.workers
-
-
-def check_writable(flag: str, path: str) -> None:
-    """
-    Refuse an output whose folder does not exist or is not writable, or that is a folder.
-
-    Parameters
-    ----------
-    flag : str
-        The option (or argument) naming the output, for the message.
-    path : str
-        The file (or a ``.parquet`` folder) to write; its folder is never created.
-
-    Raises
-    ------
-    UsageError
-        Naming ``flag`` and the folder or path.
-
-    """
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise UsageError(f'{flag}: folder {folder!r} does not exist')
-    if not os.access(folder, os.W_OK):
-        raise UsageError(f'{flag}: folder {folder!r} is not writable')
-    if os.path.isdir(path) and not path.endswith('.parquet'):
-        raise UsageError(f'{flag}: {path!r} is a folder')
-
-
-def refuse_existing(path: Any, what: str) -> None:
-    """
-    Refuse to overwrite: raise if ``path`` exists (a dangling symlink counts).
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        A file or folder the command would write.
-    what : str
-        What it is, for the message (the flag, or the file's role).
-
-    Raises
-    ------
-    UsageError
-        Naming ``what`` and ``path``.
-
-    """
-    if os.path.lexists(path):
-        raise UsageError(f'{what} {os.fspath(path)} exists; refusing to overwrite it (choose '
-                         'another name or remove it)')
-
-
-def _cannot_write(flag: str, path: str, err: OSError) -> UsageError:
-    """Return the error of an output that the system refused (naming the option)."""
-    where = 'it' if err.filename in (None, path) else err.filename
-    return UsageError(f'{flag} {path}: cannot write {where} ({err.strerror or err})')
 
 
 def _out(a: argparse.Namespace, obj: dict, text: str) -> None:
@@ -252,38 +196,14 @@ def cmd_simulate(a: argparse.Namespace) -> int:
     tr = simulate(p, a.t_end, a.dt, start=a.start, rtol=a.rtol, atol=a.atol,
                   t_start=a.t_start)
     try:
-        _write_trajectory(tr, p, a.output, ev_path)
+        write_trajectory(tr, p, a.output, ev_path)
     except OSError as err:  # e.g. a folder that refuses files (/proc), a full disk
-        raise _cannot_write('--output', a.output, err) from None
+        raise cannot_write('--output', a.output, err) from None
     ev = tr.events
     d = {'output': a.output, 'events': ev_path, 'samples': len(tr), 'n_events': len(ev),
          'params': p.as_dict()}
     _out(a, d, f'wrote {len(tr)} samples to {a.output} and {len(ev)} events to {ev_path}')
     return 0
-
-
-def _write_trajectory(tr: Any, p: RotorParams, output: str, ev_path: str) -> None:
-    """Write ``simulate``'s files: .npz (events inside, ``ev_path == output``) or CSVs."""
-    import numpy as np
-    cols = ('tau', 'x', 'y', 'r', 'dr', 'phi', 'dphi', 'theta', 'vrel', 'mode')
-    ev = tr.events
-    # 'x': a file that appeared since cmd_simulate checked is not overwritten either.
-    if ev_path == output:
-        with open(output, 'xb') as fh:
-            np.savez_compressed(fh, **{c: getattr(tr, c) for c in cols},
-                                event_tau=ev.tau, event_kind=ev.kind, event_mode=ev.mode,
-                                params=json.dumps(p.as_dict()))
-    else:
-        data = np.column_stack([getattr(tr, c) for c in cols])
-        with open(output, 'x', encoding='utf-8') as fh:
-            np.savetxt(fh, data, delimiter=',', header=','.join(cols), comments='',
-                       fmt=['%.12g'] * 9 + ['%d'])
-        from rotor_monitor.core.modes import EventKind, Mode
-        with open(ev_path, 'x', encoding='utf-8') as fh:
-            fh.write('tau,kind,mode_after,x,y\n')
-            for t, k, m, x, y in zip(ev.tau, ev.kind, ev.mode, ev.x, ev.y):
-                fh.write(f'{t:.15g},{EventKind(int(k)).name.lower()},'
-                         f'{Mode(int(m)).name.lower()},{x:.12g},{y:.12g}\n')
 
 
 def parse_axis(text: str, flag: str) -> List[float]:
@@ -359,7 +279,7 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     except OSError as err:  # e.g. a folder that refuses files (/proc), a full disk
         if not a.output:
             raise
-        raise _cannot_write('--output', a.output, err) from None
+        raise cannot_write('--output', a.output, err) from None
     if not collect:
         print(f'{len(spec)} points in {a.output}')
         return 0
@@ -393,7 +313,7 @@ def cmd_figures(a: argparse.Namespace) -> int:
         path = make_all(a.outdir, quick=a.quick, workers=workers,
                         stream=None if a.json else sys.stderr, progress=not quiet)
     except OSError as err:
-        raise _cannot_write('outdir', a.outdir, err) from None
+        raise cannot_write('outdir', a.outdir, err) from None
     _out(a, {'outdir': a.outdir, 'summary': path}, f'summary: {path}')
     return 0
 
