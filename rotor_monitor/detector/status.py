@@ -160,6 +160,7 @@ class StatusBuilder:
         self.last = None
         self.held = False
         self.rolling_run = 0
+        self.backward_1x_run = 0
 
     def hold(self, why: str = 'the window restart') -> None:
         """

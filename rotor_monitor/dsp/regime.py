@@ -101,18 +101,19 @@ def _undetermined(reason: str) -> RegimeEstimate:
 # The thresholds as the reasons print them (f'{x:g}'), for the last thresholds seen
 # (the analyzer asks with the same ones every window; formatting floats is a good part
 # of a classification's cost).
-_TEXTS_LAST: list = [None, None]
+# One (thresholds, texts) pair, replaced in one store: a thread reading it never sees
+# the texts of other thresholds (the reference also keeps their id from being reused).
+_TEXTS_LAST: list = [(None, ())]
 
 
 def _threshold_texts(th: 'RegimeThresholds') -> Tuple[str, str, str, str, str]:
     """Return f'{x:g}' of contact_min, contact_full, omega_min, rolling_min, stick_min."""
-    last = _TEXTS_LAST
-    th_last, texts = last[0], last[1]
+    th_last, texts = _TEXTS_LAST[0]
     if th_last is th:
         return texts
     texts = (f'{th.contact_min:g}', f'{th.contact_full:g}', f'{th.omega_min:g}',
              f'{th.rolling_min:g}', f'{th.stick_min:g}')
-    last[0], last[1] = th, texts  # (a reference: the id cannot be reused meanwhile)
+    _TEXTS_LAST[0] = (th, texts)
     return texts
 
 
