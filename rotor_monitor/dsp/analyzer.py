@@ -271,15 +271,11 @@ class WindowAnalyzer:
         self._weights = self.spectrum.window
         # μ_lim and Ω_c of the configured machine, for the analytic check of every window.
         self._mu_lim, self._omega_c = _limits(config.machine)
-        # The arguments of the line search that do not change from window to window:
-        # the bin ranges of the backward and forward bands, the bin width and the
-        # window's tabulated response (FullSpectrumAnalyzer._two_peaks, once).
-        sa = self.spectrum
+        # The arguments of the line search in the backward and forward bands, which do
+        # not change from window to window.
         fs = config.sample_rate_hz
         lo = config.min_line_hz
-        self._line_args = (sa.sample_rate_hz / sa.freqs_hz.size,
-                           *sa._band_of_freqs(-0.5 * fs, -lo), *sa._band_of_freqs(lo, 0.5 * fs),
-                           sa._interp_ok, sa._rho, sa._delta, sa._half, sa._gain)
+        self._line_args = self.spectrum._two_band_args((-0.5 * fs, -lo), (lo, 0.5 * fs))
 
     def analyze_window(self, window: SampleWindow) -> WindowResult:
         """
@@ -396,13 +392,9 @@ class WindowAnalyzer:
             np.sin(th32), self._weights)
         kin = self.kinematics._estimate_nd(xy, th)
         spec = self.spectrum._compute_weighted(zw)
-        if ok_1x:
-            ell = Ellipse1X(af, ab, c0)
-            f1 = abs(af)  # (its forward_radius and backward_radius)
-            b1 = abs(ab)
-        else:
-            ell = _ellipse(ok_1x, af, ab, c0)
-            f1 = b1 = math.nan
+        ell = _ellipse(ok_1x, af, ab, c0)
+        f1 = ell.forward_radius
+        b1 = ell.backward_radius
         # Radius of the orbit from the kinematics' (lightly smoothed) R: the same
         # unfiltered orbit, without recomputing the radius of the noisy samples.
         r0 = self.config.machine.r0 * e

@@ -323,6 +323,14 @@ def _tau_rel(dtau, cover, all_stuck):  # pragma: no cover - compiled
 
 
 @_jit
+def _no_fold():  # pragma: no cover - compiled
+    """Return :func:`_fold_time_driver`'s result without an estimate (ok False, empty)."""
+    e_i = np.empty(0, np.intp)
+    return (False, e_i, e_i, np.empty((3, 0)), math.nan, math.nan, np.empty((0, 2)), 0, False,
+            math.nan, np.empty(0, np.bool_), 0.0, 0.0)
+
+
+@_jit
 def _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis, level_ratio,
                       departure_exponent, smooth_bins, noise_excess, target_rel,
                       max_smooth_bins, floor_rel, scale_tolerance, psi_sum, psi_min,
@@ -344,27 +352,20 @@ def _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis, le
     if sgn < 0:
         psi = -psi
         have_stats = False
-    e_i = np.empty(0, np.intp)
-    e_r = np.empty((3, 0))
-    e_b = np.empty(0, np.bool_)
-    e_iv = np.empty((0, 2))
     if n < 4 * bins or psi[n - 1] - psi[0] <= 0:
-        return (False, e_i, e_i, e_r, math.nan, math.nan, e_iv, 0, False, math.nan, e_b, 0.0,
-                0.0)
+        return _no_fold()
     b, cnt, s, pos, rbin, a, s2, s2_drift = _fold_time(psi, r, h, bins, psi_sum, psi_min,
                                                        have_stats)
     nv = 0
     for j in range(bins):
         nv += cnt[j] != 0
     if nv < max(8, bins // 4) or not (a > 0) or not math.isfinite(s2):
-        return (False, e_i, e_i, e_r, math.nan, math.nan, e_iv, 0, False, math.nan, e_b, 0.0,
-                0.0)
+        return _no_fold()
     ok, prof, dtau, t1, ratio = _time_profile(
         pos, s, rbin, cnt, a, s2, s2_drift, omega, rd, sgn, sigma, k_sigma, target_rel,
         smooth_bins, max_smooth_bins, noise_excess, floor_rel)
     if not ok:  # ψ does not advance monotonically: not a steady rub
-        return (False, e_i, e_i, e_r, math.nan, math.nan, e_iv, 0, False, math.nan, e_b, 0.0,
-                0.0)
+        return _no_fold()
     # The sticks' plateau off 0 (a scale error within the tolerance): the profile is
     # mapped back, V = (V_meas − c) / (1 − c / ΩRd), exact for a common scale error.
     roll = omega * rd

@@ -281,18 +281,19 @@ class FullSpectrumAnalyzer:
                 self._bands[(f_lo_hz, f_hi_hz)] = band
         return band
 
-    def _band_of_freqs(self, f_lo_hz: float, f_hi_hz: float) -> Tuple[int, int]:
-        """Bin range of a band in this analyzer's bins (:meth:`_band_of` of its spectra)."""
-        return _band(self.freqs_hz, f_lo_hz, f_hi_hz)
+    def _two_band_args(self, band1: Tuple[float, float], band2: Tuple[float, float]
+                       ) -> tuple:
+        """
+        Return the arguments of :func:`_lines_in_bands` after a spectrum's own two.
 
-    def _two_peaks(self, spectrum: FullSpectrum, band1: Tuple[float, float],
-                   band2: Tuple[float, float]) -> Tuple[float, float, float, float]:
-        """Return :meth:`peak` of two bands in one compiled call (f1, a1, f2, a2)."""
-        lo1, hi1 = self._band_of(spectrum, band1[0], band1[1])
-        lo2, hi2 = self._band_of(spectrum, band2[0], band2[1])
-        return _lines_in_bands(spectrum.amplitude, spectrum.freqs_hz, spectrum.bin_hz, lo1,
-                               hi1, lo2, hi2, self._interp_ok, self._rho, self._delta,
-                               self._half, self._gain)
+        For spectra of this analyzer's bins, :meth:`peak` of two bands [Hz] in one
+        compiled call is ``_lines_in_bands(spectrum.amplitude, spectrum.freqs_hz,
+        *args)``: the bin width, both bin ranges and the window's tabulated response,
+        taken once for a caller that asks for the same bands every window.
+        """
+        f = self.freqs_hz
+        return (self.sample_rate_hz / f.size, *_band(f, *band1), *_band(f, *band2),
+                self._interp_ok, self._rho, self._delta, self._half, self._gain)
 
     def line(self, x: ArrayLike, y: ArrayLike, freq_hz: float) -> complex:
         """

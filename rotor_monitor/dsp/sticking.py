@@ -111,21 +111,6 @@ def fold_sticking(vrel: np.ndarray, psi: np.ndarray, sigma_v: float, bins: int =
                           t1, ratio, turns, b, hysteresis * t1)
 
 
-def _fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, rd: float,
-                        sigma: float, bins: int, k_sigma: float, hysteresis: float,
-                        level_ratio: float, departure_exponent: float, smooth_bins: int,
-                        noise_excess: float, target_rel: float, max_smooth_bins: int,
-                        floor_rel: float, scale_tolerance: float = 0.0
-                        ) -> Tuple[Optional[FoldedSticking], Optional[np.ndarray]]:
-    """Return :func:`fold_time_sticking` and its per-sample stick mask (None, None)."""
-    return _fold_time_checked(
-        np.ascontiguousarray(psi, dtype=float), np.ascontiguousarray(r, dtype=float),
-        float(h), float(omega), float(rd), float(sigma), int(bins), float(k_sigma),
-        float(hysteresis), float(level_ratio), float(departure_exponent), int(smooth_bins),
-        float(noise_excess), float(target_rel), int(max_smooth_bins), float(floor_rel),
-        float(scale_tolerance), 0.0, 0.0, False)
-
-
 def _fold_time_checked(psi: np.ndarray, r: np.ndarray, h: float, omega: float, rd: float,
                        sigma: float, bins: int, k_sigma: float, hysteresis: float,
                        level_ratio: float, departure_exponent: float, smooth_bins: int,
@@ -134,7 +119,7 @@ def _fold_time_checked(psi: np.ndarray, r: np.ndarray, h: float, omega: float, r
                        psi_min: float, have_stats: bool = True
                        ) -> Tuple[Optional[FoldedSticking], Optional[np.ndarray]]:
     """
-    Run :func:`_fold_time_sticking` on arguments already of their types.
+    Run :func:`fold_time_sticking` (and its stick mask) on arguments of their types.
 
     C-contiguous float64 arrays, Python floats and ints (the kinematics' own values):
     the conversions cost ~2 µs a window.  ``psi_sum`` and ``psi_min``: Σ ψ (from 0.0,
@@ -219,6 +204,9 @@ def fold_time_sticking(psi: np.ndarray, r: np.ndarray, h: float, omega: float, r
         early and the late half of the window with the noise (≈ 1 when steady).
 
     """
-    return _fold_time_sticking(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis,
-                               level_ratio, departure_exponent, smooth_bins, noise_excess,
-                               target_rel, max_smooth_bins, floor_rel, scale_tolerance)[0]
+    return _fold_time_checked(
+        np.ascontiguousarray(psi, dtype=float), np.ascontiguousarray(r, dtype=float),
+        float(h), float(omega), float(rd), float(sigma), int(bins), float(k_sigma),
+        float(hysteresis), float(level_ratio), float(departure_exponent), int(smooth_bins),
+        float(noise_excess), float(target_rel), int(max_smooth_bins), float(floor_rel),
+        float(scale_tolerance), 0.0, 0.0, False)[0]
