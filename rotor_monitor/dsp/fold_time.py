@@ -306,6 +306,18 @@ def _sticking_plateau(prof, t1, level):  # pragma: no cover - compiled
 
 
 @_jit
+def _unscale(v, c, roll):  # pragma: no cover - compiled
+    """
+    Return V_rel (a profile or samples) with a sticking plateau at c mapped back to 0.
+
+    A common scale error g of the radii turns V into (1 + g) V − g Ω Rd, which puts the
+    sticks at c = −g Ω Rd (``roll`` = Ω Rd); the exact inverse is (V − c) / (1 − c / Ω Rd).
+    Used by the folded estimator (in its driver) and the per-sample one alike.
+    """
+    return (v - c) / (1.0 - c / roll)
+
+
+@_jit
 def _tau_rel(dtau, cover, all_stuck):  # pragma: no cover - compiled
     """
     Return the sticking fraction: the bins' cover weighted by their time dτ/dψ.
@@ -372,7 +384,7 @@ def _fold_time_driver(psi, r, h, omega, rd, sigma, bins, k_sigma, hysteresis, le
     c = _sticking_plateau(prof, t1, scale_tolerance * abs(roll)) if scale_tolerance > 0 \
         else 0.0
     if c != 0.0:
-        prof = (prof - c) / (1.0 - c / roll)
+        prof = _unscale(prof, c, roll)
     cover, iv, crossings = _fold_profile(prof, t1, hysteresis, level_ratio,
                                          departure_exponent)
     all_stuck = True

@@ -47,6 +47,7 @@ from numpy.typing import ArrayLike
 
 from rotor_monitor.core.params import MachineScale
 from rotor_monitor.dsp._records import fast_init
+from rotor_monitor.dsp.fold_time import _unscale
 from rotor_monitor.dsp.folded_profile import FoldedSticking
 from rotor_monitor.dsp.kinematics_samples import (_half_span, _kinematics_pass, clean_runs,
                                                   count_crossings, sample_plateau, TWO_PI)
@@ -404,7 +405,7 @@ class KinematicsEstimator:
                 c = (sample_plateau(vrel[contact], thr, level, 2 * min_stick)
                      if level > 0 and n_contact else 0.0)
                 if c != 0.0:
-                    vrel = (vrel - c) / (1.0 - c / (omega_mean * self.rd))
+                    vrel = _unscale(vrel, c, omega_mean * self.rd)
                     scale_error = -c / (omega_mean * self.rd)
                 stick = clean_runs(contact & (np.abs(vrel) < thr), min_stick,
                                    self.min_slip) & contact
