@@ -67,10 +67,11 @@ def run_engine(t_end):
     return (cpu, wall), sim.tau_rel_last_period, sim.n_steps, len(tr.events), sim.n_fev
 
 
-def run_floor(t_end):
+def run_floor(t_end, kernels='plain'):
     st = initial_state(P)
     w0, c0 = time.perf_counter(), time.thread_time()
-    c = run_plain((int(st.mode), _full(st.y, P.omega)), param_vector(P), t_end, RTOL, ATOL)
+    c = run_plain((int(st.mode), _full(st.y, P.omega)), param_vector(P), t_end, RTOL, ATOL,
+                  kernels=kernels)
     return (time.thread_time() - c0, time.perf_counter() - w0), c
 
 
@@ -81,29 +82,38 @@ def engine_against_floor(t_end, periods, rounds=15):
     The ratio is taken on the CPU time of this thread (both are single-threaded compiled
     loops): on a shared machine the wall time also counts the time the process waited
     for a core, which differs between rounds by more than the two loops differ.  The
-    wall-clock ratio is printed beside it.
+    wall-clock ratio is printed beside it.  The plain loop runs twice a round: with
+    scipy's step and error norm as written (the floor, a0) and with the engine's own
+    restructured kernels (a1): engine / a1 is the cost of the engine's bookkeeping alone.
     """
     run_engine(10.0)
     run_floor(10.0)
-    te, tf = [], []
+    run_floor(10.0, 'engine')
+    te, tf, tk = [], [], []
     for _ in range(rounds):
         e = run_engine(t_end)
         f = run_floor(t_end)
+        k = run_floor(t_end, 'engine')
         te.append(e[0])
         tf.append(f[0])
-    te, tf = np.array(te), np.array(tf)
+        tk.append(k[0])
+    te, tf, tk = np.array(te), np.array(tf), np.array(tk)
     us = 1e6 / periods
-    print(f'(a)  compiled engine   {te[:, 0].min() * us:7.1f} µs CPU per whirl period (median '
+    print(f'(a)  compiled engine      {te[:, 0].min() * us:7.1f} µs CPU per whirl period (median '
           f'{np.median(te[:, 0]) * us:.1f}), {e[2]} steps, {e[3]} events, {e[4]} '
           'f-evaluations')
-    c = f[1]
-    print(f'(a0) plain DOP853 loop {tf[:, 0].min() * us:7.1f} µs CPU per whirl period (median '
-          f'{np.median(tf[:, 0]) * us:.1f}), {c["steps"]} steps, {c["events"]} events, '
-          f'{c["fev"]} f-evaluations')
+    for label, t, c in (('(a0) plain DOP853 loop', tf, f[1]),
+                        ("(a1) it, engine's kernels", tk, k[1])):
+        print(f'{label:<25}{t[:, 0].min() * us:7.1f} µs CPU per whirl period (median '
+              f'{np.median(t[:, 0]) * us:.1f}), {c["steps"]} steps, {c["events"]} events, '
+              f'{c["fev"]} f-evaluations')
     for k, what in ((0, 'CPU time'), (1, 'wall time')):
         print(f'     engine / plain loop ({what}, {rounds} interleaved rounds): '
               f'{te[:, k].min() / tf[:, k].min():.3f}x best, '
               f'{np.median(te[:, k]) / np.median(tf[:, k]):.3f}x median (target <= 1)')
+    print(f"     engine / plain loop on the engine's kernels (CPU time): "
+          f'{te[:, 0].min() / tk[:, 0].min():.3f}x best, '
+          f'{np.median(te[:, 0]) / np.median(tk[:, 0]):.3f}x median (bookkeeping alone)')
     return te[:, 1].min(), e[1]
 
 

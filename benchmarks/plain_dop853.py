@@ -2,10 +2,12 @@
 A plain compiled DOP853 event loop of the rotor/stator Filippov system: the speed floor.
 
 The least an exact event-driven integrator must do: DOP853 steps with scipy's error
-control (the engine's step, tableau and right-hand sides), the event functions at every
-step end, a root on the dense output where one changed sign, and the engine's switching
-rule.  No samples, no period or section statistics, no grazing checks inside a step.
-``benchmarks/bench_core.py`` runs it beside the engine on the same work.
+control (scipy's ``rk_step`` and error norm compiled as written, on the engine's tableau
+and right-hand sides), the event functions at every step end, a root on the dense output
+where one changed sign, and the engine's switching rule.  No samples, no period or
+section statistics, no grazing checks inside a step.  ``benchmarks/bench_core.py`` runs
+it beside the engine on the same work, and once more with the engine's own step kernels
+(``kernels='engine'``): that pair isolates the engine's bookkeeping.
 """
 
 import math
@@ -16,10 +18,70 @@ import numpy as np
 from rotor_monitor.core import engine as eng
 
 G_FLOOR = eng.G_FLOOR
+A, B, E3, E5 = eng.A, eng.B, eng.E3, eng.E5
+
+
+@eng._jit
+def rk_step(mode, y, f, h, p, K, ytmp, y_new, f_new):
+    """One DOP853 step as scipy's ``rk_step`` writes it: fills K[0..12], y_new, f_new."""
+    n = y.shape[0]
+    for i in range(n):
+        K[0, i] = f[i]
+    for s in range(1, eng.N_STAGES):
+        for i in range(n):
+            acc = 0.0
+            for j in range(s):
+                acc += K[j, i] * A[s, j]
+            ytmp[i] = y[i] + acc * h
+        eng.rhs(mode, ytmp, p, K[s])
+    for i in range(n):
+        acc = 0.0
+        for j in range(eng.N_STAGES):
+            acc += K[j, i] * B[j]
+        y_new[i] = y[i] + h * acc
+    eng.rhs(mode, y_new, p, f_new)
+    for i in range(n):
+        K[eng.N_STAGES, i] = f_new[i]
+
+
+@eng._jit
+def error_norm(mode, K, h, y, y_new, rtol, atol):
+    """Return scipy's DOP853 error norm as written (∫R dτ in free flight as the engine)."""
+    n = y.shape[0]
+    e5 = 0.0
+    e3 = 0.0
+    for i in range(n):
+        if i == 5 and mode == eng.MODE_FREE:
+            sc = atol + abs(y_new[i] - y[i]) * rtol
+        else:
+            sc = atol + max(abs(y[i]), abs(y_new[i])) * rtol
+        a5 = 0.0
+        a3 = 0.0
+        for j in range(eng.N_STAGES + 1):
+            a5 += K[j, i] * E5[j]
+            a3 += K[j, i] * E3[j]
+        a5 /= sc
+        a3 /= sc
+        e5 += a5 * a5
+        e3 += a3 * a3
+    if e5 == 0.0 and e3 == 0.0:
+        return 0.0
+    return abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * n)
+
+
+@nb.njit(cache=True, inline='always')
+def _step(engine_kernels, mode, y, f, h, p, K, ytmp, y_new, f_new, rtol, atol):
+    """One step and its error norm, by the plain kernels or by the engine's."""
+    if engine_kernels:
+        eng._rk_step(mode, y, f, h, p, K, ytmp, y_new, f_new)
+        return eng._error_norm(mode, K, h, y, y_new, rtol, atol)
+    rk_step(mode, y, f, h, p, K, ytmp, y_new, f_new)
+    return error_norm(mode, K, h, y, y_new, rtol, atol)
 
 
 @nb.njit(cache=True)
-def plain_run(mode, y, t, t_end, p, rtol, atol, h_abs, max_step, work, counters):
+def plain_run(mode, y, t, t_end, p, rtol, atol, h_abs, max_step, work, counters,
+              engine_kernels=False):
     """Integrate (mode, y) from t to t_end; counters: steps, rejected, events, f-evals."""
     K = work[0:eng.N_STAGES_EXT]
     F = work[eng.N_STAGES_EXT:eng.N_STAGES_EXT + eng.N_DENSE]
@@ -34,9 +96,8 @@ def plain_run(mode, y, t, t_end, p, rtol, atol, h_abs, max_step, work, counters)
         h_abs = min(h_abs, max_step)
         while True:
             h = min(h_abs, t_end - t)
-            eng._rk_step(mode, y, f, h, p, K, ytmp, y_new, f_new)
+            err = _step(engine_kernels, mode, y, f, h, p, K, ytmp, y_new, f_new, rtol, atol)
             counters[3] += eng.N_STAGES
-            err = eng._error_norm(mode, K, h, y, y_new, rtol, atol)
             if err < 1.0:
                 factor = eng.MAX_FACTOR if err == 0.0 else min(
                     eng.MAX_FACTOR, eng.SAFETY * err ** eng.ERROR_EXPONENT)
@@ -89,13 +150,18 @@ def plain_run(mode, y, t, t_end, p, rtol, atol, h_abs, max_step, work, counters)
     return mode
 
 
-def run_plain(sim_state, params_vector, t_end, rtol, atol, max_step=0.5):
-    """Run the plain loop from a Simulator's (mode, y) to t_end; returns the counters."""
+def run_plain(sim_state, params_vector, t_end, rtol, atol, max_step=0.5, kernels='plain'):
+    """
+    Run the plain loop from a Simulator's (mode, y) to t_end; returns the counters.
+
+    ``kernels`` is 'plain' (scipy's step and error norm as written) or 'engine' (the
+    engine's restructured ones, bit-identical results).
+    """
     mode, y = sim_state
     work = np.zeros((40, eng.NY))
     counters = np.zeros(4)
     plain_run(int(mode), np.array(y, dtype=float), 0.0, float(t_end), params_vector,
-              rtol, atol, 0.01, max_step, work, counters)
+              rtol, atol, 0.01, max_step, work, counters, kernels == 'engine')
     return {'steps': int(counters[0]), 'rejected': int(counters[1]),
             'events': int(counters[2]), 'fev': int(counters[3])}
 

@@ -392,24 +392,42 @@ def mode_for_contact_state(y, p):
 
 @_jit
 def _rk_step(mode, y, f, h, p, K, ytmp, y_new, f_new):
-    """One DOP853 step (scipy's rk_step): fills K[0..12], y_new and f_new."""
-    n = y.shape[0]
-    for i in range(n):
+    """
+    One DOP853 step (scipy's rk_step): fills K[0..12], y_new and f_new.
+
+    The stage sums run as in :func:`_dense_prepare`: over the stages j for all NY = 8
+    components at once, in eight scalar accumulators, each summed in scipy's order (j
+    ascending, bit for bit the same).  Written as scipy writes it, a component's sum waits
+    on its own chain of additions; the eight chains overlap here.
+    """
+    for i in range(NY):
         K[0, i] = f[i]
-    for s in range(1, N_STAGES):
-        for i in range(n):
-            acc = 0.0
-            for j in range(s):
-                acc += K[j, i] * A[s, j]
-            ytmp[i] = y[i] + acc * h
-        rhs(mode, ytmp, p, K[s])
-    for i in range(n):
-        acc = 0.0
-        for j in range(N_STAGES):
-            acc += K[j, i] * B[j]
-        y_new[i] = y[i] + h * acc
+    for s in range(1, N_STAGES + 1):
+        a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
+        for j in range(s):
+            a = A[s, j] if s < N_STAGES else B[j]
+            kj = K[j]
+            a0 += kj[0] * a
+            a1 += kj[1] * a
+            a2 += kj[2] * a
+            a3 += kj[3] * a
+            a4 += kj[4] * a
+            a5 += kj[5] * a
+            a6 += kj[6] * a
+            a7 += kj[7] * a
+        out = ytmp if s < N_STAGES else y_new
+        out[0] = y[0] + a0 * h
+        out[1] = y[1] + a1 * h
+        out[2] = y[2] + a2 * h
+        out[3] = y[3] + a3 * h
+        out[4] = y[4] + a4 * h
+        out[5] = y[5] + a5 * h
+        out[6] = y[6] + a6 * h
+        out[7] = y[7] + a7 * h
+        if s < N_STAGES:
+            rhs(mode, ytmp, p, K[s])
     rhs(mode, y_new, p, f_new)
-    for i in range(n):
+    for i in range(NY):
         K[N_STAGES, i] = f_new[i]
 
 
@@ -421,27 +439,40 @@ def _error_norm(mode, K, h, y, y_new, rtol, atol):
     That quadrature is scaled by its increment over the step, not by its running total:
     R = |z| has a near-cusp where the orbit passes close to the centre, and a scale that
     grows with the total would let its error through unchecked (1e-4 of ∫R per cycle).
+    The two estimates' sums over the stages run for all components at once, as in
+    :func:`_rk_step`; each is summed in scipy's order.
     """
-    n = y.shape[0]
     e5 = 0.0
     e3 = 0.0
-    for i in range(n):
-        if i == 5 and mode == MODE_FREE:
-            sc = atol + abs(y_new[i] - y[i]) * rtol
-        else:
-            sc = atol + max(abs(y[i]), abs(y_new[i])) * rtol
-        a5 = 0.0
-        a3 = 0.0
+    for which in range(2):
+        a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
         for j in range(N_STAGES + 1):
-            a5 += K[j, i] * E5[j]
-            a3 += K[j, i] * E3[j]
-        a5 /= sc
-        a3 /= sc
-        e5 += a5 * a5
-        e3 += a3 * a3
+            e = E5[j] if which == 0 else E3[j]
+            kj = K[j]
+            a0 += kj[0] * e
+            a1 += kj[1] * e
+            a2 += kj[2] * e
+            a3 += kj[3] * e
+            a4 += kj[4] * e
+            a5 += kj[5] * e
+            a6 += kj[6] * e
+            a7 += kj[7] * e
+        acc = 0.0
+        for i in range(NY):
+            a = (a0, a1, a2, a3, a4, a5, a6, a7)[i]
+            if i == 5 and mode == MODE_FREE:
+                sc = atol + abs(y_new[i] - y[i]) * rtol
+            else:
+                sc = atol + max(abs(y[i]), abs(y_new[i])) * rtol
+            a /= sc
+            acc += a * a
+        if which == 0:
+            e5 = acc
+        else:
+            e3 = acc
     if e5 == 0.0 and e3 == 0.0:
         return 0.0
-    return abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * n)
+    return abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * NY)
 
 
 @_jit
