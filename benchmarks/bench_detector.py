@@ -47,10 +47,15 @@ import tempfile
 import time
 from typing import Any, Dict, List, Sequence
 
-import numpy as np
-
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+
+# The detector as its node runs it: the node's launcher sets OpenBLAS's threads before
+# NumPy loads (without it OpenBLAS's idle workers spin on the other core after each call).
+from rotor_monitor.ros.executable import BLAS_THREADS  # noqa: E402, I100 (stdlib only)
+os.environ.setdefault('OPENBLAS_NUM_THREADS', BLAS_THREADS)
+
+import numpy as np  # noqa: E402, I100
 
 from rotor_monitor.core.simulate import Simulator  # noqa: E402
 sys.path.insert(0, str(REPO / 'test'))

@@ -265,3 +265,44 @@ def test_wrappers_differ_only_in_their_node():
     assert [a.split('(')[0] if a.startswith('run(') else a[:3] for a, _ in differ] == [
         '"""', 'run'], differ
     assert differ[1] == ("run('rotor_monitor.sim.node')", "run('rotor_monitor.detector.node')")
+
+
+_BLAS_PROBE = """
+import ctypes, os, sys
+import numpy
+libs = [line.split()[-1] for line in open('/proc/self/maps') if 'openblas' in line.lower()]
+lib = ctypes.CDLL(libs[0]) if libs else None
+for name in ('scipy_openblas_get_num_threads64_', 'openblas_get_num_threads64_',
+             'scipy_openblas_get_num_threads', 'openblas_get_num_threads'):
+    if lib is not None and hasattr(lib, name):
+        print(getattr(lib, name)())
+        break
+else:
+    print('unknown')
+"""
+
+
+def _blas_threads(tmp_path: Path, launcher: bool, env_value: 'str | None' = None) -> str:
+    """Return OpenBLAS's thread count in a new process, started as a node is or plainly."""
+    (tmp_path / 'blas_probe.py').write_text(_BLAS_PROBE + 'def main():\n    return 0\n')
+    code = ("from rotor_monitor.ros.executable import run; run('blas_probe')" if launcher
+            else 'import blas_probe')
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(tmp_path), str(REPO)]))
+    env.pop('OPENBLAS_NUM_THREADS', None)
+    if env_value is not None:
+        env['OPENBLAS_NUM_THREADS'] = env_value
+    proc = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,
+                          text=True, timeout=120, stdin=subprocess.DEVNULL)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout.strip()
+
+
+def test_node_processes_run_one_blas_thread(tmp_path: Path):
+    """The launcher gives OpenBLAS one thread before NumPy loads it; a set value wins."""
+    plain = _blas_threads(tmp_path, launcher=False)
+    if plain == 'unknown':
+        pytest.skip('NumPy does not use OpenBLAS here')
+    assert _blas_threads(tmp_path, launcher=True) == '1'
+    assert _blas_threads(tmp_path, launcher=True, env_value='2') == '2'
+    if len(os.sched_getaffinity(0)) > 1:  # the control: OpenBLAS's own default is more
+        assert int(plain) > 1
