@@ -128,6 +128,27 @@ def test_steady_views_are_logged_once_and_moves_again(tmp_path: Path) -> None:
         == [0.2, 1.0]
 
 
+def test_steady_bode_and_polar_are_logged_once_and_moves_again(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """At a steady speed and 1X the Bode and polar entities are logged once; a moved 1X again."""
+    from rotor_monitor.viz.panels import machinery
+    monkeypatch.setattr(machinery, 'PLOT_PERIOD_S', 0.0)  # every window may log them
+    path = tmp_path / 'bode.rrd'
+    lg = RerunLogger('save', path=str(path), view_rate_hz=0.0, clearance_m=2e-4)
+    for k in range(4):
+        lg.log_window(view(EPOCH + 0.2 * (k + 1)))
+    lg.log_window(view(EPOCH + 1.0, fwd=330e-6))  # the 1X grows by 10 %
+    lg.close()
+    # The amplitude grew, the phase lag did not: its points stay put.
+    for entity, component, want in (('/bode/amplitude', '', [0.2, 1.0]),
+                                    ('/bode/phase', '', [0.2]),
+                                    ('/polar/curves', '', [0.2, 1.0]),
+                                    ('/polar/now', '', [0.2, 1.0]),
+                                    ('/polar/readings', 'labels', [0.2, 1.0])):
+        stamps = [round(t / 1e9 - EPOCH, 3) for t, _ in rows(path, entity, component)]
+        assert stamps == want, (entity, stamps)
+
+
 @pytest.mark.parametrize('archetype, fields', [
     ('LineStrips2D', {'strips': 'list'}), ('LineStrips2D', {'strips': 'stack'}),
     ('LineStrips2D', {'strips': 'one'}), ('LineStrips2D', {'strips': 'one_pairs'}),

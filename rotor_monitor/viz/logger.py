@@ -23,13 +23,19 @@ from rotor_monitor.viz.panels.spectrum import CascadePanel, SpectrumPanel
 from rotor_monitor.viz.panels.status import StatusPanel
 from rotor_monitor.viz.panels.trends import one_x_readings, TrendPanel
 from rotor_monitor.viz.settings import VizSettings
-from rotor_monitor.viz.sink import SAVE_FLUSH_S, Sink
+from rotor_monitor.viz.sink import Sink
 from rotor_monitor.viz.view import WindowView
 
 #: Queued values (after decimation) that force a flush of the columns: bounds the memory
 #: of the queue and of the SDK's conversion when the detector runs much faster than real
 #: time (about 5 MB); raw samples are decimated in batches before (columns.COMPACT_ROWS).
 MAX_BUFFERED = 200_000
+
+#: Wall-clock period [s] of sending the queued series in mode 'save': nobody watches a
+#: file live, and each flush costs one ``send_columns`` call per entity (about 150 µs of
+#: CPU each at real time, some 15 entities: 2 ms per flush), the same for ten seconds of
+#: data as for one.  Live modes send them with every view.
+SAVE_COLUMNS_FLUSH_S = 10.0
 
 
 class RerunLogger:
@@ -60,8 +66,8 @@ class RerunLogger:
         self.settings = settings if settings is not None else VizSettings(mode=mode, **kwargs)
         s = self.settings
         self.recording_id = s.recording_id or f'{s.machine}-{os.getpid()}-{id(self):x}'
-        self._flush_period_s = (max(s.view_period_s, SAVE_FLUSH_S) if s.mode == 'save'
-                                else s.view_period_s)
+        self._flush_period_s = (max(s.view_period_s, SAVE_COLUMNS_FLUSH_S)
+                                if s.mode == 'save' else s.view_period_s)
         self._timeline = StampTimeline()
         self._queue = ColumnQueue()
         self.orbit = OrbitPanel(s)
@@ -148,7 +154,7 @@ class RerunLogger:
     def _maybe_flush(self) -> None:
         # Batching amortises the SDK's per-call cost when the detector runs faster than
         # real time; live, a flush per view period keeps the view current; a file gets
-        # one every SAVE_FLUSH_S (fewer chunks: see sink.SAVE_FLUSH_S).
+        # one every SAVE_COLUMNS_FLUSH_S (fewer calls and chunks: see sink.SAVE_FLUSH_S).
         if self._queue.queued >= MAX_BUFFERED or \
                 time.monotonic() - self._last_flush >= self._flush_period_s:
             self.flush_columns()

@@ -6,7 +6,9 @@ Bode and polar plots of each probe's 1X reading, from the keyphasor-referenced 1
 The history is kept per speed: a new point when the speed moved by more than a 1/500 of
 the axis, otherwise the last point is updated (at steady speed the plot shows the latest
 1X).  Both plots are logged again only when their points changed and at most once per
-:data:`PLOT_PERIOD_S` of wall time.
+:data:`PLOT_PERIOD_S` of wall time, and each entity only when it moved visibly (see
+:mod:`rotor_monitor.viz.changes`: at a steady speed the updated last point moves by a
+fraction of a pixel from one second to the next).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from typing import Any, List, Optional, Sequence, Tuple
 import numpy as np
 
 from rotor_monitor.viz import plot2d, sdk, style
+from rotor_monitor.viz.changes import ChangeFilter, tolerance
 from rotor_monitor.viz.settings import VizSettings
 from rotor_monitor.viz.view import WindowView
 
@@ -55,6 +58,9 @@ class BodePolarPanel:
         self._dirty = False
         self._last_log = -math.inf
         self._critical = math.nan
+        self._logged = ChangeFilter()
+        self._tol_bode = tolerance(plot2d.WIDTH)  # the Bode plot is WIDTH scene units wide
+        self._tol_polar = tolerance(2.6 * POLAR_R)  # and the polar view 2.6 radii
         self.reset()
         self._dirty = False
 
@@ -62,6 +68,7 @@ class BodePolarPanel:
         """Log everything again with the next window (a new file starts)."""
         self._dirty = True
         self._last_log = -math.inf
+        self._logged.reset()
         self._bode_axes: Optional[tuple] = None
         self._polar_scale: Optional[float] = None
 
@@ -127,10 +134,13 @@ class BodePolarPanel:
             self._bode_axes = (rpm_max, amp_max, self._critical)
             self._log_bode_axes(rec, amp, phase)
         strips = [amp.to_scene(pts[:, 0], pts[:, 1 + 2 * i]) for i in range(2)]
-        sdk.log_fields(rec, 'bode/amplitude', 'LineStrips2D', strips=strips)
+        if self._logged.changed('amplitude', strips, self._tol_bode):
+            sdk.log_fields(rec, 'bode/amplitude', 'LineStrips2D', strips=strips)
         xy = np.concatenate([phase.to_scene(pts[:, 0], pts[:, 2 + 2 * i]) for i in range(2)])
-        colours = np.repeat(np.array([c for _, c in _PROBES], dtype=np.uint8), len(pts), axis=0)
-        sdk.log_fields(rec, 'bode/phase', 'Points2D', positions=xy, colors=colours)
+        if self._logged.changed('phase', xy, self._tol_bode):
+            colours = np.repeat(np.array([c for _, c in _PROBES], dtype=np.uint8), len(pts),
+                                axis=0)
+            sdk.log_fields(rec, 'bode/phase', 'Points2D', positions=xy, colors=colours)
 
     def _log_bode_axes(self, rec: Any, amp: plot2d.Frame, phase: plot2d.Frame) -> None:
         """Axes, legend and the Ω_c line: logged again only when a range changes."""
@@ -168,12 +178,17 @@ class BodePolarPanel:
 
         curves = [self._xy_many(pts[:, 1 + 2 * i] / amp_max * POLAR_R, pts[:, 2 + 2 * i])
                   for i in range(2)]
-        sdk.log_fields(rec, 'polar/curves', 'LineStrips2D', strips=curves)
-        sdk.log_fields(rec, 'polar/now', 'Points2D', positions=[c[-1] for c in curves])
+        if self._logged.changed('curves', curves, self._tol_polar):
+            sdk.log_fields(rec, 'polar/curves', 'LineStrips2D', strips=curves)
+        now = [c[-1] for c in curves]
+        if self._logged.changed('now', now, self._tol_polar):
+            sdk.log_fields(rec, 'polar/now', 'Points2D', positions=now)
         last = pts[-1]
-        sdk.log_fields(rec, 'polar/readings', 'Points2D', labels=[
-            f'{name}: {last[1 + 2 * i]:.0f} µm, {last[2 + 2 * i]:.0f}°'
-            for i, (name, _) in enumerate(_PROBES)] + [f'{self.unit}, lag at {last[0]:.0f} rpm'])
+        texts = [f'{name}: {last[1 + 2 * i]:.0f} µm, {last[2 + 2 * i]:.0f}°'
+                 for i, (name, _) in enumerate(_PROBES)] + [
+                     f'{self.unit}, lag at {last[0]:.0f} rpm']
+        if self._logged.changed('readings', (), 0.0, texts):
+            sdk.log_fields(rec, 'polar/readings', 'Points2D', labels=texts)
 
     def _log_polar_grid(self, rec: Any, amp_max: float) -> None:
         """Amplitude rings and phase spokes: logged again only when the scale changes."""
