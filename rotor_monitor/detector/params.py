@@ -139,7 +139,7 @@ class DetectorConfig(Machine, ParamConfig):
                                     'analysis uses all)', 1, 100000)
     rerun_view_rate_hz: float = param(1.0, 'Hz', 'highest wall-clock rate of the orbit, spectrum '
                                       'and cascade views and, live, of sending queued series (0: '
-                                      'every window; mode save sends every 2 s)', 0.0, 1000.0)
+                                      'every window; mode save sends every 10 s)', 0.0, 1000.0)
     rerun_bind: str = param('127.0.0.1', '', "listen address of mode 'serve' (web viewer and "
                             'gRPC); 127.0.0.1: this machine only; any other address exposes the '
                             'live data to the network without access control (a warning)')
