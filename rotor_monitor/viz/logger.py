@@ -33,8 +33,8 @@ MAX_BUFFERED = 200_000
 
 #: Wall-clock period [s] of sending the queued series in mode 'save': nobody watches a
 #: file live, and each flush costs one ``send_columns`` call per entity (about 150 µs of
-#: CPU each at real time, some 15 entities: 2 ms per flush), the same for ten seconds of
-#: data as for one.  Live modes send them with every view.
+#: CPU each at real time, some 15 entities; ~4 ms per flush with the decimation, measured),
+#: nearly the same for ten seconds of data as for two.  Live modes send with every view.
 SAVE_COLUMNS_FLUSH_S = 10.0
 
 
