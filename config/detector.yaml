@@ -104,7 +104,7 @@ detector:
     # every sample (the analysis uses all) [samples]; range [1, 100000]
     rerun_trace_stride: 5
     # highest wall-clock rate of the orbit, spectrum and cascade views and, live, of sending queued
-    # series (0: every window; mode save sends every 2 s) [Hz]; range [0, 1000]
+    # series (0: every window; mode save sends every 10 s) [Hz]; range [0, 1000]
     rerun_view_rate_hz: 1.0
     # listen address of mode 'serve' (web viewer and gRPC); 127.0.0.1: this machine only; any other
     # address exposes the live data to the network without access control (a warning)
