@@ -390,42 +390,55 @@ def mode_for_contact_state(y, p):
     return m
 
 
+@_jit_inline
+def _stage_sums(K, coef, n):
+    """
+    Return Σ_{j<n} coef[j] K[j, i] for the NY = 8 components i, in eight accumulators.
+
+    Each component is summed in scipy's order (j ascending), so the result is bit for bit
+    scipy's; the eight independent chains of additions overlap, where a loop over the
+    components with the sum inside waits on one chain at a time (the dense output: 450
+    against 320 ns a call; the step and its error norm: 38.1 against 34.3 µs of the
+    engine per whirl period in bench_core).
+    """
+    a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
+    for j in range(n):
+        c = coef[j]
+        kj = K[j]
+        a0 += kj[0] * c
+        a1 += kj[1] * c
+        a2 += kj[2] * c
+        a3 += kj[3] * c
+        a4 += kj[4] * c
+        a5 += kj[5] * c
+        a6 += kj[6] * c
+        a7 += kj[7] * c
+    return a0, a1, a2, a3, a4, a5, a6, a7
+
+
+@_jit_inline
+def _stage_state(out, y, h, K, coef, n):
+    """Write y + h Σ_{j<n} coef[j] K[j] to ``out`` (a stage's argument, or the new state)."""
+    a0, a1, a2, a3, a4, a5, a6, a7 = _stage_sums(K, coef, n)
+    out[0] = y[0] + a0 * h
+    out[1] = y[1] + a1 * h
+    out[2] = y[2] + a2 * h
+    out[3] = y[3] + a3 * h
+    out[4] = y[4] + a4 * h
+    out[5] = y[5] + a5 * h
+    out[6] = y[6] + a6 * h
+    out[7] = y[7] + a7 * h
+
+
 @_jit
 def _rk_step(mode, y, f, h, p, K, ytmp, y_new, f_new):
-    """
-    One DOP853 step (scipy's rk_step): fills K[0..12], y_new and f_new.
-
-    The stage sums run as in :func:`_dense_prepare`: over the stages j for all NY = 8
-    components at once, in eight scalar accumulators, each summed in scipy's order (j
-    ascending, bit for bit the same).  Written as scipy writes it, a component's sum waits
-    on its own chain of additions; the eight chains overlap here.
-    """
+    """One DOP853 step (scipy's rk_step; sums as :func:`_stage_sums`): K[0..12], y_new, f_new."""
     for i in range(NY):
         K[0, i] = f[i]
-    for s in range(1, N_STAGES + 1):
-        a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
-        for j in range(s):
-            a = A[s, j] if s < N_STAGES else B[j]
-            kj = K[j]
-            a0 += kj[0] * a
-            a1 += kj[1] * a
-            a2 += kj[2] * a
-            a3 += kj[3] * a
-            a4 += kj[4] * a
-            a5 += kj[5] * a
-            a6 += kj[6] * a
-            a7 += kj[7] * a
-        out = ytmp if s < N_STAGES else y_new
-        out[0] = y[0] + a0 * h
-        out[1] = y[1] + a1 * h
-        out[2] = y[2] + a2 * h
-        out[3] = y[3] + a3 * h
-        out[4] = y[4] + a4 * h
-        out[5] = y[5] + a5 * h
-        out[6] = y[6] + a6 * h
-        out[7] = y[7] + a7 * h
-        if s < N_STAGES:
-            rhs(mode, ytmp, p, K[s])
+    for s in range(1, N_STAGES):
+        _stage_state(ytmp, y, h, K, A[s], s)
+        rhs(mode, ytmp, p, K[s])
+    _stage_state(y_new, y, h, K, B, N_STAGES)
     rhs(mode, y_new, p, f_new)
     for i in range(NY):
         K[N_STAGES, i] = f_new[i]
@@ -439,27 +452,15 @@ def _error_norm(mode, K, h, y, y_new, rtol, atol):
     That quadrature is scaled by its increment over the step, not by its running total:
     R = |z| has a near-cusp where the orbit passes close to the centre, and a scale that
     grows with the total would let its error through unchecked (1e-4 of ∫R per cycle).
-    The two estimates' sums over the stages run for all components at once, as in
-    :func:`_rk_step`; each is summed in scipy's order.
+    The two estimates' sums over the stages are :func:`_stage_sums`.
     """
     e5 = 0.0
     e3 = 0.0
     for which in range(2):
-        a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
-        for j in range(N_STAGES + 1):
-            e = E5[j] if which == 0 else E3[j]
-            kj = K[j]
-            a0 += kj[0] * e
-            a1 += kj[1] * e
-            a2 += kj[2] * e
-            a3 += kj[3] * e
-            a4 += kj[4] * e
-            a5 += kj[5] * e
-            a6 += kj[6] * e
-            a7 += kj[7] * e
+        sums = _stage_sums(K, E5 if which == 0 else E3, N_STAGES + 1)
         acc = 0.0
         for i in range(NY):
-            a = (a0, a1, a2, a3, a4, a5, a6, a7)[i]
+            a = sums[i]
             if i == 5 and mode == MODE_FREE:
                 sc = atol + abs(y_new[i] - y[i]) * rtol
             else:
@@ -480,33 +481,11 @@ def _dense_prepare(mode, t_old, y_old, h, y_new, f_new, p, K, ytmp, F):
     """
     Extra stages and interpolation coefficients of DOP853's dense output.
 
-    The sums run over the stages j for all NY = 8 components at once, in eight scalar
-    accumulators: each component is summed in the same order as scipy's (j ascending, so
-    the result is bit for bit the same) but the eight independent chains overlap, where a
-    loop over components with the sum inside waits on one chain at a time (450 against
-    320 ns a call; the engine prepares the dense output on a third of its steps).
+    The sums over the stages are :func:`_stage_sums` (bit for bit scipy's).  The engine
+    prepares the dense output on a third of its steps.
     """
     for s in range(N_STAGES + 1, N_STAGES_EXT):
-        a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
-        for j in range(s):
-            a = A[s, j]
-            kj = K[j]
-            a0 += kj[0] * a
-            a1 += kj[1] * a
-            a2 += kj[2] * a
-            a3 += kj[3] * a
-            a4 += kj[4] * a
-            a5 += kj[5] * a
-            a6 += kj[6] * a
-            a7 += kj[7] * a
-        ytmp[0] = y_old[0] + a0 * h
-        ytmp[1] = y_old[1] + a1 * h
-        ytmp[2] = y_old[2] + a2 * h
-        ytmp[3] = y_old[3] + a3 * h
-        ytmp[4] = y_old[4] + a4 * h
-        ytmp[5] = y_old[5] + a5 * h
-        ytmp[6] = y_old[6] + a6 * h
-        ytmp[7] = y_old[7] + a7 * h
+        _stage_state(ytmp, y_old, h, K, A[s], s)
         _rhs_inline(mode, ytmp, p, K[s])
     for i in range(NY):
         dy = y_new[i] - y_old[i]
@@ -514,18 +493,7 @@ def _dense_prepare(mode, t_old, y_old, h, y_new, f_new, p, K, ytmp, F):
         F[1, i] = h * K[0, i] - dy
         F[2, i] = 2.0 * dy - h * (f_new[i] + K[0, i])
     for k in range(N_DENSE - 3):
-        a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
-        for j in range(N_STAGES_EXT):
-            d = D[k, j]
-            kj = K[j]
-            a0 += d * kj[0]
-            a1 += d * kj[1]
-            a2 += d * kj[2]
-            a3 += d * kj[3]
-            a4 += d * kj[4]
-            a5 += d * kj[5]
-            a6 += d * kj[6]
-            a7 += d * kj[7]
+        a0, a1, a2, a3, a4, a5, a6, a7 = _stage_sums(K, D[k], N_STAGES_EXT)
         fk = F[3 + k]
         fk[0] = h * a0
         fk[1] = h * a1
