@@ -111,14 +111,19 @@ def test_change_filter_logs_visible_moves_texts_and_after_a_reset() -> None:
     assert f.changed('b', pts, tol)  # a new file: everything is logged again
 
 
-def test_steady_views_are_logged_once_and_moves_again(tmp_path: Path) -> None:
-    """Identical windows log the 1X ellipse, stems and lines once; a moved 1X again."""
-    path = tmp_path / 'steady.rrd'
+def record_steady_then_moved(path: Path) -> Path:
+    """Record four identical windows (0.2 s apart), then one whose 1X is 10 % larger."""
     lg = RerunLogger('save', path=str(path), view_rate_hz=0.0, clearance_m=2e-4)
     for k in range(4):
         lg.log_window(view(EPOCH + 0.2 * (k + 1)))
-    lg.log_window(view(EPOCH + 1.0, fwd=330e-6))  # the 1X grows by 10 %
+    lg.log_window(view(EPOCH + 1.0, fwd=330e-6))
     lg.close()
+    return path
+
+
+def test_steady_views_are_logged_once_and_moves_again(tmp_path: Path) -> None:
+    """Identical windows log the 1X ellipse, stems and lines once; a moved 1X again."""
+    path = record_steady_then_moved(tmp_path / 'steady.rrd')
     stamps = [round(t / 1e9 - EPOCH, 3) for t, _ in rows(path, '/orbit/ellipse_1x', '')]
     assert stamps == [0.2, 1.0]
     assert len(rows(path, '/orbit/unfiltered', '')) == 5  # the trace: every view
@@ -133,12 +138,7 @@ def test_steady_bode_and_polar_are_logged_once_and_moves_again(
     """At a steady speed and 1X the Bode and polar entities are logged once; a moved 1X again."""
     from rotor_monitor.viz.panels import machinery
     monkeypatch.setattr(machinery, 'PLOT_PERIOD_S', 0.0)  # every window may log them
-    path = tmp_path / 'bode.rrd'
-    lg = RerunLogger('save', path=str(path), view_rate_hz=0.0, clearance_m=2e-4)
-    for k in range(4):
-        lg.log_window(view(EPOCH + 0.2 * (k + 1)))
-    lg.log_window(view(EPOCH + 1.0, fwd=330e-6))  # the 1X grows by 10 %
-    lg.close()
+    path = record_steady_then_moved(tmp_path / 'bode.rrd')
     # The amplitude grew, the phase lag did not: its points stay put.
     for entity, component, want in (('/bode/amplitude', '', [0.2, 1.0]),
                                     ('/bode/phase', '', [0.2]),
