@@ -103,7 +103,7 @@ def engine_against_floor(t_end, periods, rounds=15):
           f'{np.median(te[:, 0]) * us:.1f}), {e[2]} steps, {e[3]} events, {e[4]} '
           'f-evaluations')
     for label, t, c in (('(a0) plain DOP853 loop', tf, f[1]),
-                        ("(a1) it, engine's kernels", tk, k[1])):
+                        ("(a1) a0, engine's kernels", tk, k[1])):
         print(f'{label:<25}{t[:, 0].min() * us:7.1f} µs CPU per whirl period (median '
               f'{np.median(t[:, 0]) * us:.1f}), {c["steps"]} steps, {c["events"]} events, '
               f'{c["fev"]} f-evaluations')
