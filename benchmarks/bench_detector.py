@@ -23,8 +23,9 @@ starts it) and this process publishes the same messages on ``probes`` (reliable,
 queue) as fast as it takes them; the detector's CPU time is read from /proc.  Printed:
 its real-time factor with Rerun off and saving.
 
-Part 3, at real time (``--real-time``, 20 s): the detector core fed one block per block
-duration, as a live detector is, with Rerun off and saving, the estimator off and on.
+Part 3, at real time (``--real-time``, 20 s; ``--real-time-rounds`` interleaved rounds, 2):
+the detector core fed one block per block duration, as a live detector is, with Rerun
+off and saving, the estimator off and on.
 Parts 1 and 2 run many times faster than real time, and the views (orbit, spectrum,
 cascade), limited to ``rerun_view_rate_hz`` per second of wall time, are then few: this
 part is what Rerun costs a live detector.
@@ -287,6 +288,8 @@ def main() -> int:
     parser.add_argument('--no-dds', action='store_true', help='skip part 2')
     parser.add_argument('--real-time', type=float, default=20.0, metavar='SECONDS',
                         help='part 3: signal fed at real time per run [s] (0 skips; 20)')
+    parser.add_argument('--real-time-rounds', type=int, default=2, metavar='N',
+                        help='part 3: interleaved rounds of its four runs (2)')
     parser.add_argument('--view-rate', type=float, default=VIEW_RATE_HZ, metavar='HZ',
                         help="rerun_view_rate_hz of every run (default: the detector's, "
                         f'{VIEW_RATE_HZ:g})')
@@ -397,19 +400,25 @@ def main() -> int:
     if args.real_time > 0:
         paced = msgs[:WARMUP_BLOCKS + int(args.real_time * FS / BLOCK)]
         live_s = (len(paced) - WARMUP_BLOCKS) * BLOCK / FS
-        cpu = {}
-        for friction in (False, True):
-            for mode in ('off', 'save'):
-                cpu[friction, mode] = run_paced(paced, mode, os.path.join(
-                    tmp, f'paced_{mode}_{friction}.rrd'), friction, args.view_rate)
-        cost = cpu[False, 'save'] - cpu[False, 'off']
-        print(f'at real time ({live_s:.1f} s, views at most {args.view_rate:g} per s): '
-              f'detector CPU {cpu[False, "off"]:.3f} s (friction estimation off), '
-              f'{cpu[True, "off"]:.3f} s (on); Rerun save adds {cost:.3f} s = '
-              f'{100 * cost / cpu[False, "off"]:.0f} % of the detector without the '
-              f'estimator (with it: +{cpu[True, "save"] - cpu[True, "off"]:.3f} s = '
-              f'{100 * (cpu[True, "save"] / cpu[True, "off"] - 1):.0f} %; target <= 20 %)')
-        ok &= cost <= 0.20 * cpu[False, 'off']
+        # Interleaved rounds: one 20 s run per side varied by +-50 % between days.
+        cpu: Dict[tuple, List[float]] = {}
+        arms = [(friction, mode) for friction in (False, True) for mode in ('off', 'save')]
+        for r in range(max(1, args.real_time_rounds)):
+            for friction, mode in arms if r % 2 == 0 else arms[::-1]:
+                cpu.setdefault((friction, mode), []).append(run_paced(
+                    paced, mode, os.path.join(tmp, f'paced_{mode}_{friction}_{r}.rrd'),
+                    friction, args.view_rate))
+        med = {k: statistics.median(v) for k, v in cpu.items()}
+        added = [s - o for s, o in zip(cpu[False, 'save'], cpu[False, 'off'])]
+        cost = statistics.median(added)
+        print(f'at real time ({live_s:.1f} s, views at most {args.view_rate:g} per s, median '
+              f'of {len(added)} interleaved rounds): detector CPU {med[False, "off"]:.3f} s '
+              f'(friction estimation off), {med[True, "off"]:.3f} s (on); Rerun save adds '
+              f'{cost:.3f} s (per round {", ".join(f"{x:.3f}" for x in added)}) = '
+              f'{100 * cost / med[False, "off"]:.0f} % of the detector without the estimator '
+              f'(with it: +{med[True, "save"] - med[True, "off"]:.3f} s = '
+              f'{100 * (med[True, "save"] / med[True, "off"] - 1):.0f} %; target <= 20 %)')
+        ok &= cost <= 0.20 * med[False, 'off']
     for f in Path(tmp).glob('*.rrd'):
         f.unlink()
     os.rmdir(tmp)
