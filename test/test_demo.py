@@ -118,23 +118,27 @@ def test_scenario_critical_speeds_are_eq_19_on_the_machine():
     assert critical_speed_rpm(SCENARIOS['coastdown'])[1] == pytest.approx(771.36, abs=0.01)
 
 
-def test_explicit_recording_that_exists_is_refused(tmp_path, capsys):
-    """`--recording PATH` of an existing file: one line, exit 2, the file untouched."""
+def demo_refuses(argv, capsys):
+    """Run the demo's main on ``argv``: it must exit 2 before starting; (stdout, stderr)."""
     from rotor_monitor.demo.run import main
 
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    return capsys.readouterr()
+
+
+def test_explicit_recording_that_exists_is_refused(tmp_path, capsys):
+    """`--recording PATH` of an existing file: one line, exit 2, the file untouched."""
     mine = tmp_path / 'mine.rrd'
     mine.write_text('precious\n')
-    with pytest.raises(SystemExit) as exc:
-        main(['--recording', str(mine)])
-    assert exc.value.code == 2
-    err = capsys.readouterr().err.strip()
+    err = demo_refuses(['--recording', str(mine)], capsys).err.strip()
     assert str(mine) in err and 'exists' in err
     assert mine.read_text() == 'precious\n'
     # A rotation of the run named counts as well: the detector would record elsewhere.
     rotated = tmp_path / 'run.0001.rrd'
     rotated.write_text('part 2\n')
-    with pytest.raises(SystemExit):
-        main(['--recording', str(tmp_path / 'run.rrd')])
+    demo_refuses(['--recording', str(tmp_path / 'run.rrd')], capsys)
     assert rotated.read_text() == 'part 2\n'
 
 
@@ -174,12 +178,7 @@ def test_previous_default_recording_is_kept_under_its_time(tmp_path):
 ])
 def test_bad_demo_input_is_one_line_and_exit_2(argv, says, tmp_path, capsys):
     """Refused before anything starts: one line, no usage, nothing written."""
-    from rotor_monitor.demo.run import main
-
-    with pytest.raises(SystemExit) as exc:
-        main([*argv, '--output-dir', str(tmp_path / 'out')])
-    assert exc.value.code == 2
-    out, err = capsys.readouterr()
+    out, err = demo_refuses([*argv, '--output-dir', str(tmp_path / 'out')], capsys)
     assert out == '' and err.count('\n') == 1, err
     assert err.startswith(f'scripts/demo: error: {says}'), err
     assert not (tmp_path / 'out').exists()
@@ -223,25 +222,15 @@ def test_demo_domain_honours_ros_domain_id_first():
 ])
 def test_bad_domain_id_is_one_line_and_exit_2(argv, env, says, monkeypatch, capsys):
     """A domain outside ROS 2's range, from the option or the environment, is refused."""
-    from rotor_monitor.demo.run import main
-
     for name, value in env.items():
         monkeypatch.setenv(name, value)
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 2
-    assert capsys.readouterr().err == f'scripts/demo: error: {says}\n'
+    assert demo_refuses(argv, capsys).err == f'scripts/demo: error: {says}\n'
 
 
 def test_output_dir_that_is_a_file_is_one_line(tmp_path, capsys):
     """An output directory that cannot be created is refused, the file left as it was."""
-    from rotor_monitor.demo.run import main
-
     taken = tmp_path / 'out'
     taken.write_text('mine\n')
-    with pytest.raises(SystemExit) as exc:
-        main(['--output-dir', str(taken)])
-    assert exc.value.code == 2
-    assert capsys.readouterr().err == (
+    assert demo_refuses(['--output-dir', str(taken)], capsys).err == (
         f'scripts/demo: error: cannot create the directory {taken}: File exists\n')
     assert taken.read_text() == 'mine\n'
