@@ -122,6 +122,7 @@ def run_core(msgs: List[Any], rerun: str, path: str, friction: bool = True,
     logger = cfg.rerun_logger()
     core = DetectorCore(cfg, lambda topic, msg: None, lambda level, text: None,
                         rerun=logger, clock=Clock())
+    core.warm_up()  # as the node does before it listens (compiles or loads the kernels)
     for m in prefix:
         core.on_probes(m)
     if prefix and core.friction is not None:
@@ -263,6 +264,7 @@ def run_paced(msgs: List[Any], rerun: str, path: str, friction: bool,
     logger = cfg.rerun_logger()
     core = DetectorCore(cfg, lambda topic, msg: None, lambda level, text: None,
                         rerun=logger)
+    core.warm_up()
     for m in msgs[:WARMUP_BLOCKS]:
         core.on_probes(m)
     c0, t0 = time.process_time(), time.monotonic()

@@ -863,6 +863,27 @@ def test_warm_up_compiles_everything_the_analysis_needs():
     assert after == before
 
 
+@pytest.mark.slow
+def test_warm_up_compiles_what_the_rerun_logger_needs(tmp_path):
+    """With Rerun saving, the strip charts' batches after warm_up compile nothing more."""
+    before, after = signatures_before_and_after(f"""
+        import numpy as np
+        from rotor_monitor.detector.core import DetectorCore
+        from rotor_monitor.detector.params import DetectorConfig
+        cfg = DetectorConfig(rerun_mode='save', rerun_path={str(tmp_path / 'w.rrd')!r},
+                             friction_estimation=False)
+        core = DetectorCore(cfg, lambda t, m: None, lambda lvl, txt: None)
+        core.warm_up()
+    """, """
+        t = np.arange(1 << 17) / 1e4
+        core.rerun.log_block(t, np.sin(t), np.cos(t), np.mod(t, 6.0))
+        core.rerun.flush_columns()
+        core.close()
+    """)
+    name = 'rotor_monitor.viz.strips._extreme_rows'
+    assert before[name] and after[name] == before[name]
+
+
 def test_a_long_analysis_is_no_stale_stream():
     """A window that holds the executor for longer than stale_timeout_s: no false STALE."""
     h = Harness(diagnostics_period_s=0.0, stale_timeout_s=2.0)

@@ -18,7 +18,7 @@ rr = pytest.importorskip('rerun')
 
 from rotor_monitor.viz import (FrictionView, probe_1x, RerunLogger,  # noqa: E402
                                RPM_TIMELINE, TIMELINE, VizSettings, WindowView)
-from rotor_monitor.viz.columns import min_max_decimate  # noqa: E402
+from rotor_monitor.viz.strips import min_max_decimate  # noqa: E402
 from support.recordings import rows  # noqa: E402, I100, I201 - the tests' helpers
 
 EPOCH = 1.7e9

@@ -317,8 +317,9 @@ class DetectorCore:
         A throwaway core of the same configuration (Rerun off, outputs dropped) takes a
         synthetic stream through the same path as the real one (checks, windows, DSP,
         report, status): :func:`warm_up_blocks`, a stick–slip rub in full contact, then a
-        synchronous orbit without contact.  Nothing of this core's state changes, so the
-        node may run it in a thread while its executor publishes the starting status.
+        synchronous orbit without contact; then the Rerun logger's kernels, if it logs.
+        Nothing of this core's state changes, so the node may run it in a thread while
+        its executor publishes the starting status.
         """
         # Without the friction estimator: its columns are computed in its own thread
         # when needed, and a throwaway one would only start (and leave) threads.
@@ -331,6 +332,7 @@ class DetectorCore:
                 core.take_block(blk, self.clock())
         finally:
             core.close()
+        self.rerun.warm_up()
 
     def started(self) -> None:
         """End the starting phase (the node listens now): publish the status at once."""

@@ -23,10 +23,6 @@ RPM_TIMELINE = 'rpm'
 #: Stamps at or above this many seconds are taken for epoch time (2001-09-09).
 EPOCH_THRESHOLD_S = 1.0e9
 
-#: Raw samples of one entity after which its queue is decimated (and kept until the
-#: flush): bounds the memory of raw samples, about 1.5 MB per entity.
-COMPACT_ROWS = 1 << 16
-
 
 class StampTimeline:
     """
@@ -59,116 +55,30 @@ class StampTimeline:
             rec.set_time(TIMELINE, duration=np.timedelta64(ns, 'ns'))
 
 
-def decimation_rows(t: np.ndarray, columns: Sequence[np.ndarray], bucket_s: float
-                    ) -> Optional[np.ndarray]:
-    """
-    Return the rows (ascending indices) that keep each column's minimum and maximum per bucket.
-
-    A line through the kept rows covers the same vertical extent per bucket as one
-    through every row.  None (keep every row) if a bucket holds fewer than three samples.
-    """
-    n = len(t)
-    if n < 3 or bucket_s <= 0:
-        return None
-    dt = (t[-1] - t[0]) / (n - 1)
-    per = int(bucket_s / dt) if dt > 0 else 0
-    if per < 3:
-        return None
-    m = (n // per) * per
-    keep = np.zeros(n, dtype=bool)
-    starts = np.arange(0, m, per)
-    for col in columns:
-        blocks = col[:m].reshape(-1, per)
-        keep[starts + blocks.argmin(axis=1)] = True
-        keep[starts + blocks.argmax(axis=1)] = True
-    keep[m:] = True  # the tail shorter than a bucket is kept whole
-    return np.flatnonzero(keep)
-
-
-def min_max_decimate(t: np.ndarray, v: np.ndarray, bucket_s: float
-                     ) -> Tuple[np.ndarray, np.ndarray]:
-    """
-    Keep the minimum and maximum of each ``bucket_s`` bucket, in time order.
-
-    ``v`` is (n,) or (n, k) for k series sharing the time column; see
-    :func:`decimation_rows`.
-    """
-    vv = v.reshape(len(t), -1)
-    rows = decimation_rows(t, [vv[:, c] for c in range(vv.shape[1])], bucket_s)
-    return (t, v) if rows is None else (t[rows], v[rows])
-
-
 class ColumnQueue:
     """
     Queued samples of scalar series, sent as columns by :meth:`flush`.
 
-    ``add`` takes blocks of samples (traces), kept as they come and decimated at the
-    flush, once for everything queued; ``point`` takes one row of values per window,
-    which also goes on the :data:`RPM_TIMELINE` when the window's speed is known.
+    ``add`` takes samples ready to send (a strip chart's decimated batch, marks);
+    ``point`` takes one row of values per window, which also goes on the
+    :data:`RPM_TIMELINE` when the window's speed is known.
     """
 
     def __init__(self) -> None:
         """Start empty."""
-        self._blocks: Dict[str, List[Tuple[np.ndarray, Tuple[np.ndarray, ...]]]] = {}
-        self._raw: Dict[str, int] = {}  # raw samples per entity since its last compaction
         self._ready: Dict[str, List[Tuple[np.ndarray, np.ndarray]]] = {}
-        self._how: Dict[str, Tuple[float, float]] = {}
         self._points: Dict[str, List[tuple]] = {}
-        self.queued = 0  #: values that will be sent at the next flush (estimate)
+        self.queued = 0  #: values that will be sent at the next flush
 
-    def add(self, path: str, t_s: np.ndarray, columns: Sequence[np.ndarray],
-            bucket_s: float = 0.0, keep_fraction: float = 1.0, scale: float = 1.0) -> None:
+    def add(self, path: str, t_s: np.ndarray, values: np.ndarray) -> None:
         """
-        Queue samples of one or more series that share their times.
+        Queue samples of one entity: times [s] and values, (n,) or (n, series).
 
-        Parameters
-        ----------
-        path : str
-            Entity.
-        t_s : numpy.ndarray
-            Sample times [s].
-        columns : sequence of numpy.ndarray
-            One array per series, each as long as ``t_s`` (not modified afterwards).
-        bucket_s : float
-            Min/max decimation bucket applied at the flush (0: every sample is sent).
-        keep_fraction : float
-            Fraction of the samples the decimation keeps (for the flush threshold).
-        scale : float
-            Factor applied to the values when sent (e.g. metres to µm).
-
+        The arrays are kept until the flush: the caller does not modify them afterwards.
         """
         if len(t_s):
-            self._blocks.setdefault(path, []).append((t_s, tuple(columns)))
-            self._how[path] = (bucket_s, scale)
-            self.queued += int(len(t_s) * keep_fraction) + 1
-            self._raw[path] = self._raw.get(path, 0) + len(t_s)
-            if self._raw[path] >= COMPACT_ROWS:
-                self._compact(path)
-
-    def _compact(self, path: str) -> None:
-        """Decimate the raw samples of ``path`` into one block ready to send."""
-        parts = self._blocks.pop(path, [])
-        self._raw[path] = 0
-        if not parts:
-            return
-        t = np.concatenate([p[0] for p in parts])
-        cols = [np.concatenate([p[1][c] for p in parts]) for c in range(len(parts[0][1]))]
-        bucket, scale = self._how[path]
-        rows = decimation_rows(t, cols, bucket)
-        if rows is not None:
-            t = t[rows]
-        # One float64 array (rows, series), filled in place: no intermediate copies.
-        v = np.empty((len(t), len(cols)))
-        for c, col in enumerate(cols):
-            if rows is None:
-                v[:, c] = col
-            else:
-                np.take(col, rows, out=v[:, c])
-        if scale != 1.0:
-            v *= scale
-        if len(cols) == 1:
-            v = v[:, 0]
-        self._ready.setdefault(path, []).append((t, v))
+            self._ready.setdefault(path, []).append((t_s, values))
+            self.queued += len(t_s)
 
     def point(self, path: str, stamp: float, values: tuple, rpm: float) -> None:
         """Queue one per-window row at ``stamp`` [s], speed ``rpm`` (NaN: unknown)."""
@@ -177,8 +87,6 @@ class ColumnQueue:
 
     def flush(self, rec: Any, timeline: StampTimeline) -> None:
         """Send everything queued, one ``send_columns`` call per entity."""
-        for path in list(self._blocks):
-            self._compact(path)
         for path, ready in self._ready.items():
             t = np.concatenate([r[0] for r in ready])
             v = np.concatenate([r[1] for r in ready])
@@ -203,9 +111,7 @@ class ColumnQueue:
 
     def clear(self) -> None:
         """Drop everything queued."""
-        self._blocks = {}
         self._ready = {}
-        self._raw = {}
         self._points = {}
         self.queued = 0
 

@@ -15,6 +15,7 @@ from typing import Any, List, Optional
 
 import numpy as np
 
+from rotor_monitor.viz import strips
 from rotor_monitor.viz.blueprint import build_blueprint
 from rotor_monitor.viz.columns import ColumnQueue, StampTimeline
 from rotor_monitor.viz.panels.machinery import BodePolarPanel
@@ -28,7 +29,7 @@ from rotor_monitor.viz.view import WindowView
 
 #: Queued values (after decimation) that force a flush of the columns: bounds the memory
 #: of the queue and of the SDK's conversion when the detector runs much faster than real
-#: time (about 5 MB); raw samples are decimated in batches before (columns.COMPACT_ROWS).
+#: time (about 5 MB); strip-chart samples are decimated as they come (viz.strips).
 MAX_BUFFERED = 200_000
 
 #: Wall-clock period [s] of sending the queued series in mode 'save': nobody watches a
@@ -131,6 +132,11 @@ class RerunLogger:
             self._blueprint = build_blueprint(self.settings)
         return self._blueprint
 
+    def warm_up(self) -> None:
+        """Compile (or load from numba's cache) what logging needs, when it logs at all."""
+        if self.sink.rec is not None:
+            strips.warm_up()
+
     def _log_static(self) -> None:
         rec = self.sink.rec
         self.trends.log_static(rec)
@@ -147,6 +153,7 @@ class RerunLogger:
         if self.sink.rec is None:
             return
         self.status.flush_pending(self.sink.rec, self._timeline)
+        self.trends.send(self._queue)
         self._queue.flush(self.sink.rec, self._timeline)
         self.trends.table.flush(self.sink.rec, self._timeline)
         self._last_flush = time.monotonic()
@@ -178,12 +185,10 @@ class RerunLogger:
         if self.sink.rec is None:
             return
         # Files rotate only here, before a block: each file starts with probe data.
-        if self.sink.due_for_rotation(self._queue.queued):
+        if self.sink.due_for_rotation(self._queue.queued + self.trends.pending()):
             self._rotate()
-        # Copies: the queue keeps the samples until the flush, the caller may reuse them.
-        self.trends.block(self._queue, np.array(t_s, dtype=float),
-                          np.array(probe_x_m, dtype=float),
-                          np.array(probe_y_m, dtype=float), phase_rad)
+        # The trend panel copies the samples into its batch: the caller may reuse them.
+        self.trends.block(self._queue, t_s, probe_x_m, probe_y_m, phase_rad)
         self._maybe_flush()
 
     def log_window(self, view: WindowView) -> None:

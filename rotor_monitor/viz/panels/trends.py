@@ -20,6 +20,7 @@ from rotor_monitor.viz import sdk, style
 from rotor_monitor.viz.columns import ColumnQueue, WindowTable
 from rotor_monitor.viz.panels.friction import friction_groups
 from rotor_monitor.viz.settings import VizSettings
+from rotor_monitor.viz.strips import decimate, samples_per_bucket, StripBatch
 from rotor_monitor.viz.view import probe_1x, WindowView
 
 UM = 1.0e6
@@ -166,6 +167,9 @@ class TrendPanel:
         # a floor (a bucket holds at least 2 trace_stride samples), 1 sends every sample.
         self.trace_bucket_s = settings.trace_seconds / (PANEL_PX * PAIRS_PER_PX)
         self.kin_bucket_s = settings.kinematics_seconds / (PANEL_PX * PAIRS_PER_PX)
+        self._probes = StripBatch(4)      # t, x, y, keyphasor phase of the blocks
+        self._kinematics = StripBatch(3)  # t, V_rel, sticking of the windows' new samples
+        self._kept = {'probes': 1.0, 'kinematics': 1.0}  # fraction the last batch kept
 
     def log_static(self, rec: Any) -> None:
         """Log the series styles: fixed colours and names (legends show names, not paths)."""
@@ -189,42 +193,73 @@ class TrendPanel:
         rec.log('kinematics/sticking', rr.SeriesPoints(
             colors=[style.CLEARANCE], names=['sticking'], marker_sizes=[1.5]), static=True)
 
-    def _bucket(self, t: np.ndarray, floor_s: float) -> Tuple[float, float]:
-        """Return the decimation bucket [s] and the fraction of samples it keeps."""
+    def _bucket(self, t: np.ndarray, floor_s: float) -> float:
+        """Return the decimation bucket [s] of samples ``t`` (0: every sample is sent)."""
         if self.settings.trace_stride <= 1:
-            return 0.0, 1.0
-        rate = _rate(t)
-        bucket = max(floor_s, 2.0 * self.settings.trace_stride / rate)
-        per = bucket * rate
-        return bucket, (min(1.0, 2.0 / per) if per >= 3 else 1.0)
+            return 0.0
+        return max(floor_s, 2.0 * self.settings.trace_stride / _rate(t))
 
     def window(self, queue: ColumnQueue, view: WindowView, one_x: Readings) -> None:
         """Queue one window's values and its new V_rel samples."""
         self.table.add(float(view.stamp), float(view.speed_rpm),
                        self.values.row(view, self.settings, one_x))
         queue.queued += 1
-        if view.t_kin is None or view.vrel_m_s is None or not len(view.t_kin):
+        t = view.t_kin
+        if t is None or view.vrel_m_s is None or not len(t):
             return
-        t = np.asarray(view.t_kin, dtype=float)
-        v = np.asarray(view.vrel_m_s, dtype=float)
-        bucket, keep = self._bucket(t, self.kin_bucket_s)
-        queue.add('kinematics/vrel', t, [v], bucket, keep)
-        if view.sticking is not None:
-            # Markers of the stick intervals at about the V_rel density: they draw a band.
-            idx = np.flatnonzero(np.asarray(view.sticking, dtype=bool))
-            idx = idx[::max(1, int(round(1.0 / keep)))]
-            if idx.size:
-                queue.add('kinematics/sticking', t[idx], [v[idx]])
+        if self._kinematics.push(t, view.vrel_m_s,
+                                 view.sticking if view.sticking is not None else 0.0):
+            self._send_kinematics(queue, final=False)
 
     def block(self, queue: ColumnQueue, t: np.ndarray, px_m: np.ndarray, py_m: np.ndarray,
               phase: Optional[np.ndarray]) -> None:
-        """Queue one block of probe samples (decimated at the flush), keyphasor marks."""
-        bucket, keep = self._bucket(t, self.trace_bucket_s)
-        queue.add('traces/probes', t, [px_m, py_m], bucket, keep, scale=UM)
-        if phase is not None and len(phase) > 1:
-            wraps = np.flatnonzero(np.diff(np.asarray(phase, dtype=float)) < -math.pi) + 1
-            if wraps.size:
-                queue.add('traces/keyphasor', t[wraps], [px_m[wraps]], scale=UM)
+        """Queue one block of probe samples (copied into the batch) and its phase."""
+        if self._probes.push(t, px_m, py_m, phase if phase is not None else math.nan):
+            self._send_probes(queue, final=False)
+
+    def pending(self) -> int:
+        """Values held for the next batches (estimated with the fraction the last kept)."""
+        return int(2 * self._probes.rows * self._kept['probes'] +
+                   self._kinematics.rows * self._kept['kinematics'])
+
+    def send(self, queue: ColumnQueue) -> None:
+        """Decimate everything held into the queue (before its flush)."""
+        self._send_probes(queue, final=True)
+        self._send_kinematics(queue, final=True)
+
+    def _send_probes(self, queue: ColumnQueue, final: bool) -> None:
+        batch = self._probes
+        if not batch.rows:
+            return
+        t, x, y, phase = batch.data[:, :batch.rows]
+        rows, tail = decimate(batch, self._bucket(t, self.trace_bucket_s), final, 1, 2)
+        self._kept['probes'] = len(rows) / max(1, tail)
+        v = np.empty((len(rows), 2))
+        np.multiply(x[rows], UM, out=v[:, 0])
+        np.multiply(y[rows], UM, out=v[:, 1])
+        queue.add('traces/probes', t[rows], v)
+        # Keyphasor marks where the phase wraps, up to the first sample left for the next
+        # batch (whose wraps it finds from there on).
+        wraps = np.flatnonzero(np.diff(phase[:tail + 1]) < -math.pi) + 1
+        if wraps.size:
+            queue.add('traces/keyphasor', t[wraps], x[wraps] * UM)
+        batch.drop(tail)
+
+    def _send_kinematics(self, queue: ColumnQueue, final: bool) -> None:
+        batch = self._kinematics
+        if not batch.rows:
+            return
+        t, vrel, stick = batch.data[:, :batch.rows]
+        bucket = self._bucket(t, self.kin_bucket_s)
+        rows, tail = decimate(batch, bucket, final, 1, 1)
+        self._kept['kinematics'] = len(rows) / max(1, tail)
+        queue.add('kinematics/vrel', t[rows], vrel[rows])
+        # Markers of the stick intervals at about the V_rel density: they draw a band.
+        idx = np.flatnonzero(stick[:tail])
+        idx = idx[::max(1, samples_per_bucket(t, bucket) // 2)]
+        if idx.size:
+            queue.add('kinematics/sticking', t[idx], vrel[idx])
+        batch.drop(tail)
 
 
 def _rate(t: np.ndarray) -> float:
