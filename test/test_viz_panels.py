@@ -7,6 +7,7 @@ ROS-free; runs with rerun-sdk 0.23.1 and 0.46 (scripts/test).  Truths: the probe
 (d = x cos a + y sin a), brute-force bucket extremes, and the values the test logged.
 """
 
+import io
 import math
 from pathlib import Path
 from typing import Dict
@@ -304,7 +305,7 @@ def test_standard_plots_setpoints_and_rpm_rows_are_recorded(tmp_path: Path) -> N
     """Bode, polar, setpoints, per-probe trends, rpm timeline, cascade rows in rpm."""
     path = tmp_path / 'plots.rrd'
     s = VizSettings(mode='save', path=str(path), clearance_m=0.21e-3, view_rate_hz=0.0,
-                    alert_ratio=0.7, danger_ratio=1.1)
+                    alert_ratio=0.7, danger_ratio=1.1, cascade_rows=16)
     lg = RerunLogger(settings=s)
     speeds = np.linspace(600.0, 3000.0, 12)
     for k, rpm in enumerate(speeds):
@@ -330,6 +331,14 @@ def test_standard_plots_setpoints_and_rpm_rows_are_recorded(tmp_path: Path) -> N
     assert row_labels[0] == '3000 rpm'
     assert all(lab.endswith(' rpm') and float(lab.split()[0]) in np.round(speeds)
                for lab in row_labels)
+    # The image has one pixel row per spectrum (the viewer stretches it), the labels
+    # sit on the stretched rows.
+    from PIL import Image
+    blob = rows(path, '/cascade/image', 'blob')[-1][1]
+    jpeg = Image.open(io.BytesIO(bytes(np.asarray(blob, dtype=np.uint8).ravel())))
+    assert lg.cascade.stretch > 1 and jpeg.size == (lg.cascade._freqs.size, s.cascade_rows)
+    label_y = [p[1] for p in rows(path, '/cascade/rows', 'positions')[-1][1]]
+    assert 0.0 < min(label_y) and max(label_y) < s.cascade_rows * lg.cascade.stretch
     # The per-window trends are on the rpm timeline as well (where the SDK can tell).
     tl = timelines_of(path, '/margin/ratio')
     if tl is not None:

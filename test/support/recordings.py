@@ -10,6 +10,7 @@ from rotor_monitor.viz import TIMELINE
 
 SUFFIXES = {'scalars': ('scalars', ':Scalar'), 'labels': ('labels', ':Text'),
             'text': ('text', ':Text'), 'positions': ('positions', ':Position2D'),
+            'blob': ('blob', ':Blob'),
             '': ('',)}
 
 

@@ -204,10 +204,10 @@ class CascadePanel:
             self._uncoloured[:] = False
         rpm = np.roll(self._rpm, -self._next)
         k = self.stretch
-        # Oldest row first, each stretched k times: one copy of the colour rows.
-        order = np.roll(np.arange(self.rows), -self._next)
-        rgb = self._rgb[np.repeat(order, k)]
-        # JPEG: the image is the largest item (147 KB raw for 120 x 410), ~10x smaller so.
+        # Oldest row first, one pixel row per spectrum: the viewer stretches the image k
+        # times (the static transform of _log_axis), the JPEG encodes 1/k of the pixels.
+        rgb = np.roll(self._rgb, -self._next, axis=0)
+        # JPEG: the image is the largest item (123 KB raw for 120 x 410), ~10x smaller so.
         sdk.log_jpeg(rec, 'cascade/image', rgb, 85)
         # Row labels from the newest row up, evenly spaced over the image's height.
         gap = max(1, self.rows // CASCADE_ROW_LABELS)
@@ -227,6 +227,10 @@ class CascadePanel:
         """Frequency ticks, the 0 Hz line and the colour legend, in image pixels."""
         rr = sdk.rr()
         self._axis_logged = True
+        # The image's rows stretched to about 2:3 (height:width) in the view's pixels, in
+        # which the axis, ticks, legend and row labels are placed.
+        rec.log('cascade/image', rr.Transform3D(scale=[1.0, float(self.stretch), 1.0]),
+                static=True)
         f = self._freqs
         span = max(abs(float(f[0])), abs(float(f[-1])))
         ticks = plot2d.ticks_between(-span, span, plot2d.nice_step(2.0 * span, 4))
