@@ -172,6 +172,11 @@ class RerunLogger:
         """
         Log one block of probe samples as columns.
 
+        The arrays are held, not copied, until the block's batch is decimated (at most
+        :data:`~rotor_monitor.viz.strips.COMPACT_ROWS` samples later, or the next flush):
+        the caller does not modify them afterwards (the detector's decoded blocks are its
+        own, new for every message).
+
         Parameters
         ----------
         t_s : numpy.ndarray
@@ -187,7 +192,6 @@ class RerunLogger:
         # Files rotate only here, before a block: each file starts with probe data.
         if self.sink.due_for_rotation(self._queue.queued + self.trends.pending()):
             self._rotate()
-        # The trend panel copies the samples into its batch: the caller may reuse them.
         self.trends.block(self._queue, t_s, probe_x_m, probe_y_m, phase_rad)
         self._maybe_flush()
 

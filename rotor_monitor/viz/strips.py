@@ -12,7 +12,7 @@ stream.
 
 from __future__ import annotations
 
-from typing import Optional, Tuple
+from typing import List, Optional, Tuple
 
 import numba as nb
 import numpy as np
@@ -118,9 +118,10 @@ class StripBatch:
     """
     Samples of one strip chart (time and series), held until :data:`COMPACT_ROWS` are in.
 
-    The blocks are copied into one preallocated array (a row per quantity), so a batch
-    is decimated in place: no concatenation, and no fresh megabyte arrays whose first
-    touch costs more than the decimation itself.
+    A block is held by reference (pushing costs a list append: the caller hands over
+    arrays it does not modify afterwards) and :meth:`gather` copies the batch into one
+    reused array, a row per quantity: each block costs no copy of its own, and no fresh
+    megabyte arrays per batch, whose first touch costs more than the decimation itself.
 
     Parameters
     ----------
@@ -131,28 +132,38 @@ class StripBatch:
 
     def __init__(self, quantities: int) -> None:
         """Start empty."""
-        self.data = np.empty((quantities, COMPACT_ROWS + 4096))  #: rows ``[:, :rows]`` held
+        self.data = np.empty((quantities, COMPACT_ROWS + 4096))  #: ``[:, :rows]`` gathered
         self.rows = 0  #: samples held
+        self._gathered = 0  # samples already in ``data``
+        self._blocks: List[Tuple[np.ndarray, ...]] = []
 
     def push(self, *arrays: np.ndarray) -> bool:
-        """Copy one block in; return whether the batch is full (time to decimate it)."""
-        n = len(arrays[0])
-        end = self.rows + n
-        if end > self.data.shape[1]:  # a block longer than the headroom
-            grown = np.empty((self.data.shape[0], 2 * end))
-            grown[:, :self.rows] = self.data[:, :self.rows]
-            self.data = grown
-        for q, a in enumerate(arrays):
-            self.data[q, self.rows:end] = a
-        self.rows = end
-        return end >= COMPACT_ROWS
+        """Hold one block; return whether the batch is full (time to decimate it)."""
+        self._blocks.append(arrays)
+        self.rows += len(arrays[0])
+        return self.rows >= COMPACT_ROWS
+
+    def gather(self) -> np.ndarray:
+        """Copy the held blocks into :attr:`data`; return its held part (a view)."""
+        if self._blocks:
+            if self.rows > self.data.shape[1]:  # blocks longer than the headroom
+                grown = np.empty((self.data.shape[0], 2 * self.rows))
+                grown[:, :self._gathered] = self.data[:, :self._gathered]
+                self.data = grown
+            for q in range(self.data.shape[0]):
+                np.concatenate([b[q] for b in self._blocks],
+                               out=self.data[q, self._gathered:self.rows])
+            self._blocks = []
+            self._gathered = self.rows
+        return self.data[:, :self.rows]
 
     def drop(self, upto: int) -> None:
-        """Forget the samples before ``upto``; the rest moves to the front."""
+        """Forget the gathered samples before ``upto``; the rest moves to the front."""
+        self.gather()
         left = self.rows - upto
         if left > 0:
             self.data[:, :left] = self.data[:, upto:self.rows].copy()
-        self.rows = max(0, left)
+        self.rows = self._gathered = max(0, left)
 
 
 def decimate(batch: StripBatch, bucket_s: float, final: bool, first: int = 1,
@@ -166,7 +177,7 @@ def decimate(batch: StripBatch, bucket_s: float, final: bool, first: int = 1,
     across batches.  Without decimation every sample is sent.
     """
     n = batch.rows
-    t = batch.data[0, :n]
+    t = batch.gather()[0]
     per = samples_per_bucket(t, bucket_s)
     if per == 0:
         return np.arange(n), n

@@ -207,14 +207,15 @@ class TrendPanel:
         t = view.t_kin
         if t is None or view.vrel_m_s is None or not len(t):
             return
-        if self._kinematics.push(t, view.vrel_m_s,
-                                 view.sticking if view.sticking is not None else 0.0):
+        stick = view.sticking if view.sticking is not None else np.zeros(len(t), dtype=bool)
+        if self._kinematics.push(t, view.vrel_m_s, stick):
             self._send_kinematics(queue, final=False)
 
     def block(self, queue: ColumnQueue, t: np.ndarray, px_m: np.ndarray, py_m: np.ndarray,
               phase: Optional[np.ndarray]) -> None:
-        """Queue one block of probe samples (copied into the batch) and its phase."""
-        if self._probes.push(t, px_m, py_m, phase if phase is not None else math.nan):
+        """Hold one block of probe samples and its phase (decimated by the batch)."""
+        if self._probes.push(t, px_m, py_m,
+                             phase if phase is not None else np.full(len(t), math.nan)):
             self._send_probes(queue, final=False)
 
     def pending(self) -> int:
@@ -231,7 +232,7 @@ class TrendPanel:
         batch = self._probes
         if not batch.rows:
             return
-        t, x, y, phase = batch.data[:, :batch.rows]
+        t, x, y, phase = batch.gather()
         rows, tail = decimate(batch, self._bucket(t, self.trace_bucket_s), final, 1, 2)
         self._kept['probes'] = len(rows) / max(1, tail)
         v = np.empty((len(rows), 2))
@@ -249,7 +250,7 @@ class TrendPanel:
         batch = self._kinematics
         if not batch.rows:
             return
-        t, vrel, stick = batch.data[:, :batch.rows]
+        t, vrel, stick = batch.gather()
         bucket = self._bucket(t, self.kin_bucket_s)
         rows, tail = decimate(batch, bucket, final, 1, 1)
         self._kept['kinematics'] = len(rows) / max(1, tail)
