@@ -92,6 +92,32 @@ def test_probe_batches_send_what_the_whole_stream_gives(monkeypatch, keyphasor: 
                                        else n / 2, abs=1)
 
 
+def test_keyphasor_marks_every_wrap_across_flushes(monkeypatch) -> None:
+    """Flushes (sends of everything held) at random blocks lose no wrap at their joins."""
+    rng = np.random.default_rng(11)
+    n = 80_001
+    t = np.arange(n) / 10000.0
+    x = np.sin(t)
+    phase = np.where(np.arange(n) % 2 == 1, 6.0, 0.0)  # a wrap at every even sample
+    panel = TrendPanel(VizSettings(mode='off', trace_stride=5))
+    queue = ColumnQueue()
+    cuts = np.sort(rng.choice(np.arange(1, n), size=40, replace=False))
+    for k, (a, b) in enumerate(zip(np.r_[0, cuts], np.r_[cuts, n])):
+        panel.block(queue, t[a:b].copy(), x[a:b].copy(), x[a:b].copy(), phase[a:b].copy())
+        if k % 3 == 2:
+            panel.send(queue)  # what a flush does
+    panel.send(queue)
+    sent = {}
+
+    def send_scalars(rec, path, indexes, values):
+        sent[path] = indexes[0][2]
+
+    monkeypatch.setattr(columns.sdk, 'send_scalars', send_scalars)
+    queue.flush(None, columns.StampTimeline())
+    wraps = np.flatnonzero(np.diff(phase) < -math.pi) + 1
+    np.testing.assert_array_equal(sent['traces/keyphasor'], np.round(t[wraps] * 1e9))
+
+
 def test_kinematics_batches_send_what_the_whole_stream_gives(monkeypatch) -> None:
     """The windows' new V_rel samples over several batches; stick marks only where sticking."""
     from rotor_monitor.viz.view import WindowView

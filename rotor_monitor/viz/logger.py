@@ -29,7 +29,8 @@ from rotor_monitor.viz.view import WindowView
 
 #: Queued values (after decimation) that force a flush of the columns: bounds the memory
 #: of the queue and of the SDK's conversion when the detector runs much faster than real
-#: time (about 5 MB); strip-chart samples are decimated as they come (viz.strips).
+#: time (about 5 MB); strip-chart samples are held in batches and decimated before
+#: (viz.strips.COMPACT_ROWS).
 MAX_BUFFERED = 200_000
 
 #: Wall-clock period [s] of sending the queued series in mode 'save': nobody watches a

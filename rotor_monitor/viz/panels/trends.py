@@ -170,6 +170,7 @@ class TrendPanel:
         self._probes = StripBatch(4)      # t, x, y, keyphasor phase of the blocks
         self._kinematics = StripBatch(3)  # t, V_rel, sticking of the windows' new samples
         self._kept = {'probes': 1.0, 'kinematics': 1.0}  # fraction the last batch kept
+        self._last_phase = math.nan  # keyphasor phase of the last probe sample sent
 
     def log_static(self, rec: Any) -> None:
         """Log the series styles: fixed colours and names (legends show names, not paths)."""
@@ -239,11 +240,13 @@ class TrendPanel:
         np.multiply(x[rows], UM, out=v[:, 0])
         np.multiply(y[rows], UM, out=v[:, 1])
         queue.add('traces/probes', t[rows], v)
-        # Keyphasor marks where the phase wraps, up to the first sample left for the next
-        # batch (whose wraps it finds from there on).
-        wraps = np.flatnonzero(np.diff(phase[:tail + 1]) < -math.pi) + 1
+        # Keyphasor marks where the phase wraps, from the sample before the batch (the
+        # last one sent, NaN at the start) to the last one sent now.
+        wraps = np.flatnonzero(np.diff(phase[:tail], prepend=self._last_phase) < -math.pi)
         if wraps.size:
             queue.add('traces/keyphasor', t[wraps], x[wraps] * UM)
+        if tail:
+            self._last_phase = float(phase[tail - 1])
         batch.drop(tail)
 
     def _send_kinematics(self, queue: ColumnQueue, final: bool) -> None:
