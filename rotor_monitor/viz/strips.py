@@ -17,8 +17,8 @@ from typing import List, Optional, Tuple
 import numba as nb
 import numpy as np
 
-#: Samples of one strip chart decimated at once: tens of blocks, about 2 MB of raw
-#: samples per entity held at most.
+#: Samples of one strip chart decimated at once: tens of blocks; per entity at most about
+#: 2 MB of held blocks and as much in the batch's reused array.
 COMPACT_ROWS = 1 << 16
 
 
