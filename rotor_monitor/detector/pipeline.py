@@ -48,7 +48,6 @@ class WindowPipeline:
         self._logged_kin_until = -math.inf
         self._model_key: Optional[tuple] = None   # (machine, μ, γ) of _model_est
         self._model_est: Any = None
-        self._friction_view: Tuple[Any, Any] = (None, None)  # (estimate, its Rerun view)
         self.build(cfg, cfg.sample_rate_hz)
 
     def build(self, cfg: DetectorConfig, rate_hz: float) -> None:
@@ -166,18 +165,7 @@ class WindowPipeline:
                            why, cfg.probe_angles_rad)
         self._logged_kin_until = report.stamp_s
         if self.friction is not None:
-            view.friction = self._current_friction_view()
-        return view
-
-    def _current_friction_view(self) -> Any:
-        # The estimate changes a few times a second at most, the window many times more
-        # often: its view is built once per estimate (and per typed μ and scale).
-        snap = self.friction.latest
-        key = (snap.estimate, self.cfg.mu, self.cfg.scale)
-        cached, view = self._friction_view
-        if cached is None or cached[0] is not key[0] or cached[1:] != key[1:]:
-            view = friction_view(snap, self.cfg.mu, self.cfg.scale)
-            self._friction_view = (key, view)
+            view.friction = friction_view(self.friction.latest, cfg.mu, cfg.scale)
         return view
 
     def close(self) -> None:
